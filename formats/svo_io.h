@@ -1,0 +1,90 @@
+/* svo_io.h - internal: little-endian fields, bounded file reading and the payload codec
+ * (raw or zlib) shared by the .svol and .svo readers and writers. Not a public API.
+ *
+ *   svo_reader r;  svo_reader_open(&r, path, &err);     // knows the file's size
+ *   svo_reader_read(&r, header, 256, &err);             // "PATH: byte 40: file ends ..."
+ *   svo_payload_reader pr;  svo_payload_reader_begin(&pr, &r, encoding, payload, decoded, &err);
+ *   svo_payload_reader_read(&pr, buf, n, &err);         // exactly n decoded bytes, CRC'd
+ *   svo_payload_reader_end(&pr, &err);                  // nothing left over
+ */
+#ifndef SVO_IO_H
+#define SVO_IO_H
+
+#include <stdio.h>
+#include <zlib.h>
+
+#include "svo_atomic.h"
+#include "svo_common.h"
+
+static inline void svo_put_u16(unsigned char *p, uint16_t v) { p[0] = (unsigned char)v; p[1] = (unsigned char)(v >> 8); }
+static inline void svo_put_u32(unsigned char *p, uint32_t v) { for (int i = 0; i < 4; i++) p[i] = (unsigned char)(v >> (8 * i)); }
+static inline void svo_put_u64(unsigned char *p, uint64_t v) { for (int i = 0; i < 8; i++) p[i] = (unsigned char)(v >> (8 * i)); }
+static inline uint16_t svo_get_u16(const unsigned char *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
+static inline uint32_t svo_get_u32(const unsigned char *p) { uint32_t v = 0; for (int i = 3; i >= 0; i--) v = (v << 8) | p[i]; return v; }
+static inline uint64_t svo_get_u64(const unsigned char *p) { uint64_t v = 0; for (int i = 7; i >= 0; i--) v = (v << 8) | p[i]; return v; }
+static inline void svo_put_i32(unsigned char *p, int32_t v) { svo_put_u32(p, (uint32_t)v); }
+static inline int32_t svo_get_i32(const unsigned char *p) { return (int32_t)svo_get_u32(p); }
+void svo_put_f64(unsigned char *p, double v);
+double svo_get_f64(const unsigned char *p);
+void svo_put_f32(unsigned char *p, float v);
+float svo_get_f32(const unsigned char *p);
+
+/* 1 when this machine stores int32/float in little-endian order (then arrays are copied
+ * as they are). */
+int svo_host_is_little_endian(void);
+
+typedef struct svo_reader {
+    FILE *f;
+    const char *path;
+    uint64_t size; /* the file's length */
+    uint64_t pos;
+} svo_reader;
+
+svo_status svo_reader_open(svo_reader *r, const char *path, svo_error *err);
+svo_status svo_reader_read(svo_reader *r, void *buf, size_t n, svo_error *err);
+void svo_reader_close(svo_reader *r);
+
+/* zlib cannot expand data by more than about 1032:1; a declared decoded size beyond that
+ * for the payload's length is a forgery (a zlib bomb is stopped by the declared size). */
+#define SVO_ZLIB_MAX_RATIO 1032u
+
+typedef struct svo_payload_reader {
+    svo_reader *r;
+    uint32_t encoding;
+    uint64_t payload_left;   /* compressed bytes not yet read from the file */
+    uint64_t decoded_left;   /* decoded bytes still expected */
+    uint64_t decoded_pos;
+    uint64_t payload_start;
+    uint32_t crc;
+    int stream_ended;
+    z_stream z;
+    int z_live;
+    unsigned char in[1 << 16];
+} svo_payload_reader;
+
+svo_status svo_payload_reader_begin(svo_payload_reader *pr, svo_reader *r, uint32_t encoding,
+                                    uint64_t payload_size, uint64_t decoded_size, svo_error *err);
+svo_status svo_payload_reader_read(svo_payload_reader *pr, void *out, size_t n, svo_error *err);
+/* Checks that the payload ends exactly here; returns the CRC-32 of everything decoded. */
+svo_status svo_payload_reader_end(svo_payload_reader *pr, uint32_t *crc, svo_error *err);
+void svo_payload_reader_free(svo_payload_reader *pr);
+
+typedef struct svo_payload_writer {
+    svo_atomic *out;
+    uint32_t encoding;
+    uint64_t payload_size;
+    uint32_t crc;
+    z_stream z;
+    int z_live;
+    unsigned char buf[1 << 16];
+} svo_payload_writer;
+
+/* zlib_level: 0 = default (1), 1..9, -1 = raw. */
+svo_status svo_payload_writer_begin(svo_payload_writer *pw, svo_atomic *out, int zlib_level,
+                                    svo_error *err);
+svo_status svo_payload_writer_write(svo_payload_writer *pw, const void *data, size_t n,
+                                    svo_error *err);
+svo_status svo_payload_writer_end(svo_payload_writer *pw, svo_error *err);
+void svo_payload_writer_free(svo_payload_writer *pw);
+
+#endif

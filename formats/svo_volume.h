@@ -1,0 +1,114 @@
+/* svo_volume.h - sparse density volumes in memory and in .svol files.
+ *
+ *   svo_volume vol = {0};
+ *   int32_t dims[3] = {100, 60, 80};
+ *   svo_volume_init(&vol, dims, &err);               // empty, voxel size 1
+ *   svo_volume_add_brick(&vol, coord, values, &err); // ascending brick order
+ *   svo_volume_write("a.svol", &vol, NULL, &err);    // atomic: temp file + fsync + rename
+ *   svo_volume_free(&vol);
+ *
+ * A volume is a grid of dims[0] x dims[1] x dims[2] voxels cut into 8^3 bricks; only bricks
+ * holding at least one non-empty voxel are stored. A voxel's value is its density: 0 is
+ * empty, > 0 is smoke; negative and non-finite values never enter a volume. Voxels of an
+ * edge brick that lie outside dims are 0. Within a brick, value index = x + 8 * (y + 8 * z).
+ *
+ * Placement follows OpenVDB: voxel (i,j,k) of the grid has index coordinate
+ * index_min + (i,j,k), and its centre is at world = A * c + t, with index_to_world holding
+ * the rows of [A | t] (row-major 3x4). The voxel's cell spans c - 0.5 .. c + 0.5.
+ */
+#ifndef SVO_VOLUME_H
+#define SVO_VOLUME_H
+
+#include "svo_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_volume {
+    int32_t dims[3];
+    int32_t index_min[3];
+    double index_to_world[12];
+    size_t brick_count;
+    size_t brick_capacity;
+    int32_t *brick_coords; /* 3 per brick: brick (bx,by,bz) holds voxels 8*bx .. 8*bx+7 */
+    float *brick_values;   /* SVO_BRICK_VOXELS per brick */
+} svo_volume;
+
+typedef struct svo_volume_stats {
+    uint64_t voxels;        /* dims[0] * dims[1] * dims[2] */
+    uint64_t active_voxels; /* value > 0 */
+    float min, max;         /* over active voxels; 0 when there are none */
+    double mean;            /* over active voxels */
+    double sum;
+} svo_volume_stats;
+
+/* Facts about the file a read came from, for reports (svo-info). */
+typedef struct svo_file_info {
+    uint16_t major, minor;
+    uint32_t header_size;
+    uint32_t encoding;      /* SVO_ENCODING_* */
+    uint64_t payload_size;  /* bytes on disk after the header */
+    uint64_t file_size;
+} svo_file_info;
+
+enum { SVO_ENCODING_RAW = 0, SVO_ENCODING_ZLIB = 1 };
+
+typedef struct svo_write_options {
+    int zlib_level;         /* 0: level 1 (measured on a 512^3 .svo: 2.5x faster to write than
+                               level 6 for a 5% larger file); 1..9; -1: store raw */
+    svo_progress_fn progress;
+    void *user;
+} svo_write_options;
+
+typedef struct svo_read_options {
+    svo_progress_fn progress;
+    void *user;
+} svo_read_options;
+
+/* Makes *v an empty volume of the given dims (each 1..SVO_MAX_DIM), index_min 0 and voxel
+ * size 1 with the grid's box starting at world 0. Any previous content is NOT freed. */
+svo_status svo_volume_init(svo_volume *v, const int32_t dims[3], svo_error *err);
+
+/* Sets a diagonal transform: voxel size vs (each > 0, finite) and the box's world minimum
+ * corner at min_corner (NULL: the origin). */
+svo_status svo_volume_set_voxel_size(svo_volume *v, const double vs[3], const double *min_corner,
+                                     svo_error *err);
+
+/* Appends a copy of one brick. Bricks must come in strictly ascending linear brick order
+ * (bz, then by, then bx), lie inside dims, and hold only finite values >= 0 with 0 outside
+ * dims. A brick of all zeros is skipped. */
+svo_status svo_volume_add_brick(svo_volume *v, const int32_t coord[3], const float *values,
+                                svo_error *err);
+
+/* Reserves room for n bricks in total (optional: add_brick grows as needed). */
+svo_status svo_volume_reserve(svo_volume *v, size_t n, svo_error *err);
+
+/* Value of voxel (x,y,z) of the grid (0 outside dims or in an absent brick). O(log bricks). */
+float svo_volume_get(const svo_volume *v, int32_t x, int32_t y, int32_t z);
+
+/* Linear brick index used for ordering: (bz * nby + by) * nbx + bx. */
+uint64_t svo_volume_brick_key(const svo_volume *v, const int32_t coord[3]);
+
+void svo_volume_stats_compute(const svo_volume *v, svo_volume_stats *out);
+
+/* Voxel size along each axis: the length of each column of A. */
+void svo_volume_voxel_size(const svo_volume *v, double out[3]);
+
+/* Frees the bricks and zeroes *v. Safe on a zeroed volume. */
+void svo_volume_free(svo_volume *v);
+
+/* Writes a .svol file atomically. opt may be NULL. */
+svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_write_options *opt,
+                            svo_error *err);
+
+/* Reads and fully validates a .svol file into *out (which must not hold bricks). info may be
+ * NULL. On failure *out is left zeroed. */
+svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_volume *out,
+                           svo_file_info *info, svo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

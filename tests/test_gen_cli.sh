@@ -1,0 +1,97 @@
+#!/bin/sh
+# test_gen_cli.sh - svo-gen's command line: usage errors exit 2 with one line naming the
+# option, --help exits 0, a good run writes a readable .svol, --json prints the fields.
+bin="${SVO_BINARY_DIR:?}/bin/svo-gen"
+[ -x "$bin" ] || { echo "test_gen_cli: skipped: $bin not built"; exit 77; }
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/svo-gen-cli-XXXXXX") || exit 1
+fails=0
+checks=0
+
+fail() { echo "test_gen_cli: FAIL: $*"; fails=$((fails + 1)); }
+
+# expect_usage "WORD" ARGS...: exit 2, exactly one line on stderr, naming WORD.
+expect_usage() {
+    word=$1
+    shift
+    checks=$((checks + 1))
+    "$bin" "$@" >"$tmp/out" 2>"$tmp/err"
+    rc=$?
+    lines=$(wc -l <"$tmp/err")
+    if [ $rc -ne 2 ]; then
+        fail "'$*' exited $rc, wanted 2"
+    elif [ "$lines" -ne 1 ]; then
+        fail "'$*' printed $lines lines on stderr: $(cat "$tmp/err")"
+    elif ! grep -q -e "$word" "$tmp/err"; then
+        fail "'$*': message does not name $word: $(cat "$tmp/err")"
+    fi
+}
+
+out="$tmp/a.svol"
+expect_usage "--bogus" --bogus --res 8 -o "$out"
+expect_usage "--res" -o "$out" --res
+expect_usage "--res" --res abc -o "$out"
+expect_usage "--res" --res 0 -o "$out"
+expect_usage "--res" --res 65537 -o "$out"
+expect_usage "--octaves" --res 8 --octaves -1 -o "$out"
+expect_usage "--threshold" --res 8 --threshold nan -o "$out"
+expect_usage "--threshold" --res 8 --threshold -1 -o "$out"
+expect_usage "--dims" --dims 1,2 -o "$out"
+expect_usage "--dims" --dims 4,4,0 -o "$out"
+expect_usage "--seed" --res 8 --seed x -o "$out"
+expect_usage "--threads" --res 8 --threads 0 -o "$out"
+expect_usage "--voxel-size" --res 8 --voxel-size 0 -o "$out"
+expect_usage "--offset" --res 8 --offset 1,2 -o "$out"
+expect_usage "low" --res 8 --low 5 --high 5 -o "$out"
+expect_usage "lattice" --res 8 --octaves 32 --scale 1 -o "$out"
+expect_usage "-o" --res 8
+expect_usage ".svol" --res 8 -o "$tmp/a.vdb"
+expect_usage "--res" --res 8 --dims 8,8,8 -o "$out"
+expect_usage "unexpected" --res 8 -o "$out" extra
+
+checks=$((checks + 1))
+"$bin" --help >"$tmp/help" 2>&1 || fail "--help exited $?"
+grep -q -e "--threshold" "$tmp/help" || fail "--help does not list --threshold"
+
+# A good run, then the file through svo_volume_read (via the test helper when built).
+checks=$((checks + 1))
+if ! "$bin" --dims 37,20,9 --threshold 0 --seed 3 --voxel-size 0.5 -o "$out" --json \
+    >"$tmp/json" 2>"$tmp/err"; then
+    fail "good run failed: $(cat "$tmp/err")"
+fi
+[ -s "$out" ] || fail "no output file"
+for f in '"voxels":6660' '"active_voxels":6660' '"empty_voxels":0' '"min":' '"max":' \
+    '"mean":' '"gen_seconds":' '"write_seconds":' '"threads":' '"dims":\[37,20,9\]'; do
+    checks=$((checks + 1))
+    grep -q -e "$f" "$tmp/json" || fail "--json lacks $f: $(cat "$tmp/json")"
+done
+checks=$((checks + 1))
+[ "$(wc -l <"$tmp/json")" -eq 1 ] && grep -q '^{.*}$' "$tmp/json" || fail "--json is not one object"
+if command -v python3 >/dev/null 2>&1; then
+    checks=$((checks + 1))
+    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["voxels"]==6660' \
+        "$tmp/json" || fail "--json does not parse"
+fi
+reader="${SVO_BINARY_DIR}/bin/test_gen"
+if [ -x "$reader" ]; then
+    checks=$((checks + 1))
+    "$reader" --read "$out" 37 20 9 6660 >"$tmp/read" 2>&1 || fail "svo_volume_read: $(cat "$tmp/read")"
+fi
+
+# Quiet text run: nothing on stdout; default run prints a report.
+checks=$((checks + 1))
+"$bin" --res 16 -q -o "$tmp/b.svol" >"$tmp/q" 2>&1 || fail "quiet run failed"
+[ -s "$tmp/q" ] && fail "--quiet printed: $(cat "$tmp/q")"
+checks=$((checks + 1))
+"$bin" --res 16 -o "$tmp/b.svol" >"$tmp/t" 2>&1 || fail "text run failed"
+grep -q "active" "$tmp/t" || fail "text report lacks 'active'"
+
+# Runtime error: unwritable output -> exit 1, one line naming the file.
+checks=$((checks + 1))
+"$bin" --res 8 -o "$tmp/no/such/dir/c.svol" >/dev/null 2>"$tmp/err"
+rc=$?
+[ $rc -eq 1 ] || fail "unwritable output exited $rc, wanted 1"
+grep -q "c.svol" "$tmp/err" || fail "runtime error does not name the file: $(cat "$tmp/err")"
+
+echo "test_gen_cli: $checks checks, $fails failed"
+[ $fails -eq 0 ] && rm -rf "$tmp"
+[ $fails -eq 0 ]

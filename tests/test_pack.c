@@ -1,0 +1,477 @@
+/* Octree builder tests. References live here, independent of the builder:
+ *  - a naive build in the thesis's manner (Algorithm 1: insert every voxel from the root
+ *    into a pointer tree; Algorithm 2: flatten depth first), decoded by point queries;
+ *  - a point-query decoder for the packed array;
+ *  - brute-force means for --max-depth. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "svo_build.h"
+#include "svo_packed.h"
+#include "testutil.h"
+
+/* ---- the volume fixtures ---- */
+
+typedef struct dense {
+    int32_t dims[3];
+    float *v; /* x fastest */
+} dense;
+
+static float *at(dense *d, int x, int y, int z)
+{
+    return &d->v[(size_t)x + (size_t)d->dims[0] * ((size_t)y + (size_t)d->dims[1] * (size_t)z)];
+}
+
+static dense dense_new(int x, int y, int z)
+{
+    dense d = {{x, y, z}, calloc((size_t)x * (size_t)y * (size_t)z, sizeof(float))};
+    return d;
+}
+
+static svo_volume to_volume(const dense *d)
+{
+    svo_volume v;
+    svo_error err;
+    CHECK(svo_volume_init(&v, d->dims, &err) == SVO_OK);
+    int nb[3];
+    for (int a = 0; a < 3; a++)
+        nb[a] = (d->dims[a] + 7) / 8;
+    float vals[512];
+    for (int bz = 0; bz < nb[2]; bz++)
+        for (int by = 0; by < nb[1]; by++)
+            for (int bx = 0; bx < nb[0]; bx++) {
+                memset(vals, 0, sizeof vals);
+                for (int z = 0; z < 8; z++)
+                    for (int y = 0; y < 8; y++)
+                        for (int x = 0; x < 8; x++) {
+                            int gx = 8 * bx + x, gy = 8 * by + y, gz = 8 * bz + z;
+                            if (gx < d->dims[0] && gy < d->dims[1] && gz < d->dims[2])
+                                vals[x + 8 * (y + 8 * z)] = *at((dense *)d, gx, gy, gz);
+                        }
+                int32_t c[3] = {bx, by, bz};
+                CHECK(svo_volume_add_brick(&v, c, vals, &err) == SVO_OK);
+            }
+    return v;
+}
+
+static uint64_t rng_state = 88172645463325252ULL;
+static uint64_t rnd(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return rng_state;
+}
+static double rnd01(void) { return (double)(rnd() >> 11) / 9007199254740992.0; }
+
+/* ---- independent reference: point query on the packed array ---- */
+
+static int32_t query(const svo_packed *p, int x, int y, int z, int *level_out)
+{
+    size_t base = 0;
+    int half = 1 << (p->depth - 1);
+    int ox = 0, oy = 0, oz = 0;
+    for (int level = 1; level <= (int)p->depth; level++) {
+        int cx = x >= ox + half, cy = y >= oy + half, cz = z >= oz + half;
+        int32_t v = p->nodes[base + (size_t)(cx << 2 | cy << 1 | cz)];
+        if (v <= 0) {
+            if (level_out)
+                *level_out = level;
+            return v;
+        }
+        ox += cx * half;
+        oy += cy * half;
+        oz += cz * half;
+        base = (size_t)v;
+        half /= 2;
+    }
+    return 1; /* a parent below the last level: never valid */
+}
+
+static double decoded(const svo_packed *p, int x, int y, int z)
+{
+    int32_t v = query(p, x, y, z, NULL);
+    return v < 0 ? (double)-(int64_t)v * p->value_scale : 0.0;
+}
+
+/* The structure, checked independently of svo_packed_validate: pre-order numbering. */
+static size_t expect_group;
+static int check_preorder(const svo_packed *p, size_t base, int level)
+{
+    int ok = 1;
+    for (int s = 0; s < 8 && ok; s++) {
+        int32_t v = p->nodes[base + (size_t)s];
+        if (v > 0) {
+            ok &= (size_t)v == 8 * expect_group && (size_t)v > base + (size_t)s && v % 8 == 0 &&
+                  level < (int)p->depth && (size_t)v + 8 <= p->int_count;
+            expect_group++;
+            if (ok)
+                ok &= check_preorder(p, (size_t)v, level + 1);
+        }
+    }
+    return ok;
+}
+
+/* ---- independent reference: the thesis's naive build ---- */
+
+typedef struct naive_node {
+    struct naive_node *child[8];
+    int leaf;
+    float value;
+} naive_node;
+
+static naive_node *naive_new(void) { return calloc(1, sizeof(naive_node)); }
+
+static void naive_insert(naive_node *root, int depth, int x, int y, int z, float value)
+{
+    naive_node *n = root;
+    int half = 1 << (depth - 1), ox = 0, oy = 0, oz = 0;
+    for (int level = 1; level <= depth; level++) {
+        int cx = x >= ox + half, cy = y >= oy + half, cz = z >= oz + half;
+        int c = cx << 2 | cy << 1 | cz;
+        if (!n->child[c])
+            n->child[c] = naive_new();
+        n = n->child[c];
+        ox += cx * half;
+        oy += cy * half;
+        oz += cz * half;
+        half /= 2;
+    }
+    n->leaf = 1;
+    n->value = value;
+}
+
+static void naive_free(naive_node *n)
+{
+    if (!n)
+        return;
+    for (int i = 0; i < 8; i++)
+        naive_free(n->child[i]);
+    free(n);
+}
+
+/* Algorithm 2: depth-first flatten into int slots (leaf = -q, with the same quantizer
+ * rule the format specifies: q = max(1, round(d / scale))). */
+static size_t naive_flatten(const naive_node *n, int32_t *out, size_t base, size_t *next, double scale)
+{
+    for (int c = 0; c < 8; c++) {
+        const naive_node *ch = n->child[c];
+        if (!ch) {
+            out[base + (size_t)c] = 0;
+        } else if (ch->leaf) {
+            long long q = llround((double)ch->value / scale);
+            out[base + (size_t)c] = (int32_t)-(q < 1 ? 1 : q);
+        } else {
+            size_t g = (*next)++;
+            out[base + (size_t)c] = (int32_t)(8 * g);
+            naive_flatten(ch, out, 8 * g, next, scale);
+        }
+    }
+    return *next;
+}
+
+static size_t naive_count(const naive_node *n)
+{
+    size_t groups = 1;
+    for (int c = 0; c < 8; c++)
+        if (n->child[c] && !n->child[c]->leaf)
+            groups += naive_count(n->child[c]);
+    return groups;
+}
+
+/* ---- the checks ---- */
+
+static double expected_scale(const dense *d)
+{
+    float m = 0.0f;
+    size_t n = (size_t)d->dims[0] * (size_t)d->dims[1] * (size_t)d->dims[2];
+    for (size_t i = 0; i < n; i++)
+        if (d->v[i] > m)
+            m = d->v[i];
+    if (m == 0.0f)
+        return 1.0;
+    /* The smallest power of two s with m / s <= 2^30 ... strictly below 2^30 for the writer's
+     * rule 2^(ceil(log2(m)) - 30) when m is not itself a power of two. */
+    double s = 1.0;
+    while (m / s > 1073741824.0)
+        s *= 2.0;
+    while (m / (s / 2.0) <= 1073741824.0)
+        s /= 2.0;
+    return s;
+}
+
+static void check_lossless(const char *name, dense *d)
+{
+    svo_volume vol = to_volume(d);
+    svo_packed p;
+    svo_error err = {0};
+    svo_build_stats st;
+    svo_status s = svo_build(&vol, NULL, &p, &st, &err);
+    CHECKF(s == SVO_OK, "%s: build: %s", name, err.message);
+    if (s != SVO_OK) {
+        svo_volume_free(&vol);
+        return;
+    }
+    CHECKF(svo_packed_validate(&p, &err) == SVO_OK, "%s: validate: %s", name, err.message);
+    expect_group = 1;
+    CHECKF(check_preorder(&p, 0, 1) && 8 * expect_group == p.int_count, "%s: pre-order layout", name);
+    int maxdim = d->dims[0] > d->dims[1] ? d->dims[0] : d->dims[1];
+    maxdim = maxdim > d->dims[2] ? maxdim : d->dims[2];
+    int depth = 1;
+    while ((1 << depth) < maxdim)
+        depth++;
+    CHECKF((int)p.depth == depth, "%s: depth %u, expected %d", name, p.depth, depth);
+    /* The scale the format promises: a power of two within a factor 2 of max / 2^30. */
+    double scale = expected_scale(d);
+    int e;
+    CHECKF(frexp(p.value_scale, &e) == 0.5, "%s: scale %g is not a power of two", name, p.value_scale);
+    CHECKF(p.value_scale <= scale * 2.0 && p.value_scale >= scale / 2.0, "%s: scale %g vs %g", name,
+           p.value_scale, scale);
+
+    /* Every voxel comes back exactly as the quantizer defines it, outside voxels are empty. */
+    long bad = 0;
+    naive_node *root = naive_new();
+    uint64_t active = 0;
+    for (int z = 0; z < (1 << depth); z++)
+        for (int y = 0; y < (1 << depth); y++)
+            for (int x = 0; x < (1 << depth); x++) {
+                int inside = x < d->dims[0] && y < d->dims[1] && z < d->dims[2];
+                float want = inside ? *at(d, x, y, z) : 0.0f;
+                int32_t got = query(&p, x, y, z, NULL);
+                if (want > 0.0f) {
+                    long long q = llround((double)want / p.value_scale);
+                    q = q < 1 ? 1 : q;
+                    bad += got != -q;
+                    naive_insert(root, depth, x, y, z, want);
+                    active++;
+                } else {
+                    bad += got != 0;
+                }
+            }
+    CHECKF(bad == 0, "%s: %ld voxels decode wrong", name, bad);
+    CHECKF(st.voxels_active == active, "%s: active %llu vs %llu", name,
+           (unsigned long long)st.voxels_active, (unsigned long long)active);
+    CHECKF(st.parents + st.leaves + st.empties == p.int_count, "%s: stats counts", name);
+
+    /* Against the thesis's naive build: the same decoded voxel values. */
+    size_t groups = naive_count(root);
+    int32_t *arr = calloc(groups * 8, sizeof *arr);
+    size_t next = 1;
+    naive_flatten(root, arr, 0, &next, p.value_scale);
+    svo_packed np = p;
+    np.nodes = arr;
+    np.int_count = groups * 8;
+    long differ = 0;
+    for (int z = 0; z < d->dims[2]; z++)
+        for (int y = 0; y < d->dims[1]; y++)
+            for (int x = 0; x < d->dims[0]; x++)
+                differ += decoded(&np, x, y, z) != decoded(&p, x, y, z);
+    CHECKF(differ == 0, "%s: %ld voxels differ from the naive build", name, differ);
+    /* Merging identical siblings never makes the array larger than the naive one. */
+    CHECKF(p.int_count <= np.int_count, "%s: %zu ints vs naive %zu", name, p.int_count, np.int_count);
+    free(arr);
+    naive_free(root);
+    svo_packed_free(&p);
+    svo_volume_free(&vol);
+}
+
+static void fixtures_lossless(void)
+{
+    dense d;
+
+    d = dense_new(16, 16, 16);
+    check_lossless("empty", &d);
+    free(d.v);
+
+    d = dense_new(16, 16, 16);
+    for (size_t i = 0; i < 16 * 16 * 16; i++)
+        d.v[i] = 3.5f;
+    check_lossless("full", &d);
+    free(d.v);
+
+    d = dense_new(32, 32, 32);
+    *at(&d, 13, 7, 29) = 1.25f;
+    check_lossless("one voxel", &d);
+    free(d.v);
+
+    d = dense_new(32, 32, 32);
+    for (int c = 0; c < 8; c++)
+        *at(&d, (c & 4) ? 31 : 0, (c & 2) ? 31 : 0, (c & 1) ? 31 : 0) = (float)(c + 1);
+    check_lossless("corners", &d);
+    free(d.v);
+
+    d = dense_new(16, 16, 16);
+    for (int z = 0; z < 16; z++)
+        for (int y = 0; y < 16; y++)
+            for (int x = 0; x < 16; x++)
+                *at(&d, x, y, z) = ((x + y + z) & 1) ? 2.0f : 0.0f;
+    check_lossless("checkerboard", &d);
+    free(d.v);
+
+    d = dense_new(40, 40, 40);
+    for (size_t i = 0; i < 40 * 40 * 40; i++)
+        d.v[i] = rnd01() < 0.03 ? (float)(rnd01() * 100.0 + 1e-3) : 0.0f;
+    check_lossless("random sparse", &d);
+    free(d.v);
+
+    d = dense_new(37, 20, 9);
+    for (size_t i = 0; i < 37 * 20 * 9; i++)
+        d.v[i] = rnd01() < 0.5 ? (float)(rnd01() * 5.0) : 0.0f;
+    check_lossless("non-power-of-two", &d);
+    free(d.v);
+
+    d = dense_new(1, 1, 1);
+    d.v[0] = 7.0f;
+    check_lossless("1x1x1", &d);
+    free(d.v);
+
+    d = dense_new(3, 2, 1);
+    d.v[1] = 1e-30f;
+    d.v[4] = 1e30f;
+    check_lossless("tiny and huge", &d);
+    free(d.v);
+
+    /* Blocks of equal values that must collapse to coarse leaves. */
+    d = dense_new(64, 64, 64);
+    for (int z = 0; z < 64; z++)
+        for (int y = 0; y < 64; y++)
+            for (int x = 0; x < 64; x++)
+                *at(&d, x, y, z) = (x < 32 && z >= 16) ? 4.0f : ((x / 8 + y / 8) % 3 == 0 ? 1.0f : 0.0f);
+    check_lossless("blocks", &d);
+    free(d.v);
+}
+
+/* Tolerance: no voxel moves by more than E, empty stays empty, and the tree shrinks. */
+static void check_tolerance(void)
+{
+    dense d = dense_new(64, 48, 40);
+    for (int z = 0; z < 40; z++)
+        for (int y = 0; y < 48; y++)
+            for (int x = 0; x < 64; x++) {
+                double r = sqrt((x - 32.0) * (x - 32.0) + (y - 24.0) * (y - 24.0) + (z - 20.0) * (z - 20.0));
+                /* r < 22 holds whole 16^3 blocks, which only tolerance 2 may merge. */
+                *at(&d, x, y, z) = r < 22.0 ? (float)(10.0 + 0.05 * x + 0.01 * rnd01()) : 0.0f;
+            }
+    svo_volume vol = to_volume(&d);
+    size_t previous = SIZE_MAX;
+    float tols[] = {0.0f, 0.02f, 0.1f, 0.5f, 2.0f};
+    for (int t = 0; t < 5; t++) {
+        svo_build_options opt = {0};
+        opt.tolerance = tols[t];
+        svo_packed p;
+        svo_error err;
+        CHECK(svo_build(&vol, &opt, &p, NULL, &err) == SVO_OK);
+        CHECK(svo_packed_validate(&p, &err) == SVO_OK);
+        double worst = 0.0;
+        long flips = 0;
+        for (int z = 0; z < 40; z++)
+            for (int y = 0; y < 48; y++)
+                for (int x = 0; x < 64; x++) {
+                    double want = *at(&d, x, y, z), got = decoded(&p, x, y, z);
+                    flips += (want > 0.0) != (got > 0.0);
+                    if (fabs(got - want) > worst)
+                        worst = fabs(got - want);
+                }
+        CHECKF(worst <= tols[t] + p.value_scale, "tolerance %g: a voxel moved by %g", tols[t], worst);
+        CHECKF(flips == 0, "tolerance %g: %ld voxels changed emptiness", tols[t], flips);
+        CHECKF(p.int_count <= previous, "tolerance %g: %zu ints, more than %zu", tols[t], p.int_count, previous);
+        if (t == 4)
+            CHECKF(p.int_count < previous, "tolerance 2 did not merge anything (%zu ints)", p.int_count);
+        previous = p.int_count;
+        svo_packed_free(&p);
+    }
+    svo_volume_free(&vol);
+    free(d.v);
+}
+
+/* Max depth: every leaf at level D holds the mean of its cell (empty = 0). */
+static void check_max_depth(void)
+{
+    dense d = dense_new(32, 32, 32);
+    for (size_t i = 0; i < 32 * 32 * 32; i++)
+        d.v[i] = rnd01() < 0.3 ? (float)(rnd01() * 8.0) : 0.0f;
+    svo_volume vol = to_volume(&d);
+    for (int D = 1; D <= 5; D++) {
+        svo_build_options opt = {0};
+        opt.max_depth = D;
+        svo_packed p;
+        svo_error err;
+        CHECKF(svo_build(&vol, &opt, &p, NULL, &err) == SVO_OK, "max depth %d: %s", D, err.message);
+        CHECK(svo_packed_validate(&p, &err) == SVO_OK);
+        int cell = 32 >> D;
+        double worst = 0.0;
+        int deepest = 0;
+        for (int cz = 0; cz < 32; cz += cell)
+            for (int cy = 0; cy < 32; cy += cell)
+                for (int cx = 0; cx < 32; cx += cell) {
+                    double sum = 0.0;
+                    for (int z = cz; z < cz + cell; z++)
+                        for (int y = cy; y < cy + cell; y++)
+                            for (int x = cx; x < cx + cell; x++)
+                                sum += *at(&d, x, y, z);
+                    double mean = sum / ((double)cell * cell * cell);
+                    int level = 99;
+                    query(&p, cx, cy, cz, &level);
+                    if (level > deepest)
+                        deepest = level;
+                    for (int z = cz; z < cz + cell; z++)
+                        for (int y = cy; y < cy + cell; y++)
+                            for (int x = cx; x < cx + cell; x++) {
+                                double e = fabs(decoded(&p, x, y, z) - mean);
+                                if (e > worst)
+                                    worst = e;
+                            }
+                }
+        CHECKF(worst <= 1e-6 * 8.0, "max depth %d: mean off by %g", D, worst);
+        CHECKF(deepest <= D, "max depth %d: a leaf at level %d", D, deepest);
+        svo_packed_free(&p);
+    }
+    svo_build_options bad = {0};
+    bad.max_depth = 6;
+    svo_packed p;
+    svo_error err;
+    CHECK(svo_build(&vol, &bad, &p, NULL, &err) == SVO_ERR_ARG);
+    svo_volume_free(&vol);
+    free(d.v);
+}
+
+/* A sparse 4096^3 grid: the build visits bricks, not the box. */
+static void check_sparse_deep(void)
+{
+    int32_t dims[3] = {4096, 4096, 4096};
+    svo_volume vol;
+    svo_error err;
+    CHECK(svo_volume_init(&vol, dims, &err) == SVO_OK);
+    float vals[512];
+    int32_t coords[][3] = {{0, 0, 0}, {511, 0, 0}, {17, 300, 2}, {3, 3, 511}, {511, 511, 511}};
+    for (int i = 0; i < 5; i++) {
+        for (int k = 0; k < 512; k++)
+            vals[k] = (float)((k * 7 + i) % 5);
+        CHECKF(svo_volume_add_brick(&vol, coords[i], vals, &err) == SVO_OK, "%s", err.message);
+    }
+    svo_packed p;
+    CHECK(svo_build(&vol, NULL, &p, NULL, &err) == SVO_OK);
+    CHECK(p.depth == 12);
+    CHECK(svo_packed_validate(&p, &err) == SVO_OK);
+    long bad = 0;
+    for (int i = 0; i < 5; i++)
+        for (int k = 0; k < 512; k++) {
+            int x = coords[i][0] * 8 + k % 8, y = coords[i][1] * 8 + (k / 8) % 8, z = coords[i][2] * 8 + k / 64;
+            double want = (double)((k * 7 + i) % 5);
+            bad += fabs(decoded(&p, x, y, z) - want) > 1e-6;
+        }
+    CHECKF(bad == 0, "sparse 4096^3: %ld voxels wrong", bad);
+    CHECKF(p.int_count < 5 * 600 + 12 * 8 * 5, "sparse 4096^3: %zu ints for 5 bricks", p.int_count);
+    svo_packed_free(&p);
+    svo_volume_free(&vol);
+}
+
+int main(void)
+{
+    fixtures_lossless();
+    check_tolerance();
+    check_max_depth();
+    check_sparse_deep();
+    return svo_test_finish("test_pack");
+}

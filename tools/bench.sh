@@ -1,0 +1,80 @@
+#!/bin/sh
+# tools/bench.sh BUILD_DIR [core|vdb|view|all] [--quick] - called by `tools/dev bench`.
+# Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
+# speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
+# beside the thesis's Table 3.1.
+set -eu
+build=$1
+shift
+what=all
+quick=0
+for a in "$@"; do
+    case "$a" in
+    --quick) quick=1 ;;
+    core|vdb|view|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|vdb|view|all, --quick)" >&2; exit 2 ;;
+    esac
+done
+bin="$build/bin"
+work="${SVO_BENCH_DIR:-$build/bench}"
+mkdir -p "$work"
+
+# jget FIELD < json: the value of a top-level scalar field of our tools' --json output.
+jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" | head -n 1; }
+
+machine() {
+    cpu=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1)
+    echo "machine: $cpu, $(nproc) cores, $(free -g | awk '/^Mem:/ {print $2}') GiB; $(date -u +%Y-%m-%d)"
+}
+
+core() {
+    sizes="32 64 128 256 512"
+    [ $quick -eq 1 ] && sizes="32 64 128"
+    echo "== core: svo-gen + svo-pack, thesis noise (8 octaves, persistence 1, scale 0.0015, -70..400)"
+    machine
+    printf '%5s | %8s %8s %8s | %8s %12s %12s %9s | %9s %9s %12s\n' \
+        res gen_s pack_s build_s rss_MiB array_ints skipped empty% thesis_oct thesis_arr thesis_ints
+    for n in $sizes; do
+        case $n in
+        32) t_oct=0.126 t_arr=0.145 t_ints=27352 ;;
+        64) t_oct=0.947 t_arr=3.736 t_ints=189312 ;;
+        128) t_oct=6.802 t_arr=9.832 t_ints=1125912 ;;
+        256) t_oct=48.855 t_arr=39.020 t_ints=5031160 ;;
+        512) t_oct=334.720 t_arr=853.710 t_ints=18436176 ;;
+        esac
+        g=$("$bin/svo-gen" --res "$n" -o "$work/bench$n.svol" --json --quiet)
+        p=$("$bin/svo-pack" "$work/bench$n.svol" -o "$work/bench$n.svo" --json --quiet)
+        gen_s=$(echo "$g" | jget gen_seconds)
+        rd=$(echo "$p" | jget read_seconds)
+        bu=$(echo "$p" | jget build_seconds)
+        fl=$(echo "$p" | jget flatten_seconds)
+        wr=$(echo "$p" | jget write_seconds)
+        ints=$(echo "$p" | jget ints)
+        skipped=$(echo "$p" | jget skipped)
+        voxels=$(echo "$p" | jget voxels)
+        rss=$(echo "$p" | jget peak_rss_bytes)
+        awk -v n="$n" -v g="$gen_s" -v rd="$rd" -v bu="$bu" -v fl="$fl" -v wr="$wr" -v ints="$ints" \
+            -v sk="$skipped" -v vx="$voxels" -v rss="$rss" -v to="$t_oct" -v ta="$t_arr" -v ti="$t_ints" 'BEGIN {
+            printf "%5d | %8.3f %8.3f %8.3f | %8.1f %12d %12d %8.1f%% | %9.3f %9.3f %12d\n",
+                n, g, rd + bu + fl + wr, bu + fl, rss / 1048576, ints, sk, 100 * sk / vx, to, ta, ti }'
+        rm -f "$work/bench$n.svol"
+    done
+    echo "pack_s = read + build + flatten + write (zlib); build_s = build + flatten, the thesis's"
+    echo "'octree' + 'array' columns; rss = svo-pack's peak resident memory."
+}
+
+case $what in
+core) core ;;
+vdb) [ -x "$bin/bench_vdb" ] && "$bin/bench_vdb" || echo "bench: bench_vdb not built" ;;
+view)
+    if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
+    ;;
+all)
+    core
+    if [ -x "$bin/bench_vdb" ]; then echo; "$bin/bench_vdb"; fi
+    if [ -x "$(dirname "$0")/bench_view.sh" ] && [ -x "$bin/svo-view" ]; then
+        echo
+        if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
+    fi
+    ;;
+esac

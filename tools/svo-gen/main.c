@@ -1,0 +1,327 @@
+/* svo-gen - writes a sparse volume of thresholded simplex-noise smoke (svo_gen.h). */
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "progress.h"
+#include "svo_gen.h"
+#include "tool_util.h"
+
+#define TOOL "svo-gen"
+
+enum {
+    OPT_RES = 256, OPT_DIMS, OPT_OCTAVES, OPT_PERSISTENCE, OPT_SCALE, OPT_LOW, OPT_HIGH,
+    OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON
+};
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: " TOOL " (--res N | --dims X,Y,Z) -o OUT.svol [options]\n"
+            "\n"
+            "Fills a volume with simplex-noise smoke: voxel (i,j,k) holds\n"
+            "scaled_octave(octaves, persistence, scale, low, high, (i,j,k) + offset) when that\n"
+            "is above the threshold, else it is empty. Defaults are the thesis's\n"
+            "scaled_octave_noise_3d(8, 1, 0.0015, -70, 400, x, y, z).\n"
+            "\n"
+            "  --res N              N x N x N voxels (1..65536)\n"
+            "  --dims X,Y,Z         any dims, each 1..65536\n"
+            "  -o, --output PATH    output file; supported: .svol\n"
+            "  --octaves N          octaves, 1..%d (default %d)\n"
+            "  --persistence P      amplitude ratio between octaves, > 0 (default %g)\n"
+            "  --scale S            frequency of the first octave, > 0 (default %g)\n"
+            "  --low L, --high H    range the noise is mapped to (default %g, %g)\n"
+            "  --threshold T        values <= T are empty; T >= 0 (default %g)\n"
+            "  --offset X,Y,Z       noise-space offset of voxel (0,0,0) (default 0,0,0)\n"
+            "  --seed S             0: Ken Perlin's permutation; other: shuffled (default 0)\n"
+            "  --voxel-size V|X,Y,Z world size of a voxel (default 1)\n"
+            "  --threads N          worker threads, 1..1024 (default: online CPUs)\n"
+            "  --reference          use the double-precision reference noise (slower)\n"
+            "  --json               print the report as one JSON object on stdout\n"
+            "  -q, --quiet          no progress bar, no text report\n"
+            "  -h, --help           this help\n"
+            "\n"
+            "Examples:\n"
+            "  " TOOL " --res 256 -o smoke.svol\n"
+            "  " TOOL " --dims 512,256,128 --seed 7 --threshold 150 --voxel-size 0.01 -o s.svol\n",
+            SVO_NOISE_MAX_OCTAVES, SVO_GEN_DEFAULT_OCTAVES, SVO_GEN_DEFAULT_PERSISTENCE,
+            SVO_GEN_DEFAULT_SCALE, SVO_GEN_DEFAULT_LOW, SVO_GEN_DEFAULT_HIGH,
+            SVO_GEN_DEFAULT_THRESHOLD);
+}
+
+/* The output step: one writer per supported extension. A new format (.vdb through the
+ * OpenVDB bridge) is one more row. */
+typedef svo_status (*writer_fn)(const char *path, const svo_volume *v, svo_error *err);
+
+static svo_status write_svol(const char *path, const svo_volume *v, svo_error *err)
+{
+    return svo_volume_write(path, v, NULL, err);
+}
+
+static const struct {
+    const char *extension;
+    writer_fn write;
+} writers[] = {{".svol", write_svol}};
+
+static writer_fn find_writer(const char *path)
+{
+    const char *ext = svo_tool_extension(path);
+    for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++)
+        if (strcmp(ext, writers[i].extension) == 0)
+            return writers[i].write;
+    return NULL;
+}
+
+static void supported_list(char *buf, size_t size)
+{
+    buf[0] = 0;
+    for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++) {
+        size_t n = strlen(buf);
+        snprintf(buf + n, size - n, "%s%s", i ? ", " : "", writers[i].extension);
+    }
+}
+
+static void json_string(const char *s)
+{
+    putchar('"');
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            printf("\\%c", c);
+        else if (c < 0x20)
+            printf("\\u%04x", c);
+        else
+            putchar(c);
+    }
+    putchar('"');
+}
+
+static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const char *out,
+                        double write_seconds)
+{
+    printf("{\"tool\":\"" TOOL "\",\"output\":");
+    json_string(out);
+    printf(",\"dims\":[%d,%d,%d],\"octaves\":%d,\"persistence\":%.17g,\"scale\":%.17g,"
+           "\"low\":%.17g,\"high\":%.17g,\"threshold\":%.17g,\"offset\":[%.17g,%.17g,%.17g],"
+           "\"seed\":%llu,\"voxel_size\":[%.17g,%.17g,%.17g],\"reference\":%s,\"threads\":%d,"
+           "\"voxels\":%llu,\"empty_voxels\":%llu,\"active_voxels\":%llu,"
+           "\"empty_fraction\":%.9f,\"min\":%.9g,\"max\":%.9g,\"mean\":%.17g,"
+           "\"bricks\":%llu,\"bricks_total\":%llu,\"evaluations\":%llu,"
+           "\"gen_seconds\":%.6f,\"write_seconds\":%.6f,\"peak_rss\":%llu}\n",
+           (int)o->dims[0], (int)o->dims[1], (int)o->dims[2], o->octaves, o->persistence,
+           o->scale, o->low, o->high, o->threshold, o->offset[0], o->offset[1], o->offset[2],
+           (unsigned long long)o->seed, o->voxel_size[0], o->voxel_size[1], o->voxel_size[2],
+           o->reference ? "true" : "false", st->threads, (unsigned long long)st->voxels,
+           (unsigned long long)st->empty_voxels, (unsigned long long)st->active_voxels,
+           st->voxels ? (double)st->empty_voxels / (double)st->voxels : 0.0, st->min, st->max,
+           st->mean, (unsigned long long)st->bricks, (unsigned long long)st->bricks_total,
+           (unsigned long long)st->evaluations, st->seconds, write_seconds,
+           (unsigned long long)svo_tool_peak_rss());
+}
+
+static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const char *out,
+                        double write_seconds)
+{
+    double v = st->voxels ? (double)st->voxels : 1.0;
+    printf("%s: %dx%dx%d, octaves %d, persistence %g, scale %g, range %g..%g, threshold %g, "
+           "seed %llu%s\n",
+           out, (int)o->dims[0], (int)o->dims[1], (int)o->dims[2], o->octaves, o->persistence,
+           o->scale, o->low, o->high, o->threshold, (unsigned long long)o->seed,
+           o->reference ? ", reference path" : "");
+    printf("  voxels   %llu\n", (unsigned long long)st->voxels);
+    printf("  empty    %llu (%.2f%%, skipped)\n", (unsigned long long)st->empty_voxels,
+           100.0 * (double)st->empty_voxels / v);
+    printf("  active   %llu (%.2f%%)\n", (unsigned long long)st->active_voxels,
+           100.0 * (double)st->active_voxels / v);
+    printf("  values   min %g, max %g, mean %g\n", st->min, st->max, st->mean);
+    printf("  bricks   %llu of %llu stored\n", (unsigned long long)st->bricks,
+           (unsigned long long)st->bricks_total);
+    printf("  gen      %.3f s, %d threads, %.1f M evaluations/s\n", st->seconds, st->threads,
+           st->seconds > 0 ? (double)st->evaluations / st->seconds / 1e6 : 0.0);
+    printf("  write    %.3f s\n", write_seconds);
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"res", required_argument, NULL, OPT_RES},
+        {"dims", required_argument, NULL, OPT_DIMS},
+        {"octaves", required_argument, NULL, OPT_OCTAVES},
+        {"persistence", required_argument, NULL, OPT_PERSISTENCE},
+        {"scale", required_argument, NULL, OPT_SCALE},
+        {"low", required_argument, NULL, OPT_LOW},
+        {"high", required_argument, NULL, OPT_HIGH},
+        {"threshold", required_argument, NULL, OPT_THRESHOLD},
+        {"offset", required_argument, NULL, OPT_OFFSET},
+        {"seed", required_argument, NULL, OPT_SEED},
+        {"voxel-size", required_argument, NULL, OPT_VOXEL_SIZE},
+        {"threads", required_argument, NULL, OPT_THREADS},
+        {"output", required_argument, NULL, 'o'},
+        {"reference", no_argument, NULL, OPT_REFERENCE},
+        {"json", no_argument, NULL, OPT_JSON},
+        {"quiet", no_argument, NULL, 'q'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0}};
+
+    svo_gen_options opt = {0};
+    opt.threshold = SVO_GEN_DEFAULT_THRESHOLD;
+    opt.octaves = SVO_GEN_DEFAULT_OCTAVES;
+    opt.persistence = SVO_GEN_DEFAULT_PERSISTENCE;
+    opt.scale = SVO_GEN_DEFAULT_SCALE;
+    opt.low = SVO_GEN_DEFAULT_LOW;
+    opt.high = SVO_GEN_DEFAULT_HIGH;
+    const char *out = NULL;
+    int json = 0, quiet = 0, have_res = 0, have_dims = 0;
+    long l, l3[3];
+    double d, d3[3];
+
+    opterr = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, ":o:qh", longopts, NULL)) != -1) {
+        switch (c) {
+        case OPT_RES:
+            if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, SVO_MAX_DIM, &l))
+                return SVO_EXIT_USAGE;
+            opt.dims[0] = opt.dims[1] = opt.dims[2] = (int32_t)l;
+            have_res = 1;
+            break;
+        case OPT_DIMS:
+            if (!svo_tool_parse_long3(TOOL, "--dims", optarg, 1, SVO_MAX_DIM, 0, l3))
+                return SVO_EXIT_USAGE;
+            for (int a = 0; a < 3; a++)
+                opt.dims[a] = (int32_t)l3[a];
+            have_dims = 1;
+            break;
+        case OPT_OCTAVES:
+            if (!svo_tool_parse_long(TOOL, "--octaves", optarg, 1, SVO_NOISE_MAX_OCTAVES, &l))
+                return SVO_EXIT_USAGE;
+            opt.octaves = (int)l;
+            break;
+        case OPT_PERSISTENCE:
+            if (!svo_tool_parse_double(TOOL, "--persistence", optarg, 1e-6, 1e6, &d))
+                return SVO_EXIT_USAGE;
+            opt.persistence = d;
+            break;
+        case OPT_SCALE:
+            if (!svo_tool_parse_double(TOOL, "--scale", optarg, 1e-12, 1e6, &d))
+                return SVO_EXIT_USAGE;
+            opt.scale = d;
+            break;
+        case OPT_LOW:
+            if (!svo_tool_parse_double(TOOL, "--low", optarg, -1e30, 1e30, &opt.low))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_HIGH:
+            if (!svo_tool_parse_double(TOOL, "--high", optarg, -1e30, 1e30, &opt.high))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_THRESHOLD: {
+            /* A negative number gets its own message: why it is refused. */
+            char *end = NULL;
+            double neg = strtod(optarg, &end);
+            if (end != optarg && *end == 0 && neg < 0.0)
+                return svo_tool_usage_error(TOOL,
+                                            "--threshold: %g is negative; volumes hold densities "
+                                            ">= 0, so the threshold must be >= 0",
+                                            neg);
+            if (!svo_tool_parse_double(TOOL, "--threshold", optarg, 0.0, 1e30, &opt.threshold))
+                return SVO_EXIT_USAGE;
+            break;
+        }
+        case OPT_OFFSET:
+            if (!svo_tool_parse_double3(TOOL, "--offset", optarg, -1e9, 1e9, 0, opt.offset))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_SEED:
+            if (!svo_tool_parse_long(TOOL, "--seed", optarg, 0, 0x7fffffffL, &l))
+                return SVO_EXIT_USAGE;
+            opt.seed = (uint64_t)l;
+            break;
+        case OPT_VOXEL_SIZE:
+            if (!svo_tool_parse_double3(TOOL, "--voxel-size", optarg, 1e-30, 1e30, 1, d3))
+                return SVO_EXIT_USAGE;
+            memcpy(opt.voxel_size, d3, sizeof d3);
+            break;
+        case OPT_THREADS:
+            if (!svo_tool_parse_long(TOOL, "--threads", optarg, 1, 1024, &l))
+                return SVO_EXIT_USAGE;
+            opt.threads = (int)l;
+            break;
+        case 'o':
+            out = optarg;
+            break;
+        case OPT_REFERENCE:
+            opt.reference = 1;
+            break;
+        case OPT_JSON:
+            json = 1;
+            break;
+        case 'q':
+            quiet = 1;
+            break;
+        case 'h':
+            usage(stdout);
+            return SVO_EXIT_OK;
+        case ':':
+            if (optopt > 0 && optopt < 256)
+                return svo_tool_usage_error(TOOL, "option -%c needs a value", optopt);
+            return svo_tool_usage_error(TOOL, "option '%s' needs a value", argv[optind - 1]);
+        default:
+            if (optopt > 0 && optopt < 256)
+                return svo_tool_usage_error(TOOL, "option -%c is unknown", optopt);
+            return svo_tool_usage_error(TOOL, "option '%s' is unknown", argv[optind - 1]);
+        }
+    }
+    if (optind < argc)
+        return svo_tool_usage_error(TOOL, "unexpected argument '%s'", argv[optind]);
+    if (have_res && have_dims)
+        return svo_tool_usage_error(TOOL, "--res and --dims: give only one");
+    if (!have_res && !have_dims)
+        return svo_tool_usage_error(TOOL, "--res N or --dims X,Y,Z is required");
+    if (!out)
+        return svo_tool_usage_error(TOOL, "-o OUT is required");
+    writer_fn writer = find_writer(out);
+    if (!writer) {
+        char list[128];
+        supported_list(list, sizeof list);
+        return svo_tool_usage_error(TOOL, "-o: '%s' has an unsupported extension (supported: %s)",
+                                    out, list);
+    }
+
+    /* Options the parsers cannot check alone (low < high, the lattice's reach). */
+    svo_error err = {0};
+    svo_gen_options resolved;
+    if (svo_gen_options_resolve(&opt, &resolved, &err) != SVO_OK)
+        return svo_tool_usage_error(TOOL, "%s", err.message);
+
+    svo_tool_progress bar;
+    svo_tool_progress_init(&bar, "gen", quiet || json);
+    resolved.progress = svo_tool_progress_cb;
+    resolved.user = &bar;
+    svo_volume vol = {0};
+    svo_gen_stats st;
+    svo_status s = svo_gen_volume(&resolved, &vol, &st, &err);
+    svo_tool_progress_done(&bar);
+    if (s != SVO_OK) {
+        fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
+        return s == SVO_ERR_LIMIT || s == SVO_ERR_ARG ? SVO_EXIT_USAGE : SVO_EXIT_FAIL;
+    }
+
+    double t = svo_tool_now();
+    s = writer(out, &vol, &err);
+    double write_seconds = svo_tool_now() - t;
+    svo_volume_free(&vol);
+    if (s != SVO_OK) {
+        if (strstr(err.message, out))
+            fprintf(stderr, TOOL ": %s\n", err.message);
+        else
+            fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
+        return SVO_EXIT_FAIL;
+    }
+    if (json)
+        report_json(&resolved, &st, out, write_seconds);
+    else if (!quiet)
+        report_text(&resolved, &st, out, write_seconds);
+    return SVO_EXIT_OK;
+}

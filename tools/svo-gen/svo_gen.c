@@ -1,0 +1,422 @@
+#include "svo_gen.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "svo_common.h"
+
+/* Bytes one stored brick costs in an svo_volume: its values and its coordinate. */
+#define BRICK_BYTES ((uint64_t)SVO_BRICK_VOXELS * sizeof(float) + 3 * sizeof(int32_t))
+#define MAX_THREADS 1024
+/* Bricks the up-front estimate evaluates when the worst case is over the limit; about
+ * 0.3 s of work on one core, against hours for such a request. */
+#define ESTIMATE_SAMPLES 2048
+
+static int finite_pos(double v) { return isfinite(v) && v > 0.0; }
+
+svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *out,
+                                   svo_error *err)
+{
+    svo_gen_options o = *in;
+    for (int a = 0; a < 3; a++)
+        if (o.dims[a] < 1 || o.dims[a] > SVO_MAX_DIM)
+            return svo_error_set(err, SVO_ERR_ARG, "dims: %ld is out of range (allowed: 1..%d)",
+                                 (long)o.dims[a], SVO_MAX_DIM);
+    if (o.octaves == 0)
+        o.octaves = SVO_GEN_DEFAULT_OCTAVES;
+    if (o.octaves < 1 || o.octaves > SVO_NOISE_MAX_OCTAVES)
+        return svo_error_set(err, SVO_ERR_ARG, "octaves: %d is out of range (allowed: 1..%d)",
+                             o.octaves, SVO_NOISE_MAX_OCTAVES);
+    if (o.persistence == 0.0)
+        o.persistence = SVO_GEN_DEFAULT_PERSISTENCE;
+    if (!finite_pos(o.persistence))
+        return svo_error_set(err, SVO_ERR_ARG, "persistence: %g is not a finite number > 0",
+                             o.persistence);
+    if (o.scale == 0.0)
+        o.scale = SVO_GEN_DEFAULT_SCALE;
+    if (!finite_pos(o.scale))
+        return svo_error_set(err, SVO_ERR_ARG, "scale: %g is not a finite number > 0", o.scale);
+    if (o.low == 0.0 && o.high == 0.0) {
+        o.low = SVO_GEN_DEFAULT_LOW;
+        o.high = SVO_GEN_DEFAULT_HIGH;
+    }
+    /* Values are stored as float: keep the range well inside it. */
+    if (!isfinite(o.low) || !isfinite(o.high) || fabs(o.low) > 1e30 || fabs(o.high) > 1e30)
+        return svo_error_set(err, SVO_ERR_ARG,
+                             "low/high: %g, %g must be finite, within -1e30..1e30", o.low, o.high);
+    if (!(o.low < o.high))
+        return svo_error_set(err, SVO_ERR_ARG, "low/high: low %g must be below high %g", o.low,
+                             o.high);
+    if (!isfinite(o.threshold) || o.threshold < 0.0)
+        return svo_error_set(err, SVO_ERR_ARG,
+                             "threshold: %g is not allowed: volumes hold densities >= 0, so the "
+                             "threshold must be a finite number >= 0",
+                             o.threshold);
+    if (o.voxel_size[0] == 0.0 && o.voxel_size[1] == 0.0 && o.voxel_size[2] == 0.0)
+        o.voxel_size[0] = o.voxel_size[1] = o.voxel_size[2] = 1.0;
+    for (int a = 0; a < 3; a++)
+        if (!finite_pos(o.voxel_size[a]))
+            return svo_error_set(err, SVO_ERR_ARG, "voxel-size: %g is not a finite number > 0",
+                                 o.voxel_size[a]);
+    if (o.threads == 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        o.threads = n < 1 ? 1 : n > MAX_THREADS ? MAX_THREADS : (int)n;
+    }
+    if (o.threads < 1 || o.threads > MAX_THREADS)
+        return svo_error_set(err, SVO_ERR_ARG, "threads: %d is out of range (allowed: 1..%d)",
+                             o.threads, MAX_THREADS);
+    if (o.max_bytes == 0)
+        o.max_bytes = SVO_GEN_DEFAULT_MAX_BYTES;
+    /* The finest octave samples at 2^(octaves-1) * scale * (voxel + offset); the lattice
+     * (int32 cells) has to hold it. */
+    double reach = 0.0;
+    for (int a = 0; a < 3; a++) {
+        if (!isfinite(o.offset[a]))
+            return svo_error_set(err, SVO_ERR_ARG, "offset: %g is not a finite number",
+                                 o.offset[a]);
+        double lo = fabs(o.offset[a]), hi = fabs(o.offset[a] + (double)(o.dims[a] - 1));
+        reach = fmax(reach, fmax(lo, hi));
+    }
+    double coord = reach * o.scale * ldexp(1.0, o.octaves - 1);
+    if (!(coord <= SVO_NOISE_MAX_COORD))
+        return svo_error_set(err, SVO_ERR_ARG,
+                             "offset/scale/octaves: the finest octave reaches noise coordinate "
+                             "%.3g, beyond the lattice's %.3g",
+                             coord, SVO_NOISE_MAX_COORD);
+    *out = o;
+    return SVO_OK;
+}
+
+/* Everything the threads share. Rows are claimed in order; row r lives in slot
+ * r % window until the calling thread has appended it to the volume. */
+typedef struct row_slot {
+    int done;
+    size_t count, capacity;   /* non-empty bricks held */
+    int32_t *coords;          /* 3 per brick */
+    float *values;            /* SVO_BRICK_VOXELS per brick */
+    uint64_t active;
+    double sum;
+    float min, max;
+} row_slot;
+
+typedef struct gen_shared {
+    svo_gen_options opt;      /* resolved */
+    svo_noise noise;
+    svo_noise_octaves oct;
+    int32_t nb[3];            /* bricks per axis */
+    uint64_t rows;            /* nb[1] * nb[2] */
+    uint64_t window;
+    row_slot *slots;
+
+    pthread_mutex_t mutex;
+    pthread_cond_t row_free;  /* workers wait for committed to advance */
+    pthread_cond_t row_done;  /* the collector waits for its next row */
+    uint64_t next_row;        /* the next row a worker will claim */
+    uint64_t committed;       /* rows appended to the volume */
+    int stop;
+    svo_status status;        /* a worker's failure */
+} gen_shared;
+
+/* Fills one brick; returns its active voxel count and adds to the row's statistics. */
+static uint64_t fill_brick(const gen_shared *g, const int32_t b[3], float *v, double *sum,
+                           float *mn, float *mx)
+{
+    const svo_gen_options *o = &g->opt;
+    uint64_t active = 0;
+    memset(v, 0, SVO_BRICK_VOXELS * sizeof(float));
+    int32_t x0 = b[0] * SVO_BRICK, y0 = b[1] * SVO_BRICK, z0 = b[2] * SVO_BRICK;
+    int nx = o->dims[0] - x0 < SVO_BRICK ? o->dims[0] - x0 : SVO_BRICK;
+    int ny = o->dims[1] - y0 < SVO_BRICK ? o->dims[1] - y0 : SVO_BRICK;
+    int nz = o->dims[2] - z0 < SVO_BRICK ? o->dims[2] - z0 : SVO_BRICK;
+    for (int z = 0; z < nz; z++) {
+        double pz = (double)(z0 + z) + o->offset[2];
+        for (int y = 0; y < ny; y++) {
+            double py = (double)(y0 + y) + o->offset[1];
+            float *row = v + SVO_BRICK * (y + SVO_BRICK * z);
+            for (int x = 0; x < nx; x++) {
+                double px = (double)(x0 + x) + o->offset[0];
+                float val = o->reference
+                                ? (float)svo_noise_octaves_eval(&g->noise, &g->oct, px, py, pz)
+                                : svo_noise_octaves_evalf(&g->noise, &g->oct, px, py, pz);
+                /* Compare what is stored, so every stored voxel is > threshold. */
+                if ((double)val > o->threshold) {
+                    row[x] = val;
+                    active++;
+                    *sum += val;
+                    if (val < *mn)
+                        *mn = val;
+                    if (val > *mx)
+                        *mx = val;
+                }
+            }
+        }
+    }
+    return active;
+}
+
+static int slot_push(row_slot *s, const int32_t b[3], const float *values)
+{
+    if (s->count == s->capacity) {
+        size_t cap = s->capacity ? 2 * s->capacity : 16;
+        int32_t *c = realloc(s->coords, cap * 3 * sizeof *c);
+        if (!c)
+            return 0;
+        s->coords = c;
+        float *v = realloc(s->values, cap * SVO_BRICK_VOXELS * sizeof *v);
+        if (!v)
+            return 0;
+        s->values = v;
+        s->capacity = cap;
+    }
+    memcpy(s->coords + 3 * s->count, b, 3 * sizeof *b);
+    memcpy(s->values + SVO_BRICK_VOXELS * s->count, values, SVO_BRICK_VOXELS * sizeof *values);
+    s->count++;
+    return 1;
+}
+
+static int compute_row(const gen_shared *g, uint64_t r, row_slot *s)
+{
+    float brick[SVO_BRICK_VOXELS];
+    s->count = 0;
+    s->active = 0;
+    s->sum = 0.0;
+    s->min = INFINITY;
+    s->max = -INFINITY;
+    int32_t b[3] = {0, (int32_t)(r % (uint64_t)g->nb[1]), (int32_t)(r / (uint64_t)g->nb[1])};
+    for (b[0] = 0; b[0] < g->nb[0]; b[0]++) {
+        uint64_t a = fill_brick(g, b, brick, &s->sum, &s->min, &s->max);
+        if (a) {
+            s->active += a;
+            if (!slot_push(s, b, brick))
+                return 0;
+        }
+    }
+    return 1;
+}
+
+static void *worker(void *arg)
+{
+    gen_shared *g = arg;
+    pthread_mutex_lock(&g->mutex);
+    for (;;) {
+        while (!g->stop && g->next_row < g->rows && g->next_row >= g->committed + g->window)
+            pthread_cond_wait(&g->row_free, &g->mutex);
+        if (g->stop || g->next_row >= g->rows)
+            break;
+        uint64_t r = g->next_row++;
+        row_slot *s = &g->slots[r % g->window];
+        pthread_mutex_unlock(&g->mutex);
+        int ok = compute_row(g, r, s);
+        pthread_mutex_lock(&g->mutex);
+        if (!ok) {
+            g->stop = 1;
+            g->status = SVO_ERR_NOMEM;
+            pthread_cond_broadcast(&g->row_free);
+        }
+        s->done = 1;
+        pthread_cond_broadcast(&g->row_done);
+    }
+    pthread_mutex_unlock(&g->mutex);
+    return NULL;
+}
+
+/* Estimated bytes of stored bricks, from whole bricks sampled evenly over the brick
+ * order. Used only when the worst case is over the limit. */
+static uint64_t estimate_bytes(const gen_shared *g, uint64_t total, uint64_t *sampled)
+{
+    float brick[SVO_BRICK_VOXELS];
+    uint64_t n = total < ESTIMATE_SAMPLES ? total : ESTIMATE_SAMPLES, hits = 0;
+    uint64_t nbx = (uint64_t)g->nb[0], nby = (uint64_t)g->nb[1];
+    for (uint64_t s = 0; s < n; s++) {
+        /* total <= 2^39 and s < 2^11: the product fits. Offset by half a stride so the
+         * samples are not all on the volume's faces. */
+        uint64_t key = (2 * s + 1) * total / (2 * n);
+        int32_t b[3] = {(int32_t)(key % nbx), (int32_t)(key / nbx % nby),
+                        (int32_t)(key / nbx / nby)};
+        double sum = 0.0;
+        float mn = INFINITY, mx = -INFINITY;
+        hits += fill_brick(g, b, brick, &sum, &mn, &mx) > 0;
+    }
+    *sampled = n;
+    /* A margin of 25% plus 1% of the worst case for what the sample missed. */
+    double frac = (double)hits / (double)n * 1.25 + 0.01;
+    if (frac > 1.0)
+        frac = 1.0;
+    return (uint64_t)(frac * (double)total * (double)BRICK_BYTES);
+}
+
+static void free_slots(row_slot *slots, uint64_t n)
+{
+    if (!slots)
+        return;
+    for (uint64_t i = 0; i < n; i++) {
+        free(slots[i].coords);
+        free(slots[i].values);
+    }
+    free(slots);
+}
+
+svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_stats *stats,
+                          svo_error *err)
+{
+    if (!opt || !out)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_gen_volume: NULL argument");
+    gen_shared *g = calloc(1, sizeof *g);
+    if (!g)
+        return svo_error_set(err, SVO_ERR_NOMEM, "out of memory");
+    svo_status st = svo_gen_options_resolve(opt, &g->opt, err);
+    if (st != SVO_OK) {
+        free(g);
+        return st;
+    }
+    const svo_gen_options *o = &g->opt;
+    double t0 = 0.0;
+    {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    }
+    svo_noise_init(&g->noise, o->seed);
+    svo_noise_octaves_init(&g->oct, o->octaves, o->persistence, o->scale, o->low, o->high);
+    for (int a = 0; a < 3; a++)
+        g->nb[a] = (o->dims[a] + SVO_BRICK - 1) / SVO_BRICK;
+    uint64_t total = (uint64_t)g->nb[0] * (uint64_t)g->nb[1] * (uint64_t)g->nb[2];
+    g->rows = (uint64_t)g->nb[1] * (uint64_t)g->nb[2];
+
+    uint64_t worst = total * BRICK_BYTES;
+    if (worst > o->max_bytes) {
+        uint64_t sampled = 0, est = estimate_bytes(g, total, &sampled);
+        if (est > o->max_bytes) {
+            st = svo_error_set(err, SVO_ERR_LIMIT,
+                               "dims %dx%dx%d: the stored bricks would need about %llu bytes "
+                               "(estimated from %llu sampled bricks; worst case %llu), over the "
+                               "limit of %llu bytes",
+                               (int)o->dims[0], (int)o->dims[1], (int)o->dims[2],
+                               (unsigned long long)est, (unsigned long long)sampled,
+                               (unsigned long long)worst, (unsigned long long)o->max_bytes);
+            free(g);
+            return st;
+        }
+    }
+
+    int threads = o->threads;
+    if ((uint64_t)threads > g->rows)
+        threads = (int)g->rows;
+    g->window = 2 * (uint64_t)threads;
+    if (g->window > g->rows)
+        g->window = g->rows;
+    g->slots = calloc(g->window, sizeof *g->slots);
+    pthread_t *tid = calloc((size_t)threads, sizeof *tid);
+    svo_volume vol = {0};
+    if (!g->slots || !tid) {
+        st = svo_error_set(err, SVO_ERR_NOMEM, "out of memory");
+        goto fail_early;
+    }
+    if ((st = svo_volume_init(&vol, o->dims, err)) != SVO_OK)
+        goto fail_early;
+    if ((st = svo_volume_set_voxel_size(&vol, o->voxel_size, NULL, err)) != SVO_OK)
+        goto fail_early;
+
+    pthread_mutex_init(&g->mutex, NULL);
+    pthread_cond_init(&g->row_free, NULL);
+    pthread_cond_init(&g->row_done, NULL);
+    int started = 0;
+    for (; started < threads; started++)
+        if (pthread_create(&tid[started], NULL, worker, g) != 0)
+            break;
+    if (started == 0) {
+        st = svo_error_set(err, SVO_ERR_NOMEM, "could not start a worker thread");
+        goto fail_threads;
+    }
+
+    uint64_t active = 0, bricks_limit = o->max_bytes / BRICK_BYTES;
+    double sum = 0.0;
+    float mn = INFINITY, mx = -INFINITY;
+    for (uint64_t r = 0; r < g->rows; r++) {
+        row_slot *s = &g->slots[r % g->window];
+        pthread_mutex_lock(&g->mutex);
+        while (!s->done && !g->stop)
+            pthread_cond_wait(&g->row_done, &g->mutex);
+        int stopped = g->stop;
+        svo_status wst = g->status;
+        pthread_mutex_unlock(&g->mutex);
+        if (stopped) {
+            st = svo_error_set(err, wst ? wst : SVO_ERR_NOMEM, "out of memory in a worker");
+            break;
+        }
+        for (size_t b = 0; b < s->count && st == SVO_OK; b++)
+            st = svo_volume_add_brick(&vol, s->coords + 3 * b, s->values + SVO_BRICK_VOXELS * b,
+                                      err);
+        if (st == SVO_OK && vol.brick_count > bricks_limit)
+            st = svo_error_set(err, SVO_ERR_LIMIT,
+                               "dims %dx%dx%d: the stored bricks outgrew the limit of %llu bytes "
+                               "at row %llu of %llu",
+                               (int)o->dims[0], (int)o->dims[1], (int)o->dims[2],
+                               (unsigned long long)o->max_bytes, (unsigned long long)r,
+                               (unsigned long long)g->rows);
+        /* Row order, so the floating-point sums are the same for any thread count. */
+        active += s->active;
+        sum += s->sum;
+        if (s->min < mn)
+            mn = s->min;
+        if (s->max > mx)
+            mx = s->max;
+        pthread_mutex_lock(&g->mutex);
+        s->done = 0;
+        g->committed = r + 1;
+        if (st != SVO_OK)
+            g->stop = 1;
+        pthread_cond_broadcast(&g->row_free);
+        pthread_mutex_unlock(&g->mutex);
+        if (st != SVO_OK)
+            break;
+        if (o->progress)
+            o->progress((double)(r + 1) / (double)g->rows, o->user);
+    }
+    for (int i = 0; i < started; i++)
+        pthread_join(tid[i], NULL);
+    if (st != SVO_OK)
+        goto fail_threads;
+
+    if (stats) {
+        memset(stats, 0, sizeof *stats);
+        stats->voxels = (uint64_t)o->dims[0] * (uint64_t)o->dims[1] * (uint64_t)o->dims[2];
+        stats->active_voxels = active;
+        stats->empty_voxels = stats->voxels - active;
+        stats->min = active ? mn : 0.0f;
+        stats->max = active ? mx : 0.0f;
+        stats->sum = sum;
+        stats->mean = active ? sum / (double)active : 0.0;
+        stats->bricks = vol.brick_count;
+        stats->bricks_total = total;
+        stats->evaluations = stats->voxels * (uint64_t)o->octaves;
+        stats->threads = threads;
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        stats->seconds = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
+    }
+    pthread_cond_destroy(&g->row_done);
+    pthread_cond_destroy(&g->row_free);
+    pthread_mutex_destroy(&g->mutex);
+    free_slots(g->slots, g->window);
+    free(tid);
+    free(g);
+    *out = vol;
+    return SVO_OK;
+
+fail_threads:
+    pthread_cond_destroy(&g->row_done);
+    pthread_cond_destroy(&g->row_free);
+    pthread_mutex_destroy(&g->mutex);
+fail_early:
+    svo_volume_free(&vol);
+    free_slots(g->slots, g->window);
+    free(tid);
+    free(g);
+    memset(out, 0, sizeof *out);
+    return st;
+}

@@ -1,0 +1,196 @@
+/* svo-info: header, statistics and validation of .svol and .svo files. */
+#include <getopt.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "svo_packed.h"
+#include "svo_volume.h"
+#include "tool_util.h"
+
+static const char *TOOL = "svo-info";
+
+enum kind { KIND_UNKNOWN, KIND_SVOL, KIND_SVO };
+
+static enum kind sniff(const char *path)
+{
+    unsigned char m[4] = {0};
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return KIND_UNKNOWN;
+    size_t n = fread(m, 1, 4, f);
+    fclose(f);
+    if (n == 4 && memcmp(m, "SVOL", 4) == 0)
+        return KIND_SVOL;
+    if (n == 4 && memcmp(m, "SVOP", 4) == 0)
+        return KIND_SVO;
+    /* Unknown content: fall back on the name so the reader's own message explains. */
+    const char *ext = svo_tool_extension(path);
+    if (strcmp(ext, ".svol") == 0)
+        return KIND_SVOL;
+    if (strcmp(ext, ".svo") == 0)
+        return KIND_SVO;
+    return KIND_UNKNOWN;
+}
+
+static void print_placement(int json, const int32_t dims[3], const int32_t imin[3], const double m[12])
+{
+    if (json) {
+        printf(", \"dims\": [%d, %d, %d], \"index_min\": [%d, %d, %d], \"index_to_world\": [", dims[0],
+               dims[1], dims[2], imin[0], imin[1], imin[2]);
+        for (int i = 0; i < 12; i++)
+            printf("%s%.17g", i ? ", " : "", m[i]);
+        printf("]");
+    } else {
+        printf("  dims            %d x %d x %d\n", dims[0], dims[1], dims[2]);
+        printf("  index min       %d, %d, %d\n", imin[0], imin[1], imin[2]);
+        printf("  index->world    [%g %g %g | %g] [%g %g %g | %g] [%g %g %g | %g]\n", m[0], m[1], m[2],
+               m[3], m[4], m[5], m[6], m[7], m[8], m[9], m[10], m[11]);
+    }
+}
+
+static void print_file_info(int json, const svo_file_info *fi)
+{
+    if (json)
+        printf(", \"version\": \"%u.%u\", \"header_size\": %u, \"encoding\": \"%s\", \"payload_bytes\": %llu, \"file_bytes\": %llu",
+               fi->major, fi->minor, fi->header_size, fi->encoding ? "zlib" : "raw",
+               (unsigned long long)fi->payload_size, (unsigned long long)fi->file_size);
+    else
+        printf("  version         %u.%u, header %u bytes, payload %s %llu bytes, file %llu bytes\n",
+               fi->major, fi->minor, fi->header_size, fi->encoding ? "zlib" : "raw",
+               (unsigned long long)fi->payload_size, (unsigned long long)fi->file_size);
+}
+
+static int info_svol(const char *path, int json, svo_error *err)
+{
+    svo_volume v;
+    svo_file_info fi;
+    if (svo_volume_read(path, NULL, &v, &fi, err) != SVO_OK)
+        return 0;
+    svo_volume_stats s;
+    svo_volume_stats_compute(&v, &s);
+    double vs[3];
+    svo_volume_voxel_size(&v, vs);
+    if (json) {
+        printf("{\"file\": ");
+        svo_tool_json_string(stdout, path);
+        printf(", \"type\": \"svol\", \"valid\": true");
+        print_file_info(1, &fi);
+        print_placement(1, v.dims, v.index_min, v.index_to_world);
+        printf(", \"voxel_size\": [%.17g, %.17g, %.17g], \"bricks\": %zu, \"voxels\": %llu, \"active\": %llu, "
+               "\"min\": %.9g, \"max\": %.9g, \"mean\": %.9g}",
+               vs[0], vs[1], vs[2], v.brick_count, (unsigned long long)s.voxels,
+               (unsigned long long)s.active_voxels, (double)s.min, (double)s.max, s.mean);
+    } else {
+        printf("%s: volume (.svol), valid\n", path);
+        print_file_info(0, &fi);
+        print_placement(0, v.dims, v.index_min, v.index_to_world);
+        printf("  voxel size      %g x %g x %g\n", vs[0], vs[1], vs[2]);
+        printf("  bricks          %zu of 8^3\n", v.brick_count);
+        printf("  voxels          %llu, active %llu (%.2f%%), empty %.2f%%\n", (unsigned long long)s.voxels,
+               (unsigned long long)s.active_voxels,
+               s.voxels ? 100.0 * (double)s.active_voxels / (double)s.voxels : 0.0,
+               s.voxels ? 100.0 - 100.0 * (double)s.active_voxels / (double)s.voxels : 0.0);
+        printf("  values          min %g, max %g, mean %g (active voxels)\n", (double)s.min, (double)s.max, s.mean);
+    }
+    svo_volume_free(&v);
+    return 1;
+}
+
+static int info_svo(const char *path, int json, svo_error *err)
+{
+    svo_packed p;
+    svo_file_info fi;
+    if (svo_packed_read(path, NULL, &p, &fi, err) != SVO_OK)
+        return 0;
+    svo_packed_stats s;
+    svo_packed_stats_compute(&p, &s);
+    if (json) {
+        printf("{\"file\": ");
+        svo_tool_json_string(stdout, path);
+        printf(", \"type\": \"svo\", \"valid\": true");
+        print_file_info(1, &fi);
+        printf(", \"depth\": %u, \"resolution\": %u", p.depth, 1u << p.depth);
+        print_placement(1, p.dims, p.index_min, p.index_to_world);
+        printf(", \"world_min\": [%.17g, %.17g, %.17g], \"world_max\": [%.17g, %.17g, %.17g], "
+               "\"value_scale\": %.17g, \"ints\": %zu, \"parents\": %llu, \"leaves\": %llu, \"empties\": %llu, "
+               "\"leaves_at_level\": [",
+               p.world_min[0], p.world_min[1], p.world_min[2], p.world_max[0], p.world_max[1], p.world_max[2],
+               p.value_scale, p.int_count, (unsigned long long)p.parent_count,
+               (unsigned long long)p.leaf_count, (unsigned long long)p.empty_count);
+        for (uint32_t l = 1; l <= p.depth; l++)
+            printf("%s%llu", l > 1 ? ", " : "", (unsigned long long)s.leaves[l]);
+        printf("]}");
+    } else {
+        printf("%s: packed octree (.svo), valid\n", path);
+        print_file_info(0, &fi);
+        printf("  depth           %u (root %u^3)\n", p.depth, 1u << p.depth);
+        print_placement(0, p.dims, p.index_min, p.index_to_world);
+        printf("  world box       (%g, %g, %g) .. (%g, %g, %g)\n", p.world_min[0], p.world_min[1],
+               p.world_min[2], p.world_max[0], p.world_max[1], p.world_max[2]);
+        printf("  value scale     %g per stored unit\n", p.value_scale);
+        printf("  array           %zu ints (%.2f MiB): %llu parents, %llu leaves, %llu empty\n", p.int_count,
+               p.int_count * 4.0 / 1048576.0, (unsigned long long)p.parent_count,
+               (unsigned long long)p.leaf_count, (unsigned long long)p.empty_count);
+        printf("  level  parents    leaves     empty\n");
+        for (uint32_t l = 1; l <= p.depth; l++)
+            printf("  %5u %8llu %9llu %9llu\n", l, (unsigned long long)s.parents[l],
+                   (unsigned long long)s.leaves[l], (unsigned long long)s.empties[l]);
+    }
+    svo_packed_free(&p);
+    return 1;
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    int json = 0;
+    opterr = 0;
+    for (int c; (c = getopt_long(argc, argv, ":h", longopts, NULL)) != -1;) {
+        switch (c) {
+        case 'j': json = 1; break;
+        case 'h':
+            printf("usage: svo-info [--json] FILE...\n"
+                   "Prints the header and statistics of .svol volumes and .svo packed octrees after\n"
+                   "validating them fully. Exit status 0 when every file is valid, 1 otherwise.\n");
+            return SVO_EXIT_OK;
+        default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
+        }
+    }
+    if (optind >= argc)
+        return svo_tool_usage_error(TOOL, "no file given");
+    int bad = 0;
+    if (json)
+        printf("[");
+    for (int i = optind; i < argc; i++) {
+        const char *path = argv[i];
+        svo_error err = {0};
+        if (json && i > optind)
+            printf(",\n ");
+        int ok;
+        switch (sniff(path)) {
+        case KIND_SVOL: ok = info_svol(path, json, &err); break;
+        case KIND_SVO: ok = info_svo(path, json, &err); break;
+        default:
+            ok = 0;
+            svo_error_set(&err, SVO_ERR_FORMAT, "%s: not a .svol or .svo file (unknown magic)", path);
+            break;
+        }
+        if (!ok) {
+            bad++;
+            fprintf(stderr, "%s: %s\n", TOOL, err.message);
+            if (json) {
+                printf("{\"file\": ");
+                svo_tool_json_string(stdout, path);
+                printf(", \"valid\": false, \"error\": ");
+                svo_tool_json_string(stdout, err.message);
+                printf("}");
+            }
+        }
+        if (!json && i + 1 < argc)
+            printf("\n");
+    }
+    if (json)
+        printf("]\n");
+    return bad ? SVO_EXIT_FAIL : SVO_EXIT_OK;
+}

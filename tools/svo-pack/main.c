@@ -1,0 +1,171 @@
+/* svo-pack: builds the octree of a volume and writes the flattened int array (.svo). */
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "progress.h"
+#include "svo_build.h"
+#include "tool_util.h"
+
+static const char *TOOL = "svo-pack";
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: svo-pack IN.svol -o OUT.svo [options]\n"
+            "Builds the sparse voxel octree of a volume and writes the packed int array.\n"
+            "  -o, --output FILE     the .svo to write (atomically; never an input)\n"
+            "      --threshold T     density <= T becomes empty (default 0)\n"
+            "      --tolerance E     merge 8 sibling leaves spanning <= E into their mean\n"
+            "                        (default 0: only identical values, lossless)\n"
+            "      --max-depth D     coarser level of detail: leaves no deeper than D,\n"
+            "                        averaging the voxels below (default: full depth)\n"
+            "      --raw             store the array uncompressed (default: zlib)\n"
+            "      --json            print the report as one JSON object\n"
+            "  -q, --quiet           no progress bar, no report\n"
+            "  -h, --help            this text\n");
+}
+
+int main(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"output", required_argument, 0, 'o'}, {"threshold", required_argument, 0, 't'},
+        {"tolerance", required_argument, 0, 'e'}, {"max-depth", required_argument, 0, 'd'},
+        {"raw", no_argument, 0, 'r'}, {"json", no_argument, 0, 'j'},
+        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *out_path = NULL;
+    svo_build_options bopt = {0};
+    svo_write_options wopt = {0};
+    int json = 0, quiet = 0;
+    double d;
+    long l;
+    opterr = 0;
+    for (int c; (c = getopt_long(argc, argv, ":o:qh", longopts, NULL)) != -1;) {
+        switch (c) {
+        case 'o': out_path = optarg; break;
+        case 't':
+            if (!svo_tool_parse_double(TOOL, "--threshold", optarg, 0.0, 3.4e38, &d))
+                return SVO_EXIT_USAGE;
+            bopt.threshold = (float)d;
+            break;
+        case 'e':
+            if (!svo_tool_parse_double(TOOL, "--tolerance", optarg, 0.0, 3.4e38, &d))
+                return SVO_EXIT_USAGE;
+            bopt.tolerance = (float)d;
+            break;
+        case 'd':
+            if (!svo_tool_parse_long(TOOL, "--max-depth", optarg, 1, SVO_MAX_DEPTH, &l))
+                return SVO_EXIT_USAGE;
+            bopt.max_depth = (int)l;
+            break;
+        case 'r': wopt.zlib_level = -1; break;
+        case 'j': json = 1; break;
+        case 'q': quiet = 1; break;
+        case 'h': usage(stdout); return SVO_EXIT_OK;
+        default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
+        }
+    }
+    if (optind != argc - 1)
+        return svo_tool_usage_error(TOOL, optind >= argc ? "no input volume given" : "exactly one input volume expected");
+    const char *in_path = argv[optind];
+    if (!out_path)
+        return svo_tool_usage_error(TOOL, "-o OUT.svo is required");
+    if (strcmp(svo_tool_extension(out_path), ".svo") != 0)
+        return svo_tool_usage_error(TOOL, "-o %s: the output must end in .svo", out_path);
+    if (svo_tool_same_file(in_path, out_path))
+        return svo_tool_usage_error(TOOL, "-o %s: the output would overwrite the input", out_path);
+
+    svo_tool_progress bar;
+    svo_error err = {0};
+    double t0 = svo_tool_now();
+    svo_volume vol = {0};
+    svo_read_options ropt = {0};
+    svo_tool_progress_init(&bar, "read", quiet);
+    ropt.progress = svo_tool_progress_cb;
+    ropt.user = &bar;
+    svo_status st = svo_volume_read(in_path, &ropt, &vol, NULL, &err);
+    svo_tool_progress_done(&bar);
+    if (st != SVO_OK) {
+        fprintf(stderr, "%s: %s\n", TOOL, err.message);
+        return SVO_EXIT_FAIL;
+    }
+    double t1 = svo_tool_now();
+
+    if (bopt.max_depth) {
+        int32_t m = vol.dims[0] > vol.dims[1] ? vol.dims[0] : vol.dims[1];
+        m = m > vol.dims[2] ? m : vol.dims[2];
+        int depth = 1;
+        while ((1 << depth) < m)
+            depth++;
+        if (bopt.max_depth > depth) {
+            svo_volume_free(&vol);
+            return svo_tool_usage_error(TOOL, "--max-depth %d: this volume's tree is %d deep (allowed: 1..%d)",
+                                        bopt.max_depth, depth, depth);
+        }
+    }
+    svo_packed tree;
+    svo_build_stats bs;
+    svo_tool_progress_init(&bar, "pack", quiet);
+    bopt.progress = svo_tool_progress_cb;
+    bopt.user = &bar;
+    st = svo_build(&vol, &bopt, &tree, &bs, &err);
+    svo_tool_progress_done(&bar);
+    svo_volume_free(&vol);
+    if (st != SVO_OK) {
+        fprintf(stderr, "%s: %s: %s\n", TOOL, in_path, err.message);
+        return SVO_EXIT_FAIL;
+    }
+    double t2 = svo_tool_now();
+    svo_tool_progress_init(&bar, "write", quiet);
+    wopt.progress = svo_tool_progress_cb;
+    wopt.user = &bar;
+    st = svo_packed_write(out_path, &tree, &wopt, &err);
+    svo_tool_progress_done(&bar);
+    double t3 = svo_tool_now();
+    if (st != SVO_OK) {
+        svo_packed_free(&tree);
+        fprintf(stderr, "%s: %s\n", TOOL, err.message);
+        return SVO_EXIT_FAIL;
+    }
+    uint64_t rss = svo_tool_peak_rss();
+    if (json) {
+        printf("{\"input\": ");
+        svo_tool_json_string(stdout, in_path);
+        printf(", \"output\": ");
+        svo_tool_json_string(stdout, out_path);
+        printf(", \"dims\": [%d, %d, %d], \"depth\": %u, "
+               "\"read_seconds\": %.6f, \"build_seconds\": %.6f, \"flatten_seconds\": %.6f, "
+               "\"write_seconds\": %.6f, \"ints\": %zu, \"bytes\": %zu, \"voxels\": %llu, "
+               "\"skipped\": %llu, \"active\": %llu, \"parents\": %llu, \"leaves\": %llu, "
+               "\"empties\": %llu, \"value_scale\": %.17g, \"peak_rss_bytes\": %llu, \"leaves_at_level\": [",
+               tree.dims[0], tree.dims[1], tree.dims[2], tree.depth, t1 - t0,
+               bs.build_seconds, bs.flatten_seconds, t3 - t2, tree.int_count, tree.int_count * 4,
+               (unsigned long long)bs.voxels, (unsigned long long)bs.voxels_skipped,
+               (unsigned long long)bs.voxels_active, (unsigned long long)bs.parents,
+               (unsigned long long)bs.leaves, (unsigned long long)bs.empties, tree.value_scale,
+               (unsigned long long)rss);
+        for (uint32_t lv = 1; lv <= tree.depth; lv++)
+            printf("%s%llu", lv > 1 ? ", " : "", (unsigned long long)bs.leaves_at_level[lv]);
+        printf("]}\n");
+    } else if (!quiet) {
+        printf("%s -> %s\n", in_path, out_path);
+        printf("  grid            %d x %d x %d, root %u^3 (depth %u)\n", tree.dims[0], tree.dims[1],
+               tree.dims[2], 1u << tree.depth, tree.depth);
+        printf("  build           %.3f s (bottom-up)\n", bs.build_seconds);
+        printf("  flatten         %.3f s\n", bs.flatten_seconds);
+        printf("  read / write    %.3f s / %.3f s\n", t1 - t0, t3 - t2);
+        printf("  array           %zu ints (%.2f MiB)\n", tree.int_count, tree.int_count * 4.0 / 1048576.0);
+        printf("  voxels          %llu, skipped (empty) %llu (%.1f%%)\n", (unsigned long long)bs.voxels,
+               (unsigned long long)bs.voxels_skipped,
+               bs.voxels ? 100.0 * (double)bs.voxels_skipped / (double)bs.voxels : 0.0);
+        printf("  slots           %llu parents, %llu leaves, %llu empty\n", (unsigned long long)bs.parents,
+               (unsigned long long)bs.leaves, (unsigned long long)bs.empties);
+        printf("  leaves by level");
+        for (uint32_t lv = 1; lv <= tree.depth; lv++)
+            printf(" %u:%llu", lv, (unsigned long long)bs.leaves_at_level[lv]);
+        printf("\n  peak memory     %.1f MiB (process RSS)\n", (double)rss / 1048576.0);
+    }
+    svo_packed_free(&tree);
+    return SVO_EXIT_OK;
+}

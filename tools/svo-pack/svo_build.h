@@ -1,0 +1,55 @@
+/* svo_build.h - builds a packed octree (svo_packed.h) from a sparse volume, bottom-up.
+ *
+ *   svo_build_options opt = {0};          // lossless, full depth
+ *   svo_packed tree = {0};
+ *   svo_build_stats stats;
+ *   if (svo_build(&vol, &opt, &tree, &stats, &err) != SVO_OK) ...
+ *   svo_packed_write("a.svo", &tree, NULL, &err);
+ *   svo_packed_free(&tree);
+ *
+ * The root is the smallest power-of-two cube (at least 2^1) holding dims. Bricks are
+ * visited once in Morton order and each 8^3 brick is reduced in place, so the build is
+ * linear in the stored voxels plus a sort of the brick list; the pre-order array is then
+ * written in one pass. Densities are quantized with value_scale = 2^(ceil(log2(max)) - 30),
+ * a power of two, so q <= 2^30 and the relative error is below 1e-9 of the maximum.
+ */
+#ifndef SVO_BUILD_H
+#define SVO_BUILD_H
+
+#include "svo_packed.h"
+#include "svo_volume.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_build_options {
+    float threshold;   /* density <= threshold is empty; 0 (default): only 0 is empty */
+    float tolerance;   /* merge 8 non-empty sibling leaves whose voxels span <= tolerance
+                          into one leaf of their mean; 0: only identical values (lossless) */
+    int max_depth;     /* 1..depth: leaves no deeper, averaging voxels (empty = 0); 0: full */
+    svo_progress_fn progress;
+    void *user;
+} svo_build_options;
+
+typedef struct svo_build_stats {
+    double build_seconds;    /* volume -> tree (bottom-up reduction) */
+    double flatten_seconds;  /* tree -> pre-order int array */
+    uint64_t voxels;         /* dims product */
+    uint64_t voxels_skipped; /* empty voxels (after threshold): never stored */
+    uint64_t voxels_active;
+    uint64_t parents, leaves, empties;
+    uint64_t leaves_at_level[SVO_MAX_DEPTH + 1];  /* level 1 = the root's children */
+    uint64_t parents_at_level[SVO_MAX_DEPTH + 1];
+    uint64_t work_bytes;     /* peak bytes the builder itself allocated */
+} svo_build_stats;
+
+/* Builds *out (allocated; free with svo_packed_free). stats may be NULL. */
+svo_status svo_build(const svo_volume *vol, const svo_build_options *opt, svo_packed *out,
+                     svo_build_stats *stats, svo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
