@@ -1,0 +1,4 @@
+# svo-pack and svo-info on the command line.
+add_test(NAME test_pack_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_pack_cli.sh)
+set_tests_properties(test_pack_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
+  ENVIRONMENT "SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
