@@ -132,34 +132,101 @@ static node combine(builder *b, const node ch[8], int level, int64_t child_voxel
     return n;
 }
 
+static int32_t quantize(const builder *b, float d)
+{
+    if (!(d > 0.0f && d > b->opt->threshold))
+        return 0;
+    double qd = (double)d * b->inv_scale;
+    return qd < 1.0 ? 1 : (int32_t)(qd + 0.5); /* qd <= 2^30: no overflow */
+}
+
+/* The first reduction at full depth: 8 voxel values (q, 0 = empty) into their parent. The
+ * same rules as combine(), on plain ints, because this runs for every 2^3 cell of every
+ * stored brick (six cells in seven of the work). */
+static node combine_voxels(builder *b, const int32_t q[8])
+{
+    node n = {0};
+    int empties = 0;
+    int64_t sum = 0;
+    int32_t mn = INT32_MAX, mx = 0;
+    for (int c = 0; c < 8; c++) {
+        int32_t v = q[c];
+        empties += v == 0;
+        sum += v;
+        if (v && v < mn)
+            mn = v;
+        if (v > mx)
+            mx = v;
+    }
+    n.qmin = mn;
+    n.qmax = mx;
+    n.full = empties == 0;
+    n.qsum = (double)sum;
+    if (empties == 8)
+        return n;
+    if (empties == 0 && (int64_t)mx - mn <= b->tol_q) {
+        n.kind = NODE_LEAF;
+        n.q = (int32_t)((sum + 4) / 8); /* round half up: the mean lies in [mn, mx] */
+        return n;
+    }
+    n.kind = NODE_PARENT;
+    if (b->pool_groups == b->pool_capacity) {
+        node ch[8];
+        memset(ch, 0, sizeof ch);
+        n.group = pool_add(b, ch); /* grows the pool; the slots are set below */
+        if (b->st != SVO_OK)
+            return n;
+    } else {
+        n.group = (uint32_t)b->pool_groups++;
+    }
+    int32_t *g = &b->pool[8 * (size_t)n.group];
+    for (int c = 0; c < 8; c++)
+        g[c] = -q[c];
+    return n;
+}
+
 /* Reduces one brick (8^3 values, or the top-left e^3 of it when the root is smaller) to the
  * node at `level`, the level whose nodes have edge e. */
 static node reduce_brick(builder *b, const float *vals, int e, int level, int is_root)
 {
     node buf[2][SVO_BRICK_VOXELS];
     node *cur = buf[0], *next = buf[1];
-    float thr = b->opt->threshold;
-    for (int z = 0; z < e; z++)
-        for (int y = 0; y < e; y++)
-            for (int x = 0; x < e; x++) {
-                float d = vals[x + SVO_BRICK * (y + SVO_BRICK * z)];
-                node *n = &cur[x + e * (y + e * z)];
-                if (d > 0.0f && d > thr) {
-                    double qd = (double)d * b->inv_scale;
-                    int32_t q = qd < 1.0 ? 1 : (int32_t)llround(qd);
-                    n->kind = NODE_LEAF;
-                    n->q = n->qmin = n->qmax = q;
-                    n->full = 1;
-                    n->qsum = q;
-                    n->group = 0;
-                } else {
-                    memset(n, 0, sizeof *n);
-                    n->qmin = INT32_MAX;
-                }
-            }
-    /* Nodes of edge h sit log2(h) levels below the cube's own level. */
     int64_t child_voxels = 1;
-    for (int edge = e; edge > 1; edge /= 2) {
+    int edge = e;
+    if (e == SVO_BRICK && !is_root && b->max_depth == (int)b->depth) {
+        for (int z = 0; z < 4; z++)
+            for (int y = 0; y < 4; y++)
+                for (int x = 0; x < 4; x++) {
+                    int32_t q[8];
+                    for (int c = 0; c < 8; c++) {
+                        int cx = 2 * x + (c >> 2 & 1), cy = 2 * y + (c >> 1 & 1), cz = 2 * z + (c & 1);
+                        q[c] = quantize(b, vals[cx + SVO_BRICK * (cy + SVO_BRICK * cz)]);
+                    }
+                    cur[x + 4 * (y + 4 * z)] = combine_voxels(b, q);
+                    if (b->st != SVO_OK)
+                        return cur[0];
+                }
+        child_voxels = 8;
+        edge = 4;
+    } else {
+        for (int z = 0; z < e; z++)
+            for (int y = 0; y < e; y++)
+                for (int x = 0; x < e; x++) {
+                    node *n = &cur[x + e * (y + e * z)];
+                    memset(n, 0, sizeof *n);
+                    int32_t q = quantize(b, vals[x + SVO_BRICK * (y + SVO_BRICK * z)]);
+                    if (q) {
+                        n->kind = NODE_LEAF;
+                        n->q = n->qmin = n->qmax = q;
+                        n->full = 1;
+                        n->qsum = q;
+                    } else {
+                        n->qmin = INT32_MAX;
+                    }
+                }
+    }
+    /* Nodes of edge h sit log2(h) levels below the cube's own level. */
+    for (; edge > 1; edge /= 2) {
         int h = edge / 2, this_level = level;
         for (int k = h; k > 1; k /= 2)
             this_level++;
@@ -296,6 +363,15 @@ svo_status svo_build(const svo_volume *vol, const svo_build_options *opt_in, svo
     free(cd);
     uint64_t sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t));
 
+    /* Thesis noise needs ~21 groups per stored brick at 512^3; sizing the pool once avoids
+     * copying it while it doubles. */
+    b.pool_capacity = n ? n * 24 : 16;
+    b.pool = malloc(b.pool_capacity * 8 * sizeof *b.pool);
+    if (!b.pool) {
+        free(b.codes);
+        free(b.order);
+        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu groups", b.pool_capacity);
+    }
     node root;
     if (depth <= 3) {
         /* The root cube fits in the single brick (0,0,0). */
