@@ -304,7 +304,8 @@ svo_status svo_packed_to_volume(const svo_packed *p, svo_volume *out, svo_error 
             order[i].key = svo_volume_brick_key(&v, &b.staging.brick_coords[3 * i]);
             order[i].index = i;
         }
-        qsort(order, n, sizeof *order, compare_keyed);
+        if (n) /* qsort's base must not be NULL, even for no elements */
+            qsort(order, n, sizeof *order, compare_keyed);
         st = svo_volume_reserve(&v, n, err);
         for (size_t i = 0; st == SVO_OK && i < n; i++)
             st = svo_volume_add_brick(&v, &b.staging.brick_coords[3 * order[i].index],

@@ -146,6 +146,9 @@ static svo_status parse_header(const char *path, const unsigned char *h, uint32_
                              path, (unsigned long long)p->parent_count, (unsigned long long)(ints / 8));
     if (*encoding > SVO_ENCODING_ZLIB)
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 232: unknown payload encoding %u", path, *encoding);
+    if (svo_get_u32(h + 236) != 0) /* FORMAT.md: reserved, 0; a newer minor appends instead */
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 236: reserved field is %u, not 0", path,
+                             svo_get_u32(h + 236));
     if (*payload != file_size - header_size)
         return svo_error_set(err, SVO_ERR_FORMAT,
                              "%s: byte 240: payload size %llu does not match the file (%llu bytes after the header)",
