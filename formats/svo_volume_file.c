@@ -173,15 +173,27 @@ static svo_status parse_header(const char *path, const unsigned char *h, uint32_
     return SVO_OK;
 }
 
-/* Checks one brick record: position, order, values. */
-static svo_status check_record(const char *path, const char *where, const svo_volume *v,
-                               const int32_t *c, const float *vals, svo_error *err)
+/* Where a record starts, for messages: a file offset in a raw payload, else an offset
+ * within the decoded payload. Formatted only when something is wrong. */
+static const char *record_place(char *buf, size_t size, uint32_t encoding, uint32_t header_size,
+                                uint64_t at)
 {
-    int32_t lim[3];
+    snprintf(buf, size, encoding ? "decoded payload byte %llu" : "byte %llu",
+             (unsigned long long)(encoding ? at : header_size + at));
+    return buf;
+}
+
+/* Checks a record's brick position and order; fills lim with the voxels inside dims. */
+static svo_status check_brick_position(const char *path, uint32_t encoding, uint32_t header_size,
+                                       uint64_t at, const svo_volume *v, const int32_t *c,
+                                       int32_t lim[3], svo_error *err)
+{
+    char where[64];
     for (int a = 0; a < 3; a++) {
         if (c[a] < 0 || c[a] >= bricks_along(v->dims[a]))
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: brick %d,%d,%d lies outside the grid",
-                                 path, where, c[0], c[1], c[2]);
+                                 path, record_place(where, sizeof where, encoding, header_size, at),
+                                 c[0], c[1], c[2]);
         int32_t left = v->dims[a] - c[a] * SVO_BRICK;
         lim[a] = left < SVO_BRICK ? left : SVO_BRICK;
     }
@@ -189,22 +201,7 @@ static svo_status check_record(const char *path, const char *where, const svo_vo
         svo_volume_brick_key(v, &v->brick_coords[3 * (v->brick_count - 1)]) >= svo_volume_brick_key(v, c))
         return svo_error_set(err, SVO_ERR_FORMAT,
                              "%s: %s: brick %d,%d,%d is out of ascending order or repeated", path,
-                             where, c[0], c[1], c[2]);
-    int any = 0;
-    for (int i = 0; i < SVO_BRICK_VOXELS; i++) {
-        float d = vals[i];
-        any |= d > 0.0f;
-        int x = i % SVO_BRICK, y = (i / SVO_BRICK) % SVO_BRICK, z = i / (SVO_BRICK * SVO_BRICK);
-        if (!isfinite(d) || d < 0.0f || (d != 0.0f && (x >= lim[0] || y >= lim[1] || z >= lim[2])))
-            return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: voxel %d,%d,%d holds %g (%s)", path,
-                                 where, c[0] * SVO_BRICK + x, c[1] * SVO_BRICK + y,
-                                 c[2] * SVO_BRICK + z, (double)d,
-                                 isfinite(d) && d >= 0.0f ? "outside the grid" : "not a finite density >= 0");
-    }
-    /* Only bricks holding smoke are stored (svo_volume.h); an empty one is a forgery. */
-    if (!any)
-        return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: brick %d,%d,%d holds no voxel > 0", path,
-                             where, c[0], c[1], c[2]);
+                             record_place(where, sizeof where, encoding, header_size, at), c[0], c[1], c[2]);
     return SVO_OK;
 }
 
@@ -254,16 +251,15 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
     if (st == SVO_OK)
         st = svo_payload_reader_begin(pr, &r, encoding, payload, decoded, err);
     /* Grow as records actually arrive: a forged count never allocates more than the data. */
-    float vals[SVO_BRICK_VOXELS];
+    uint64_t seen_active = 0;
+    float seen_min = INFINITY, seen_max = 0.0f;
+    char where[64];
     for (uint64_t b = 0; st == SVO_OK && b < bricks; b++) {
         uint64_t at = pr->decoded_pos;
-        char where[64];
-        snprintf(where, sizeof where, encoding ? "decoded payload byte %llu" : "byte %llu",
-                 (unsigned long long)(encoding ? at : header_size + at));
         st = svo_payload_reader_read(pr, rec, RECORD_FIXED, err);
         if (st != SVO_OK)
             break;
-        int32_t c[3];
+        int32_t c[3], lim[3] = {SVO_BRICK, SVO_BRICK, SVO_BRICK};
         for (int a = 0; a < 3; a++)
             c[a] = svo_get_i32(rec + 4 * a);
         uint32_t count = svo_get_u32(rec + 12), bits = 0;
@@ -275,33 +271,51 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
         if (count != bits || count == 0) {
             st = svo_error_set(err, SVO_ERR_FORMAT,
                                "%s: %s: brick %d,%d,%d says %u active voxels, its mask holds %u", path,
-                               where, c[0], c[1], c[2], count, bits);
+                               record_place(where, sizeof where, encoding, header_size, at),
+                               c[0], c[1], c[2], count, bits);
             break;
         }
-        st = svo_payload_reader_read(pr, rec + RECORD_FIXED, 4 * (size_t)count, err);
-        if (st != SVO_OK)
-            break;
-        uint32_t k = 0;
-        for (int i = 0; i < SVO_BRICK_VOXELS; i++)
-            vals[i] = (mask[i >> 6] >> (i & 63) & 1) ? svo_get_f32(rec + RECORD_FIXED + 4 * k++) : 0.0f;
-        for (int i = 0; i < SVO_BRICK_VOXELS && st == SVO_OK; i++)
-            if ((mask[i >> 6] >> (i & 63) & 1) && !(vals[i] > 0.0f))
-                st = svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: voxel %d,%d,%d is marked active but holds %g",
-                                   path, where, c[0] * SVO_BRICK + i % SVO_BRICK,
-                                   c[1] * SVO_BRICK + (i / SVO_BRICK) % SVO_BRICK,
-                                   c[2] * SVO_BRICK + i / (SVO_BRICK * SVO_BRICK), (double)vals[i]);
+        st = check_brick_position(path, encoding, header_size, at, &v, c, lim, err);
         if (st == SVO_OK)
-            st = check_record(path, where, &v, c, vals, err);
+            st = svo_payload_reader_read(pr, rec + RECORD_FIXED, 4 * (size_t)count, err);
         if (st == SVO_OK && v.brick_count == v.brick_capacity)
             st = svo_volume_reserve(&v, v.brick_capacity ? v.brick_capacity * 2 : 64, err);
-        if (st == SVO_OK) {
-            memcpy(&v.brick_coords[3 * v.brick_count], c, sizeof c);
-            memcpy(&v.brick_values[(size_t)SVO_BRICK_VOXELS * v.brick_count], vals, sizeof vals);
-            v.brick_count++;
-        }
+        if (st != SVO_OK)
+            break;
+        /* Values go straight into the volume; only the mask's set bits are visited. */
+        float *vals = &v.brick_values[(size_t)SVO_BRICK_VOXELS * v.brick_count];
+        memset(vals, 0, SVO_BRICK_VOXELS * sizeof *vals);
+        const unsigned char *src = rec + RECORD_FIXED;
+        int edge = lim[0] < SVO_BRICK || lim[1] < SVO_BRICK || lim[2] < SVO_BRICK;
+        for (int w = 0; w < 8 && st == SVO_OK; w++)
+            for (uint64_t m = mask[w]; m; m &= m - 1) {
+                int i = 64 * w + __builtin_ctzll(m);
+                float d = svo_get_f32(src);
+                src += 4;
+                int x = i % SVO_BRICK, y = (i / SVO_BRICK) % SVO_BRICK, z = i / (SVO_BRICK * SVO_BRICK);
+                if (!(d > 0.0f) || d == INFINITY || (edge && (x >= lim[0] || y >= lim[1] || z >= lim[2]))) {
+                    st = svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: voxel %d,%d,%d holds %g (%s)", path,
+                                       record_place(where, sizeof where, encoding, header_size, at),
+                                       c[0] * SVO_BRICK + x, c[1] * SVO_BRICK + y, c[2] * SVO_BRICK + z,
+                                       (double)d,
+                                       d > 0.0f && d != INFINITY ? "outside the grid"
+                                                                 : "marked active but not a finite density > 0");
+                    break;
+                }
+                vals[i] = d;
+                seen_min = d < seen_min ? d : seen_min;
+                seen_max = d > seen_max ? d : seen_max;
+            }
+        if (st != SVO_OK)
+            break;
+        seen_active += count;
+        memcpy(&v.brick_coords[3 * v.brick_count], c, sizeof c);
+        v.brick_count++;
         if (opt->progress && (b & 255) == 0)
             opt->progress((double)b / (double)bricks, opt->user);
     }
+    if (!seen_active)
+        seen_min = 0.0f;
     if (st == SVO_OK && pr->decoded_left != 0)
         st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 176: %llu decoded bytes follow the last brick",
                            path, (unsigned long long)pr->decoded_left);
@@ -311,15 +325,11 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
     if (st == SVO_OK && got_crc != crc)
         st = svo_error_set(err, SVO_ERR_CHECKSUM,
                            "%s: byte 184: payload CRC-32 is %08x, the data gives %08x", path, crc, got_crc);
-    if (st == SVO_OK) {
-        svo_volume_stats s;
-        svo_volume_stats_compute(&v, &s);
-        if (s.active_voxels != active || s.min != vmin || s.max != vmax)
-            st = svo_error_set(err, SVO_ERR_FORMAT,
-                               "%s: byte 144: header says %llu active voxels in %g..%g, the bricks hold %llu in %g..%g",
-                               path, (unsigned long long)active, (double)vmin, (double)vmax,
-                               (unsigned long long)s.active_voxels, (double)s.min, (double)s.max);
-    }
+    if (st == SVO_OK && (seen_active != active || seen_min != vmin || seen_max != vmax))
+        st = svo_error_set(err, SVO_ERR_FORMAT,
+                           "%s: byte 144: header says %llu active voxels in %g..%g, the bricks hold %llu in %g..%g",
+                           path, (unsigned long long)active, (double)vmin, (double)vmax,
+                           (unsigned long long)seen_active, (double)seen_min, (double)seen_max);
     if (pr)
         svo_payload_reader_free(pr);
     free(pr);
