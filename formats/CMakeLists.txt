@@ -7,7 +7,7 @@ add_library(svo_formats STATIC
   svo_packed.c
   svo_packed_file.c)
 target_include_directories(svo_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(svo_formats PUBLIC ZLIB::ZLIB m)
+target_link_libraries(svo_formats PUBLIC ZLIB::ZLIB Threads::Threads m)
 
 # The OpenVDB bridge (the project's only C++) lives in formats/vdb.
 if(SVO_WITH_VDB AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vdb/CMakeLists.txt)

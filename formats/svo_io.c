@@ -3,6 +3,9 @@
 #include <errno.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <unistd.h>
 
 void svo_put_f64(unsigned char *p, double v) { uint64_t u; memcpy(&u, &v, 8); svo_put_u64(p, u); }
 double svo_get_f64(const unsigned char *p) { uint64_t u = svo_get_u64(p); double v; memcpy(&v, &u, 8); return v; }
@@ -176,65 +179,162 @@ void svo_payload_reader_free(svo_payload_reader *pr)
 }
 
 svo_status svo_payload_writer_begin(svo_payload_writer *pw, svo_atomic *out, int zlib_level,
-                                    svo_error *err)
+                                    int threads, svo_error *err)
 {
-    memset(pw, 0, offsetof(svo_payload_writer, buf));
+    memset(pw, 0, sizeof *pw);
     pw->out = out;
     pw->crc = (uint32_t)crc32(0L, Z_NULL, 0);
+    pw->adler = (uint32_t)adler32(0L, Z_NULL, 0);
     if (zlib_level < -1 || zlib_level > 9)
         return svo_error_set(err, SVO_ERR_ARG, "%s: zlib level %d is not in -1..9", out->path, zlib_level);
     pw->encoding = zlib_level < 0 ? 0 : 1;
-    if (pw->encoding == 1) {
-        if (deflateInit(&pw->z, zlib_level == 0 ? 1 : zlib_level) != Z_OK)
-            return svo_error_set(err, SVO_ERR_NOMEM, "%s: zlib initialisation failed", out->path);
-        pw->z_live = 1;
+    if (pw->encoding == 0)
+        return SVO_OK;
+    pw->level = zlib_level == 0 ? 1 : zlib_level;
+    if (threads <= 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = n > 0 ? (int)n : 1;
     }
-    return SVO_OK;
+    pw->threads = threads > SVO_DEFLATE_MAX_THREADS ? SVO_DEFLATE_MAX_THREADS : threads;
+    pw->pending = 1;
+    /* zlib header: deflate, 32 KiB window, no dictionary, "fastest" level hint. */
+    static const unsigned char header[2] = {0x78, 0x01};
+    pw->payload_size = 2;
+    return svo_atomic_write(out, header, 2, err);
 }
 
-static svo_status deflate_step(svo_payload_writer *pw, int flush, svo_error *err)
+typedef struct deflate_job {
+    const unsigned char *in;
+    size_t in_len;
+    int level;
+    unsigned char *out;
+    size_t out_len;
+    uint32_t adler;
+    int ok;
+} deflate_job;
+
+/* One block as raw deflate ended by a sync flush: byte-aligned and not final, so blocks
+ * concatenate. */
+static void *deflate_block(void *arg)
 {
-    int zr;
-    do {
-        pw->z.next_out = pw->buf;
-        pw->z.avail_out = sizeof pw->buf;
-        zr = deflate(&pw->z, flush);
-        if (zr == Z_STREAM_ERROR)
-            return svo_error_set(err, SVO_ERR_IO, "%s: zlib compression failed", pw->out->path);
-        size_t have = sizeof pw->buf - pw->z.avail_out;
-        svo_status st = svo_atomic_write(pw->out, pw->buf, have, err);
-        if (st != SVO_OK)
-            return st;
-        pw->payload_size += have;
-    } while (pw->z.avail_out == 0 || (flush == Z_FINISH && zr != Z_STREAM_END));
-    return SVO_OK;
+    deflate_job *j = arg;
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    j->ok = 0;
+    j->adler = (uint32_t)adler32(1L, j->in, (uInt)j->in_len);
+    if (deflateInit2(&z, j->level, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+        return NULL;
+    size_t cap = deflateBound(&z, (uLong)j->in_len) + 16;
+    j->out = malloc(cap);
+    if (j->out) {
+        z.next_in = (unsigned char *)(uintptr_t)j->in;
+        z.avail_in = (uInt)j->in_len;
+        z.next_out = j->out;
+        z.avail_out = (uInt)cap;
+        int zr = deflate(&z, Z_SYNC_FLUSH);
+        j->out_len = cap - z.avail_out;
+        j->ok = (zr == Z_OK || zr == Z_BUF_ERROR) && z.avail_in == 0;
+    }
+    deflateEnd(&z);
+    return NULL;
+}
+
+/* Compresses the waiting blocks, on threads when there are several, and writes them in
+ * order. */
+static svo_status flush_blocks(svo_payload_writer *pw, int count, svo_error *err)
+{
+    deflate_job jobs[SVO_DEFLATE_MAX_THREADS];
+    pthread_t tid[SVO_DEFLATE_MAX_THREADS];
+    int started[SVO_DEFLATE_MAX_THREADS] = {0};
+    for (int i = 0; i < count; i++) {
+        jobs[i] = (deflate_job){pw->in[i], pw->in_len[i], pw->level, NULL, 0, 0, 0};
+        if (i > 0)
+            started[i] = pthread_create(&tid[i], NULL, deflate_block, &jobs[i]) == 0;
+    }
+    if (count > 0)
+        deflate_block(&jobs[0]);
+    for (int i = 1; i < count; i++) {
+        if (started[i])
+            pthread_join(tid[i], NULL);
+        else
+            deflate_block(&jobs[i]); /* no thread to be had: do it here */
+    }
+    svo_status st = SVO_OK;
+    for (int i = 0; i < count; i++) {
+        if (st == SVO_OK && !jobs[i].ok)
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: zlib compression failed (out of memory?)",
+                               pw->out->path);
+        if (st == SVO_OK)
+            st = svo_atomic_write(pw->out, jobs[i].out, jobs[i].out_len, err);
+        if (st == SVO_OK) {
+            pw->payload_size += jobs[i].out_len;
+            pw->adler = (uint32_t)adler32_combine(pw->adler, jobs[i].adler, (z_off_t)pw->in_len[i]);
+        }
+        free(jobs[i].out);
+        pw->in_len[i] = 0;
+    }
+    pw->pending = 1;
+    pw->fill = 0;
+    return st;
 }
 
 svo_status svo_payload_writer_write(svo_payload_writer *pw, const void *data, size_t n,
                                     svo_error *err)
 {
-    pw->crc = (uint32_t)crc32(pw->crc, data, (uInt)n);
+    const unsigned char *p = data;
+    for (size_t left = n; left > 0;) {
+        size_t take = left > (1u << 30) ? (1u << 30) : left;
+        pw->crc = (uint32_t)crc32(pw->crc, p + (n - left), (uInt)take);
+        left -= take;
+    }
     if (pw->encoding == 0) {
         pw->payload_size += n;
         return svo_atomic_write(pw->out, data, n, err);
     }
-    pw->z.next_in = (unsigned char *)(uintptr_t)data;
-    pw->z.avail_in = (uInt)n;
-    return deflate_step(pw, Z_NO_FLUSH, err);
+    while (n > 0) {
+        int b = pw->pending - 1;
+        if (!pw->in[b] && !(pw->in[b] = malloc(SVO_DEFLATE_BLOCK)))
+            return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for compression", pw->out->path);
+        size_t take = SVO_DEFLATE_BLOCK - pw->fill < n ? SVO_DEFLATE_BLOCK - pw->fill : n;
+        memcpy(pw->in[b] + pw->fill, p, take);
+        pw->fill += take;
+        pw->in_len[b] = pw->fill;
+        p += take;
+        n -= take;
+        if (pw->fill == SVO_DEFLATE_BLOCK) {
+            if (pw->pending == pw->threads) {
+                svo_status st = flush_blocks(pw, pw->pending, err);
+                if (st != SVO_OK)
+                    return st;
+            } else {
+                pw->pending++;
+                pw->fill = 0;
+            }
+        }
+    }
+    return SVO_OK;
 }
 
 svo_status svo_payload_writer_end(svo_payload_writer *pw, svo_error *err)
 {
     if (pw->encoding == 0)
         return SVO_OK;
-    pw->z.next_in = NULL;
-    pw->z.avail_in = 0;
-    return deflate_step(pw, Z_FINISH, err);
+    int count = pw->fill > 0 ? pw->pending : pw->pending - 1;
+    svo_status st = flush_blocks(pw, count, err);
+    if (st != SVO_OK)
+        return st;
+    /* A final empty fixed-Huffman block (BFINAL = 1, BTYPE = 01, end code), then Adler-32,
+     * big-endian. */
+    unsigned char tail[6] = {0x03, 0x00, (unsigned char)(pw->adler >> 24), (unsigned char)(pw->adler >> 16),
+                             (unsigned char)(pw->adler >> 8), (unsigned char)pw->adler};
+    pw->payload_size += sizeof tail;
+    return svo_atomic_write(pw->out, tail, sizeof tail, err);
 }
 
 void svo_payload_writer_free(svo_payload_writer *pw)
 {
-    if (pw->z_live)
-        deflateEnd(&pw->z);
-    pw->z_live = 0;
+    for (int i = 0; i < SVO_DEFLATE_MAX_THREADS; i++) {
+        free(pw->in[i]);
+        pw->in[i] = NULL;
+    }
 }

@@ -69,22 +69,33 @@ svo_status svo_payload_reader_read(svo_payload_reader *pr, void *out, size_t n, 
 svo_status svo_payload_reader_end(svo_payload_reader *pr, uint32_t *crc, svo_error *err);
 void svo_payload_reader_free(svo_payload_reader *pr);
 
+/* The zlib writer compresses 4 MiB blocks independently, several at a time on threads,
+ * each ended by a sync flush, and stitches them into one standard zlib stream (header,
+ * the blocks, a final empty block, the combined Adler-32): any inflate reads it, and the
+ * bytes depend only on the data and the level, never on the thread count. */
+enum { SVO_DEFLATE_BLOCK = 4 << 20, SVO_DEFLATE_MAX_THREADS = 8 };
+
 typedef struct svo_payload_writer {
     svo_atomic *out;
     uint32_t encoding;
+    int level;
+    int threads;
     uint64_t payload_size;
     uint32_t crc;
-    z_stream z;
-    int z_live;
-    unsigned char buf[1 << 16];
+    uint32_t adler;
+    int pending;                      /* full blocks waiting, plus the one being filled */
+    size_t fill;                      /* bytes in the block being filled */
+    unsigned char *in[SVO_DEFLATE_MAX_THREADS];
+    size_t in_len[SVO_DEFLATE_MAX_THREADS];
 } svo_payload_writer;
 
-/* zlib_level: 0 = default (1), 1..9, -1 = raw. */
+/* zlib_level: 0 = default (1), 1..9, -1 = raw. threads: 0 = online CPUs (at most 8). */
 svo_status svo_payload_writer_begin(svo_payload_writer *pw, svo_atomic *out, int zlib_level,
-                                    svo_error *err);
+                                    int threads, svo_error *err);
 svo_status svo_payload_writer_write(svo_payload_writer *pw, const void *data, size_t n,
                                     svo_error *err);
 svo_status svo_payload_writer_end(svo_payload_writer *pw, svo_error *err);
+/* Safe on a writer zeroed with memset, whether or not begin ran. */
 void svo_payload_writer_free(svo_payload_writer *pw);
 
 #endif

@@ -25,10 +25,10 @@ svo_status svo_packed_write(const char *path, const svo_packed *p, const svo_wri
         return st;
     unsigned char h[SVO_PACKED_HEADER_SIZE] = {0};
     svo_payload_writer pw;
-    pw.z_live = 0; /* freed below even when begin is never reached */
+    memset(&pw, 0, sizeof pw); /* freed below even when begin is never reached */
     st = svo_atomic_write(&out, h, sizeof h, err);
     if (st == SVO_OK)
-        st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, err);
+        st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
     unsigned char *chunk = malloc((size_t)CHUNK_INTS * 4);
     if (st == SVO_OK && !chunk)
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);

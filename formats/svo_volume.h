@@ -57,6 +57,8 @@ enum { SVO_ENCODING_RAW = 0, SVO_ENCODING_ZLIB = 1 };
 typedef struct svo_write_options {
     int zlib_level;         /* 0: level 1 (measured on a 512^3 .svo: 2.5x faster to write than
                                level 6 for a 5% larger file); 1..9; -1: store raw */
+    int threads;            /* compression threads; 0: online CPUs (at most 8). The bytes
+                               written are the same for any count. */
     svo_progress_fn progress;
     void *user;
 } svo_write_options;

@@ -49,10 +49,10 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
         return st;
     unsigned char h[SVO_VOLUME_HEADER_SIZE] = {0};
     svo_payload_writer pw;
-    pw.z_live = 0; /* freed below even when begin is never reached */
+    memset(&pw, 0, sizeof pw); /* freed below even when begin is never reached */
     st = svo_atomic_write(&out, h, sizeof h, err); /* placeholder; filled in below */
     if (st == SVO_OK)
-        st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, err);
+        st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
     unsigned char *rec = malloc(RECORD_MAX);
     uint64_t decoded = 0;
     if (st == SVO_OK && !rec)

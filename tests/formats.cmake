@@ -3,3 +3,4 @@
 svo_test(NAME formats_volume_file SOURCES test_volume_file.c LIBS svo_formats ZLIB::ZLIB TIMEOUT 120 LABELS formats)
 svo_test(NAME formats_packed_file SOURCES test_packed_file.c LIBS svo_pack ZLIB::ZLIB TIMEOUT 120 LABELS formats)
 svo_test(NAME formats_atomic SOURCES test_atomic.c LIBS svo_pack TIMEOUT 60 LABELS formats)
+svo_test(NAME test_parallel_deflate SOURCES test_parallel_deflate.c LIBS svo_formats ZLIB::ZLIB LABELS formats)
