@@ -323,14 +323,17 @@ svo_status svo_build(const svo_volume *vol, const svo_build_options *opt_in, svo
     b.err = err;
 
     /* Quantization: a power-of-two scale with max / scale <= 2^30. */
-    float vmax = 0.0f;
+    /* Branch-free so that it vectorises: this pass reads every stored voxel. */
+    float vmax = 0.0f, floor_value = opt->threshold > 0.0f ? opt->threshold : 0.0f;
+    uint64_t active = 0;
     for (size_t i = 0; i < vol->brick_count * SVO_BRICK_VOXELS; i++) {
         float d = vol->brick_values[i];
-        if (d > opt->threshold && d > vmax)
-            vmax = d;
-        if (d > 0.0f && d > opt->threshold)
-            s.voxels_active++;
+        int on = d > floor_value;
+        float kept = on ? d : 0.0f;
+        active += (uint64_t)on;
+        vmax = kept > vmax ? kept : vmax;
     }
+    s.voxels_active = active;
     int e2 = 0;
     if (vmax > 0.0f)
         frexp((double)vmax, &e2);
