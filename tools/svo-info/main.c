@@ -6,10 +6,13 @@
 #include "svo_packed.h"
 #include "svo_volume.h"
 #include "tool_util.h"
+#ifdef SVO_HAVE_VDB
+#include "svo_vdb.h"
+#endif
 
 static const char *TOOL = "svo-info";
 
-enum kind { KIND_UNKNOWN, KIND_SVOL, KIND_SVO };
+enum kind { KIND_UNKNOWN, KIND_SVOL, KIND_SVO, KIND_VDB };
 
 static enum kind sniff(const char *path)
 {
@@ -23,6 +26,10 @@ static enum kind sniff(const char *path)
         return KIND_SVOL;
     if (n == 4 && memcmp(m, "SVOP", 4) == 0)
         return KIND_SVO;
+#ifdef SVO_HAVE_VDB
+    if (svo_vdb_is_vdb(path))
+        return KIND_VDB;
+#endif
     /* Unknown content: fall back on the name so the reader's own message explains. */
     const char *ext = svo_tool_extension(path);
     if (strcmp(ext, ".svol") == 0)
@@ -140,6 +147,42 @@ static int info_svo(const char *path, int json, svo_error *err)
     return 1;
 }
 
+#ifdef SVO_HAVE_VDB
+static int info_vdb(const char *path, int json, svo_error *err)
+{
+    svo_vdb_grid_info *g;
+    size_t n;
+    if (svo_vdb_list(path, &g, &n, err) != SVO_OK)
+        return 0;
+    if (json) {
+        printf("{\"file\": ");
+        svo_tool_json_string(stdout, path);
+        printf(", \"type\": \"vdb\", \"valid\": true, \"grids\": [");
+        for (size_t i = 0; i < n; i++) {
+            printf("%s{\"name\": ", i ? ", " : "");
+            svo_tool_json_string(stdout, g[i].name);
+            printf(", \"type\": \"%s\", \"class\": \"%s\", \"importable\": %s, \"active_voxels\": %llu, "
+                   "\"bbox_min\": [%d, %d, %d], \"bbox_max\": [%d, %d, %d], \"voxel_size\": [%.17g, %.17g, %.17g]}",
+                   g[i].value_type, g[i].grid_class, g[i].importable ? "true" : "false",
+                   (unsigned long long)g[i].active_voxels, g[i].bbox_min[0], g[i].bbox_min[1], g[i].bbox_min[2],
+                   g[i].bbox_max[0], g[i].bbox_max[1], g[i].bbox_max[2], g[i].voxel_size[0], g[i].voxel_size[1],
+                   g[i].voxel_size[2]);
+        }
+        printf("]}");
+    } else {
+        printf("%s: OpenVDB file, %zu grid%s\n", path, n, n == 1 ? "" : "s");
+        for (size_t i = 0; i < n; i++)
+            printf("  %-16s %-7s %-11s %10llu active  bbox (%d,%d,%d)..(%d,%d,%d)  voxel %g x %g x %g%s\n",
+                   g[i].name, g[i].value_type, g[i].grid_class, (unsigned long long)g[i].active_voxels,
+                   g[i].bbox_min[0], g[i].bbox_min[1], g[i].bbox_min[2], g[i].bbox_max[0], g[i].bbox_max[1],
+                   g[i].bbox_max[2], g[i].voxel_size[0], g[i].voxel_size[1], g[i].voxel_size[2],
+                   g[i].importable ? "" : "  (not importable)");
+    }
+    svo_vdb_list_free(g);
+    return 1;
+}
+#endif
+
 int main(int argc, char **argv)
 {
     static const struct option longopts[] = {
@@ -152,7 +195,9 @@ int main(int argc, char **argv)
         case 'h':
             printf("usage: svo-info [--json] FILE...\n"
                    "Prints the header and statistics of .svol volumes and .svo packed octrees after\n"
-                   "validating them fully. Exit status 0 when every file is valid, 1 otherwise.\n");
+                   "validating them fully, and lists the grids of OpenVDB .vdb files (name, type,\n"
+                   "class, active voxels, bounds, voxel size). Exit status 0 when every file is\n"
+                   "valid, 1 otherwise.\n");
             return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
         }
@@ -171,9 +216,12 @@ int main(int argc, char **argv)
         switch (sniff(path)) {
         case KIND_SVOL: ok = info_svol(path, json, &err); break;
         case KIND_SVO: ok = info_svo(path, json, &err); break;
+#ifdef SVO_HAVE_VDB
+        case KIND_VDB: ok = info_vdb(path, json, &err); break;
+#endif
         default:
             ok = 0;
-            svo_error_set(&err, SVO_ERR_FORMAT, "%s: not a .svol or .svo file (unknown magic)", path);
+            svo_error_set(&err, SVO_ERR_FORMAT, "%s: not a .svol, .svo or .vdb file (unknown magic)", path);
             break;
         }
         if (!ok) {

@@ -4,3 +4,7 @@ target_link_libraries(svo_pack PUBLIC svo_formats m)
 
 add_executable(svo-pack main.c)
 target_link_libraries(svo-pack PRIVATE svo_pack svo_toolutil)
+if(TARGET svo_vdb)
+  target_link_libraries(svo-pack PRIVATE svo_vdb)
+  target_compile_definitions(svo-pack PRIVATE SVO_HAVE_VDB=1)
+endif()

@@ -5,6 +5,9 @@
 #include <string.h>
 
 #include "progress.h"
+#ifdef SVO_HAVE_VDB
+#include "svo_vdb.h"
+#endif
 #include "svo_build.h"
 #include "tool_util.h"
 
@@ -13,8 +16,12 @@ static const char *TOOL = "svo-pack";
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: svo-pack IN.svol -o OUT.svo [options]\n"
+            "usage: svo-pack IN.svol|IN.vdb -o OUT.svo [options]\n"
             "Builds the sparse voxel octree of a volume and writes the packed int array.\n"
+            "A .vdb input (OpenVDB) is imported as svo-gen --import does:\n"
+            "      --grid NAME       the grid to read (default: density, else the first float grid)\n"
+            "      --level-set-to-fog  convert a level set with OpenVDB's sdfToFogVolume\n"
+            "      --fix-nonfinite   zero NaN/Inf voxels (counted) instead of refusing the file\n"
             "  -o, --output FILE     the .svo to write (atomically; never an input)\n"
             "      --threshold T     density <= T becomes empty (default 0)\n"
             "      --tolerance E     merge 8 sibling leaves spanning <= E into their mean\n"
@@ -33,7 +40,11 @@ int main(int argc, char **argv)
         {"output", required_argument, 0, 'o'}, {"threshold", required_argument, 0, 't'},
         {"tolerance", required_argument, 0, 'e'}, {"max-depth", required_argument, 0, 'd'},
         {"raw", no_argument, 0, 'r'}, {"json", no_argument, 0, 'j'},
-        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+        {"grid", required_argument, 0, 'g'}, {"level-set-to-fog", no_argument, 0, 'L'},
+        {"fix-nonfinite", no_argument, 0, 'F'}, {0, 0, 0, 0}};
+    const char *grid = NULL;
+    int level_set_to_fog = 0, fix_nonfinite = 0;
     const char *out_path = NULL;
     svo_build_options bopt = {0};
     svo_write_options wopt = {0};
@@ -62,6 +73,9 @@ int main(int argc, char **argv)
         case 'r': wopt.zlib_level = -1; break;
         case 'j': json = 1; break;
         case 'q': quiet = 1; break;
+        case 'g': grid = optarg; break;
+        case 'L': level_set_to_fog = 1; break;
+        case 'F': fix_nonfinite = 1; break;
         case 'h': usage(stdout); return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
         }
@@ -84,7 +98,29 @@ int main(int argc, char **argv)
     svo_tool_progress_init(&bar, "read", quiet);
     ropt.progress = svo_tool_progress_cb;
     ropt.user = &bar;
-    svo_status st = svo_volume_read(in_path, &ropt, &vol, NULL, &err);
+    svo_status st;
+    char import_line[512] = "";
+#ifdef SVO_HAVE_VDB
+    if (svo_vdb_is_vdb(in_path)) {
+        svo_vdb_import_options vopt = {0};
+        vopt.grid = grid;
+        vopt.level_set_to_fog = level_set_to_fog;
+        vopt.fix_nonfinite = fix_nonfinite;
+        vopt.progress = svo_tool_progress_cb;
+        vopt.user = &bar;
+        svo_vdb_import_report rep;
+        st = svo_vdb_import(in_path, &vopt, &vol, &rep, &err);
+        if (st == SVO_OK)
+            svo_vdb_report_describe(&rep, import_line, sizeof import_line);
+    } else
+#endif
+    {
+        if (grid || level_set_to_fog || fix_nonfinite) {
+            svo_tool_progress_done(&bar);
+            return svo_tool_usage_error(TOOL, "--grid, --level-set-to-fog and --fix-nonfinite apply to .vdb inputs only");
+        }
+        st = svo_volume_read(in_path, &ropt, &vol, NULL, &err);
+    }
     svo_tool_progress_done(&bar);
     if (st != SVO_OK) {
         fprintf(stderr, "%s: %s\n", TOOL, err.message);
@@ -150,6 +186,8 @@ int main(int argc, char **argv)
         printf("]}\n");
     } else if (!quiet) {
         printf("%s -> %s\n", in_path, out_path);
+        if (import_line[0])
+            printf("  import          %s\n", import_line);
         printf("  grid            %d x %d x %d, root %u^3 (depth %u)\n", tree.dims[0], tree.dims[1],
                tree.dims[2], 1u << tree.depth, tree.depth);
         printf("  build           %.3f s (bottom-up)\n", bs.build_seconds);
