@@ -1,0 +1,35 @@
+/* cpu_render.h - the --cpu path: shaders/svo_scene.h compiled as C, on threads.
+ *
+ *   svo_cpu_ctx ctx = {0};
+ *   svo_view_scene_fill(&pl, &st, &packed, &ctx.scene, &err);
+ *   ctx.nodes = packed.nodes;                        // octree mode
+ *   ctx.texels = texels; ctx.tex_dims[0..2] = dims;  // texture mode (svo_view_make_texels)
+ *   svo_cpu_render(&ctx, 0, &frame, &err);           // 0 threads: one per core
+ *
+ * Each pixel is exactly what the compute shader computes (the same source), rounded by the
+ * host's float arithmetic instead of the GPU's. The colour is converted to 8 bits as GL
+ * does for an rgba8 image (round to nearest).
+ */
+#ifndef SVO_CPU_RENDER_H
+#define SVO_CPU_RENDER_H
+
+#include "svo_common.h"
+#include "svo_shared.h"
+#include "view_output.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Renders ctx->scene.image.x by .y pixels into f (which must have that size). */
+svo_status svo_cpu_render(const svo_cpu_ctx *ctx, int threads, svo_view_frame *f,
+                          svo_error *err);
+
+/* Number of online processors (at least 1). */
+int svo_cpu_count(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

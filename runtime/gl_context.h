@@ -1,0 +1,42 @@
+/* gl_context.h - an OpenGL 4.3 core context: headless through EGL, or a GLFW window.
+ *
+ *   svo_gl_context gc;
+ *   if (svo_gl_context_headless(&gc, &err) != SVO_OK) ...   // no X server needed
+ *   ...GL calls (libepoxy resolves them for whichever context is current)...
+ *   svo_gl_context_destroy(&gc);
+ *
+ * Headless tries, in order: a hardware EGL device (EGL_EXT_platform_device: NVIDIA and
+ * Mesa drivers without a display), Mesa's surfaceless platform (EGL_MESA_platform_surfaceless,
+ * llvmpipe here), a software EGL device, then eglGetDisplay(EGL_DEFAULT_DISPLAY). The
+ * context is made current with no surface (EGL_KHR_surfaceless_context); svo-view draws
+ * into its own textures. SVO_VIEW_EGL=device|surfaceless|default forces one platform.
+ */
+#ifndef SVO_GL_CONTEXT_H
+#define SVO_GL_CONTEXT_H
+
+#include "svo_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_gl_context {
+    void *egl_display;   /* EGLDisplay, headless */
+    void *egl_context;   /* EGLContext, headless */
+    void *window;        /* GLFWwindow *, windowed */
+    char platform[64];   /* "EGL device", "EGL surfaceless", "GLFW" ... */
+} svo_gl_context;
+
+svo_status svo_gl_context_headless(svo_gl_context *gc, svo_error *err);
+
+/* Opens a window of width x height (resizable) with vsync off. */
+svo_status svo_gl_context_window(svo_gl_context *gc, int width, int height, const char *title,
+                                 svo_error *err);
+
+void svo_gl_context_destroy(svo_gl_context *gc);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,311 @@
+#include "gl_render.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <epoxy/gl.h>
+
+#include "shader_source.h"
+#include "view_scene.h"
+
+_Static_assert(sizeof(svo_scene) % 16 == 0, "svo_scene must be a whole number of vec4s");
+
+static const char *gl_error_name(GLenum e)
+{
+    switch (e) {
+    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
+    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
+    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
+    default: return "GL error";
+    }
+}
+
+/* Clears the error flags; returns the first one seen (GL_NO_ERROR when none). */
+static GLenum gl_take_error(void)
+{
+    GLenum first = glGetError(), e;
+    int guard = 0;
+    while ((e = glGetError()) != GL_NO_ERROR && guard++ < 16) {
+    }
+    return first;
+}
+
+static svo_status build_program(svo_gl_renderer *r, svo_error *err)
+{
+    char *src = NULL;
+    svo_status s = svo_shader_expand("svo_view.comp", &src, err);
+    if (s != SVO_OK)
+        return s;
+    GLuint sh = glCreateShader(GL_COMPUTE_SHADER);
+    const GLchar *srcs[1] = {src};
+    glShaderSource(sh, 1, srcs, NULL);
+    glCompileShader(sh);
+    free(src);
+    GLint ok = 0;
+    glGetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        glGetShaderInfoLog(sh, sizeof r->log, NULL, r->log);
+        glDeleteShader(sh);
+        /* Messages read "K:LINE"; K indexes the embedded files. */
+        return svo_error_set(err, SVO_ERR_FORMAT, "svo_view.comp does not compile: %.160s",
+                             r->log);
+    }
+    GLuint prog = glCreateProgram();
+    glAttachShader(prog, sh);
+    glLinkProgram(prog);
+    glDeleteShader(sh);
+    glGetProgramiv(prog, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        glGetProgramInfoLog(prog, sizeof r->log, NULL, r->log);
+        glDeleteProgram(prog);
+        return svo_error_set(err, SVO_ERR_FORMAT, "svo_view.comp does not link: %.160s", r->log);
+    }
+    r->program = prog;
+    return SVO_OK;
+}
+
+svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
+{
+    memset(r, 0, sizeof *r);
+    r->tile = 128;
+    const char *dev = (const char *)glGetString(GL_RENDERER);
+    snprintf(r->device, sizeof r->device, "%s", dev ? dev : "unknown");
+    if (epoxy_gl_version() < 43 && !epoxy_has_gl_extension("GL_ARB_compute_shader"))
+        return svo_error_set(err, SVO_ERR_ARG, "OpenGL 4.3 needed, %s has %d.%d", r->device,
+                             epoxy_gl_version() / 10, epoxy_gl_version() % 10);
+    GLint64 ssbo = 0;
+    glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &ssbo);
+    r->max_ssbo_bytes = ssbo;
+    GLint t3 = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &t3);
+    r->max_3d_texture = t3;
+    /* Test hooks: lower (never raise) the limits, so the refusals can be tested on any GL
+     * without files of hundreds of MiB. */
+    const char *lim = getenv("SVO_VIEW_LIMIT_SSBO");
+    if (lim && strtoll(lim, NULL, 10) > 0 && strtoll(lim, NULL, 10) < r->max_ssbo_bytes)
+        r->max_ssbo_bytes = strtoll(lim, NULL, 10);
+    lim = getenv("SVO_VIEW_LIMIT_3D_TEXTURE");
+    if (lim && atoi(lim) > 0 && atoi(lim) < r->max_3d_texture)
+        r->max_3d_texture = atoi(lim);
+    svo_status s = build_program(r, err);
+    if (s != SVO_OK)
+        return s;
+
+    glGenBuffers(1, &r->ubo);
+    glBindBuffer(GL_UNIFORM_BUFFER, r->ubo);
+    glBufferData(GL_UNIFORM_BUFFER, sizeof(svo_scene), NULL, GL_DYNAMIC_DRAW);
+
+    /* Bound in the mode that does not use them, so every binding is always valid. */
+    static const int32_t zeros[8] = {0};
+    glGenBuffers(1, &r->dummy_ssbo);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, r->dummy_ssbo);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, sizeof zeros, zeros, GL_STATIC_DRAW);
+    glGenTextures(1, &r->dummy_tex);
+    glBindTexture(GL_TEXTURE_3D, r->dummy_tex);
+    const float zero = 0.0f;
+    glTexImage3D(GL_TEXTURE_3D, 0, GL_R32F, 1, 1, 1, 0, GL_RED, GL_FLOAT, &zero);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glGenFramebuffers(1, &r->fbo);
+    GLenum e = gl_take_error();
+    if (e != GL_NO_ERROR)
+        return svo_error_set(err, SVO_ERR_ARG, "GL setup failed: %s", gl_error_name(e));
+    return SVO_OK;
+}
+
+static void make_image(GLuint *tex, GLenum format, int w, int h)
+{
+    if (*tex)
+        glDeleteTextures(1, tex);
+    glGenTextures(1, tex);
+    glBindTexture(GL_TEXTURE_2D, *tex);
+    glTexStorage2D(GL_TEXTURE_2D, 1, format, w, h);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+}
+
+svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo_error *err)
+{
+    if (width == r->width && height == r->height && r->color_tex)
+        return SVO_OK;
+    make_image(&r->color_tex, GL_RGBA8, width, height);
+    make_image(&r->aux_tex, GL_RGBA32F, width, height);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, r->fbo);
+    glFramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D,
+                           r->color_tex, 0);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    r->width = width;
+    r->height = height;
+    GLenum e = gl_take_error();
+    if (e != GL_NO_ERROR)
+        return svo_error_set(err, SVO_ERR_LIMIT, "%dx%d output images: %s", width, height,
+                             gl_error_name(e));
+    return SVO_OK;
+}
+
+svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err)
+{
+    uint64_t bytes = (uint64_t)p->int_count * 4u;
+    if ((int64_t)bytes > r->max_ssbo_bytes)
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "octree mode: the packed array is %llu bytes, more than this GL's "
+                             "GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld bytes on %s); "
+                             "try --mode texture or --cpu",
+                             (unsigned long long)bytes, (long long)r->max_ssbo_bytes, r->device);
+    gl_take_error();
+    if (!r->ssbo)
+        glGenBuffers(1, &r->ssbo);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, r->ssbo);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, (GLsizeiptr)bytes, p->nodes, GL_STATIC_DRAW);
+    GLenum e = gl_take_error();
+    if (e != GL_NO_ERROR) {
+        glDeleteBuffers(1, &r->ssbo);
+        r->ssbo = 0;
+        return svo_error_set(err, SVO_ERR_LIMIT, "octree mode: uploading %llu bytes failed: %s",
+                             (unsigned long long)bytes, gl_error_name(e));
+    }
+    r->has_octree = 1;
+    return SVO_OK;
+}
+
+svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
+                                 const int32_t dims[3], int half, svo_error *err)
+{
+    for (int a = 0; a < 3; a++)
+        if (dims[a] > r->max_3d_texture)
+            return svo_error_set(err, SVO_ERR_LIMIT,
+                                 "texture mode: %dx%dx%d voxels exceed this GL's "
+                                 "GL_MAX_3D_TEXTURE_SIZE (%d on %s); try --mode octree",
+                                 dims[0], dims[1], dims[2], r->max_3d_texture, r->device);
+    size_t n = (size_t)dims[0] * (size_t)dims[1] * (size_t)dims[2];
+    uint16_t *halves = NULL;
+    if (half) {
+        halves = malloc(n * sizeof *halves);
+        if (!halves)
+            return svo_error_set(err, SVO_ERR_NOMEM, "texture mode: no memory for R16F texels");
+        for (size_t i = 0; i < n; i++)
+            halves[i] = svo_view_float_to_half(texels[i]);
+    }
+    gl_take_error();
+    if (!r->volume_tex)
+        glGenTextures(1, &r->volume_tex);
+    glBindTexture(GL_TEXTURE_3D, r->volume_tex);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    if (half)
+        glTexImage3D(GL_TEXTURE_3D, 0, GL_R16F, dims[0], dims[1], dims[2], 0, GL_RED,
+                     GL_HALF_FLOAT, halves);
+    else
+        glTexImage3D(GL_TEXTURE_3D, 0, GL_R32F, dims[0], dims[1], dims[2], 0, GL_RED, GL_FLOAT,
+                     texels);
+    free(halves);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+    GLenum e = gl_take_error();
+    if (e != GL_NO_ERROR) {
+        glDeleteTextures(1, &r->volume_tex);
+        r->volume_tex = 0;
+        return svo_error_set(err, SVO_ERR_LIMIT, "texture mode: a %dx%dx%d %s texture failed: %s",
+                             dims[0], dims[1], dims[2], half ? "R16F" : "R32F", gl_error_name(e));
+    }
+    r->has_texture = 1;
+    svo_gl_set_filter(r, 0);
+    return SVO_OK;
+}
+
+void svo_gl_set_filter(svo_gl_renderer *r, int linear)
+{
+    if (!r->volume_tex)
+        return;
+    glBindTexture(GL_TEXTURE_3D, r->volume_tex);
+    GLint f = linear ? GL_LINEAR : GL_NEAREST;
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, f);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, f);
+}
+
+void svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene)
+{
+    glUseProgram(r->program);
+    glBindBuffer(GL_UNIFORM_BUFFER, r->ubo);
+    glBufferSubData(GL_UNIFORM_BUFFER, 0, sizeof *scene, scene);
+    glBindBufferBase(GL_UNIFORM_BUFFER, 0, r->ubo);
+    int octree = scene->mode.x == SVO_MODE_OCTREE && r->ssbo;
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, octree ? r->ssbo : r->dummy_ssbo);
+    glActiveTexture(GL_TEXTURE0);
+    int texture = scene->mode.x == SVO_MODE_TEXTURE && r->volume_tex;
+    glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);
+    glBindImageTexture(0, r->color_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA8);
+    glBindImageTexture(1, r->aux_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+}
+
+int svo_gl_tile_count(const svo_gl_renderer *r)
+{
+    int tx = (r->width + r->tile - 1) / r->tile;
+    int ty = (r->height + r->tile - 1) / r->tile;
+    return tx * ty;
+}
+
+void svo_gl_dispatch_tile(svo_gl_renderer *r, int k)
+{
+    int tx = (r->width + r->tile - 1) / r->tile;
+    int x = (k % tx) * r->tile, y = (k / tx) * r->tile;
+    int w = r->width - x < r->tile ? r->width - x : r->tile;
+    int h = r->height - y < r->tile ? r->height - y : r->tile;
+    glUniform2i(0, x, y);
+    glDispatchCompute((GLuint)(w + 7) / 8, (GLuint)(h + 7) / 8, 1);
+}
+
+svo_status svo_gl_read_frame(svo_gl_renderer *r, svo_view_frame *f, svo_error *err)
+{
+    if (f->width != r->width || f->height != r->height)
+        return svo_error_set(err, SVO_ERR_ARG, "frame size does not match the renderer");
+    glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glBindTexture(GL_TEXTURE_2D, r->color_tex);
+    glGetTexImage(GL_TEXTURE_2D, 0, GL_RGBA, GL_UNSIGNED_BYTE, f->rgba);
+    glBindTexture(GL_TEXTURE_2D, r->aux_tex);
+    glGetTexImage(GL_TEXTURE_2D, 0, GL_RGBA, GL_FLOAT, f->aux);
+    GLenum e = gl_take_error();
+    if (e != GL_NO_ERROR)
+        return svo_error_set(err, SVO_ERR_ARG, "reading the frame back failed: %s",
+                             gl_error_name(e));
+    return SVO_OK;
+}
+
+void svo_gl_upload_frame(svo_gl_renderer *r, const svo_view_frame *f)
+{
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glBindTexture(GL_TEXTURE_2D, r->color_tex);
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, f->width, f->height, GL_RGBA, GL_UNSIGNED_BYTE,
+                    f->rgba);
+}
+
+void svo_gl_present(svo_gl_renderer *r, int fb_w, int fb_h)
+{
+    glMemoryBarrier(GL_FRAMEBUFFER_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, r->fbo);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+    glViewport(0, 0, fb_w, fb_h);
+    glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
+    glClear(GL_COLOR_BUFFER_BIT);
+    /* Image row 0 is the top: flip while blitting into GL's bottom-up framebuffer. */
+    glBlitFramebuffer(0, 0, r->width, r->height, 0, fb_h, fb_w, 0, GL_COLOR_BUFFER_BIT,
+                      GL_NEAREST);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+}
+
+void svo_gl_renderer_destroy(svo_gl_renderer *r)
+{
+    if (r->program)
+        glDeleteProgram(r->program);
+    GLuint bufs[3] = {r->ubo, r->ssbo, r->dummy_ssbo};
+    glDeleteBuffers(3, bufs);
+    GLuint texs[4] = {r->volume_tex, r->color_tex, r->aux_tex, r->dummy_tex};
+    glDeleteTextures(4, texs);
+    if (r->fbo)
+        glDeleteFramebuffers(1, &r->fbo);
+    memset(r, 0, sizeof *r);
+}

@@ -1,0 +1,74 @@
+/* gl_render.h - the GPU path: compiles shaders/svo_view.comp, holds the octree SSBO or the
+ * 3D texture, dispatches the frame in tiles and reads it back.
+ *
+ *   svo_gl_renderer r;
+ *   svo_gl_renderer_init(&r, &err);                  // needs a current 4.3 context
+ *   svo_gl_renderer_resize(&r, 640, 480, &err);
+ *   svo_gl_upload_octree(&r, &packed, &err);         // or svo_gl_upload_texture
+ *   svo_gl_begin_frame(&r, &scene);
+ *   for (int k = 0; k < svo_gl_tile_count(&r); k++) svo_gl_dispatch_tile(&r, k);
+ *   svo_gl_read_frame(&r, &frame, &err);             // waits for the GPU
+ *   svo_gl_renderer_destroy(&r);
+ *
+ * Tiles (tile x tile pixels, one glDispatchCompute each) keep a window responsive where a
+ * whole frame in one dispatch would block: llvmpipe runs a dispatch to completion inside
+ * glDispatchCompute, and a slow GPU may hit a driver watchdog.
+ *
+ * SVO_VIEW_LIMIT_SSBO=BYTES and SVO_VIEW_LIMIT_3D_TEXTURE=N lower the GL's limits (tests use
+ * them to reach the "too large for this GL" refusals with small files).
+ */
+#ifndef SVO_GL_RENDER_H
+#define SVO_GL_RENDER_H
+
+#include "svo_packed.h"
+#include "svo_shared.h"
+#include "view_output.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_gl_renderer {
+    unsigned program, ubo, ssbo, volume_tex, color_tex, aux_tex, dummy_tex, dummy_ssbo, fbo;
+    int width, height;
+    int tile;                  /* pixels; 0 at init means 128 */
+    int has_octree, has_texture;
+    int64_t max_ssbo_bytes;    /* GL_MAX_SHADER_STORAGE_BLOCK_SIZE */
+    int max_3d_texture;        /* GL_MAX_3D_TEXTURE_SIZE */
+    char device[200];          /* GL_RENDERER */
+    char log[8192];            /* the compiler's full log after a failed build */
+} svo_gl_renderer;
+
+svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err);
+svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo_error *err);
+
+/* Fails with SVO_ERR_LIMIT (and uploads nothing) when the array is larger than
+ * GL_MAX_SHADER_STORAGE_BLOCK_SIZE or the GL runs out of memory. */
+svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err);
+
+/* texels: dims product floats (svo_view_make_texels); half: store as R16F. Fails with
+ * SVO_ERR_LIMIT when a dimension exceeds GL_MAX_3D_TEXTURE_SIZE or memory runs out. */
+svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
+                                 const int32_t dims[3], int half, svo_error *err);
+void svo_gl_set_filter(svo_gl_renderer *r, int linear);
+
+void svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene);
+int svo_gl_tile_count(const svo_gl_renderer *r);
+void svo_gl_dispatch_tile(svo_gl_renderer *r, int k);
+
+/* Waits for the dispatched tiles and copies both images into f (same size). */
+svo_status svo_gl_read_frame(svo_gl_renderer *r, svo_view_frame *f, svo_error *err);
+
+/* Replaces the colour image with f's pixels (the --cpu path in a window). */
+void svo_gl_upload_frame(svo_gl_renderer *r, const svo_view_frame *f);
+
+/* Draws the colour image into the bound window's framebuffer (fb_w x fb_h), top row up. */
+void svo_gl_present(svo_gl_renderer *r, int fb_w, int fb_h);
+
+void svo_gl_renderer_destroy(svo_gl_renderer *r);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

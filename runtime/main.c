@@ -1,0 +1,232 @@
+/* svo-view: renders a .svo file's smoke over a platform, in a window or headless.
+ * Options are parsed here; everything else lives in the runtime library (view_app.h). */
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "svo_shared.h"
+#include "tool_util.h"
+#include "view_app.h"
+
+static const char *const tool = "svo-view";
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+"Usage: svo-view [OPTIONS] FILE.svo\n"
+"Renders the smoke of a packed octree over a lit platform: in a window (OpenGL 4.3), or\n"
+"with --headless through EGL without a display, writing images and statistics.\n"
+"\n"
+"Rendering:\n"
+"  --mode octree|texture    traverse the packed octree (default) or march a 3D texture\n"
+"  --traversal revelles     octree traversal (Revelles et al. 2000; the only one so far)\n"
+"  --composite beer|thesis  opacity 1-exp(-tau) (default) or the thesis's min(1, tau)\n"
+"  --sigma-scale S          tau = S * sum(density * length); default 2 / (mean non-empty\n"
+"                           density * V): tau 2 across the box in average smoke\n"
+"  --step S                 texture mode's march step in scene units (default 0.1)\n"
+"  --filter nearest|linear  texture filtering (default nearest)\n"
+"  --half                   R16F texture instead of R32F\n"
+"  --no-shadows             no shadow rays (the platform is lit as if no smoke)\n"
+"  --cpu                    render on the CPU (the same shader code compiled as C)\n"
+"  --gpu                    fail instead of falling back to --cpu when OpenGL is missing\n"
+"  --threads N              CPU threads (default: one per core)\n"
+"\n"
+"Scene (the volume's box, longest edge V, centred at (0, V/8 + height/2, 0) above a\n"
+"platform whose top is y = 0; see the README):\n"
+"  --volume-size V          the box's longest edge in scene units (default 8)\n"
+"  --world-units            keep the file's own world box (scene = world)\n"
+"  --eye X,Y,Z              camera position (default: a three-quarter view)\n"
+"  --target X,Y,Z           look-at point (default: the box's centre); up is +y\n"
+"  --fov DEG                vertical field of view (default 45)\n"
+"  --light X,Y,Z            point light position\n"
+"\n"
+"Output:\n"
+"  --headless               no window: render and write the files below\n"
+"  --size WxH               image size (default 640x480 headless, 1024x768 window)\n"
+"  --frames N               frames to render (default 1; after 1 warm-up with --stats)\n"
+"  --screenshot FILE.png    the image (in a window: where the P key saves)\n"
+"  --optical-depth FILE.pfm per-pixel tau of the primary ray (PFM \"Pf\", little-endian,\n"
+"                           rows bottom to top as the PFM standard has them)\n"
+"  --stats FILE.json        frame ms median/min/max, nodes visited and samples per pixel\n"
+"  --tile N                 GPU dispatch tile edge in pixels (default 128)\n"
+"  --help                   this text\n"
+"\n"
+"Window keys: drag orbit, wheel zoom, arrows/PageUp/PageDown light, M mode, T traversal,\n"
+"F filter, C composite, H shadows, -/= step, ,/. sigma, R reset, P screenshot, Q quit.\n"
+"Exit status: 0 ok, 1 a file or rendering failure, 2 a bad option.\n");
+}
+
+static int parse_size(const char *s, int *w, int *h)
+{
+    char *end;
+    long a = strtol(s, &end, 10);
+    if (end == s || *end != 'x')
+        return 0;
+    const char *t = end + 1;
+    long b = strtol(t, &end, 10);
+    if (end == t || *end != 0 || a < 1 || b < 1 || a > 16384 || b > 16384)
+        return 0;
+    *w = (int)a;
+    *h = (int)b;
+    return 1;
+}
+
+static void print_note(const char *message, void *user)
+{
+    (void)user;
+    fprintf(stderr, "%s: %s\n", tool, message);
+}
+
+enum {
+    OPT_HEADLESS = 256, OPT_CPU, OPT_GPU, OPT_SIZE, OPT_VOLUME_SIZE, OPT_WORLD_UNITS, OPT_MODE,
+    OPT_TRAVERSAL, OPT_COMPOSITE, OPT_SIGMA, OPT_STEP, OPT_FILTER, OPT_HALF, OPT_EYE,
+    OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_TILE,
+    OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_HELP
+};
+
+int main(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"headless", no_argument, 0, OPT_HEADLESS},
+        {"cpu", no_argument, 0, OPT_CPU},
+        {"gpu", no_argument, 0, OPT_GPU},
+        {"size", required_argument, 0, OPT_SIZE},
+        {"volume-size", required_argument, 0, OPT_VOLUME_SIZE},
+        {"world-units", no_argument, 0, OPT_WORLD_UNITS},
+        {"mode", required_argument, 0, OPT_MODE},
+        {"traversal", required_argument, 0, OPT_TRAVERSAL},
+        {"composite", required_argument, 0, OPT_COMPOSITE},
+        {"sigma-scale", required_argument, 0, OPT_SIGMA},
+        {"step", required_argument, 0, OPT_STEP},
+        {"filter", required_argument, 0, OPT_FILTER},
+        {"half", no_argument, 0, OPT_HALF},
+        {"eye", required_argument, 0, OPT_EYE},
+        {"target", required_argument, 0, OPT_TARGET},
+        {"light", required_argument, 0, OPT_LIGHT},
+        {"fov", required_argument, 0, OPT_FOV},
+        {"frames", required_argument, 0, OPT_FRAMES},
+        {"threads", required_argument, 0, OPT_THREADS},
+        {"no-shadows", no_argument, 0, OPT_NO_SHADOWS},
+        {"tile", required_argument, 0, OPT_TILE},
+        {"screenshot", required_argument, 0, OPT_SCREENSHOT},
+        {"optical-depth", required_argument, 0, OPT_OPTICAL_DEPTH},
+        {"stats", required_argument, 0, OPT_STATS},
+        {"help", no_argument, 0, OPT_HELP},
+        {0, 0, 0, 0}};
+    svo_view_options o;
+    svo_view_options_defaults(&o);
+    o.note = print_note;
+    int volume_size_set = 0;
+    long l;
+    opterr = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+        switch (c) {
+        case OPT_HEADLESS: o.headless = 1; break;
+        case OPT_CPU: o.cpu = 1; break;
+        case OPT_GPU: o.gpu_only = 1; break;
+        case OPT_SIZE:
+            if (!parse_size(optarg, &o.width, &o.height))
+                return svo_tool_usage_error(tool, "--size: '%s' is not WxH (allowed: 1..16384 each)",
+                                            optarg);
+            break;
+        case OPT_VOLUME_SIZE:
+            if (!svo_tool_parse_double(tool, "--volume-size", optarg, 1e-6, 1e9, &o.volume_size))
+                return SVO_EXIT_USAGE;
+            volume_size_set = 1;
+            break;
+        case OPT_WORLD_UNITS: o.world_units = 1; break;
+        case OPT_MODE:
+            if (strcmp(optarg, "octree") == 0) o.mode = SVO_MODE_OCTREE;
+            else if (strcmp(optarg, "texture") == 0) o.mode = SVO_MODE_TEXTURE;
+            else return svo_tool_usage_error(tool, "--mode: '%s' is not allowed (allowed: octree, texture)", optarg);
+            break;
+        case OPT_TRAVERSAL:
+            if (strcmp(optarg, "revelles") == 0) o.traversal = SVO_TRAVERSAL_REVELLES;
+            else return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles)", optarg);
+            break;
+        case OPT_COMPOSITE:
+            if (strcmp(optarg, "beer") == 0) o.composite = SVO_COMPOSITE_BEER;
+            else if (strcmp(optarg, "thesis") == 0) o.composite = SVO_COMPOSITE_THESIS;
+            else return svo_tool_usage_error(tool, "--composite: '%s' is not allowed (allowed: beer, thesis)", optarg);
+            break;
+        case OPT_SIGMA:
+            if (!svo_tool_parse_double(tool, "--sigma-scale", optarg, 1e-30, 1e30, &o.sigma_scale))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_STEP:
+            if (!svo_tool_parse_double(tool, "--step", optarg, 1e-6, 1e6, &o.step))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_FILTER:
+            if (strcmp(optarg, "nearest") == 0) o.filter_linear = 0;
+            else if (strcmp(optarg, "linear") == 0) o.filter_linear = 1;
+            else return svo_tool_usage_error(tool, "--filter: '%s' is not allowed (allowed: nearest, linear)", optarg);
+            break;
+        case OPT_HALF: o.half = 1; break;
+        case OPT_EYE:
+            if (!svo_tool_parse_double3(tool, "--eye", optarg, -1e9, 1e9, 0, o.eye))
+                return SVO_EXIT_USAGE;
+            o.has_eye = 1;
+            break;
+        case OPT_TARGET:
+            if (!svo_tool_parse_double3(tool, "--target", optarg, -1e9, 1e9, 0, o.target))
+                return SVO_EXIT_USAGE;
+            o.has_target = 1;
+            break;
+        case OPT_LIGHT:
+            if (!svo_tool_parse_double3(tool, "--light", optarg, -1e9, 1e9, 0, o.light))
+                return SVO_EXIT_USAGE;
+            o.has_light = 1;
+            break;
+        case OPT_FOV:
+            if (!svo_tool_parse_double(tool, "--fov", optarg, 1, 179, &o.fov))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_FRAMES:
+            if (!svo_tool_parse_long(tool, "--frames", optarg, 1, 100000, &l))
+                return SVO_EXIT_USAGE;
+            o.frames = (int)l;
+            break;
+        case OPT_THREADS:
+            if (!svo_tool_parse_long(tool, "--threads", optarg, 0, 256, &l))
+                return SVO_EXIT_USAGE;
+            o.threads = (int)l;
+            break;
+        case OPT_NO_SHADOWS: o.no_shadows = 1; break;
+        case OPT_TILE:
+            if (!svo_tool_parse_long(tool, "--tile", optarg, 8, 16384, &l))
+                return SVO_EXIT_USAGE;
+            o.tile = (int)l;
+            break;
+        case OPT_SCREENSHOT: o.screenshot = optarg; break;
+        case OPT_OPTICAL_DEPTH: o.optical_depth = optarg; break;
+        case OPT_STATS: o.stats = optarg; break;
+        case OPT_HELP: usage(stdout); return SVO_EXIT_OK;
+        default: return svo_tool_getopt_error(tool, optopt > 0 && optopt < 256 ? optopt : 0,
+                                              argv[optind - 1]);
+        }
+    }
+    if (optind + 1 != argc)
+        return svo_tool_usage_error(tool, optind >= argc ? "no FILE.svo given"
+                                                         : "exactly one FILE.svo is allowed");
+    o.path = argv[optind];
+    if (o.world_units && volume_size_set)
+        return svo_tool_usage_error(tool, "--volume-size: not allowed with --world-units");
+    if (!o.headless && (o.optical_depth || o.stats))
+        return svo_tool_usage_error(tool, "%s: only with --headless",
+                                    o.optical_depth ? "--optical-depth" : "--stats");
+    if (o.cpu && o.gpu_only)
+        return svo_tool_usage_error(tool, "--gpu: not allowed with --cpu");
+
+    svo_error err = {0};
+    if (svo_view_run(&o, &err) != SVO_OK) {
+        fprintf(stderr, "%s: %s\n", tool, err.message);
+        if (strcmp(svo_tool_extension(o.path), ".svol") == 0)
+            fprintf(stderr, "%s: %s looks like a volume: pack it first (svo-pack %s -o X.svo)\n",
+                    tool, o.path, o.path);
+        return SVO_EXIT_FAIL;
+    }
+    return SVO_EXIT_OK;
+}

@@ -1,0 +1,65 @@
+/* view_app.h - svo-view's two ways to run, over the loader, the scene and both renderers.
+ *
+ *   svo_view_options o;
+ *   svo_view_options_defaults(&o);
+ *   o.path = "smoke.svo"; o.headless = 1; o.screenshot = "shot.png";
+ *   svo_status s = svo_view_run(&o, &err);   // main.c turns a failure into exit 1
+ *
+ * Headless renders (1 warm-up frame when --stats is asked for) plus o.frames frames and
+ * writes the requested files; the window renders continuously in tiles until closed.
+ * The GPU path is used unless o.cpu; when no OpenGL 4.3 context can be made it falls back
+ * to the CPU path with a note, unless o.gpu_only.
+ */
+#ifndef SVO_VIEW_APP_H
+#define SVO_VIEW_APP_H
+
+#include "svo_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_view_options {
+    const char *path;
+    int headless;
+    int cpu;              /* --cpu */
+    int gpu_only;         /* --gpu: no fallback to the CPU */
+    int width, height;    /* 0: 1024x768 in a window, 640x480 headless */
+    double volume_size;   /* 0: 8 */
+    int world_units;
+    int mode;             /* SVO_MODE_* */
+    int traversal;        /* SVO_TRAVERSAL_* */
+    int composite;        /* SVO_COMPOSITE_* */
+    double sigma_scale;   /* 0: svo_view_default_sigma */
+    double step;          /* 0: 0.1 */
+    int filter_linear;
+    int half;
+    int has_eye, has_target, has_light;
+    double eye[3], target[3], light[3];
+    double fov;           /* 0: 45 */
+    int frames;           /* 0: 1 */
+    int threads;          /* CPU path; 0: one per core */
+    int no_shadows;
+    int tile;             /* GPU tile edge in pixels; 0: 128 */
+    const char *screenshot;
+    const char *optical_depth;
+    const char *stats;
+    /* Notes for the user (a fallback, a file written); NULL: none. */
+    void (*note)(const char *message, void *user);
+    void *user;
+} svo_view_options;
+
+void svo_view_options_defaults(svo_view_options *o);
+
+svo_status svo_view_run(const svo_view_options *o, svo_error *err);
+
+/* Names for options and reports; NULL for an unknown value. */
+const char *svo_view_mode_name(int mode);
+const char *svo_view_traversal_name(int traversal);
+const char *svo_view_composite_name(int composite);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

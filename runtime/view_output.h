@@ -1,0 +1,63 @@
+/* view_output.h - a rendered frame in memory and the files svo-view writes from it.
+ *
+ *   svo_view_frame f;
+ *   svo_view_frame_alloc(&f, 64, 48, &err);
+ *   ...render into f.rgba (8-bit RGBA) and f.aux (tau, nodes, samples, 1 per pixel)...
+ *   svo_view_write_png("shot.png", &f, &err);          // atomic (svo_atomic.h)
+ *   svo_view_write_pfm("tau.pfm", &f, &err);
+ *   svo_view_frame_free(&f);
+ *
+ * Rows are stored top row first (row j = 0 is the top of the image) in both buffers.
+ * The PFM is the standard single-channel "Pf" file: header "Pf\nW H\n-1.0\n" (negative
+ * scale = little-endian), then W*H 32-bit floats with the rows from the BOTTOM of the
+ * image to the top, as the format prescribes; each value is the primary ray's optical
+ * depth tau through the volume before compositing (0 where the ray misses the volume).
+ */
+#ifndef SVO_VIEW_OUTPUT_H
+#define SVO_VIEW_OUTPUT_H
+
+#include "svo_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_view_frame {
+    int width, height;
+    uint8_t *rgba;   /* width * height * 4 */
+    float *aux;      /* width * height * 4: tau, nodes visited, samples taken, 1 */
+} svo_view_frame;
+
+svo_status svo_view_frame_alloc(svo_view_frame *f, int width, int height, svo_error *err);
+void svo_view_frame_free(svo_view_frame *f);
+
+svo_status svo_view_write_png(const char *path, const svo_view_frame *f, svo_error *err);
+svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_error *err);
+
+/* Per-frame times and per-pixel counters, as --stats writes them. */
+typedef struct svo_view_stats {
+    const char *device;      /* "cpu" or the GL_RENDERER string */
+    const char *mode;        /* "octree" / "texture" */
+    const char *traversal;
+    int width, height;
+    int warmup_frames;
+    int frames;              /* timed frames */
+    const double *frame_ms;  /* frames values */
+    double volume_size;
+    double sigma_scale;
+    double step;
+} svo_view_stats;
+
+/* Writes the JSON: frame_ms {median, min, max, all}, nodes_visited {mean, max} and
+ * samples_taken {mean, max} per pixel (from f.aux), and the settings above. */
+svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
+                                const svo_view_frame *f, svo_error *err);
+
+/* The median of n values (sorts a copy); 0 when n == 0. */
+double svo_view_median(const double *v, int n);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,332 @@
+#include "view_scene.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int finite3(const double v[3])
+{
+    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+}
+
+svo_status svo_view_place(const svo_packed *p, double volume_size, int world_units,
+                          svo_view_placement *out, svo_error *err)
+{
+    if (!p || !out)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_view_place: NULL argument");
+    double e[3];
+    for (int a = 0; a < 3; a++) {
+        e[a] = p->world_max[a] - p->world_min[a];
+        if (!(e[a] > 0.0) || !isfinite(e[a]) || p->dims[a] < 1)
+            return svo_error_set(err, SVO_ERR_FORMAT, "world box axis %d is empty or not finite",
+                                 a);
+    }
+    double longest = fmax(e[0], fmax(e[1], e[2]));
+    if (volume_size <= 0.0)
+        volume_size = SVO_VIEW_DEFAULT_VOLUME_SIZE;
+    if (!isfinite(volume_size))
+        return svo_error_set(err, SVO_ERR_ARG, "volume size is not finite");
+
+    memset(out, 0, sizeof *out);
+    if (world_units) {
+        out->scale = 1.0;
+        out->extent = longest;
+    } else {
+        out->scale = volume_size / longest;
+        out->extent = volume_size;
+        double v = volume_size;
+        for (int a = 0; a < 3; a++)
+            out->offset[a] = -out->scale * 0.5 * (p->world_min[a] + p->world_max[a]);
+        out->offset[1] += v / 8.0 + out->scale * e[1] / 2.0;
+    }
+    double v = out->extent;
+    for (int a = 0; a < 3; a++) {
+        out->box_min[a] = out->scale * p->world_min[a] + out->offset[a];
+        out->box_max[a] = out->scale * p->world_max[a] + out->offset[a];
+        out->cell[a] = (out->box_max[a] - out->box_min[a]) / p->dims[a];
+        out->root_max[a] = out->box_min[a] + out->cell[a] * (double)(1u << p->depth);
+        out->centre[a] = 0.5 * (out->box_min[a] + out->box_max[a]);
+    }
+    out->platform_h[0] = v;
+    out->platform_h[1] = v / 32.0;
+    out->platform_h[2] = v;
+    out->platform_c[0] = out->centre[0];
+    out->platform_c[2] = out->centre[2];
+    /* The platform's top face is V/8 below the box (y = 0 in the default placement). */
+    out->platform_c[1] = out->box_min[1] - v / 8.0 - v / 32.0;
+    if (!finite3(out->box_min) || !finite3(out->root_max))
+        return svo_error_set(err, SVO_ERR_FORMAT, "world box does not fit in doubles");
+    return SVO_OK;
+}
+
+void svo_view_density_stats(const svo_packed *p, double *mean, double *max)
+{
+    /* Each stack frame is one group of 8 at level sp + 1; a leaf there covers
+     * 8^(depth - level) voxels. */
+    size_t base[SVO_MAX_DEPTH + 1];
+    int next[SVO_MAX_DEPTH + 1];
+    double sum = 0.0, count = 0.0, vmax = 0.0;
+    int sp = 0;
+    base[0] = 0;
+    next[0] = 0;
+    while (p && p->nodes && sp >= 0) {
+        if (next[sp] == 8) {
+            sp--;
+            continue;
+        }
+        int32_t v = p->nodes[base[sp] + (size_t)next[sp]++];
+        if (v < 0) {
+            double density = -(double)v * p->value_scale;
+            double cells = ldexp(1.0, 3 * ((int)p->depth - (sp + 1)));
+            sum += density * cells;
+            count += cells;
+            if (density > vmax)
+                vmax = density;
+        } else if (v > 0 && sp + 1 < SVO_MAX_DEPTH && (size_t)v + 8 <= p->int_count) {
+            sp++;
+            base[sp] = (size_t)v;
+            next[sp] = 0;
+        }
+    }
+    if (mean)
+        *mean = count > 0.0 ? sum / count : 0.0;
+    if (max)
+        *max = vmax;
+}
+
+double svo_view_default_sigma(const svo_packed *p, const svo_view_placement *pl)
+{
+    double mean;
+    svo_view_density_stats(p, &mean, NULL);
+    if (!(mean > 0.0))
+        return 1.0 / pl->extent;
+    return 2.0 / (mean * pl->extent);
+}
+
+double svo_view_tau_stop(int composite)
+{
+    /* opacity > 0.999: 1 - exp(-tau) > 0.999 <=> tau > ln(1000); min(1, tau) > 0.999. */
+    return composite == SVO_COMPOSITE_THESIS ? 0.999 : log(1000.0);
+}
+
+void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
+                             const svo_packed *p, int width, int height)
+{
+    memset(st, 0, sizeof *st);
+    double v = pl->extent;
+    st->width = width;
+    st->height = height;
+    /* Aimed between the box's centre and the platform, from about 3 V away, so the whole
+     * platform (2 V wide) and the box fit a 45 degree view. */
+    st->target[0] = pl->centre[0];
+    st->target[1] = 0.5 * (pl->centre[1] + pl->platform_c[1] + pl->platform_h[1]);
+    st->target[2] = pl->centre[2];
+    st->eye[0] = st->target[0] + 1.45 * v;
+    st->eye[1] = st->target[1] + 0.65 * v;
+    st->eye[2] = st->target[2] + 2.6 * v;
+    st->light[0] = pl->centre[0] - 0.6 * v;
+    st->light[1] = pl->box_max[1] + 1.6 * v;
+    st->light[2] = pl->centre[2] - 0.3 * v;
+    st->fov_deg = SVO_VIEW_DEFAULT_FOV;
+    st->sigma_scale = svo_view_default_sigma(p, pl);
+    st->step = SVO_VIEW_DEFAULT_STEP;
+    st->mode = SVO_MODE_OCTREE;
+    st->traversal = SVO_TRAVERSAL_REVELLES;
+    st->composite = SVO_COMPOSITE_BEER;
+    st->shadows = 1;
+}
+
+static svo_vec4 v4(double x, double y, double z, double w)
+{
+    svo_vec4 r;
+    r.x = (float)x;
+    r.y = (float)y;
+    r.z = (float)z;
+    r.w = (float)w;
+    return r;
+}
+
+static svo_vec4 v4a(const double a[3], double w) { return v4(a[0], a[1], a[2], w); }
+
+static void cross(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double norm(double v[3])
+{
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (l > 0.0) {
+        v[0] /= l;
+        v[1] /= l;
+        v[2] /= l;
+    }
+    return l;
+}
+
+svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
+                               const svo_packed *p, svo_scene *out, svo_error *err)
+{
+    if (!finite3(st->eye) || !finite3(st->target) || !finite3(st->light))
+        return svo_error_set(err, SVO_ERR_ARG, "camera or light position is not finite");
+    if (st->width < 1 || st->height < 1)
+        return svo_error_set(err, SVO_ERR_ARG, "image size %dx%d is empty", st->width,
+                             st->height);
+    double fwd[3] = {st->target[0] - st->eye[0], st->target[1] - st->eye[1],
+                     st->target[2] - st->eye[2]};
+    double dist = norm(fwd);
+    if (!(dist > 0.0))
+        return svo_error_set(err, SVO_ERR_ARG, "eye and target are the same point");
+    const double up_world[3] = {0.0, 1.0, 0.0};
+    double right[3], up[3];
+    cross(fwd, up_world, right);
+    if (norm(right) < 1e-12) {
+        right[0] = 1.0;
+        right[1] = 0.0;
+        right[2] = 0.0;
+    }
+    cross(right, fwd, up);
+    norm(up);
+    double th = tan(st->fov_deg * M_PI / 360.0);
+    double aspect = (double)st->width / (double)st->height;
+
+    memset(out, 0, sizeof *out);
+    /* Far enough to reach the platform's far corner from anywhere near the scene. */
+    double far_t = dist + 20.0 * pl->extent;
+    out->eye = v4a(st->eye, 1.0);
+    out->cam_right = v4a(right, th * aspect);
+    out->cam_up = v4a(up, th);
+    out->cam_fwd = v4a(fwd, far_t);
+    out->data_min = v4a(pl->box_min, 0.0);
+    out->data_max = v4a(pl->box_max, 0.0);
+    out->root_max = v4a(pl->root_max, 0.0);
+    out->cell = v4a(pl->cell, st->sigma_scale * p->value_scale);
+    out->platform_c = v4a(pl->platform_c, 0.0);
+    out->platform_h = v4a(pl->platform_h, 0.0);
+    out->light = v4a(st->light, 0.0);
+    out->params = v4(st->sigma_scale, st->step, svo_view_tau_stop(st->composite),
+                     SVO_VIEW_EPSILON);
+    out->background = v4(0.18, 0.22, 0.30, 1.0);
+    out->smoke = v4(0.92, 0.92, 0.94, 1.0);
+    out->albedo = v4(0.80, 0.72, 0.58, 0.25);
+    out->mode.x = st->mode;
+    out->mode.y = st->traversal;
+    out->mode.z = st->composite;
+    out->mode.w = (int32_t)p->depth;
+    out->image.x = st->width;
+    out->image.y = st->height;
+    out->image.z = st->shadows ? 1 : 0;
+    return SVO_OK;
+}
+
+svo_status svo_view_make_texels(const svo_packed *p, int half, float **out, svo_error *err)
+{
+    *out = NULL;
+    uint64_t n = (uint64_t)p->dims[0] * (uint64_t)p->dims[1] * (uint64_t)p->dims[2];
+    if (n == 0 || n > SIZE_MAX / sizeof(float))
+        return svo_error_set(err, SVO_ERR_LIMIT, "texture mode: %dx%dx%d voxels do not fit in memory",
+                             p->dims[0], p->dims[1], p->dims[2]);
+    float *t = malloc((size_t)n * sizeof(float));
+    if (!t)
+        return svo_error_set(err, SVO_ERR_NOMEM,
+                             "texture mode: no memory for %dx%dx%d floats (%.1f MiB)",
+                             p->dims[0], p->dims[1], p->dims[2],
+                             (double)n * 4.0 / 1048576.0);
+    svo_status s = svo_packed_decode(p, t, (size_t)n, err);
+    if (s != SVO_OK) {
+        free(t);
+        return s;
+    }
+    if (half)
+        for (uint64_t i = 0; i < n; i++)
+            t[i] = svo_view_half_to_float(svo_view_float_to_half(t[i]));
+    *out = t;
+    return SVO_OK;
+}
+
+uint16_t svo_view_float_to_half(float f)
+{
+    uint32_t x;
+    memcpy(&x, &f, sizeof x);
+    uint16_t sign = (uint16_t)((x >> 16) & 0x8000u);
+    uint32_t exp = (x >> 23) & 0xffu;
+    uint32_t mant = x & 0x7fffffu;
+    if (exp == 255)
+        return (uint16_t)(sign | 0x7c00u | (mant ? 0x200u : 0u));
+    int e = (int)exp - 127 + 15;
+    /* Densities beyond the largest half (65504) clamp to it rather than become infinite. */
+    if (e >= 31)
+        return (uint16_t)(sign | 0x7bffu);
+    if (e <= 0) {
+        if (e < -10)
+            return sign;
+        mant |= 0x800000u;
+        int shift = 14 - e;
+        uint32_t h = mant >> shift;
+        uint32_t rem = mant & ((1u << shift) - 1u);
+        uint32_t halfway = 1u << (shift - 1);
+        if (rem > halfway || (rem == halfway && (h & 1u)))
+            h++;
+        return (uint16_t)(sign | h);
+    }
+    uint32_t h = ((uint32_t)e << 10) | (mant >> 13);
+    uint32_t rem = mant & 0x1fffu;
+    if (rem > 0x1000u || (rem == 0x1000u && (h & 1u)))
+        h++;
+    if (h >= 0x7c00u)
+        h = 0x7bffu;
+    return (uint16_t)(sign | h);
+}
+
+float svo_view_half_to_float(uint16_t h)
+{
+    uint32_t sign = (uint32_t)(h & 0x8000u) << 16;
+    uint32_t exp = (h >> 10) & 0x1fu;
+    uint32_t mant = h & 0x3ffu;
+    uint32_t x;
+    if (exp == 0) {
+        if (mant == 0) {
+            x = sign;
+        } else {
+            /* Subnormal: normalize. */
+            int e = -1;
+            do {
+                e++;
+                mant <<= 1;
+            } while (!(mant & 0x400u));
+            mant &= 0x3ffu;
+            x = sign | ((uint32_t)(127 - 15 - e) << 23) | (mant << 13);
+        }
+    } else if (exp == 31) {
+        x = sign | 0x7f800000u | (mant << 13);
+    } else {
+        x = sign | ((exp - 15 + 127) << 23) | (mant << 13);
+    }
+    float f;
+    memcpy(&f, &x, sizeof f);
+    return f;
+}
+
+void svo_view_orbit(svo_view_state *st, double yaw, double pitch)
+{
+    double v[3] = {st->eye[0] - st->target[0], st->eye[1] - st->target[1],
+                   st->eye[2] - st->target[2]};
+    double r = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (!(r > 0.0))
+        return;
+    double az = atan2(v[0], v[2]) + yaw;
+    double el = asin(fmax(-1.0, fmin(1.0, v[1] / r))) + pitch;
+    const double lim = 89.0 * M_PI / 180.0;
+    el = fmax(-lim, fmin(lim, el));
+    st->eye[0] = st->target[0] + r * cos(el) * sin(az);
+    st->eye[1] = st->target[1] + r * sin(el);
+    st->eye[2] = st->target[2] + r * cos(el) * cos(az);
+}
+
+void svo_view_zoom(svo_view_state *st, double factor)
+{
+    for (int a = 0; a < 3; a++)
+        st->eye[a] = st->target[a] + (st->eye[a] - st->target[a]) * factor;
+}

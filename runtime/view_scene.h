@@ -1,0 +1,104 @@
+/* view_scene.h - where svo-view puts the volume, the platform, the camera and the light.
+ *
+ *   svo_view_placement pl;
+ *   svo_view_place(&packed, 8.0, 0, &pl, &err);        // --volume-size 8
+ *   svo_view_state st;
+ *   svo_view_state_defaults(&st, &pl, &packed, 640, 480);
+ *   svo_scene sc;
+ *   svo_view_scene_fill(&pl, &st, &packed, &sc, &err); // what the shader and --cpu read
+ *
+ * Scene placement (documented in the README, tested against an independent reference):
+ * with E = world_max - world_min of the .svo, V = --volume-size and s = V / max(E), a
+ * world point w lands at  scene = s * (w - centre(world box)) + (0, V/8 + s*E.y/2, 0):
+ * the box keeps the data's aspect, its longest edge is V, it is centred on the y axis and
+ * its bottom floats V/8 above the platform, whose top face is y = 0 (centre (0, -V/32, 0),
+ * half extents (V, V/32, V)). With --world-units, s = 1 and the offset is 0 (scene = world),
+ * V is max(E), and the platform sits V/8 below the box, centred under it.
+ * Voxel (i, j, k) of the data covers box_min + (i, j, k) * cell .. + cell, cell = size / dims:
+ * only the file's axis-aligned world box is used (a rotation in index_to_world is not).
+ */
+#ifndef SVO_VIEW_SCENE_H
+#define SVO_VIEW_SCENE_H
+
+#include "svo_packed.h"
+#include "svo_shared.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct svo_view_placement {
+    double scale;          /* scene = scale * world + offset */
+    double offset[3];
+    double box_min[3];     /* the volume's box (the data's cells) in scene units */
+    double box_max[3];
+    double root_max[3];    /* far corner of the octree root (2^depth voxels from box_min) */
+    double cell[3];        /* voxel edge per axis */
+    double centre[3];      /* of the box */
+    double extent;         /* V: the box's longest edge */
+    double platform_c[3];
+    double platform_h[3];
+} svo_view_placement;
+
+/* Live settings: what the options set and the window's keys change. */
+typedef struct svo_view_state {
+    int width, height;
+    double eye[3], target[3];
+    double fov_deg;        /* vertical */
+    double light[3];
+    double sigma_scale;
+    double step;           /* texture mode's march step, scene units */
+    int mode;              /* SVO_MODE_* */
+    int traversal;         /* SVO_TRAVERSAL_* */
+    int composite;         /* SVO_COMPOSITE_* */
+    int shadows;           /* 1: shadow rays */
+} svo_view_state;
+
+#define SVO_VIEW_DEFAULT_VOLUME_SIZE 8.0
+#define SVO_VIEW_DEFAULT_STEP 0.1
+#define SVO_VIEW_DEFAULT_FOV 45.0
+/* The thesis's hit test: a surface is hit when sdf < EPSILON * t. */
+#define SVO_VIEW_EPSILON 1e-4
+
+svo_status svo_view_place(const svo_packed *p, double volume_size, int world_units,
+                          svo_view_placement *out, svo_error *err);
+
+/* Mean and maximum density over the non-empty voxels of a valid tree (0 when empty). */
+void svo_view_density_stats(const svo_packed *p, double *mean, double *max);
+
+/* The default --sigma-scale: 2 / (mean non-empty density * V), so a ray crossing the whole
+ * box through smoke of average density gets tau = 2 (86% opaque with Beer-Lambert),
+ * whatever the file's density range and --volume-size. 1 / V for an empty tree. */
+double svo_view_default_sigma(const svo_packed *p, const svo_view_placement *pl);
+
+/* Default camera (a three-quarter view from about 3 V away, aimed halfway between the box's
+ * centre and the platform's top, fov 45), light
+ * (above the box, offset so the shadow falls on the platform in view) and the rest. */
+void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
+                             const svo_packed *p, int width, int height);
+
+/* Fills the uniform block. Fails (SVO_ERR_ARG) when eye == target or a value is not finite.
+ * Looking straight up or down, the camera's right vector is +x. */
+svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
+                               const svo_packed *p, svo_scene *out, svo_error *err);
+
+/* Opacity beyond which rays stop (0.999) as an optical depth for the compositing rule. */
+double svo_view_tau_stop(int composite);
+
+/* Dense density grid for texture mode (allocates dims product floats; free with free()).
+ * half: round every value to the nearest IEEE half, as the R16F texture holds it. */
+svo_status svo_view_make_texels(const svo_packed *p, int half, float **out, svo_error *err);
+
+uint16_t svo_view_float_to_half(float f);
+float svo_view_half_to_float(uint16_t h);
+
+/* Orbit helpers for the window: rotate the eye about the target (radians), scale its
+ * distance. */
+void svo_view_orbit(svo_view_state *st, double yaw, double pitch);
+void svo_view_zoom(svo_view_state *st, double factor);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

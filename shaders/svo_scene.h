@@ -1,0 +1,185 @@
+/* svo_scene.h - one pixel of the thesis's scene, for GLSL and C (see svo_shared.h).
+ *
+ *   svo_pixel px = svo_render_pixel(SVO_CTX i, j);  // j = 0 is the top row
+ *   // px.color (rgb, 0..1), px.tau (primary ray's optical depth), px.nodes, px.samples
+ *
+ * The scene: the volume's box above a platform (a flattened box), both signed distance
+ * functions, sphere traced with the thesis's hit test sdf < EPSILON * t; a plain background
+ * where rays miss. The smoke is unlit (a constant colour) and composited over what lies
+ * behind it; the platform gets Phong shading from the point light, attenuated by the
+ * smoke's transmittance along the shadow ray, integrated the same way as the primary ray.
+ */
+#ifndef SVO_SCENE_H
+#define SVO_SCENE_H
+
+#include "svo_traverse.h"
+
+/* Sphere tracing gives up after this many steps (a miss). */
+#define SVO_TRACE_STEPS 256
+#define SVO_OBJECT_NONE 0
+#define SVO_OBJECT_BOX 1
+#define SVO_OBJECT_PLATFORM 2
+
+SVO_STRUCT_BEGIN(svo_pixel)
+    svo_vec3 color;
+    float tau;
+    int nodes;
+    int samples;
+SVO_STRUCT_END(svo_pixel)
+
+SVO_STRUCT_BEGIN(svo_hit)
+    float t;
+    int object; /* SVO_OBJECT_* */
+SVO_STRUCT_END(svo_hit)
+
+/* Pinhole camera, world up +y: pixel (i, j) looks through
+ * ((2(i + 0.5)/W - 1) tan(fov/2) W/H, (1 - 2(j + 0.5)/H) tan(fov/2)) on the image plane at
+ * distance 1. Written as (2i + 1 - W)/W so the centre column and row of an odd-sized image
+ * give exact zeros (axis-aligned rays) on every GPU. */
+SVO_INLINE svo_vec3 svo_camera_ray(SVO_CTX_PARAM int i, int j)
+{
+    int w = SVO_SCENE.image.x;
+    int h = SVO_SCENE.image.y;
+    float sx = svo_itof(2 * i + 1 - w) / svo_itof(w) * SVO_SCENE.cam_right.w;
+    float sy = svo_itof(h - 2 * j - 1) / svo_itof(h) * SVO_SCENE.cam_up.w;
+    svo_vec3 dir = svo_add(svo_xyz(SVO_SCENE.cam_fwd),
+                           svo_add(svo_scale(svo_xyz(SVO_SCENE.cam_right), sx),
+                                   svo_scale(svo_xyz(SVO_SCENE.cam_up), sy)));
+    return svo_normalize(dir);
+}
+
+SVO_INLINE float svo_sdf_box(svo_vec3 p, svo_vec3 c, svo_vec3 h)
+{
+    float qx = svo_absf(p.x - c.x) - h.x;
+    float qy = svo_absf(p.y - c.y) - h.y;
+    float qz = svo_absf(p.z - c.z) - h.z;
+    svo_vec3 outside = svo_v3(svo_maxf(qx, 0.0f), svo_maxf(qy, 0.0f), svo_maxf(qz, 0.0f));
+    return svo_length(outside) + svo_minf(svo_max3(qx, qy, qz), 0.0f);
+}
+
+/* Outward normal of a box at a point on (or near) its surface: the axis nearest a face. */
+SVO_INLINE svo_vec3 svo_box_normal(svo_vec3 p, svo_vec3 c, svo_vec3 h)
+{
+    float qx = svo_absf(p.x - c.x) - h.x;
+    float qy = svo_absf(p.y - c.y) - h.y;
+    float qz = svo_absf(p.z - c.z) - h.z;
+    if (qx >= qy && qx >= qz)
+        return svo_v3(p.x < c.x ? -1.0f : 1.0f, 0.0f, 0.0f);
+    if (qy >= qz)
+        return svo_v3(0.0f, p.y < c.y ? -1.0f : 1.0f, 0.0f);
+    return svo_v3(0.0f, 0.0f, p.z < c.z ? -1.0f : 1.0f);
+}
+
+/* Sphere traces the platform, and the volume's box when with_box is 1, from t. */
+SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float t, int with_box)
+{
+    svo_vec3 bmin = svo_xyz(SVO_SCENE.data_min);
+    svo_vec3 bmax = svo_xyz(SVO_SCENE.data_max);
+    svo_vec3 bc = svo_scale(svo_add(bmin, bmax), 0.5f);
+    svo_vec3 bh = svo_scale(svo_sub(bmax, bmin), 0.5f);
+    svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
+    svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
+    float eps = SVO_SCENE.params.w;
+    float far_t = SVO_SCENE.cam_fwd.w;
+    svo_hit h;
+    h.t = t;
+    h.object = SVO_OBJECT_NONE;
+    for (int i = 0; i < SVO_TRACE_STEPS; i++) {
+        svo_vec3 p = svo_madd(o, d, h.t);
+        float dp = svo_sdf_box(p, pc, ph);
+        float db = with_box != 0 ? svo_sdf_box(p, bc, bh) : SVO_BIG;
+        float dist = svo_minf(dp, db);
+        if (dist < eps * h.t) {
+            h.object = db < dp ? SVO_OBJECT_BOX : SVO_OBJECT_PLATFORM;
+            return h;
+        }
+        h.t += dist;
+        if (h.t > far_t)
+            break;
+    }
+    h.object = SVO_OBJECT_NONE;
+    return h;
+}
+
+/* Opacity of optical depth tau: Beer-Lambert 1 - exp(-tau), or the thesis's min(1, tau). */
+SVO_INLINE float svo_opacity(SVO_CTX_PARAM float tau)
+{
+    if (SVO_SCENE.mode.z == SVO_COMPOSITE_THESIS)
+        return svo_minf(1.0f, tau);
+    return 1.0f - svo_expf(-tau);
+}
+
+/* Phong shading of the platform at p, seen along d, with the smoke's shadow. */
+SVO_INLINE svo_pixel svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d)
+{
+    svo_pixel r;
+    r.tau = 0.0f;
+    r.nodes = 0;
+    r.samples = 0;
+    svo_vec3 n = svo_box_normal(p, svo_xyz(SVO_SCENE.platform_c), svo_xyz(SVO_SCENE.platform_h));
+    svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), p);
+    float dist = svo_length(to_light);
+    svo_vec3 l = svo_scale(to_light, 1.0f / dist);
+    float ndotl = svo_dot(n, l);
+    float transmittance = 1.0f;
+    if (ndotl > 0.0f && SVO_SCENE.image.z != 0) {
+        svo_span s = svo_box_span(p, l, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
+        float t0 = svo_maxf(s.t0, 0.0f);
+        float t1 = svo_minf(s.t1, dist);
+        if (s.hit != 0 && t0 < t1) {
+            svo_march m = svo_integrate(SVO_CTX p, l, t0, t1, SVO_SCENE.params.z);
+            transmittance = 1.0f - svo_opacity(SVO_CTX m.tau);
+            r.nodes = m.nodes;
+            r.samples = m.samples;
+        }
+    }
+    float diffuse = svo_maxf(ndotl, 0.0f);
+    /* Reflection of l about n, against the direction back to the eye. */
+    svo_vec3 refl = svo_sub(svo_scale(n, 2.0f * ndotl), l);
+    float spec = ndotl > 0.0f ? svo_powf(svo_maxf(svo_dot(refl, svo_scale(d, -1.0f)), 0.0f), 32.0f)
+                              : 0.0f;
+    float lit = 0.15f + 0.85f * diffuse * transmittance;
+    float specular = SVO_SCENE.albedo.w * spec * transmittance;
+    r.color = svo_v3(SVO_SCENE.albedo.x * lit + specular, SVO_SCENE.albedo.y * lit + specular,
+                     SVO_SCENE.albedo.z * lit + specular);
+    return r;
+}
+
+SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
+{
+    svo_vec3 o = svo_xyz(SVO_SCENE.eye);
+    svo_vec3 d = svo_camera_ray(SVO_CTX i, j);
+    svo_pixel px;
+    px.tau = 0.0f;
+    px.nodes = 0;
+    px.samples = 0;
+    svo_vec3 behind = svo_xyz(SVO_SCENE.background);
+
+    /* The sphere tracer finds the first surface; the volume's exact interval comes from the
+     * slab test, which also covers rays grazing the box that the tracer gives up on. */
+    svo_span s = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
+    svo_hit h = svo_sphere_trace(SVO_CTX o, d, 0.0f, 1);
+    int in_volume = (s.hit != 0 && s.t1 > 0.0f &&
+                     (h.object != SVO_OBJECT_PLATFORM || s.t0 < h.t)) ? 1 : 0;
+    float tau_stop = SVO_SCENE.params.z;
+    if (in_volume != 0) {
+        svo_march m = svo_integrate(SVO_CTX o, d, svo_maxf(s.t0, 0.0f), s.t1, tau_stop);
+        px.tau = m.tau;
+        px.nodes = m.nodes;
+        px.samples = m.samples;
+    }
+    if (px.tau <= tau_stop) {
+        if (h.object == SVO_OBJECT_BOX || (in_volume != 0 && h.object == SVO_OBJECT_NONE))
+            h = svo_sphere_trace(SVO_CTX o, d, in_volume != 0 ? s.t1 : h.t, 0);
+        if (h.object == SVO_OBJECT_PLATFORM) {
+            svo_pixel lit = svo_shade_platform(SVO_CTX svo_madd(o, d, h.t), d);
+            behind = lit.color;
+            px.nodes += lit.nodes;
+            px.samples += lit.samples;
+        }
+    }
+    px.color = svo_mix3(behind, svo_xyz(SVO_SCENE.smoke), svo_opacity(SVO_CTX px.tau));
+    return px;
+}
+
+#endif

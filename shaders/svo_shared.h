@@ -1,0 +1,162 @@
+/* svo_shared.h - the C/GLSL common subset that svo_traverse.h and svo_scene.h are written in.
+ *
+ *   GLSL:  #version 430
+ *          #define SVO_GLSL 1
+ *          ...declare u_scene (uniform block), svo_nodes[] (SSBO), u_volume (sampler3D)...
+ *          #include "svo_scene.h"
+ *   C:     #include "svo_scene.h"   // then call svo_render_pixel(&ctx, i, j)
+ *
+ * The same source compiles as GLSL 4.30 (compute shader) and as C11, the way PNanoVDB.h is
+ * written: vector math goes through svo_* helpers that are macros over GLSL built-ins and
+ * static inline functions in C; every function that reads the scene, the node array or the
+ * 3D texture takes SVO_CTX_PARAM first (a pointer in C, nothing in GLSL, where those are
+ * globals). Rules of the subset: no pointers, no recursion, fixed-size arrays, float
+ * literals with an f suffix (GLSL 4.x accepts it; in C it keeps the arithmetic in float so
+ * the CPU path rounds like the GPU), no infinities or NaNs on purpose (GLSL does not
+ * promise IEEE semantics for them).
+ */
+#ifndef SVO_SHARED_H
+#define SVO_SHARED_H
+
+/* Rendering modes, traversals and compositing rules (svo_scene.mode.x / .y / .z). */
+#define SVO_MODE_OCTREE 0
+#define SVO_MODE_TEXTURE 1
+#define SVO_TRAVERSAL_REVELLES 0
+#define SVO_TRAVERSAL_COUNT 1
+#define SVO_COMPOSITE_BEER 0
+#define SVO_COMPOSITE_THESIS 1
+
+/* Deepest tree the traversal's fixed stack holds (= SVO_MAX_DEPTH of svo_common.h). */
+#define SVO_STACK_DEPTH 16
+
+/* A finite stand-in for infinity: t-values of an axis the ray is parallel to. */
+#define SVO_BIG 1.0e30f
+
+#ifdef SVO_GLSL
+
+#define SVO_INLINE
+#define svo_vec3 vec3
+#define svo_vec4 vec4
+#define svo_ivec4 ivec4
+#define SVO_STRUCT_BEGIN(name) struct name {
+#define SVO_STRUCT_END(name) };
+#define SVO_CTX_PARAM
+#define SVO_CTX
+#define SVO_SCENE u_scene
+#define SVO_NODE(i) svo_nodes[(i)]
+/* Normalized texture coordinates of the data box; the sampler holds the filter mode. */
+#define SVO_TEX3(u, v, w) textureLod(u_volume, vec3((u), (v), (w)), 0.0).r
+
+#define svo_v3(x, y, z) vec3((x), (y), (z))
+#define svo_xyz(v) ((v).xyz)
+#define svo_add(a, b) ((a) + (b))
+#define svo_sub(a, b) ((a) - (b))
+#define svo_scale(a, s) ((a) * (s))
+#define svo_madd(a, b, s) ((a) + (b) * (s))
+#define svo_dot(a, b) dot((a), (b))
+#define svo_length(a) length(a)
+#define svo_normalize(a) normalize(a)
+#define svo_mix3(a, b, s) mix((a), (b), (s))
+#define svo_minf(a, b) min((a), (b))
+#define svo_maxf(a, b) max((a), (b))
+#define svo_absf(a) abs(a)
+#define svo_floorf(a) floor(a)
+#define svo_expf(a) exp(a)
+#define svo_powf(a, b) pow((a), (b))
+#define svo_sqrtf(a) sqrt(a)
+#define svo_itof(i) float(i)
+#define svo_ftoi(x) int(x)
+
+#else /* C */
+
+#include <math.h>
+#include <stdint.h>
+
+#define SVO_INLINE static inline
+#define SVO_STRUCT_BEGIN(name) typedef struct name {
+#define SVO_STRUCT_END(name) } name;
+#define SVO_CTX_PARAM const svo_cpu_ctx *ctx,
+#define SVO_CTX ctx,
+#define SVO_SCENE (ctx->scene)
+#define SVO_NODE(i) (ctx->nodes[(i)])
+#define SVO_TEX3(u, v, w) svo_cpu_tex_fetch(ctx, (u), (v), (w))
+
+typedef struct svo_vec3 { float x, y, z; } svo_vec3;
+typedef struct svo_vec4 { float x, y, z, w; } svo_vec4;
+typedef struct svo_ivec4 { int32_t x, y, z, w; } svo_ivec4;
+
+SVO_INLINE svo_vec3 svo_v3(float x, float y, float z)
+{
+    svo_vec3 r;
+    r.x = x;
+    r.y = y;
+    r.z = z;
+    return r;
+}
+SVO_INLINE svo_vec3 svo_xyz(svo_vec4 v) { return svo_v3(v.x, v.y, v.z); }
+SVO_INLINE svo_vec3 svo_add(svo_vec3 a, svo_vec3 b) { return svo_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
+SVO_INLINE svo_vec3 svo_sub(svo_vec3 a, svo_vec3 b) { return svo_v3(a.x - b.x, a.y - b.y, a.z - b.z); }
+SVO_INLINE svo_vec3 svo_scale(svo_vec3 a, float s) { return svo_v3(a.x * s, a.y * s, a.z * s); }
+SVO_INLINE svo_vec3 svo_madd(svo_vec3 a, svo_vec3 b, float s)
+{
+    return svo_v3(a.x + b.x * s, a.y + b.y * s, a.z + b.z * s);
+}
+SVO_INLINE float svo_dot(svo_vec3 a, svo_vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+SVO_INLINE float svo_length(svo_vec3 a) { return sqrtf(svo_dot(a, a)); }
+SVO_INLINE svo_vec3 svo_normalize(svo_vec3 a) { return svo_scale(a, 1.0f / svo_length(a)); }
+SVO_INLINE svo_vec3 svo_mix3(svo_vec3 a, svo_vec3 b, float s)
+{
+    return svo_v3(a.x + (b.x - a.x) * s, a.y + (b.y - a.y) * s, a.z + (b.z - a.z) * s);
+}
+/* GLSL's definitions (min(x, y) = y < x ? y : x), not fminf's NaN rules. */
+SVO_INLINE float svo_minf(float a, float b) { return b < a ? b : a; }
+SVO_INLINE float svo_maxf(float a, float b) { return a < b ? b : a; }
+SVO_INLINE float svo_absf(float a) { return fabsf(a); }
+SVO_INLINE float svo_floorf(float a) { return floorf(a); }
+SVO_INLINE float svo_expf(float a) { return expf(a); }
+SVO_INLINE float svo_powf(float a, float b) { return powf(a, b); }
+SVO_INLINE float svo_sqrtf(float a) { return sqrtf(a); }
+SVO_INLINE float svo_itof(int i) { return (float)i; }
+SVO_INLINE int svo_ftoi(float x) { return (int)x; }
+
+#endif
+
+/* Everything a frame needs, as one std140 uniform block in GLSL (all members are vec4 or
+ * ivec4, so the C struct has the same layout with no padding rules to mirror). Positions
+ * are scene coordinates (see runtime/view_scene.h). */
+SVO_STRUCT_BEGIN(svo_scene)
+    svo_vec4 eye;        /* xyz: camera position */
+    svo_vec4 cam_right;  /* xyz: unit right vector; w: tan(fov_y / 2) * width / height */
+    svo_vec4 cam_up;     /* xyz: unit up vector;    w: tan(fov_y / 2) */
+    svo_vec4 cam_fwd;    /* xyz: unit view direction; w: far distance of sphere tracing */
+    svo_vec4 data_min;   /* xyz: scene box of the data's cells (the volume's box) */
+    svo_vec4 data_max;
+    svo_vec4 root_max;   /* xyz: far corner of the octree's root (its near corner is data_min) */
+    svo_vec4 cell;       /* xyz: one voxel's edge per axis; w: sigma_scale * value_scale */
+    svo_vec4 platform_c; /* xyz: the platform's centre */
+    svo_vec4 platform_h; /* xyz: the platform's half extents */
+    svo_vec4 light;      /* xyz: point light position */
+    svo_vec4 params;     /* x: sigma_scale, y: texture step, z: tau at which rays stop,
+                            w: hit threshold EPSILON (a hit is sdf < EPSILON * t) */
+    svo_vec4 background; /* rgb */
+    svo_vec4 smoke;      /* rgb */
+    svo_vec4 albedo;     /* rgb: the platform's diffuse colour; w: specular weight */
+    svo_ivec4 mode;      /* x: SVO_MODE_*, y: SVO_TRAVERSAL_*, z: SVO_COMPOSITE_*, w: depth */
+    svo_ivec4 image;     /* x, y: width, height; z: 1 to cast shadow rays */
+SVO_STRUCT_END(svo_scene)
+
+#ifndef SVO_GLSL
+/* What the C build reads in place of the GPU's uniform block, SSBO and 3D texture. */
+typedef struct svo_cpu_ctx {
+    svo_scene scene;
+    const int32_t *nodes;   /* the packed array (octree mode) */
+    const float *texels;    /* dims[0]*dims[1]*dims[2] densities, x fastest (texture mode) */
+    int32_t tex_dims[3];
+    int tex_linear;         /* 0: GL_NEAREST, 1: GL_LINEAR, both with GL_CLAMP_TO_EDGE */
+} svo_cpu_ctx;
+
+/* The C stand-in for texture(u_volume, (u, v, w)).r (runtime/cpu_render.c). */
+float svo_cpu_tex_fetch(const svo_cpu_ctx *ctx, float u, float v, float w);
+#endif
+
+#endif

@@ -1,0 +1,1345 @@
+/* test_view.c - svo-view: the traversal, the CPU path and the headless GPU path against an
+ * independent double-precision reference, plus images, hostile files and options.
+ *
+ *   test_view traverse   C build of shaders/svo_traverse.h, ray by ray, vs a 3D DDA
+ *   test_view cpu        --cpu-equivalent images (svo_cpu_render) vs the DDA image
+ *   test_view units      include expander, half floats, placement, defaults
+ *   test_view octree     svo-view --headless --mode octree --optical-depth vs the DDA
+ *   test_view texture    texture mode converges to the DDA as --step shrinks
+ *   test_view agree      the GPU and --cpu images agree
+ *   test_view image      screenshot sanity (lit platform, shadow, background, compositing)
+ *   test_view hostile    corrupted files: exit 1 with the reader's message
+ *   test_view options    bad options: exit 2 naming the option; a good run's three files
+ *   test_view limits     a file beyond the GL's SSBO / 3D texture limit: exit 1 for that mode
+ *
+ * The reference (dda_tau) knows nothing of the octree: it walks the decoded voxel grid
+ * (svo_packed_decode) with Amanatides and Woo's DDA in doubles, builds the camera ray from
+ * the README's convention and places the box by the README's formula.
+ */
+#include <math.h>
+#include <png.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cpu_render.h"
+#include "shader_source.h"
+#include "svo_build.h"
+#include "svo_packed.h"
+#include "svo_traverse.h"
+#include "svo_volume.h"
+#include "testutil.h"
+#include "view_output.h"
+#include "view_scene.h"
+
+/* ---- Fixtures ---------------------------------------------------------------------- */
+
+typedef struct fixture {
+    const char *name;
+    svo_packed tree;
+    float *grid;      /* decoded, dims product, x fastest */
+    double max_density;
+    char path[600];   /* the .svo written for the binary */
+} fixture;
+
+static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
+static double rnd(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) / 9007199254740992.0;
+}
+
+enum { FX_SPARSE, FX_ONE, FX_FULL, FX_NPOT, FX_MERGED, FX_COUNT };
+
+/* Dense values for each fixture kind. */
+static float fixture_value(int kind, int x, int y, int z, const int d[3])
+{
+    switch (kind) {
+    case FX_SPARSE:
+        return rnd() < 0.12 ? (float)(0.2 + 1.8 * rnd()) : 0.0f;
+    case FX_ONE:
+        return (x == 5 && y == 9 && z == 3) ? 1.5f : 0.0f;
+    case FX_FULL:
+        return (float)(0.5 + rnd());
+    case FX_NPOT: {
+        double cx = x - d[0] * 0.4, cy = y - d[1] * 0.55, cz = z - d[2] * 0.5;
+        double r2 = cx * cx / (d[0] * d[0] * 0.1) + cy * cy / (d[1] * d[1] * 0.1) +
+                    cz * cz / (d[2] * d[2] * 0.1);
+        return r2 < 1.0 && rnd() < 0.7 ? (float)(0.3 + rnd()) : 0.0f;
+    }
+    default: { /* smooth blocks: the tolerance merges them into coarse leaves */
+        int bx = x / 4, by = y / 4, bz = z / 4;
+        double v = 0.5 + 0.25 * ((bx * 7 + by * 3 + bz * 5) % 4) + 0.01 * rnd();
+        return (x + y + z) % 29 == 0 ? 0.0f : (float)v;
+    }
+    }
+}
+
+static int make_fixture(fixture *f, int kind)
+{
+    static const char *names[FX_COUNT] = {"sparse", "one_voxel", "full", "npot", "merged"};
+    int dims[FX_COUNT][3] = {{40, 40, 40}, {16, 16, 16}, {16, 16, 16}, {37, 21, 50}, {32, 32, 32}};
+    memset(f, 0, sizeof *f);
+    f->name = names[kind];
+    const int *d = dims[kind];
+    int32_t d32[3] = {d[0], d[1], d[2]};
+    size_t n = (size_t)d[0] * d[1] * d[2];
+    float *dense = calloc(n, sizeof(float));
+    for (int z = 0; z < d[2]; z++)
+        for (int y = 0; y < d[1]; y++)
+            for (int x = 0; x < d[0]; x++)
+                dense[((size_t)z * d[1] + y) * d[0] + x] = fixture_value(kind, x, y, z, d);
+
+    svo_error err = {0};
+    svo_volume vol = {0};
+    int ok = svo_volume_init(&vol, d32, &err) == SVO_OK;
+    /* Anisotropic voxels away from the origin for the odd-shaped one. */
+    double vs_iso[3] = {1.0, 1.0, 1.0}, vs_aniso[3] = {0.5, 1.25, 0.75};
+    double corner[3] = {3.5, -2.0, 10.0};
+    ok = ok && svo_volume_set_voxel_size(&vol, kind == FX_NPOT ? vs_aniso : vs_iso,
+                                         kind == FX_NPOT ? corner : NULL, &err) == SVO_OK;
+    float brick[SVO_BRICK_VOXELS];
+    int nb[3] = {(d[0] + 7) / 8, (d[1] + 7) / 8, (d[2] + 7) / 8};
+    for (int bz = 0; bz < nb[2] && ok; bz++)
+        for (int by = 0; by < nb[1] && ok; by++)
+            for (int bx = 0; bx < nb[0] && ok; bx++) {
+                for (int k = 0; k < 8; k++)
+                    for (int j = 0; j < 8; j++)
+                        for (int i = 0; i < 8; i++) {
+                            int x = bx * 8 + i, y = by * 8 + j, z = bz * 8 + k;
+                            brick[i + 8 * (j + 8 * k)] =
+                                (x < d[0] && y < d[1] && z < d[2])
+                                    ? dense[((size_t)z * d[1] + y) * d[0] + x]
+                                    : 0.0f;
+                        }
+                int32_t c[3] = {bx, by, bz};
+                ok = svo_volume_add_brick(&vol, c, brick, &err) == SVO_OK;
+            }
+    free(dense);
+    svo_build_options bo = {0};
+    if (kind == FX_MERGED)
+        bo.tolerance = 0.05f;
+    ok = ok && svo_build(&vol, &bo, &f->tree, NULL, &err) == SVO_OK;
+    svo_volume_free(&vol);
+    CHECKF(ok, "fixture %s: %s", f->name, err.message);
+    if (!ok)
+        return 0;
+    f->grid = calloc(n, sizeof(float));
+    ok = svo_packed_decode(&f->tree, f->grid, n, &err) == SVO_OK;
+    CHECKF(ok, "decode %s: %s", f->name, err.message);
+    for (size_t i = 0; i < n; i++)
+        if (f->grid[i] > f->max_density)
+            f->max_density = f->grid[i];
+    snprintf(f->path, sizeof f->path, "%s", svo_test_path(f->name));
+    strcat(f->path, ".svo");
+    ok = ok && svo_packed_write(f->path, &f->tree, NULL, &err) == SVO_OK;
+    CHECKF(ok, "write %s: %s", f->path, err.message);
+    return ok;
+}
+
+static void free_fixture(fixture *f)
+{
+    svo_packed_free(&f->tree);
+    free(f->grid);
+}
+
+/* ---- The reference ------------------------------------------------------------------ */
+
+typedef struct ref_scene {
+    double box_min[3], box_max[3], cell[3];
+    double plat_c[3], plat_h[3];
+    int dims[3];
+    const float *grid;
+    double sigma;
+} ref_scene;
+
+/* The README's placement: s = V / max(E); scene = s (w - centre) + (0, V/8 + s E.y / 2, 0);
+ * the platform's top face at y = 0, half extents (V, V/32, V). */
+static void ref_place(ref_scene *r, const fixture *f, double v, double sigma)
+{
+    const svo_packed *p = &f->tree;
+    double e[3], longest = 0;
+    for (int a = 0; a < 3; a++) {
+        e[a] = p->world_max[a] - p->world_min[a];
+        longest = fmax(longest, e[a]);
+    }
+    double s = v / longest;
+    for (int a = 0; a < 3; a++) {
+        double c = 0.5 * (p->world_min[a] + p->world_max[a]);
+        double off = a == 1 ? v / 8.0 + s * e[1] / 2.0 : 0.0;
+        r->box_min[a] = s * (p->world_min[a] - c) + off;
+        r->box_max[a] = s * (p->world_max[a] - c) + off;
+        r->cell[a] = (r->box_max[a] - r->box_min[a]) / p->dims[a];
+        r->dims[a] = p->dims[a];
+    }
+    r->plat_c[0] = 0.0;
+    r->plat_c[1] = -v / 32.0;
+    r->plat_c[2] = 0.0;
+    r->plat_h[0] = v;
+    r->plat_h[1] = v / 32.0;
+    r->plat_h[2] = v;
+    r->grid = f->grid;
+    r->sigma = sigma;
+}
+
+static void slab(const double o[3], const double d[3], const double lo[3], const double hi[3],
+                 double *t0, double *t1)
+{
+    *t0 = -INFINITY;
+    *t1 = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        if (d[a] == 0.0) {
+            if (!(o[a] >= lo[a] && o[a] < hi[a])) {
+                *t0 = INFINITY;
+                *t1 = -INFINITY;
+            }
+            continue;
+        }
+        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+        if (ta > tb) {
+            double t = ta;
+            ta = tb;
+            tb = t;
+        }
+        *t0 = fmax(*t0, ta);
+        *t1 = fmin(*t1, tb);
+    }
+}
+
+/* Amanatides and Woo over the grid: sigma * sum(density * length) over [tmin, tmax]. */
+static double dda_tau(const ref_scene *r, const double o[3], const double d[3], double tmin,
+                      double tmax)
+{
+    double t0, t1;
+    slab(o, d, r->box_min, r->box_max, &t0, &t1);
+    t0 = fmax(t0, tmin);
+    t1 = fmin(t1, tmax);
+    if (!(t0 < t1))
+        return 0.0;
+    int idx[3], step[3];
+    double tnext[3];
+    for (int a = 0; a < 3; a++) {
+        double p = d[a] == 0.0 ? o[a] : o[a] + d[a] * t0;
+        int i = (int)floor((p - r->box_min[a]) / r->cell[a]);
+        idx[a] = i < 0 ? 0 : (i >= r->dims[a] ? r->dims[a] - 1 : i);
+        step[a] = d[a] > 0 ? 1 : (d[a] < 0 ? -1 : 0);
+    }
+    double sum = 0.0, t = t0;
+    for (int guard = 0; guard < 1 << 20; guard++) {
+        for (int a = 0; a < 3; a++) {
+            if (step[a] == 0)
+                tnext[a] = INFINITY;
+            else
+                tnext[a] = (r->box_min[a] + (idx[a] + (step[a] > 0)) * r->cell[a] - o[a]) / d[a];
+        }
+        int ax = tnext[0] < tnext[1] ? (tnext[0] < tnext[2] ? 0 : 2) : (tnext[1] < tnext[2] ? 1 : 2);
+        double te = fmin(tnext[ax], t1);
+        size_t k = ((size_t)idx[2] * r->dims[1] + idx[1]) * r->dims[0] + idx[0];
+        if (te > t)
+            sum += r->grid[k] * (te - t);
+        t = fmax(t, te);
+        if (t >= t1)
+            break;
+        idx[ax] += step[ax];
+        if (idx[ax] < 0 || idx[ax] >= r->dims[ax])
+            break;
+    }
+    return r->sigma * sum;
+}
+
+typedef struct ref_camera {
+    double eye[3], target[3], fov;
+    int w, h;
+} ref_camera;
+
+/* The README's camera: fwd = target - eye, right = fwd x +y (+x when looking straight up
+ * or down), up = right x fwd; pixel (i, j) looks along
+ * fwd + right (2(i+0.5)/W - 1) tan(fov/2) W/H + up (1 - 2(j+0.5)/H) tan(fov/2). */
+static void ref_ray(const ref_camera *c, int i, int j, double d[3])
+{
+    double f[3], r[3], u[3];
+    for (int a = 0; a < 3; a++)
+        f[a] = c->target[a] - c->eye[a];
+    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    for (int a = 0; a < 3; a++)
+        f[a] /= l;
+    r[0] = -f[2];
+    r[1] = 0.0;
+    r[2] = f[0];
+    l = sqrt(r[0] * r[0] + r[2] * r[2]);
+    if (l < 1e-12) {
+        r[0] = 1.0;
+        r[2] = 0.0;
+    } else {
+        r[0] /= l;
+        r[2] /= l;
+    }
+    u[0] = r[1] * f[2] - r[2] * f[1];
+    u[1] = r[2] * f[0] - r[0] * f[2];
+    u[2] = r[0] * f[1] - r[1] * f[0];
+    double th = tan(c->fov * M_PI / 360.0);
+    double sx = (2.0 * (i + 0.5) / c->w - 1.0) * th * c->w / c->h;
+    double sy = (1.0 - 2.0 * (j + 0.5) / c->h) * th;
+    for (int a = 0; a < 3; a++)
+        d[a] = f[a] + r[a] * sx + u[a] * sy;
+    l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (int a = 0; a < 3; a++)
+        d[a] /= l;
+}
+
+/* tau of pixel (i, j), 0 when the platform is in front of the volume. */
+static double ref_pixel_tau(const ref_scene *r, const ref_camera *c, int i, int j)
+{
+    double d[3];
+    ref_ray(c, i, j, d);
+    double p0, p1;
+    slab(c->eye, d, (double[3]){r->plat_c[0] - r->plat_h[0], r->plat_c[1] - r->plat_h[1],
+                                r->plat_c[2] - r->plat_h[2]},
+         (double[3]){r->plat_c[0] + r->plat_h[0], r->plat_c[1] + r->plat_h[1],
+                     r->plat_c[2] + r->plat_h[2]},
+         &p0, &p1);
+    double tmax = (p0 < p1 && p1 > 0.0) ? fmax(p0, 0.0) : INFINITY;
+    return dda_tau(r, c->eye, d, 0.0, tmax);
+}
+
+/* ---- Comparing tau images ---------------------------------------------------------- */
+
+/* The absolute floor of image comparisons: 1e-4 of the tau of one crossing of the smallest
+ * voxel at the largest density. The GPU and --cpu build camera rays in float, the reference
+ * in double; at grazing incidence a ray's length inside a voxel magnifies that difference
+ * (by 1 / sin of the angle to the face), and this bounds it. */
+static double image_floor(const ref_scene *r, const fixture *f)
+{
+    double c = fmin(r->cell[0], fmin(r->cell[1], r->cell[2]));
+    return 1e-4 * r->sigma * f->max_density * c;
+}
+
+static const double tau_stop = 6.907755278982137; /* ln(1000): rays stop past 0.999 opacity */
+
+typedef struct tau_cmp {
+    double max_rel;   /* max |a - r| / r over pixels with r > floor */
+    double max_rel_1pct; /* the same over pixels with r > 1% of the image's largest r */
+    double max_use;   /* max |a - r| / (rel * r + floor): 1 is the tolerance */
+    double max_abs;
+    int bad;          /* pixels beyond rel * r + floor */
+    int first_i, first_j;
+    double first_a, first_r;
+    int nonzero;      /* pixels with r > 0 */
+} tau_cmp;
+
+/* Rays stop early past tau_stop, so both sides are clamped there. */
+static void compare_tau(const float *img, const ref_scene *r, const ref_camera *c, double rel,
+                        double floor_abs, tau_cmp *out)
+{
+    memset(out, 0, sizeof *out);
+    out->first_i = -1;
+    double ref_max = 0;
+    for (int j = 0; j < c->h; j++)
+        for (int i = 0; i < c->w; i++)
+            ref_max = fmax(ref_max, fmin(ref_pixel_tau(r, c, i, j), tau_stop));
+    for (int j = 0; j < c->h; j++)
+        for (int i = 0; i < c->w; i++) {
+            double ref = fmin(ref_pixel_tau(r, c, i, j), tau_stop);
+            double a = fmin((double)img[(size_t)j * c->w + i], tau_stop);
+            double e = fabs(a - ref);
+            if (ref > 0)
+                out->nonzero++;
+            if (e > out->max_abs)
+                out->max_abs = e;
+            if (ref > floor_abs && e / ref > out->max_rel)
+                out->max_rel = e / ref;
+            if (ref > 0.01 * ref_max && e / ref > out->max_rel_1pct)
+                out->max_rel_1pct = e / ref;
+            out->max_use = fmax(out->max_use, e / (rel * ref + floor_abs));
+            if (!(e <= rel * ref + floor_abs)) {
+                if (out->bad++ == 0) {
+                    out->first_i = i;
+                    out->first_j = j;
+                    out->first_a = a;
+                    out->first_r = ref;
+                }
+            }
+        }
+}
+
+/* ---- Running svo-view ----------------------------------------------------------------- */
+
+static const char *view_bin(void)
+{
+    static char path[1024];
+    const char *b = getenv("SVO_BINARY_DIR");
+    snprintf(path, sizeof path, "%s/bin/svo-view", b ? b : ".");
+    return path;
+}
+
+/* Reads a PFM written by svo-view into a top-row-first image (allocates). */
+static float *read_pfm(const char *path, int *w, int *h)
+{
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return NULL;
+    char magic[3] = {0};
+    double scale = 0;
+    float *img = NULL;
+    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && strcmp(magic, "Pf") == 0 &&
+        scale == -1.0 && fgetc(fp) == '\n' && *w > 0 && *h > 0) {
+        img = malloc((size_t)*w * *h * sizeof(float));
+        for (int j = *h - 1; j >= 0; j--) /* bottom row first, as the standard says */
+            if (fread(img + (size_t)j * *w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
+                free(img);
+                img = NULL;
+                break;
+            }
+        if (img && fgetc(fp) != EOF) { /* nothing may follow the data */
+            free(img);
+            img = NULL;
+        }
+    }
+    fclose(fp);
+    return img;
+}
+
+static unsigned char *read_png(const char *path, int *w, int *h)
+{
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&im, path))
+        return NULL;
+    im.format = PNG_FORMAT_RGB;
+    unsigned char *buf = malloc(PNG_IMAGE_SIZE(im));
+    if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
+        free(buf);
+        png_image_free(&im);
+        return NULL;
+    }
+    *w = (int)im.width;
+    *h = (int)im.height;
+    return buf;
+}
+
+static int gl_skip_allowed(void)
+{
+    const char *e = getenv("SVO_TEST_ALLOW_NO_GL");
+    return e && *e == '1';
+}
+
+/* Renders tau with the binary; extra holds mode options. Returns the image or NULL. */
+static float *run_tau(const fixture *f, double v, const ref_camera *c, double sigma,
+                      const char *extra, const char *tag)
+{
+    char out[700], cmd[4096];
+    snprintf(out, sizeof out, "%s", svo_test_path(tag));
+    strcat(out, ".pfm");
+    snprintf(cmd, sizeof cmd,
+             "'%s' --headless --size %dx%d --volume-size %.17g --eye %.17g,%.17g,%.17g "
+             "--target %.17g,%.17g,%.17g --fov %.17g --sigma-scale %.17g --optical-depth '%s' %s '%s'",
+             view_bin(), c->w, c->h, v, c->eye[0], c->eye[1], c->eye[2], c->target[0],
+             c->target[1], c->target[2], c->fov, sigma, out, extra, f->path);
+    const char *log;
+    int rc = svo_test_run(cmd, &log);
+    CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
+    if (rc != 0)
+        return NULL;
+    int w, h;
+    float *img = read_pfm(out, &w, &h);
+    CHECKF(img && w == c->w && h == c->h, "%s: bad PFM", out);
+    return img;
+}
+
+/* The cameras of the image tests, for a placement of longest edge v. */
+enum { CAM_OUTSIDE, CAM_INSIDE, CAM_AXIS_Z, CAM_AXIS_DOWN, CAM_AXIS_X, CAM_COUNT };
+static const char *cam_names[CAM_COUNT] = {"outside", "inside", "axis_z", "axis_down", "axis_x"};
+
+static void make_camera(ref_camera *c, const ref_scene *r, int kind, double v)
+{
+    double ctr[3];
+    for (int a = 0; a < 3; a++)
+        ctr[a] = 0.5 * (r->box_min[a] + r->box_max[a]);
+    /* Odd sizes: the centre row and column are exactly axis-aligned on the axis cameras. */
+    c->w = 63;
+    c->h = 47;
+    c->fov = 45.0;
+    memcpy(c->target, ctr, sizeof ctr);
+    switch (kind) {
+    case CAM_OUTSIDE:
+        c->eye[0] = ctr[0] + 1.3 * v;
+        c->eye[1] = ctr[1] + 0.9 * v;
+        c->eye[2] = ctr[2] + 1.7 * v;
+        break;
+    case CAM_INSIDE:
+        c->eye[0] = r->box_min[0] + 0.31 * (r->box_max[0] - r->box_min[0]);
+        c->eye[1] = r->box_min[1] + 0.42 * (r->box_max[1] - r->box_min[1]);
+        c->eye[2] = r->box_min[2] + 0.77 * (r->box_max[2] - r->box_min[2]);
+        c->target[0] = r->box_max[0];
+        c->target[1] = ctr[1] + 0.1 * v;
+        c->target[2] = r->box_min[2];
+        c->fov = 70.0;
+        break;
+    case CAM_AXIS_Z:
+        memcpy(c->eye, ctr, sizeof ctr);
+        c->eye[2] = r->box_max[2] + 1.5 * v;
+        break;
+    case CAM_AXIS_DOWN: /* straight down: the camera's right vector is +x */
+        memcpy(c->eye, ctr, sizeof ctr);
+        c->eye[1] = r->box_max[1] + 1.5 * v;
+        break;
+    default: /* along -x from the -x side, looking +x */
+        memcpy(c->eye, ctr, sizeof ctr);
+        c->eye[0] = r->box_min[0] - 1.4 * v;
+        break;
+    }
+}
+
+/* ---- traverse: the C build of svo_traverse.h against the DDA, ray by ray ----------- */
+
+static void setup_ctx(svo_cpu_ctx *ctx, const fixture *f, double v, double sigma,
+                      svo_view_placement *pl)
+{
+    memset(ctx, 0, sizeof *ctx);
+    svo_error err = {0};
+    CHECK(svo_view_place(&f->tree, v, 0, pl, &err) == SVO_OK);
+    svo_view_state st;
+    svo_view_state_defaults(&st, pl, &f->tree, 63, 47);
+    st.sigma_scale = sigma;
+    CHECK(svo_view_scene_fill(pl, &st, &f->tree, &ctx->scene, &err) == SVO_OK);
+    ctx->nodes = f->tree.nodes;
+}
+
+static double test_rays(const fixture *f, double v)
+{
+    double sigma = 2.0 / (f->max_density * v);
+    svo_cpu_ctx ctxv, *ctx = &ctxv;
+    svo_view_placement pl;
+    setup_ctx(ctx, f, v, sigma, &pl);
+    ref_scene r;
+    ref_place(&r, f, v, sigma);
+    double worst = 0.0;
+    int bad = 0;
+    for (int k = 0; k < 3000; k++) {
+        float o[3], d[3];
+        int kind = k % 6;
+        double lo[3], hi[3];
+        for (int a = 0; a < 3; a++) {
+            lo[a] = r.box_min[a];
+            hi[a] = r.box_max[a];
+        }
+        if (kind <= 1) { /* outside, aimed at a point inside */
+            double tgt[3], len = 0;
+            for (int a = 0; a < 3; a++) {
+                o[a] = (float)(0.5 * (lo[a] + hi[a]) + (rnd() - 0.5) * 4.0 * v);
+                tgt[a] = lo[a] + rnd() * (hi[a] - lo[a]);
+                d[a] = (float)(tgt[a] - o[a]);
+                len += (double)d[a] * d[a];
+            }
+            for (int a = 0; a < 3; a++)
+                d[a] = (float)(d[a] / sqrt(len));
+        } else if (kind == 2) { /* inside, any direction */
+            double len = 0;
+            for (int a = 0; a < 3; a++) {
+                o[a] = (float)(lo[a] + rnd() * (hi[a] - lo[a]));
+                d[a] = (float)(rnd() - 0.5);
+                len += (double)d[a] * d[a];
+            }
+            for (int a = 0; a < 3; a++)
+                d[a] = (float)(d[a] / sqrt(len));
+        } else { /* axis-aligned and one-zero rays, +0.0 and -0.0, origins on cell planes */
+            int axis = (int)(rnd() * 3) % 3;
+            for (int a = 0; a < 3; a++) {
+                int cellk = (int)(rnd() * r.dims[a]);
+                double frac = kind == 3 ? 0.0 : (kind == 4 ? 0.5 : rnd());
+                o[a] = (float)(lo[a] + (cellk + frac) * r.cell[a]);
+                d[a] = (rnd() < 0.5) ? 0.0f : -0.0f;
+            }
+            if (kind == 5) { /* a diagonal in one plane: one exact zero */
+                int b = (axis + 1) % 3;
+                d[axis] = (rnd() < 0.5 ? 0.6f : -0.6f);
+                d[b] = (rnd() < 0.5 ? 0.8f : -0.8f);
+                o[axis] = (float)(d[axis] > 0 ? lo[axis] - v : hi[axis] + v);
+            } else {
+                d[axis] = rnd() < 0.5 ? 1.0f : -1.0f;
+                o[axis] = (float)(d[axis] > 0 ? lo[axis] - 0.5 * v : hi[axis] + 0.5 * v);
+            }
+        }
+        svo_vec3 ov = svo_v3(o[0], o[1], o[2]), dv = svo_v3(d[0], d[1], d[2]);
+        svo_span s = svo_box_span(ov, dv, svo_xyz(ctx->scene.data_min),
+                                  svo_xyz(ctx->scene.data_max));
+        double od[3] = {o[0], o[1], o[2]}, dd[3] = {d[0], d[1], d[2]};
+        double ref = dda_tau(&r, od, dd, 0.0, INFINITY);
+        double got = 0.0;
+        if (s.hit)
+            got = svo_traverse_revelles(ctx, ov, dv, svo_maxf(s.t0, 0.0f), s.t1, 1e30f).tau;
+        double e = fabs(got - ref);
+        double floor_abs = 1e-6 * sigma * f->max_density * v;
+        if (kind == 3) {
+            /* The ray runs exactly along cell faces: either cell beside each face is right,
+             * and float vs double rounding of the box picks which. Take the nearest of the
+             * (up to 4) columns a nudge off the faces gives. */
+            for (int nudge = 0; nudge < 9; nudge++) {
+                double on[3] = {od[0], od[1], od[2]};
+                int u = 0;
+                for (int a = 0; a < 3; a++)
+                    if (dd[a] == 0.0)
+                        on[a] += (((nudge >> u++) & 1) ? 1e-4 : -1e-4) * r.cell[a];
+                double alt = dda_tau(&r, on, dd, 0.0, INFINITY);
+                if (fabs(got - alt) < e) {
+                    e = fabs(got - alt);
+                    ref = alt;
+                }
+            }
+        }
+        if (ref > floor_abs && e / ref > worst)
+            worst = e / ref;
+        if (!(e <= 1e-4 * ref + floor_abs)) {
+            if (bad++ < 5)
+                fprintf(stderr,
+                        "%s V=%g ray %d (kind %d) o=(%.9g,%.9g,%.9g) d=(%g,%g,%g): got %.9g ref %.9g\n",
+                        f->name, v, k, kind, o[0], o[1], o[2], d[0], d[1], d[2], got, ref);
+        }
+    }
+    CHECKF(bad == 0, "%s V=%g: %d of 3000 rays off the DDA", f->name, v, bad);
+    return worst;
+}
+
+static int cmd_traverse(void)
+{
+    const double sizes[4] = {8, 16, 32, 64};
+    for (int k = 0; k < FX_COUNT; k++) {
+        fixture f;
+        if (!make_fixture(&f, k))
+            continue;
+        for (int s = 0; s < 4; s++) {
+            double worst = test_rays(&f, sizes[s]);
+            printf("traverse %-9s V=%-3g max rel err %.3g\n", f.name, sizes[s], worst);
+        }
+        free_fixture(&f);
+    }
+    /* A hand-made tree: the root's octant 4 (x upper) is a leaf, octant 1 (z upper) a parent
+     * of one leaf at its octant 2 (y upper). Catches an x/z swap of the octant bits. */
+    int32_t nodes[16] = {0, 8, 0, 0, -3, 0, 0, 0, 0, 0, -5, 0, 0, 0, 0, 0};
+    svo_cpu_ctx ctx;
+    memset(&ctx, 0, sizeof ctx);
+    ctx.nodes = nodes;
+    ctx.scene.data_min = (svo_vec4){0, 0, 0, 0};
+    ctx.scene.data_max = (svo_vec4){4, 4, 4, 0};
+    ctx.scene.root_max = (svo_vec4){4, 4, 4, 0};
+    ctx.scene.cell = (svo_vec4){1, 1, 1, 1};
+    ctx.scene.mode.w = 2;
+    /* Along +x through y,z in [0,1): only the octant-4 leaf (x in [2,4)): tau = 3 * 2. */
+    svo_march m = svo_traverse_revelles(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1e30f);
+    CHECKF(fabsf(m.tau - 6.0f) < 1e-5f, "x leaf: tau %g", m.tau);
+    /* Along -z at x in [0,1), y = 1.5 (octant 2 of the z-upper parent: y in [1,2), z [2,3)). */
+    m = svo_traverse_revelles(&ctx, svo_v3(0.5f, 1.5f, 9), svo_v3(0, 0, -1), 0, 100, 1e30f);
+    CHECKF(fabsf(m.tau - 5.0f) < 1e-5f, "z parent's y leaf: tau %g", m.tau);
+    /* Same ray with -0.0 components. */
+    m = svo_traverse_revelles(&ctx, svo_v3(0.5f, 1.5f, 9), svo_v3(-0.0f, -0.0f, -1), 0, 100, 1e30f);
+    CHECKF(fabsf(m.tau - 5.0f) < 1e-5f, "-0.0 components: tau %g", m.tau);
+    /* tmin/tmax clip a leaf: along +x from inside the leaf, over [0.5, 1.0] of it. */
+    m = svo_traverse_revelles(&ctx, svo_v3(2.5f, 0.5f, 0.5f), svo_v3(1, 0, 0), 0.5f, 1.0f, 1e30f);
+    CHECKF(fabsf(m.tau - 1.5f) < 1e-5f, "clipped leaf: tau %g", m.tau);
+    /* The stop threshold ends the ray after the leaf that crosses it. */
+    m = svo_traverse_revelles(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1.0f);
+    CHECK(m.tau >= 1.0f && m.samples == 1);
+    return svo_test_finish("test_view traverse");
+}
+
+/* ---- cpu: svo_cpu_render's tau image against the DDA image --------------------------- */
+
+static double cpu_case(const fixture *f, double v, int cam)
+{
+    double sigma = 2.0 / (f->max_density * v);
+    ref_scene r;
+    ref_place(&r, f, v, sigma);
+    ref_camera c;
+    make_camera(&c, &r, cam, v);
+    svo_view_placement pl;
+    svo_error err = {0};
+    CHECK(svo_view_place(&f->tree, v, 0, &pl, &err) == SVO_OK);
+    svo_view_state st;
+    svo_view_state_defaults(&st, &pl, &f->tree, c.w, c.h);
+    memcpy(st.eye, c.eye, sizeof c.eye);
+    memcpy(st.target, c.target, sizeof c.target);
+    st.fov_deg = c.fov;
+    st.sigma_scale = sigma;
+    svo_cpu_ctx ctx;
+    memset(&ctx, 0, sizeof ctx);
+    CHECK(svo_view_scene_fill(&pl, &st, &f->tree, &ctx.scene, &err) == SVO_OK);
+    ctx.nodes = f->tree.nodes;
+    svo_view_frame fr;
+    CHECK(svo_view_frame_alloc(&fr, c.w, c.h, &err) == SVO_OK);
+    CHECK(svo_cpu_render(&ctx, 2, &fr, &err) == SVO_OK);
+    float *tau = malloc((size_t)c.w * c.h * sizeof(float));
+    for (int k = 0; k < c.w * c.h; k++)
+        tau[k] = fr.aux[k * 4];
+    tau_cmp cmp;
+    compare_tau(tau, &r, &c, 1e-4, image_floor(&r, f), &cmp);
+    CHECKF(cmp.bad == 0, "cpu %s V=%g %s: %d pixels off, first (%d,%d) %.9g vs %.9g", f->name, v,
+           cam_names[cam], cmp.bad, cmp.first_i, cmp.first_j, cmp.first_a, cmp.first_r);
+    CHECKF(cmp.nonzero > 0, "cpu %s %s: the volume is not in view", f->name, cam_names[cam]);
+    free(tau);
+    svo_view_frame_free(&fr);
+    return cmp.max_rel_1pct;
+}
+
+static int cmd_cpu(void)
+{
+    const double sizes[4] = {8, 16, 32, 64};
+    for (int k = 0; k < FX_COUNT; k++) {
+        fixture f;
+        if (!make_fixture(&f, k))
+            continue;
+        for (int cam = 0; cam < CAM_COUNT; cam++) {
+            double worst = 0;
+            for (int s = 0; s < 4; s++)
+                worst = fmax(worst, cpu_case(&f, sizes[s], cam));
+            printf("cpu %-9s %-9s V=8..64 max rel err %.3g (pixels with tau > 1%% of max)\n",
+                   f.name, cam_names[cam], worst);
+        }
+        free_fixture(&f);
+    }
+    return svo_test_finish("test_view cpu");
+}
+
+/* ---- units ---------------------------------------------------------------------------- */
+
+static int cmd_units(void)
+{
+    /* The include expander: nested, once only, <...> blanked, #line marks. */
+    static const svo_shader_file files[] = {
+        {"main.comp", "#version 430\n#include \"a.h\"\n#include \"a.h\"\nmain\n", 0},
+        {"a.h", "#include <math.h>\n#include \"b.h\"\nA\n", 0},
+        {"b.h", "B\n", 0},
+        {"loop.h", "#include \"missing.h\"\n", 0},
+    };
+    svo_shader_file t[4];
+    memcpy(t, files, sizeof t);
+    for (int k = 0; k < 4; k++)
+        t[k].size = strlen(t[k].text);
+    char *out = NULL;
+    svo_error err = {0};
+    CHECK(svo_shader_expand_from(t, 4, "main.comp", &out, &err) == SVO_OK);
+    CHECKF(out && strcmp(out, "#version 430\n#line 1 1\n\n#line 1 2\nB\n#line 3 1\nA\n"
+                              "#line 3 0\n#line 4 0\nmain\n") == 0,
+           "expanded: [%s]", out ? out : "");
+    free(out);
+    CHECK(svo_shader_expand_from(t, 4, "loop.h", &out, &err) == SVO_ERR_ARG);
+    CHECK(strstr(err.message, "missing.h") != NULL);
+    /* The embedded table holds the real shader and it expands. */
+    CHECK(svo_shader_expand("svo_view.comp", &out, &err) == SVO_OK);
+    CHECK(out && strstr(out, "svo_traverse_revelles") && strstr(out, "#version 430") == out);
+    CHECK(out && !strstr(out, "\n#include") && !strstr(out, "\n #include"));
+    free(out);
+
+    /* Halves: exact values survive, rounding is to nearest even, huge clamps to 65504. */
+    CHECK(svo_view_half_to_float(svo_view_float_to_half(1.0f)) == 1.0f);
+    CHECK(svo_view_half_to_float(svo_view_float_to_half(0.333333f)) == 0.333251953125f);
+    CHECK(svo_view_half_to_float(svo_view_float_to_half(1e6f)) == 65504.0f);
+    CHECK(svo_view_half_to_float(svo_view_float_to_half(1.0f + 1.0f / 2048.0f)) == 1.0f);
+    CHECK(svo_view_half_to_float(svo_view_float_to_half(6e-8f)) == 5.9604644775390625e-8f);
+    CHECK(svo_view_half_to_float(svo_view_float_to_half(0.0f)) == 0.0f);
+    for (int k = 0; k < 2000; k++) {
+        float x = (float)(rnd() * 1000.0);
+        float y = svo_view_half_to_float(svo_view_float_to_half(x));
+        CHECKF(fabsf(x - y) <= x * (1.0f / 2048.0f), "half(%g) = %g", x, y);
+    }
+
+    /* Placement: documented numbers for a 40x20x10 box of unit voxels at V = 8. */
+    fixture f;
+    if (make_fixture(&f, FX_NPOT)) {
+        svo_view_placement pl;
+        CHECK(svo_view_place(&f.tree, 8.0, 0, &pl, &err) == SVO_OK);
+        ref_scene r;
+        ref_place(&r, &f, 8.0, 1.0);
+        for (int a = 0; a < 3; a++) {
+            CHECK(fabs(pl.box_min[a] - r.box_min[a]) < 1e-12);
+            CHECK(fabs(pl.box_max[a] - r.box_max[a]) < 1e-12);
+        }
+        double e[3] = {37 * 0.5, 21 * 1.25, 50 * 0.75};
+        CHECK(fabs(pl.box_max[2] - pl.box_min[2] - 8.0) < 1e-12);  /* z is the longest */
+        CHECK(fabs((pl.box_max[0] - pl.box_min[0]) - 8.0 * e[0] / e[2]) < 1e-12);
+        CHECK(fabs(pl.box_min[1] - 1.0) < 1e-12);                   /* V/8 above y = 0 */
+        CHECK(fabs(pl.platform_c[1] + pl.platform_h[1]) < 1e-12);   /* top face at y = 0 */
+        CHECK(svo_view_place(&f.tree, 8.0, 1, &pl, &err) == SVO_OK);
+        for (int a = 0; a < 3; a++)
+            CHECK(pl.box_min[a] == f.tree.world_min[a] && pl.box_max[a] == f.tree.world_max[a]);
+        double mean, mx;
+        svo_view_density_stats(&f.tree, &mean, &mx);
+        CHECKF(fabs(mx - f.max_density) < 1e-6 * mx, "max %g vs %g", mx, f.max_density);
+        double sum = 0;
+        size_t n = 0, cnt = (size_t)f.tree.dims[0] * f.tree.dims[1] * f.tree.dims[2];
+        for (size_t i = 0; i < cnt; i++)
+            if (f.grid[i] > 0) {
+                sum += f.grid[i];
+                n++;
+            }
+        CHECKF(fabs(mean - sum / n) < 1e-6 * mean, "mean %g vs %g", mean, sum / n);
+        free_fixture(&f);
+    }
+    return svo_test_finish("test_view units");
+}
+
+/* ---- octree: the GPU through the binary ----------------------------------------------- */
+
+static int gl_available(void)
+{
+    fixture f;
+    if (!make_fixture(&f, FX_ONE))
+        return 0;
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "'%s' --headless --gpu --size 8x8 --stats '%s' '%s'", view_bin(),
+             svo_test_path("probe.json"), f.path);
+    const char *log;
+    int rc = svo_test_run(cmd, &log);
+    free_fixture(&f);
+    if (rc != 0) {
+        fprintf(stderr, "no headless OpenGL 4.3: %s\n", log);
+        return 0;
+    }
+    return 1;
+}
+
+static int cmd_octree(void)
+{
+    if (!gl_available())
+        return gl_skip_allowed() ? svo_test_skip("test_view octree", "no headless GL") : 1;
+    const double sizes[4] = {8, 16, 32, 64};
+    for (int k = 0; k < FX_COUNT; k++) {
+        fixture f;
+        if (!make_fixture(&f, k))
+            continue;
+        for (int cam = 0; cam < CAM_COUNT; cam++) {
+            double worst = 0, worst_abs = 0, worst_use = 0;
+            /* Every camera at two volume sizes, every size with every fixture. */
+            for (int s = 0; s < 4; s++) {
+                if ((s + cam) % 2 != 0 && !(cam == CAM_OUTSIDE))
+                    continue;
+                double v = sizes[s], sigma = 2.0 / (f.max_density * v);
+                ref_scene r;
+                ref_place(&r, &f, v, sigma);
+                ref_camera c;
+                make_camera(&c, &r, cam, v);
+                char tag[64];
+                snprintf(tag, sizeof tag, "oct_%s_%d_%d", f.name, cam, s);
+                float *img = run_tau(&f, v, &c, sigma, "--gpu --mode octree", tag);
+                if (!img)
+                    continue;
+                tau_cmp cmp;
+                compare_tau(img, &r, &c, 1e-4, image_floor(&r, &f), &cmp);
+                CHECKF(cmp.bad == 0, "gpu %s V=%g %s: %d pixels off, first (%d,%d) %.9g vs %.9g",
+                       f.name, v, cam_names[cam], cmp.bad, cmp.first_i, cmp.first_j,
+                       cmp.first_a, cmp.first_r);
+                CHECKF(cmp.nonzero > 0, "%s %s: volume not in view", f.name, cam_names[cam]);
+                worst = fmax(worst, cmp.max_rel_1pct);
+                worst_abs = fmax(worst_abs, cmp.max_abs);
+                worst_use = fmax(worst_use, cmp.max_use);
+                free(img);
+            }
+            printf("octree gpu %-9s %-9s max rel err %.3g (tau > 1%% of max), max abs %.3g, "
+                   "%.0f%% of the tolerance\n",
+                   f.name, cam_names[cam], worst, worst_abs, 100.0 * worst_use);
+        }
+        free_fixture(&f);
+    }
+    return svo_test_finish("test_view octree");
+}
+
+/* ---- texture: convergence with the step ----------------------------------------------- */
+
+static int cmd_texture(void)
+{
+    if (!gl_available())
+        return gl_skip_allowed() ? svo_test_skip("test_view texture", "no headless GL") : 1;
+    const int kinds[2] = {FX_SPARSE, FX_NPOT};
+    for (int q = 0; q < 2; q++) {
+        fixture f;
+        if (!make_fixture(&f, kinds[q]))
+            continue;
+        double v = 8.0, sigma = 2.0 / (f.max_density * v);
+        ref_scene r;
+        ref_place(&r, &f, v, sigma);
+        ref_camera c;
+        make_camera(&c, &r, CAM_OUTSIDE, v);
+        c.w = 48;
+        c.h = 36;
+        const double steps[4] = {0.4, 0.1, 0.025, 0.00625};
+        double prev = INFINITY;
+        for (int s = 0; s < 4; s++) {
+            char extra[128], tag[64];
+            snprintf(extra, sizeof extra, "--gpu --mode texture --filter nearest --step %g",
+                     steps[s]);
+            snprintf(tag, sizeof tag, "tex_%s_%d", f.name, s);
+            float *img = run_tau(&f, v, &c, sigma, extra, tag);
+            if (!img)
+                continue;
+            double err_sum = 0, ref_sum = 0;
+            for (int j = 0; j < c.h; j++)
+                for (int i = 0; i < c.w; i++) {
+                    double rt = fmin(ref_pixel_tau(&r, &c, i, j), tau_stop);
+                    err_sum += fabs(fmin(img[j * c.w + i], tau_stop) - rt);
+                    ref_sum += rt;
+                }
+            double rel = err_sum / ref_sum;
+            printf("texture %-6s step %-7g mean |tau - ref| / mean ref = %.4g\n", f.name,
+                   steps[s], rel);
+            CHECKF(rel < prev, "%s: error %g at step %g did not shrink (was %g)", f.name, rel,
+                   steps[s], prev);
+            prev = rel;
+            free(img);
+        }
+        CHECKF(prev < 0.01, "%s: finest step still %g off", f.name, prev);
+        free_fixture(&f);
+    }
+    return svo_test_finish("test_view texture");
+}
+
+/* ---- agree: GPU vs --cpu ------------------------------------------------------------- */
+
+static int run_both(const fixture *f, const char *opts, const char *tag, float **tau_g,
+                    float **tau_c, unsigned char **png_g, unsigned char **png_c, int *w, int *h)
+{
+    const char *dev[2] = {"--gpu", "--cpu"};
+    for (int k = 0; k < 2; k++) {
+        char pfm[700], png[700], cmd[4096];
+        snprintf(pfm, sizeof pfm, "%s_%d.pfm", svo_test_path(tag), k);
+        snprintf(png, sizeof png, "%s_%d.png", svo_test_path(tag), k);
+        snprintf(cmd, sizeof cmd, "'%s' --headless %s %s --optical-depth '%s' --screenshot '%s' '%s'",
+                 view_bin(), dev[k], opts, pfm, png, f->path);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
+        if (rc != 0)
+            return 0;
+        float **t = k ? tau_c : tau_g;
+        unsigned char **p = k ? png_c : png_g;
+        *t = read_pfm(pfm, w, h);
+        *p = read_png(png, w, h);
+        CHECK(*t && *p);
+        if (!*t || !*p)
+            return 0;
+    }
+    return 1;
+}
+
+static int cmd_agree(void)
+{
+    if (!gl_available())
+        return gl_skip_allowed() ? svo_test_skip("test_view agree", "no headless GL") : 1;
+    fixture f;
+    if (!make_fixture(&f, FX_SPARSE))
+        return svo_test_finish("test_view agree");
+    const char *cases[] = {
+        "--size 64x48 --mode octree",
+        "--size 64x48 --mode octree --volume-size 32 --composite thesis",
+        "--size 64x48 --mode texture --filter nearest",
+        "--size 64x48 --mode texture --filter nearest --half --step 0.05",
+        "--size 64x48 --mode texture --filter linear",
+    };
+    for (int q = 0; q < 5; q++) {
+        int texture = strstr(cases[q], "texture") != NULL;
+        int linear = strstr(cases[q], "linear") != NULL;
+        float *tg = NULL, *tc = NULL;
+        unsigned char *pg = NULL, *pc = NULL;
+        int w = 0, h = 0;
+        char tag[32];
+        snprintf(tag, sizeof tag, "agree%d", q);
+        if (run_both(&f, cases[q], tag, &tg, &tc, &pg, &pc, &w, &h)) {
+            /* Octree: the same float arithmetic up to the GPU's division and FMA rounding.
+             * Texture: a sample that falls within rounding of a texel boundary may take
+             * the neighbour on one side, and GPUs blend linear filtering with 8-bit
+             * weights, so those agree per-pixel in the bulk, not everywhere. */
+            double tol = texture ? (linear ? 1e-2 : 1e-3) : 1e-4;
+            int bad = 0, col_bad = 0, n = w * h;
+            double max_rel = 0, max_col = 0, max_tau = 0;
+            for (int k = 0; k < n; k++)
+                max_tau = fmax(max_tau, tc[k]);
+            /* Rays grazing a voxel's face magnify the two sides' rounding differences:
+             * an absolute floor of 1e-5 of the image's largest tau covers them. */
+            double fl = 1e-5 * max_tau;
+            for (int k = 0; k < n; k++) {
+                double a = tg[k], b = tc[k];
+                double e = fabs(a - b);
+                if (b > 0.01 * max_tau)
+                    max_rel = fmax(max_rel, e / b);
+                if (!(e <= tol * b + fl))
+                    bad++;
+                for (int ch = 0; ch < 3; ch++) {
+                    double dc = fabs((double)pg[k * 3 + ch] - pc[k * 3 + ch]);
+                    max_col = fmax(max_col, dc);
+                    if (dc > 2)
+                        col_bad++;
+                }
+            }
+            int allowed = texture ? n / 100 : 0;
+            printf("agree %-62s max rel tau %.3g (tau > 1%% of max), %d/%d px beyond %g; max colour diff %g\n",
+                   cases[q], max_rel, bad, n, tol, max_col);
+            CHECKF(bad <= allowed, "%s: %d pixels differ beyond %g", cases[q], bad, tol);
+            CHECKF(col_bad <= allowed, "%s: %d colour channels differ by > 2", cases[q], col_bad);
+        }
+        free(tg);
+        free(tc);
+        free(pg);
+        free(pc);
+    }
+    free_fixture(&f);
+    return svo_test_finish("test_view agree");
+}
+
+/* ---- image: screenshot sanity ------------------------------------------------------- */
+
+/* Projects a scene point to pixel coordinates with the README's camera. */
+static void project(const ref_camera *c, const double p[3], double *pi, double *pj)
+{
+    double f[3], r[3], u[3], v[3];
+    for (int a = 0; a < 3; a++) {
+        f[a] = c->target[a] - c->eye[a];
+        v[a] = p[a] - c->eye[a];
+    }
+    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    for (int a = 0; a < 3; a++)
+        f[a] /= l;
+    r[0] = -f[2];
+    r[1] = 0;
+    r[2] = f[0];
+    l = sqrt(r[0] * r[0] + r[2] * r[2]);
+    r[0] /= l;
+    r[2] /= l;
+    u[0] = r[1] * f[2] - r[2] * f[1];
+    u[1] = r[2] * f[0] - r[0] * f[2];
+    u[2] = r[0] * f[1] - r[1] * f[0];
+    double z = v[0] * f[0] + v[1] * f[1] + v[2] * f[2];
+    double x = (v[0] * r[0] + v[1] * r[1] + v[2] * r[2]) / z;
+    double y = (v[0] * u[0] + v[1] * u[1] + v[2] * u[2]) / z;
+    double th = tan(c->fov * M_PI / 360.0);
+    *pi = (x / (th * c->w / c->h) + 1.0) * c->w / 2.0 - 0.5;
+    *pj = (1.0 - y / th) * c->h / 2.0 - 0.5;
+}
+
+static double luma_at(const unsigned char *img, int w, int h, double fi, double fj, int r)
+{
+    int i0 = (int)lround(fi), j0 = (int)lround(fj);
+    double s = 0;
+    int n = 0;
+    for (int j = j0 - r; j <= j0 + r; j++)
+        for (int i = i0 - r; i <= i0 + r; i++)
+            if (i >= 0 && j >= 0 && i < w && j < h) {
+                const unsigned char *p = img + ((size_t)j * w + i) * 3;
+                s += 0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2];
+                n++;
+            }
+    return n ? s / n : -1;
+}
+
+static int cmd_image(void)
+{
+    if (!gl_available())
+        return gl_skip_allowed() ? svo_test_skip("test_view image", "no headless GL") : 1;
+    fixture f;
+    if (!make_fixture(&f, FX_FULL)) /* a dense cube of smoke: a clear shadow */
+        return svo_test_finish("test_view image");
+    double v = 8.0;
+    ref_scene r;
+    ref_place(&r, &f, v, 1.0);
+    /* Seen from +x and above, lit from -x and above: the box's shadow falls on the +x side
+     * of the platform, in view. */
+    ref_camera c = {{2.6 * v, 2.0 * v, 0.6 * v}, {0.0, 0.25 * v, 0.0}, 50.0, 96, 72};
+    double light[3] = {-1.5 * v, 3.0 * v, 0.0};
+    double ctr[3] = {0, 0.5 * (r.box_min[1] + r.box_max[1]), 0};
+    /* The shadow of the box's centre on the platform (y = 0). */
+    double s = light[1] / (light[1] - ctr[1]);
+    double shadow[3] = {light[0] + (ctr[0] - light[0]) * s, 0.0, light[2] + (ctr[2] - light[2]) * s};
+    double lit[3] = {0.0, 0.0, 0.85 * v}; /* near the platform's +z edge, out of the shadow */
+    /* The test's own premises: the eye sees both points past the box, the lit point sees
+     * the light past it, and the shadow point's light ray crosses the box. */
+    const double *pts[2] = {shadow, lit};
+    for (int q = 0; q < 2; q++) {
+        double de[3], dl[3], t0, t1;
+        for (int a = 0; a < 3; a++) {
+            de[a] = c.eye[a] - pts[q][a];
+            dl[a] = light[a] - pts[q][a];
+        }
+        slab(pts[q], de, r.box_min, r.box_max, &t0, &t1);
+        CHECKF(!(t0 < t1 && t1 > 0 && t0 < 1), "point %d is hidden behind the box", q);
+        slab(pts[q], dl, r.box_min, r.box_max, &t0, &t1);
+        int crosses = t0 < t1 && t1 > 0 && t0 < 1;
+        CHECKF(crosses == (q == 0), "point %d: light ray crosses the box: %d", q, crosses);
+    }
+    const char *dev[2] = {"--gpu", "--cpu"};
+    for (int k = 0; k < 2; k++) {
+        char png[700], cmd[4096];
+        snprintf(png, sizeof png, "%s_%d.png", svo_test_path("scene"), k);
+        snprintf(cmd, sizeof cmd,
+                 "'%s' --headless %s --size %dx%d --eye %g,%g,%g --target %g,%g,%g --fov %g "
+                 "--light %g,%g,%g --sigma-scale 1 --screenshot '%s' '%s'",
+                 view_bin(), dev[k], c.w, c.h, c.eye[0], c.eye[1], c.eye[2], c.target[0],
+                 c.target[1], c.target[2], c.fov, light[0], light[1], light[2], png, f.path);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        CHECKF(rc == 0, "%s: %s", cmd, log);
+        int w, h;
+        unsigned char *img = rc == 0 ? read_png(png, &w, &h) : NULL;
+        CHECK(img && w == c.w && h == c.h);
+        if (!img)
+            continue;
+        double si, sj, li, lj;
+        project(&c, shadow, &si, &sj);
+        project(&c, lit, &li, &lj);
+        double l_shadow = luma_at(img, w, h, si, sj, 1);
+        double l_lit = luma_at(img, w, h, li, lj, 1);
+        /* The top-left corner looks over the platform into the background. */
+        const unsigned char *bg = img;
+        printf("image %s: lit platform %.1f at (%.0f,%.0f), shadow %.1f at (%.0f,%.0f), "
+               "background %d,%d,%d\n",
+               dev[k], l_lit, li, lj, l_shadow, si, sj, bg[0], bg[1], bg[2]);
+        CHECKF(l_lit > 120, "lit platform too dark: %g", l_lit);
+        CHECKF(l_shadow >= 0 && l_shadow < 0.6 * l_lit, "shadow %g not darker than lit %g",
+               l_shadow, l_lit);
+        const unsigned char *lp = img + ((size_t)lround(lj) * w + lround(li)) * 3;
+        CHECKF(lp[0] > lp[2] + 20, "platform is not its warm colour: %d,%d,%d", lp[0], lp[1], lp[2]);
+        /* Background (0.18, 0.22, 0.30) -> 46, 56, 77 */
+        CHECKF(abs(bg[0] - 46) <= 1 && abs(bg[1] - 56) <= 1 && abs(bg[2] - 77) <= 1,
+               "background %d,%d,%d", bg[0], bg[1], bg[2]);
+        free(img);
+    }
+
+    /* Compositing: above the horizon only background lies behind the smoke, so each pixel
+     * is mix(background, smoke, opacity(tau)) for the rule in force. */
+    for (int rule = 0; rule < 2; rule++) {
+        ref_camera side = {{0.0, ctr[1], 2.2 * v}, {0.0, ctr[1], 0.0}, 45.0, 64, 48};
+        char png[700], pfm[700], cmd[4096];
+        snprintf(png, sizeof png, "%s_%d.png", svo_test_path("comp"), rule);
+        snprintf(pfm, sizeof pfm, "%s_%d.pfm", svo_test_path("comp"), rule);
+        snprintf(cmd, sizeof cmd,
+                 "'%s' --headless --gpu --size %dx%d --eye %g,%g,%g --target %g,%g,%g "
+                 "--sigma-scale 0.05 --composite %s --screenshot '%s' --optical-depth '%s' '%s'",
+                 view_bin(), side.w, side.h, side.eye[0], side.eye[1], side.eye[2],
+                 side.target[0], side.target[1], side.target[2], rule ? "thesis" : "beer", png,
+                 pfm, f.path);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        CHECKF(rc == 0, "%s: %s", cmd, log);
+        int w = 0, h = 0;
+        unsigned char *img = rc == 0 ? read_png(png, &w, &h) : NULL;
+        float *tau = rc == 0 ? read_pfm(pfm, &w, &h) : NULL;
+        CHECK(img && tau);
+        int checked = 0, bad = 0, partial = 0;
+        const double bgc[3] = {0.18, 0.22, 0.30}, smoke[3] = {0.92, 0.92, 0.94};
+        for (int j = 0; img && tau && j < h / 2; j++)
+            for (int i = 0; i < w; i++) {
+                double t = tau[j * w + i];
+                double a = rule ? fmin(1.0, t) : 1.0 - exp(-t);
+                if (a > 0.05 && a < 0.95)
+                    partial++;
+                for (int ch = 0; ch < 3; ch++) {
+                    double want = 255.0 * (bgc[ch] + (smoke[ch] - bgc[ch]) * a);
+                    if (fabs(img[(j * w + i) * 3 + ch] - want) > 1.01)
+                        bad++;
+                }
+                checked++;
+            }
+        printf("composite %s: %d pixels checked, %d semi-transparent, %d channels off\n",
+               rule ? "thesis" : "beer", checked, partial, bad);
+        CHECK(checked > 0 && bad == 0 && partial > 50);
+        free(img);
+        free(tau);
+    }
+    free_fixture(&f);
+    return svo_test_finish("test_view image");
+}
+
+/* ---- hostile files ------------------------------------------------------------------- */
+
+static int write_bytes(const char *path, const unsigned char *b, size_t n)
+{
+    FILE *fp = fopen(path, "wb");
+    if (!fp)
+        return 0;
+    int ok = fwrite(b, 1, n, fp) == n;
+    return fclose(fp) == 0 && ok;
+}
+
+static int cmd_hostile(void)
+{
+    fixture f;
+    if (!make_fixture(&f, FX_SPARSE))
+        return svo_test_finish("test_view hostile");
+    FILE *fp = fopen(f.path, "rb");
+    CHECK(fp != NULL);
+    if (!fp)
+        return svo_test_finish("test_view hostile");
+    fseek(fp, 0, SEEK_END);
+    size_t n = (size_t)ftell(fp);
+    fseek(fp, 0, SEEK_SET);
+    unsigned char *good = malloc(n), *b = malloc(n);
+    CHECK(fread(good, 1, n, fp) == n);
+    fclose(fp);
+
+    struct { const char *name; size_t len; long flip; } cases[] = {
+        {"truncated", 0, -1}, {"header_only", 256, -1}, {"empty", 0, -1},
+        {"flip_magic", 0, 0}, {"flip_header", 0, 40}, {"flip_payload", 0, -2},
+        {"flip_last", 0, -3},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; q++) {
+        memcpy(b, good, n);
+        size_t len = n;
+        if (q == 0) len = n / 2;
+        if (q == 1) len = 256;
+        if (q == 2) len = 0;
+        long flip = cases[q].flip;
+        if (flip == -2) flip = (long)(256 + (n - 256) / 3);
+        if (flip == -3) flip = (long)n - 1;
+        if (flip >= 0) b[flip] ^= 0x5a;
+        char path[700];
+        snprintf(path, sizeof path, "%s.svo", svo_test_path(cases[q].name));
+        CHECK(write_bytes(path, b, len));
+        /* The reader's own message, to find in svo-view's stderr. */
+        svo_packed p = {0};
+        svo_error err = {0};
+        svo_status st = svo_packed_read(path, NULL, &p, NULL, &err);
+        CHECKF(st != SVO_OK, "%s: the reader accepts it", cases[q].name);
+        svo_packed_free(&p);
+        for (int mode = 0; mode < 2; mode++) {
+            char cmd[2048];
+            snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 16x12 --mode %s '%s'",
+                     view_bin(), mode ? "texture" : "octree", path);
+            const char *log;
+            int rc = svo_test_run(cmd, &log);
+            CHECKF(rc == 1, "%s: exit %d (want 1): %s", cases[q].name, rc, log);
+            CHECKF(strstr(log, err.message) != NULL, "%s: stderr [%s] lacks [%s]", cases[q].name,
+                   log, err.message);
+        }
+    }
+    /* A missing file and a directory. */
+    const char *missing[2] = {svo_test_path("nope.svo"), svo_test_tmpdir()};
+    for (int q = 0; q < 2; q++) {
+        char cmd[2048];
+        snprintf(cmd, sizeof cmd, "'%s' --headless --cpu '%s'", view_bin(), missing[q]);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        CHECKF(rc == 1 && strstr(log, missing[q]), "%s: exit %d: %s", missing[q], rc, log);
+    }
+    free(good);
+    free(b);
+    free_fixture(&f);
+    return svo_test_finish("test_view hostile");
+}
+
+/* ---- limits: a file too large for the GL is refused for that mode only ------------ */
+
+static int cmd_limits(void)
+{
+    if (!gl_available())
+        return gl_skip_allowed() ? svo_test_skip("test_view limits", "no headless GL") : 1;
+    fixture f;
+    if (!make_fixture(&f, FX_SPARSE))
+        return svo_test_finish("test_view limits");
+    long long bytes = (long long)f.tree.int_count * 4;
+    struct { const char *env; long long value; const char *mode; int rc; const char *word; } cases[] = {
+        {"SVO_VIEW_LIMIT_SSBO", bytes - 4, "octree", 1, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"},
+        {"SVO_VIEW_LIMIT_SSBO", bytes, "octree", 0, NULL},
+        {"SVO_VIEW_LIMIT_SSBO", bytes - 4, "texture", 0, NULL},
+        {"SVO_VIEW_LIMIT_3D_TEXTURE", 39, "texture", 1, "GL_MAX_3D_TEXTURE_SIZE"},
+        {"SVO_VIEW_LIMIT_3D_TEXTURE", 40, "texture", 0, NULL},
+        {"SVO_VIEW_LIMIT_3D_TEXTURE", 39, "octree", 0, NULL},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; q++) {
+        char cmd[2048];
+        snprintf(cmd, sizeof cmd, "%s=%lld '%s' --headless --gpu --size 16x12 --mode %s '%s'",
+                 cases[q].env, cases[q].value, view_bin(), cases[q].mode, f.path);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        CHECKF(rc == cases[q].rc && (!cases[q].word || strstr(log, cases[q].word)),
+               "%s: exit %d: %s", cmd, rc, log);
+    }
+    free_fixture(&f);
+    return svo_test_finish("test_view limits");
+}
+
+/* ---- options --------------------------------------------------------------------------- */
+
+static int cmd_options(void)
+{
+    fixture f;
+    if (!make_fixture(&f, FX_ONE))
+        return svo_test_finish("test_view options");
+    struct { const char *args; const char *names; } cases[] = {
+        {"--mode voxels", "--mode"},
+        {"--traversal dda", "--traversal"},
+        {"--composite add", "--composite"},
+        {"--filter cubic", "--filter"},
+        {"--size 0x10", "--size"},
+        {"--size 640", "--size"},
+        {"--step -1", "--step"},
+        {"--step nan", "--step"},
+        {"--sigma-scale 0", "--sigma-scale"},
+        {"--volume-size abc", "--volume-size"},
+        {"--fov 180", "--fov"},
+        {"--eye 1,2", "--eye"},
+        {"--frames 0", "--frames"},
+        {"--bogus", "--bogus"},
+        {"--world-units --volume-size 16", "--volume-size"},
+        {"--cpu --gpu", "--gpu"},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; q++) {
+        char cmd[2048];
+        snprintf(cmd, sizeof cmd, "'%s' --headless %s '%s'", view_bin(), cases[q].args, f.path);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        int lines = 0;
+        for (const char *p = log; *p; p++)
+            lines += *p == '\n';
+        CHECKF(rc == 2 && strstr(log, cases[q].names) && lines == 1,
+               "[%s]: exit %d, %d lines: %s", cases[q].args, rc, lines, log);
+    }
+    const char *log;
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "'%s' --headless", view_bin());
+    CHECK(svo_test_run(cmd, &log) == 2);
+    snprintf(cmd, sizeof cmd, "'%s' --optical-depth x.pfm '%s'", view_bin(), f.path);
+    CHECKF(svo_test_run(cmd, &log) == 2 && strstr(log, "--headless"), "%s", log);
+    snprintf(cmd, sizeof cmd, "'%s' --help", view_bin());
+    CHECK(svo_test_run(cmd, &log) == 0 && strstr(log, "--optical-depth") && strstr(log, "--mode"));
+    /* A good run on the CPU writes all three files; stats hold the documented keys. */
+    snprintf(cmd, sizeof cmd,
+             "'%s' --headless --cpu --size 20x10 --frames 3 --stats '%s' --screenshot '%s' "
+             "--optical-depth '%s' '%s'",
+             view_bin(), svo_test_path("s.json"), svo_test_path("s.png"), svo_test_path("s.pfm"),
+             f.path);
+    CHECKF(svo_test_run(cmd, &log) == 0, "%s", log);
+    FILE *fp = fopen(svo_test_path("s.json"), "r");
+    char json[4096] = {0};
+    if (fp) {
+        size_t got = fread(json, 1, sizeof json - 1, fp);
+        json[got] = 0;
+        fclose(fp);
+    }
+    CHECKF(strstr(json, "\"median\"") && strstr(json, "\"nodes_visited\"") &&
+               strstr(json, "\"samples_taken\"") && strstr(json, "\"frames\": 3") &&
+               strstr(json, "\"device\": \"cpu\""),
+           "stats: %s", json);
+    int w, h;
+    float *t = read_pfm(svo_test_path("s.pfm"), &w, &h);
+    CHECK(t && w == 20 && h == 10);
+    free(t);
+    free_fixture(&f);
+    return svo_test_finish("test_view options");
+}
+
+int main(int argc, char **argv)
+{
+    const char *what = argc > 1 ? argv[1] : "";
+    if (strcmp(what, "traverse") == 0) return cmd_traverse();
+    if (strcmp(what, "cpu") == 0) return cmd_cpu();
+    if (strcmp(what, "units") == 0) return cmd_units();
+    if (strcmp(what, "octree") == 0) return cmd_octree();
+    if (strcmp(what, "texture") == 0) return cmd_texture();
+    if (strcmp(what, "agree") == 0) return cmd_agree();
+    if (strcmp(what, "image") == 0) return cmd_image();
+    if (strcmp(what, "hostile") == 0) return cmd_hostile();
+    if (strcmp(what, "options") == 0) return cmd_options();
+    if (strcmp(what, "limits") == 0) return cmd_limits();
+    fprintf(stderr, "usage: test_view traverse|cpu|units|octree|texture|agree|image|hostile|options|limits\n");
+    return 2;
+}

@@ -1,0 +1,15 @@
+# svo-view (runtime/, shaders/): one executable, one ctest per area so they run in parallel.
+# The GL ones need headless OpenGL 4.3 (Mesa's llvmpipe through EGL in CI); they fail
+# without it unless SVO_TEST_ALLOW_NO_GL=1, which turns that into a skip.
+if(TARGET svo_view)
+  svo_test(NAME test_view SOURCES test_view.c LIBS svo_view svo_pack ARGS traverse
+           TIMEOUT 300 LABELS view)
+  foreach(what cpu units octree texture agree image hostile options limits)
+    add_test(NAME test_view_${what} COMMAND test_view ${what}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(test_view_${what} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS view
+      ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  endforeach()
+  # The binary under test must be built before these run.
+  add_dependencies(test_view svo-view)
+endif()

@@ -1,0 +1,110 @@
+#!/bin/sh
+# tools/bench_view.sh BUILD_DIR [--quick | --full] [--cpu]
+#
+# svo-view frame times, both modes, beside the thesis's Table 3.2 (Radeon HD 7970,
+# 1024x768). Volumes are the thesis's noise (svo-gen --res N, then svo-pack), made once
+# under $SVO_BENCH_DIR (default BUILD_DIR/bench-view). Each row is the median of --frames
+# frames after one warm-up frame, from svo-view --headless --stats.
+#
+#   default  512x384 and 1024x768; resolutions 32..256 at volume size 8; volume sizes
+#            16, 32, 64 at resolution 128; 3 frames
+#   --quick  512x384 only; resolutions 32..128; volume sizes 16..64 at 64; 2 frames
+#   --full   the default plus resolution 512 (svo-gen and svo-pack of 512^3 take a minute)
+#   --cpu    time the --cpu path instead of the GPU
+#
+# "ratio" is octree frame time / texture frame time (how many times slower the octree is);
+# the thesis's ratio is its texture fps / octree fps. A mode that a file does not fit (the
+# SSBO or 3D texture limit of the GL) prints the viewer's one-line reason instead of a time.
+set -eu
+
+if [ $# -lt 1 ]; then
+    sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'
+    exit 2
+fi
+build=$1
+shift
+quick=0 full=0 device=--gpu
+for a in "$@"; do
+    case "$a" in
+    --quick) quick=1 ;;
+    --full) full=1 ;;
+    --cpu) device=--cpu ;;
+    *) echo "bench_view.sh: unknown option $a (allowed: --quick, --full, --cpu)" >&2; exit 2 ;;
+    esac
+done
+
+bin="$build/bin"
+for t in svo-gen svo-pack svo-view; do
+    [ -x "$bin/$t" ] || { echo "bench_view.sh: $bin/$t is missing: build first" >&2; exit 1; }
+done
+work="${SVO_BENCH_DIR:-$build/bench-view}"
+mkdir -p "$work"
+
+if [ $quick = 1 ]; then
+    sizes="512x384"; resolutions="32 64 128"; vres=64; frames=2
+else
+    sizes="512x384 1024x768"; resolutions="32 64 128 256"; vres=128; frames=3
+    [ $full = 1 ] && resolutions="$resolutions 512"
+fi
+
+volume() { # N -> path of the packed noise volume of N^3
+    f="$work/noise$1.svo"
+    if [ ! -f "$f" ]; then
+        "$bin/svo-gen" --res "$1" -o "$work/noise$1.svol" -q
+        "$bin/svo-pack" "$work/noise$1.svol" -o "$f" -q >/dev/null
+        rm -f "$work/noise$1.svol"
+    fi
+    echo "$f"
+}
+
+# run SIZE MODE VOLUME_SIZE FILE -> median ms, or "-" with the reason on stderr
+run() {
+    json="$work/last.json"
+    rm -f "$json"
+    if "$bin/svo-view" --headless $device --size "$1" --mode "$2" --volume-size "$3" \
+        --frames $frames --stats "$json" "$4" >"$work/last.log" 2>&1; then
+        sed -n 's/.*"median": \([0-9.]*\).*/\1/p' "$json"
+    else
+        echo "    ($2: $(tail -n 1 "$work/last.log"))" >&2
+        echo "-"
+    fi
+}
+
+# Table 3.2 of the thesis, fps at 1024x768 on a Radeon HD 7970.
+thesis_texture() { case "$1" in v16) echo 59 ;; v32) echo 27 ;; v64) echo 13 ;; *) echo 111 ;; esac; }
+thesis_octree() {
+    case "$1" in
+    r32) echo 30 ;; r64) echo 14 ;; r128) echo 9 ;; r256) echo 4 ;; r512) echo 2 ;;
+    v16) echo 6 ;; v32) echo 4 ;; v64) echo 3 ;; *) echo "" ;;
+    esac
+}
+
+row() { # SIZE KEY LABEL RES VOLUME_SIZE
+    f=$(volume "$4")
+    tex=$(run "$1" texture "$5" "$f")
+    oct=$(run "$1" octree "$5" "$f")
+    tt=$(thesis_texture "$2")
+    to=$(thesis_octree "$2")
+    awk -v label="$3" -v tex="$tex" -v oct="$oct" -v tt="$tt" -v to="$to" 'BEGIN {
+        ts = tex == "-" ? "       -        " : sprintf("%8.1f (%5.2f)", tex, 1000 / tex)
+        os = oct == "-" ? "       -        " : sprintf("%8.1f (%5.2f)", oct, 1000 / oct)
+        r = (tex == "-" || oct == "-") ? "    -" : sprintf("%5.2f", oct / tex)
+        th = to == "" ? "" : sprintf("   %3d / %3d fps  %5.2f", tt, to, tt / to)
+        printf "  %-16s %s  %s  %s%s\n", label, ts, os, r, th
+    }'
+}
+
+echo "svo-view frame times: ms (fps), median of $frames frames after 1 warm-up, device $device"
+"$bin/svo-view" --headless $device --size 8x8 --stats "$work/probe.json" "$(volume 32)" >/dev/null 2>&1 &&
+    sed -n 's/.*"device": "\(.*\)".*/  renderer: \1/p' "$work/probe.json"
+echo "  thesis: Table 3.2, Radeon HD 7970 at 1024x768 (texture / octree fps, ratio)"
+for size in $sizes; do
+    echo
+    echo "$size             texture ms (fps)   octree ms (fps)   ratio   thesis tex/oct   ratio"
+    for n in $resolutions; do
+        row "$size" "r$n" "res $n^3, V 8" "$n" 8
+    done
+    for v in 16 32 64; do
+        row "$size" "v$v" "res $vres^3, V $v" "$vres" "$v"
+    done
+done
