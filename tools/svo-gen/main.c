@@ -12,7 +12,8 @@
 
 enum {
     OPT_RES = 256, OPT_DIMS, OPT_OCTAVES, OPT_PERSISTENCE, OPT_SCALE, OPT_LOW, OPT_HIGH,
-    OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON
+    OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON,
+    OPT_KERNEL, OPT_NO_EARLY_EXIT
 };
 
 static void usage(FILE *f)
@@ -38,6 +39,9 @@ static void usage(FILE *f)
             "  --voxel-size V|X,Y,Z world size of a voxel (default 1)\n"
             "  --threads N          worker threads, 1..1024 (default: online CPUs)\n"
             "  --reference          use the double-precision reference noise (slower)\n"
+            "  --kernel K           auto, avx512, avx2 or scalar (default auto: the best this\n"
+            "                       CPU has; all give the same bytes)\n"
+            "  --no-early-exit      evaluate every octave of every voxel (same bytes, slower)\n"
             "  --json               print the report as one JSON object on stdout\n"
             "  -q, --quiet          no progress bar, no text report\n"
             "  -h, --help           this help\n"
@@ -104,7 +108,8 @@ static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const
     json_string(out);
     printf(",\"dims\":[%d,%d,%d],\"octaves\":%d,\"persistence\":%.17g,\"scale\":%.17g,"
            "\"low\":%.17g,\"high\":%.17g,\"threshold\":%.17g,\"offset\":[%.17g,%.17g,%.17g],"
-           "\"seed\":%llu,\"voxel_size\":[%.17g,%.17g,%.17g],\"reference\":%s,\"threads\":%d,"
+           "\"seed\":%llu,\"voxel_size\":[%.17g,%.17g,%.17g],\"reference\":%s,\"kernel\":\"%s\","
+           "\"early_exit\":%s,\"threads\":%d,"
            "\"voxels\":%llu,\"empty_voxels\":%llu,\"active_voxels\":%llu,"
            "\"empty_fraction\":%.9f,\"min\":%.9g,\"max\":%.9g,\"mean\":%.17g,"
            "\"bricks\":%llu,\"bricks_total\":%llu,\"evaluations\":%llu,"
@@ -112,7 +117,9 @@ static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const
            (int)o->dims[0], (int)o->dims[1], (int)o->dims[2], o->octaves, o->persistence,
            o->scale, o->low, o->high, o->threshold, o->offset[0], o->offset[1], o->offset[2],
            (unsigned long long)o->seed, o->voxel_size[0], o->voxel_size[1], o->voxel_size[2],
-           o->reference ? "true" : "false", st->threads, (unsigned long long)st->voxels,
+           o->reference ? "true" : "false",
+           o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
+           o->no_early_exit || o->reference ? "false" : "true", st->threads, (unsigned long long)st->voxels,
            (unsigned long long)st->empty_voxels, (unsigned long long)st->active_voxels,
            st->voxels ? (double)st->empty_voxels / (double)st->voxels : 0.0, st->min, st->max,
            st->mean, (unsigned long long)st->bricks, (unsigned long long)st->bricks_total,
@@ -137,8 +144,10 @@ static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const
     printf("  values   min %g, max %g, mean %g\n", st->min, st->max, st->mean);
     printf("  bricks   %llu of %llu stored\n", (unsigned long long)st->bricks,
            (unsigned long long)st->bricks_total);
-    printf("  gen      %.3f s, %d threads, %.1f M evaluations/s\n", st->seconds, st->threads,
-           st->seconds > 0 ? (double)st->evaluations / st->seconds / 1e6 : 0.0);
+    printf("  gen      %.3f s, %d threads, %.1f M evaluations/s, kernel %s%s\n", st->seconds,
+           st->threads, st->seconds > 0 ? (double)st->evaluations / st->seconds / 1e6 : 0.0,
+           o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
+           o->reference || o->no_early_exit ? "" : " (early exit)");
     printf("  write    %.3f s\n", write_seconds);
 }
 
@@ -160,6 +169,8 @@ int main(int argc, char **argv)
         {"output", required_argument, NULL, 'o'},
         {"reference", no_argument, NULL, OPT_REFERENCE},
         {"json", no_argument, NULL, OPT_JSON},
+        {"kernel", required_argument, NULL, OPT_KERNEL},
+        {"no-early-exit", no_argument, NULL, OPT_NO_EARLY_EXIT},
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
@@ -256,6 +267,19 @@ int main(int argc, char **argv)
             break;
         case OPT_JSON:
             json = 1;
+            break;
+        case OPT_KERNEL: {
+            svo_noise_kernel k;
+            if (!svo_noise_kernel_parse(optarg, &k))
+                return svo_tool_usage_error(TOOL,
+                                            "--kernel: '%s' is unknown (allowed: auto, avx512, "
+                                            "avx2, scalar)",
+                                            optarg);
+            opt.kernel = (int)k;
+            break;
+        }
+        case OPT_NO_EARLY_EXIT:
+            opt.no_early_exit = 1;
             break;
         case 'q':
             quiet = 1;

@@ -71,6 +71,14 @@ svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *o
                              o.threads, MAX_THREADS);
     if (o.max_bytes == 0)
         o.max_bytes = SVO_GEN_DEFAULT_MAX_BYTES;
+    if (o.kernel < SVO_NOISE_KERNEL_AUTO || o.kernel > SVO_NOISE_KERNEL_AVX512)
+        return svo_error_set(err, SVO_ERR_ARG, "kernel: %d is not a kernel", o.kernel);
+    if (o.kernel == SVO_NOISE_KERNEL_AUTO)
+        o.kernel = (int)svo_noise_kernel_best();
+    if (!svo_noise_kernel_supported((svo_noise_kernel)o.kernel))
+        return svo_error_set(err, SVO_ERR_ARG, "kernel: %s is not supported on this CPU (best: %s)",
+                             svo_noise_kernel_name((svo_noise_kernel)o.kernel),
+                             svo_noise_kernel_name(svo_noise_kernel_best()));
     /* The finest octave samples at 2^(octaves-1) * scale * (voxel + offset); the lattice
      * (int32 cells) has to hold it. */
     double reach = 0.0;
@@ -101,12 +109,14 @@ typedef struct row_slot {
     uint64_t active;
     double sum;
     float min, max;
+    float *scratch;           /* the row's bricks while they are filled, kept across rows */
 } row_slot;
 
 typedef struct gen_shared {
     svo_gen_options opt;      /* resolved */
     svo_noise noise;
     svo_noise_octaves oct;
+    svo_noise_rows kern;      /* the fast path's row kernel, with the threshold folded in */
     int32_t nb[3];            /* bricks per axis */
     uint64_t rows;            /* nb[1] * nb[2] */
     uint64_t window;
@@ -121,41 +131,56 @@ typedef struct gen_shared {
     svo_status status;        /* a worker's failure */
 } gen_shared;
 
-/* Fills one brick; returns its active voxel count and adds to the row's statistics. */
+/* One line of voxels (x0 .. x0 + n - 1, y, z), values <= threshold as 0. */
+static void eval_line(const gen_shared *g, int32_t x0, int n, int32_t y, int32_t z, float *line)
+{
+    const svo_gen_options *o = &g->opt;
+    double py = (double)y + o->offset[1], pz = (double)z + o->offset[2];
+    if (!o->reference) {
+        svo_noise_rows_eval(&g->kern, x0, n, o->offset[0], py, pz, line);
+        return;
+    }
+    for (int x = 0; x < n; x++) {
+        double px = (double)(x0 + x) + o->offset[0];
+        float val = (float)svo_noise_octaves_eval(&g->noise, &g->oct, px, py, pz);
+        /* Compare what is stored, so every stored voxel is > threshold. */
+        line[x] = (double)val > o->threshold ? val : 0.0f;
+    }
+}
+
+/* Statistics of one filled brick (values <= threshold already 0); returns its active
+ * voxel count. Brick order, then z, y, x: the sums are the same for any thread count. */
+static uint64_t brick_stats(const float *v, double *sum, float *mn, float *mx)
+{
+    uint64_t active = 0;
+    for (int i = 0; i < SVO_BRICK_VOXELS; i++) {
+        float val = v[i];
+        if (val != 0.0f) {
+            active++;
+            *sum += val;
+            if (val < *mn)
+                *mn = val;
+            if (val > *mx)
+                *mx = val;
+        }
+    }
+    return active;
+}
+
+/* Fills one brick; returns its active voxel count and adds to the statistics. */
 static uint64_t fill_brick(const gen_shared *g, const int32_t b[3], float *v, double *sum,
                            float *mn, float *mx)
 {
     const svo_gen_options *o = &g->opt;
-    uint64_t active = 0;
     memset(v, 0, SVO_BRICK_VOXELS * sizeof(float));
     int32_t x0 = b[0] * SVO_BRICK, y0 = b[1] * SVO_BRICK, z0 = b[2] * SVO_BRICK;
     int nx = o->dims[0] - x0 < SVO_BRICK ? o->dims[0] - x0 : SVO_BRICK;
     int ny = o->dims[1] - y0 < SVO_BRICK ? o->dims[1] - y0 : SVO_BRICK;
     int nz = o->dims[2] - z0 < SVO_BRICK ? o->dims[2] - z0 : SVO_BRICK;
-    for (int z = 0; z < nz; z++) {
-        double pz = (double)(z0 + z) + o->offset[2];
-        for (int y = 0; y < ny; y++) {
-            double py = (double)(y0 + y) + o->offset[1];
-            float *row = v + SVO_BRICK * (y + SVO_BRICK * z);
-            for (int x = 0; x < nx; x++) {
-                double px = (double)(x0 + x) + o->offset[0];
-                float val = o->reference
-                                ? (float)svo_noise_octaves_eval(&g->noise, &g->oct, px, py, pz)
-                                : svo_noise_octaves_evalf(&g->noise, &g->oct, px, py, pz);
-                /* Compare what is stored, so every stored voxel is > threshold. */
-                if ((double)val > o->threshold) {
-                    row[x] = val;
-                    active++;
-                    *sum += val;
-                    if (val < *mn)
-                        *mn = val;
-                    if (val > *mx)
-                        *mx = val;
-                }
-            }
-        }
-    }
-    return active;
+    for (int z = 0; z < nz; z++)
+        for (int y = 0; y < ny; y++)
+            eval_line(g, x0, nx, y0 + y, z0 + z, v + SVO_BRICK * (y + SVO_BRICK * z));
+    return brick_stats(v, sum, mn, mx);
 }
 
 static int slot_push(row_slot *s, const int32_t b[3], const float *values)
@@ -178,24 +203,51 @@ static int slot_push(row_slot *s, const int32_t b[3], const float *values)
     return 1;
 }
 
+/* A brick row: whole lines of voxels along x through the row kernel (16 voxels a step on
+ * AVX-512, across brick boundaries), spread into the row's bricks, the empty ones dropped. */
 static int compute_row(const gen_shared *g, uint64_t r, row_slot *s)
 {
-    float brick[SVO_BRICK_VOXELS];
+    const svo_gen_options *o = &g->opt;
     s->count = 0;
     s->active = 0;
     s->sum = 0.0;
     s->min = INFINITY;
     s->max = -INFINITY;
     int32_t b[3] = {0, (int32_t)(r % (uint64_t)g->nb[1]), (int32_t)(r / (uint64_t)g->nb[1])};
-    for (b[0] = 0; b[0] < g->nb[0]; b[0]++) {
-        uint64_t a = fill_brick(g, b, brick, &s->sum, &s->min, &s->max);
+    size_t nbx = (size_t)g->nb[0];
+    /* Reused: a fresh allocation of this size is an mmap, and its page faults cost about
+     * a tenth of the generator's time at 512^3. */
+    if (!s->scratch) {
+        s->scratch = malloc((nbx * SVO_BRICK_VOXELS + (size_t)o->dims[0]) * sizeof(float));
+        if (!s->scratch)
+            return 0;
+    }
+    float *bricks = s->scratch;
+    memset(bricks, 0, nbx * SVO_BRICK_VOXELS * sizeof(float));
+    float *line = bricks + nbx * SVO_BRICK_VOXELS;
+    int32_t y0 = b[1] * SVO_BRICK, z0 = b[2] * SVO_BRICK;
+    int ny = o->dims[1] - y0 < SVO_BRICK ? o->dims[1] - y0 : SVO_BRICK;
+    int nz = o->dims[2] - z0 < SVO_BRICK ? o->dims[2] - z0 : SVO_BRICK;
+    for (int z = 0; z < nz; z++)
+        for (int y = 0; y < ny; y++) {
+            eval_line(g, 0, o->dims[0], y0 + y, z0 + z, line);
+            for (size_t bx = 0; bx < nbx; bx++) {
+                int32_t x0 = (int32_t)bx * SVO_BRICK;
+                int nx = o->dims[0] - x0 < SVO_BRICK ? o->dims[0] - x0 : SVO_BRICK;
+                memcpy(bricks + bx * SVO_BRICK_VOXELS + SVO_BRICK * (y + SVO_BRICK * z),
+                       line + x0, (size_t)nx * sizeof(float));
+            }
+        }
+    int ok = 1;
+    for (b[0] = 0; b[0] < g->nb[0] && ok; b[0]++) {
+        const float *v = bricks + (size_t)b[0] * SVO_BRICK_VOXELS;
+        uint64_t a = brick_stats(v, &s->sum, &s->min, &s->max);
         if (a) {
             s->active += a;
-            if (!slot_push(s, b, brick))
-                return 0;
+            ok = slot_push(s, b, v);
         }
     }
-    return 1;
+    return ok;
 }
 
 static void *worker(void *arg)
@@ -256,6 +308,7 @@ static void free_slots(row_slot *slots, uint64_t n)
     for (uint64_t i = 0; i < n; i++) {
         free(slots[i].coords);
         free(slots[i].values);
+        free(slots[i].scratch);
     }
     free(slots);
 }
@@ -282,6 +335,12 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
     }
     svo_noise_init(&g->noise, o->seed);
     svo_noise_octaves_init(&g->oct, o->octaves, o->persistence, o->scale, o->low, o->high);
+    st = svo_noise_rows_init(&g->kern, &g->noise, &g->oct, (svo_noise_kernel)o->kernel,
+                             o->threshold, !o->no_early_exit, err);
+    if (st != SVO_OK) {
+        free(g);
+        return st;
+    }
     for (int a = 0; a < 3; a++)
         g->nb[a] = (o->dims[a] + SVO_BRICK - 1) / SVO_BRICK;
     uint64_t total = (uint64_t)g->nb[0] * (uint64_t)g->nb[1] * (uint64_t)g->nb[2];
@@ -348,9 +407,22 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
             st = svo_error_set(err, wst ? wst : SVO_ERR_NOMEM, "out of memory in a worker");
             break;
         }
-        for (size_t b = 0; b < s->count && st == SVO_OK; b++)
-            st = svo_volume_add_brick(&vol, s->coords + 3 * b, s->values + SVO_BRICK_VOXELS * b,
-                                      err);
+        /* The workers' bricks are valid by construction (ascending, non-empty, values
+         * finite and > threshold >= 0, zero outside dims), so they are appended directly:
+         * svo_volume_add_brick's per-voxel checks were a tenth of the time, serial here. */
+        if (s->count && vol.brick_count + s->count > vol.brick_capacity) {
+            size_t want = vol.brick_capacity ? 2 * vol.brick_capacity : 1024;
+            if (want < vol.brick_count + s->count)
+                want = vol.brick_count + s->count;
+            st = svo_volume_reserve(&vol, want, err);
+        }
+        if (st == SVO_OK && s->count) {
+            memcpy(vol.brick_coords + 3 * vol.brick_count, s->coords,
+                   s->count * 3 * sizeof(int32_t));
+            memcpy(vol.brick_values + (size_t)SVO_BRICK_VOXELS * vol.brick_count, s->values,
+                   s->count * SVO_BRICK_VOXELS * sizeof(float));
+            vol.brick_count += s->count;
+        }
         if (st == SVO_OK && vol.brick_count > bricks_limit)
             st = svo_error_set(err, SVO_ERR_LIMIT,
                                "dims %dx%dx%d: the stored bricks outgrew the limit of %llu bytes "
@@ -395,6 +467,7 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
         stats->bricks_total = total;
         stats->evaluations = stats->voxels * (uint64_t)o->octaves;
         stats->threads = threads;
+        stats->kernel = (int)g->kern.kernel;
         struct timespec ts;
         clock_gettime(CLOCK_MONOTONIC, &ts);
         stats->seconds = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;

@@ -21,6 +21,7 @@
 #define SVO_GEN_H
 
 #include "svo_noise.h"
+#include "svo_noise_simd.h"
 #include "svo_volume.h"
 
 #ifdef __cplusplus
@@ -54,6 +55,9 @@ typedef struct svo_gen_options {
     double voxel_size[3];   /* all 0: 1; else each > 0 */
     int threads;            /* 0: online CPUs; at most 1024 */
     int reference;          /* non-zero: the double-precision reference path (slower) */
+    int kernel;             /* svo_noise_kernel (svo_noise_simd.h); 0: the best this CPU has.
+                               Every kernel gives the same bytes; this is for tests/benches */
+    int no_early_exit;      /* non-zero: every octave of every voxel (same bytes, slower) */
     uint64_t max_bytes;     /* 0: SVO_GEN_DEFAULT_MAX_BYTES */
     svo_progress_fn progress; /* called from the calling thread, fraction of rows done */
     void *user;
@@ -70,6 +74,7 @@ typedef struct svo_gen_stats {
     uint64_t bricks_total;  /* bricks covering dims */
     uint64_t evaluations;   /* 3D noise evaluations: voxels * octaves */
     int threads;            /* worker threads used */
+    int kernel;             /* svo_noise_kernel that ran (not meaningful with reference) */
     double seconds;         /* generation wall time */
 } svo_gen_stats;
 

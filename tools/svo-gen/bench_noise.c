@@ -1,0 +1,167 @@
+/* bench_noise - octave-noise throughput per row kernel and thread count, FastNoise2-style
+ * (G evaluations/s, one evaluation = one octave of 3D noise at one point), and the time
+ * svo_gen_volume takes for the thesis volume. A benchmark, not a test: it checks nothing.
+ *
+ *   bench_noise [--res N] [--quick] [--threads N]
+ *
+ * "raw": every kernel over an N^3 grid (default 256; the scalar kernel over a quarter of
+ * it), all octaves of every voxel, no threshold. "gen": svo_gen_volume at N^3 with the
+ * thesis noise and threshold 230, with and without the early exit (same bytes). Wall and
+ * CPU seconds (getrusage of the process); per-core figures are evaluations / CPU second.
+ */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "svo_gen.h"
+#include "svo_noise_simd.h"
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double cpu_now(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+           (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+typedef struct job {
+    const svo_noise_rows *rows;
+    int n, z_begin, z_end;
+    double checksum;
+} job;
+
+static void *run_job(void *arg)
+{
+    job *j = arg;
+    float *line = malloc((size_t)j->n * sizeof *line);
+    double sum = 0.0;
+    if (!line)
+        return NULL;
+    for (int z = j->z_begin; z < j->z_end; z++)
+        for (int y = 0; y < j->n; y++) {
+            svo_noise_rows_eval(j->rows, 0, j->n, 0.0, (double)y, (double)z, line);
+            sum += line[y % j->n];
+        }
+    j->checksum = sum;
+    free(line);
+    return NULL;
+}
+
+/* n x n x nz voxels on `threads` threads; returns wall seconds, *cpu gets CPU seconds. */
+static double raw(const svo_noise_rows *rows, int n, int nz, int threads, double *cpu)
+{
+    pthread_t tid[64];
+    job jobs[64];
+    double c0 = cpu_now(), t0 = now();
+    for (int t = 0; t < threads; t++) {
+        jobs[t] = (job){rows, n, nz * t / threads, nz * (t + 1) / threads, 0.0};
+        pthread_create(&tid[t], NULL, run_job, &jobs[t]);
+    }
+    for (int t = 0; t < threads; t++)
+        pthread_join(tid[t], NULL);
+    *cpu = cpu_now() - c0;
+    return now() - t0;
+}
+
+int main(int argc, char **argv)
+{
+    int res = 256, gen_res = 512, quick = 0, max_threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--quick") == 0)
+            quick = 1;
+        else if (strcmp(argv[i], "--res") == 0 && i + 1 < argc)
+            gen_res = atoi(argv[++i]);
+        else if (strcmp(argv[i], "--threads") == 0 && i + 1 < argc)
+            max_threads = atoi(argv[++i]);
+        else {
+            fprintf(stderr, "usage: bench_noise [--res N] [--quick] [--threads N]\n");
+            return 2;
+        }
+    }
+    if (quick) {
+        res = 128;
+        gen_res = gen_res > 256 ? 256 : gen_res;
+    }
+    if (max_threads < 1)
+        max_threads = 1;
+    if (max_threads > 64)
+        max_threads = 64;
+
+    svo_noise noise;
+    svo_noise_octaves oct;
+    svo_noise_init(&noise, 0);
+    svo_noise_octaves_init(&oct, SVO_GEN_DEFAULT_OCTAVES, SVO_GEN_DEFAULT_PERSISTENCE,
+                           SVO_GEN_DEFAULT_SCALE, SVO_GEN_DEFAULT_LOW, SVO_GEN_DEFAULT_HIGH);
+    printf("bench_noise: thesis noise (8 octaves, persistence 1, scale 0.0015, -70..400); "
+           "best kernel here: %s; %d threads max\n",
+           svo_noise_kernel_name(svo_noise_kernel_best()), max_threads);
+    printf("%-6s %-7s %7s %8s %8s %8s %10s %14s\n", "what", "kernel", "threads", "grid",
+           "wall_s", "cpu_s", "G_eval/s", "M_eval/s/core");
+
+    static const svo_noise_kernel kernels[] = {SVO_NOISE_KERNEL_SCALAR, SVO_NOISE_KERNEL_AVX2,
+                                               SVO_NOISE_KERNEL_AVX512};
+    for (size_t k = 0; k < 3; k++) {
+        if (!svo_noise_kernel_supported(kernels[k]))
+            continue;
+        svo_noise_rows rows;
+        if (svo_noise_rows_init(&rows, &noise, &oct, kernels[k], -INFINITY, 0, NULL) != SVO_OK)
+            continue;
+        int nz = kernels[k] == SVO_NOISE_KERNEL_SCALAR ? res / 4 : res;
+        for (int t = 1; t <= max_threads; t *= 2) {
+            double cpu, wall = raw(&rows, res, nz, t, &cpu);
+            double ev = (double)res * res * nz * oct.count;
+            char grid[32];
+            snprintf(grid, sizeof grid, "%dx%dx%d", res, res, nz);
+            printf("%-6s %-7s %7d %8s %8.3f %8.3f %10.3f %14.1f\n", "raw",
+                   svo_noise_kernel_name(kernels[k]), t, grid, wall, cpu, ev / wall / 1e9,
+                   ev / cpu / 1e6);
+            fflush(stdout);
+        }
+    }
+
+    /* The generator: svo_gen_volume with the tool's defaults. */
+    for (size_t k = 0; k < 3; k++) {
+        if (!svo_noise_kernel_supported(kernels[k]) ||
+            (kernels[k] == SVO_NOISE_KERNEL_SCALAR && gen_res > 256 && !quick))
+            continue;
+        for (int early = 1; early >= 0; early--)
+            for (int t = 1; t <= max_threads; t *= 2) {
+                svo_gen_options o = {0};
+                o.dims[0] = o.dims[1] = o.dims[2] = gen_res;
+                o.threshold = SVO_GEN_DEFAULT_THRESHOLD;
+                o.threads = t;
+                o.kernel = (int)kernels[k];
+                o.no_early_exit = !early;
+                svo_volume v = {0};
+                svo_gen_stats st;
+                svo_error err = {0};
+                double c0 = cpu_now(), t0 = now();
+                if (svo_gen_volume(&o, &v, &st, &err) != SVO_OK) {
+                    printf("gen: %s\n", err.message);
+                    continue;
+                }
+                double wall = now() - t0, cpu = cpu_now() - c0;
+                char what[16], grid[32];
+                snprintf(what, sizeof what, "gen%s", early ? "+ee" : "");
+                snprintf(grid, sizeof grid, "%d^3", gen_res);
+                printf("%-6s %-7s %7d %8s %8.3f %8.3f %10.3f %14.1f\n", what,
+                       svo_noise_kernel_name(kernels[k]), t, grid, wall, cpu,
+                       (double)st.evaluations / wall / 1e9, (double)st.evaluations / cpu / 1e6);
+                fflush(stdout);
+                svo_volume_free(&v);
+            }
+    }
+    return 0;
+}
