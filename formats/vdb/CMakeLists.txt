@@ -1,0 +1,29 @@
+# The OpenVDB bridge: the project's only C++ (C++17, what OpenVDB 10 needs).
+#
+# Debian 12's libopenvdb-dev ships no OpenVDBConfig.cmake, only FindOpenVDB.cmake in
+# <libdir>/cmake/OpenVDB (it needs libboost-iostreams-dev). It defines OpenVDB::openvdb,
+# whose include directory (/usr/include) consumers see as SYSTEM, so OpenVDB's own
+# warnings never fail a -Werror build.
+list(APPEND CMAKE_MODULE_PATH
+  /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
+  /usr/local/lib/cmake/OpenVDB
+  /usr/lib/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+message(STATUS "OpenVDB ${OpenVDB_VERSION} for the svo_vdb bridge")
+
+add_library(svo_vdb STATIC svo_vdb.cpp)
+target_compile_features(svo_vdb PRIVATE cxx_std_17)
+target_include_directories(svo_vdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(svo_vdb PUBLIC svo_formats PRIVATE OpenVDB::openvdb)
+# C executables that link the static svo_vdb are linked by the C++ driver: CMake picks the
+# linker language from the static libraries too, and this makes it explicit.
+set_target_properties(svo_vdb PROPERTIES LINKER_LANGUAGE CXX)
+
+# For C++ code that builds fixtures with the OpenVDB API (tests, the benchmark): the
+# imported target is local to this directory, an interface target is visible everywhere.
+add_library(svo_vdb_openvdb INTERFACE)
+target_link_libraries(svo_vdb_openvdb INTERFACE svo_vdb OpenVDB::openvdb)
+
+# Not a test: timings for tools/dev bench.
+add_executable(bench_vdb bench_vdb.cpp)
+target_link_libraries(bench_vdb PRIVATE svo_vdb_openvdb)

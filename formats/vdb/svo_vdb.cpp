@@ -1,0 +1,792 @@
+/* svo_vdb.cpp - the OpenVDB bridge behind svo_vdb.h (the project's only C++).
+ *
+ * Every entry point runs its body inside guarded(), which turns any exception (our own
+ * Failure, std::bad_alloc, openvdb::Exception, anything else) into an svo_status and a
+ * message that starts with the file name. Nothing allocated with new outlives a call except
+ * the malloc'd listing and the volume's bricks, which are plain C memory.
+ *
+ * Import is sparse: it walks the leaf nodes and the active tiles of the tree and fills only
+ * the 8^3 volume bricks that receive a voxel > 0. Volume bricks are aligned to the grid's
+ * index_min (the active bounding box minimum), OpenVDB leaves to multiples of 8, so one leaf
+ * touches at most 2x2x2 volume bricks; each leaf looks those up once.
+ */
+#include "svo_vdb.h"
+
+#include "svo_atomic.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/io/File.h>
+#include <openvdb/tools/LevelSetUtil.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdarg>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <mutex>
+#include <new>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace {
+
+/* Our own error, thrown inside and caught at the C boundary. */
+struct Failure {
+    svo_status status;
+    std::string message;
+};
+
+[[noreturn]] void fail(svo_status status, const std::string &message)
+{
+    throw Failure{status, message};
+}
+
+std::string format(const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
+
+std::string format(const char *fmt, ...)
+{
+    char buf[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    return buf;
+}
+
+std::once_flag g_init_once;
+
+void ensure_initialized()
+{
+    std::call_once(g_init_once, [] { openvdb::initialize(); });
+}
+
+/* Maps an OpenVDB message to our status: OpenVDB reports a newer file as an IoError that
+ * mentions the version. */
+svo_status status_for_openvdb(const std::string &what)
+{
+    if (what.find("newer") != std::string::npos || what.find("version") != std::string::npos)
+        return SVO_ERR_VERSION;
+    return SVO_ERR_FORMAT;
+}
+
+/* Something that can be added to an OpenVDB message about a file we could not read. */
+std::string content_hint(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return "";
+    char magic[8] = {0};
+    size_t n = fread(magic, 1, sizeof magic, f);
+    fclose(f);
+    if (n >= 7 && memcmp(magic, "NanoVDB", 7) == 0)
+        return " (this is a NanoVDB file; only OpenVDB .vdb files are read)";
+    return "";
+}
+
+template <typename Fn>
+svo_status guarded(const char *path, svo_error *err, Fn &&body)
+{
+    const char *name = path ? path : "(null)";
+    try {
+        body();
+        return SVO_OK;
+    } catch (const Failure &f) {
+        return svo_error_set(err, f.status, "%s", f.message.c_str());
+    } catch (const std::bad_alloc &) {
+        return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", name);
+    } catch (const openvdb::Exception &e) {
+        std::string what = e.what();
+        return svo_error_set(err, status_for_openvdb(what), "%s: %s%s", name, what.c_str(),
+                             path ? content_hint(path).c_str() : "");
+    } catch (const std::exception &e) {
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s%s", name, e.what(),
+                             path ? content_hint(path).c_str() : "");
+    } catch (...) {
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: unknown C++ exception", name);
+    }
+}
+
+void copy_string(char *dst, size_t size, const std::string &src)
+{
+    snprintf(dst, size, "%s", src.c_str());
+}
+
+/* Walks the header and grid descriptors of a seekable VDB file (format 222 and later: every
+ * file OpenVDB 3 or newer writes) and checks that every length and offset lies inside the
+ * file. OpenVDB 10 reads a truncated file's garbage lengths without checking its stream and
+ * can spend minutes allocating and zeroing gigabytes before it fails (measured: 95 s for a
+ * 27 KB file cut at byte 200), so this runs first. Layout, from io::Archive::readHeader,
+ * MetaMap::readMeta and GridDescriptor::read: magic (8), format version (4), library
+ * version (4+4), has-grid-offsets (1), UUID (36), file metadata (count, then name, type
+ * and value, each a uint32 length and bytes), grid count (4), then per grid: name, type and
+ * instance-parent strings and three int64 offsets (grid, block, end); the next descriptor
+ * starts at the end offset. Older or unknown layouts are left to OpenVDB. */
+class HeaderCheck {
+public:
+    HeaderCheck(const char *path, FILE *f, int64_t size) : path_(path), f_(f), size_(size) {}
+
+    void run()
+    {
+        static const unsigned char magic[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
+        unsigned char head[21] = {0};
+        size_t got = fread(head, 1, sizeof head, f_);
+        /* OpenVDB does not notice a file shorter than its magic number. */
+        if (got < 8 && memcmp(head, magic, got) != 0)
+            fail(SVO_ERR_FORMAT, format("%s: not a VDB file (%lld bytes)", path_, (long long)size_));
+        if (memcmp(head, magic, got < 8 ? got : 8) != 0) return; /* OpenVDB says why */
+        if (got < sizeof head) truncated("the header");
+        uint32_t version;
+        memcpy(&version, head + 8, 4);
+        if (version < 222 || version > openvdb::OPENVDB_FILE_VERSION) return;
+        if (head[20] == 0) return; /* no grid offsets: a stream, io::File refuses it itself */
+        skip(36, "the header");
+        uint32_t meta_count = u32("the file metadata");
+        for (uint32_t i = 0; i < meta_count; i++) {
+            skip(u32("the file metadata"), "the file metadata");
+            skip(u32("the file metadata"), "the file metadata");
+            skip(u32("the file metadata"), "the file metadata");
+        }
+        int32_t grids = (int32_t)u32("the grid count");
+        if (grids < 0) corrupt(format("grid count %d", grids));
+        for (int32_t g = 0; g < grids; g++) {
+            std::string what = format("grid descriptor %d", g + 1);
+            skip(u32(what.c_str()), what.c_str());
+            skip(u32(what.c_str()), what.c_str());
+            skip(u32(what.c_str()), what.c_str());
+            int64_t pos[3];
+            if (!read(pos, sizeof pos)) truncated(what.c_str());
+            const int64_t here = ftello(f_);
+            if (pos[0] < here || pos[1] < pos[0] || pos[2] < pos[1])
+                corrupt(format("%s: offsets %lld, %lld, %lld out of order", what.c_str(),
+                               (long long)pos[0], (long long)pos[1], (long long)pos[2]));
+            if (pos[2] > size_)
+                fail(SVO_ERR_FORMAT,
+                     format("%s: truncated file: grid %d ends at byte %lld, the file has %lld",
+                            path_, g + 1, (long long)pos[2], (long long)size_));
+            if (fseeko(f_, pos[2], SEEK_SET) != 0) truncated(what.c_str());
+        }
+    }
+
+private:
+    bool read(void *dst, size_t n) { return fread(dst, 1, n, f_) == n; }
+
+    uint32_t u32(const char *what)
+    {
+        uint32_t v;
+        if (!read(&v, 4)) truncated(what);
+        return v;
+    }
+
+    void skip(uint64_t n, const char *what)
+    {
+        const int64_t here = ftello(f_);
+        if (here < 0 || (uint64_t)(size_ - here) < n) truncated(what);
+        if (fseeko(f_, (off_t)n, SEEK_CUR) != 0) truncated(what);
+    }
+
+    [[noreturn]] void truncated(const char *what)
+    {
+        fail(SVO_ERR_FORMAT,
+             format("%s: truncated file: %s runs past the end (%lld bytes)", path_, what,
+                    (long long)size_));
+    }
+
+    [[noreturn]] void corrupt(const std::string &what)
+    {
+        fail(SVO_ERR_FORMAT, format("%s: corrupt file: %s", path_, what.c_str()));
+    }
+
+    const char *path_;
+    FILE *f_;
+    int64_t size_;
+};
+
+/* Opens a file without delayed loading: a delay-loaded (memory-mapped) truncated file would
+ * fault later, when a leaf buffer is touched, instead of failing the read. */
+std::unique_ptr<openvdb::io::File> open_vdb(const char *path)
+{
+    ensure_initialized();
+    {
+        FILE *f = fopen(path, "rb");
+        if (!f) fail(SVO_ERR_IO, format("%s: %s", path, strerror(errno)));
+        struct Closer {
+            FILE *f;
+            ~Closer() { fclose(f); }
+        } closer{f};
+        if (fseeko(f, 0, SEEK_END) != 0) fail(SVO_ERR_IO, format("%s: %s", path, strerror(errno)));
+        int64_t size = ftello(f);
+        rewind(f);
+        HeaderCheck(path, f, size).run();
+    }
+    auto file = std::make_unique<openvdb::io::File>(path);
+    file->open(false);
+    return file;
+}
+
+bool value_type_importable(const std::string &t)
+{
+    return t == "float" || t == "double";
+}
+
+std::string grid_list(const openvdb::GridPtrVec &grids, bool usable_only)
+{
+    std::string s;
+    for (const auto &g : grids) {
+        if (usable_only && !value_type_importable(g->valueType())) continue;
+        if (!s.empty()) s += ", ";
+        s += "'" + g->getName() + "' (" + g->valueType() + ")";
+    }
+    return s;
+}
+
+int64_t floor_div8(int64_t v)
+{
+    return v >= 0 ? v / 8 : -((-v + 7) / 8);
+}
+
+/* The volume bricks of an import, found by linear brick key, created on first touch. */
+class BrickStore {
+public:
+    BrickStore(const int32_t dims[3])
+    {
+        for (int a = 0; a < 3; a++) nb_[a] = (dims[a] + SVO_BRICK - 1) / SVO_BRICK;
+    }
+
+    float *get(int64_t bx, int64_t by, int64_t bz)
+    {
+        uint64_t key = ((uint64_t)bz * (uint64_t)nb_[1] + (uint64_t)by) * (uint64_t)nb_[0] +
+                       (uint64_t)bx;
+        auto ins = slot_.emplace(key, keys_.size());
+        if (!ins.second) return at(ins.first->second);
+        /* Bricks live in zeroed chunks of CHUNK, not one allocation each: a malloc per
+         * brick was a tenth of the import time (perf, 3.3 M voxels). */
+        if (keys_.size() % CHUNK == 0)
+            chunks_.emplace_back(new float[(size_t)CHUNK * SVO_BRICK_VOXELS]());
+        keys_.push_back(key);
+        return at(keys_.size() - 1);
+    }
+
+    void reserve(size_t n) { slot_.reserve(n); }
+
+    size_t size() const { return keys_.size(); }
+
+    /* Adds every brick to v in ascending key order. */
+    void emit(svo_volume *v)
+    {
+        std::vector<size_t> order(keys_.size());
+        for (size_t i = 0; i < order.size(); i++) order[i] = i;
+        std::sort(order.begin(), order.end(),
+                  [this](size_t a, size_t b) { return keys_[a] < keys_[b]; });
+        svo_error e = {};
+        if (svo_volume_reserve(v, order.size(), &e) != SVO_OK) fail(e.status, e.message);
+        uint64_t plane = (uint64_t)nb_[0] * (uint64_t)nb_[1];
+        for (size_t i : order) {
+            uint64_t k = keys_[i];
+            int32_t c[3] = {(int32_t)(k % (uint64_t)nb_[0]),
+                            (int32_t)((k / (uint64_t)nb_[0]) % (uint64_t)nb_[1]),
+                            (int32_t)(k / plane)};
+            if (svo_volume_add_brick(v, c, at(i), &e) != SVO_OK) fail(e.status, e.message);
+        }
+    }
+
+private:
+    static constexpr size_t CHUNK = 256;
+
+    float *at(size_t i) { return chunks_[i / CHUNK].get() + (i % CHUNK) * SVO_BRICK_VOXELS; }
+
+    int64_t nb_[3];
+    std::unordered_map<uint64_t, size_t> slot_;
+    std::vector<std::unique_ptr<float[]>> chunks_;
+    std::vector<uint64_t> keys_;
+};
+
+struct ImportContext {
+    const char *path;
+    std::string grid;
+    svo_vdb_import_options opt;
+    svo_vdb_import_report *rep;
+};
+
+enum class Kind { STORE, ZERO, NEGATIVE, NONFINITE };
+
+inline Kind classify(float f)
+{
+    if (!std::isfinite(f)) return Kind::NONFINITE;
+    if (f > 0.0f) return Kind::STORE;
+    return f < 0.0f ? Kind::NEGATIVE : Kind::ZERO;
+}
+
+template <typename GridT>
+void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
+{
+    using TreeT = typename GridT::TreeType;
+    using ValueT = typename GridT::ValueType;
+    const char *path = cx.path;
+    const char *gname = cx.grid.c_str();
+    svo_vdb_import_report *rep = cx.rep;
+
+    if (grid.getGridClass() == openvdb::GRID_LEVEL_SET) {
+        if (!cx.opt.level_set_to_fog)
+            fail(SVO_ERR_FORMAT,
+                 format("%s: grid '%s' is a level set (signed distances, not densities); "
+                        "convert it with level_set_to_fog (--level-set-to-fog)",
+                        path, gname));
+        openvdb::tools::sdfToFogVolume(grid);
+        rep->level_set_converted = 1;
+    }
+
+    const openvdb::math::Transform &xf = grid.transform();
+    if (!xf.isLinear())
+        fail(SVO_ERR_FORMAT,
+             format("%s: grid '%s' has a non-linear transform (%s); only linear (affine) "
+                    "transforms are supported",
+                    path, gname, xf.mapType().c_str()));
+
+    TreeT &tree = grid.tree();
+    ValueT background = tree.background();
+    if (background != ValueT(0))
+        fail(SVO_ERR_FORMAT,
+             format("%s: grid '%s' has background %g, not 0: its inactive voxels would be "
+                    "smoke everywhere (a density grid needs background 0)",
+                    path, gname, (double)background));
+
+    uint64_t active = tree.activeVoxelCount();
+    rep->active_voxels = active;
+    if (active == 0)
+        fail(SVO_ERR_FORMAT, format("%s: grid '%s' has no active voxels", path, gname));
+    uint64_t max_voxels = cx.opt.max_voxels ? cx.opt.max_voxels : (uint64_t)1 << 30;
+    if (active > max_voxels)
+        fail(SVO_ERR_LIMIT,
+             format("%s: grid '%s' has %llu active voxels, more than the import limit %llu",
+                    path, gname, (unsigned long long)active, (unsigned long long)max_voxels));
+
+    openvdb::CoordBBox bb;
+    tree.evalActiveVoxelBoundingBox(bb);
+    for (int a = 0; a < 3; a++) {
+        rep->bbox_min[a] = bb.min()[a];
+        rep->bbox_max[a] = bb.max()[a];
+    }
+    /* Our own export records the volume's bounds, which may exceed the active box when edge
+     * voxels are empty; use them only when they contain every active voxel. */
+    openvdb::Coord lo = bb.min(), hi = bb.max();
+    auto mlo = grid.template getMetadata<openvdb::Vec3IMetadata>("svo_index_min");
+    auto mhi = grid.template getMetadata<openvdb::Vec3IMetadata>("svo_index_max");
+    if (mlo && mhi) {
+        openvdb::Coord clo(mlo->value()), chi(mhi->value());
+        if (openvdb::CoordBBox(clo, chi).isInside(bb)) {
+            lo = clo;
+            hi = chi;
+            rep->used_svo_bounds = 1;
+        }
+    }
+    int32_t dims[3], index_min[3];
+    for (int a = 0; a < 3; a++) {
+        int64_t d = (int64_t)hi[a] - (int64_t)lo[a] + 1;
+        if (d > SVO_MAX_DIM)
+            fail(SVO_ERR_LIMIT,
+                 format("%s: grid '%s' spans %lld voxels along %c, more than %d", path, gname,
+                        (long long)d, "xyz"[a], SVO_MAX_DIM));
+        dims[a] = (int32_t)d;
+        index_min[a] = lo[a];
+    }
+
+    BrickStore store(dims);
+    store.reserve(2 * tree.leafCount() + 64);
+    const bool fix = cx.opt.fix_nonfinite != 0;
+    uint64_t stored = 0, zero = 0, negative = 0, nonfinite = 0;
+
+    auto bad_voxel = [&](const openvdb::Coord &c, ValueT v, const char *what) {
+        fail(SVO_ERR_FORMAT,
+             format("%s: grid '%s' %s [%d,%d,%d] is %g (use fix_nonfinite / "
+                    "--fix-nonfinite to zero such voxels)",
+                    path, gname, what, c.x(), c.y(), c.z(), (double)v));
+    };
+
+    /* Leaf voxels. */
+    const size_t leaf_total = tree.leafCount();
+    size_t leaf_done = 0;
+    for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) {
+        const openvdb::Coord o = leaf->origin();
+        int64_t rel[3], b0[3], split[3];
+        for (int a = 0; a < 3; a++) {
+            rel[a] = (int64_t)o[a] - index_min[a];
+            b0[a] = floor_div8(rel[a]);
+            split[a] = 8 * (b0[a] + 1) - rel[a]; /* local offsets >= split go to b0 + 1 */
+        }
+        float *cache[8] = {nullptr};
+        for (auto it = leaf->cbeginValueOn(); it; ++it) {
+            const ValueT raw = *it;
+            const float f = (float)raw;
+            switch (classify(f)) {
+            case Kind::ZERO: zero++; continue;
+            case Kind::NEGATIVE: negative++; continue;
+            case Kind::NONFINITE:
+                if (!fix) bad_voxel(it.getCoord(), raw, "voxel");
+                nonfinite++;
+                continue;
+            case Kind::STORE: break;
+            }
+            const openvdb::Index off = it.pos();
+            const int64_t d[3] = {(int64_t)(off >> 6), (int64_t)((off >> 3) & 7),
+                                  (int64_t)(off & 7)};
+            int s = (d[0] >= split[0]) | (d[1] >= split[1]) << 1 | (d[2] >= split[2]) << 2;
+            float *&brick = cache[s];
+            int64_t b[3] = {b0[0] + (s & 1), b0[1] + ((s >> 1) & 1), b0[2] + ((s >> 2) & 1)};
+            if (!brick) brick = store.get(b[0], b[1], b[2]);
+            int64_t l[3];
+            for (int a = 0; a < 3; a++) l[a] = rel[a] + d[a] - 8 * b[a];
+            brick[l[0] + 8 * (l[1] + 8 * l[2])] = f;
+            stored++;
+        }
+        if (cx.opt.progress && (++leaf_done & 1023) == 0)
+            cx.opt.progress(0.9 * (double)leaf_done / (double)leaf_total, cx.opt.user);
+    }
+
+    /* Active tiles, expanded into voxels. */
+    uint64_t tiles = 0;
+    typename TreeT::ValueOnCIter tile = tree.cbeginValueOn();
+    tile.setMaxDepth(TreeT::ValueOnCIter::LEAF_DEPTH - 1);
+    for (; tile; ++tile) {
+        if (tile.isVoxelValue()) continue;
+        openvdb::CoordBBox tb;
+        tile.getBoundingBox(tb);
+        tiles++;
+        const ValueT raw = *tile;
+        const float f = (float)raw;
+        const uint64_t n = tb.volume();
+        switch (classify(f)) {
+        case Kind::ZERO: zero += n; continue;
+        case Kind::NEGATIVE: negative += n; continue;
+        case Kind::NONFINITE:
+            if (!fix) bad_voxel(tb.min(), raw, "tile at");
+            nonfinite += n;
+            continue;
+        case Kind::STORE: break;
+        }
+        int64_t r0[3], r1[3];
+        for (int a = 0; a < 3; a++) {
+            r0[a] = (int64_t)tb.min()[a] - index_min[a];
+            r1[a] = (int64_t)tb.max()[a] - index_min[a];
+        }
+        for (int64_t bz = floor_div8(r0[2]); bz <= floor_div8(r1[2]); bz++)
+            for (int64_t by = floor_div8(r0[1]); by <= floor_div8(r1[1]); by++)
+                for (int64_t bx = floor_div8(r0[0]); bx <= floor_div8(r1[0]); bx++) {
+                    float *brick = store.get(bx, by, bz);
+                    int64_t z0 = std::max<int64_t>(r0[2] - 8 * bz, 0);
+                    int64_t z1 = std::min<int64_t>(r1[2] - 8 * bz, 7);
+                    int64_t y0 = std::max<int64_t>(r0[1] - 8 * by, 0);
+                    int64_t y1 = std::min<int64_t>(r1[1] - 8 * by, 7);
+                    int64_t x0 = std::max<int64_t>(r0[0] - 8 * bx, 0);
+                    int64_t x1 = std::min<int64_t>(r1[0] - 8 * bx, 7);
+                    for (int64_t z = z0; z <= z1; z++)
+                        for (int64_t y = y0; y <= y1; y++)
+                            for (int64_t x = x0; x <= x1; x++) brick[x + 8 * (y + 8 * z)] = f;
+                }
+        stored += n;
+    }
+
+    rep->active_tiles = tiles;
+    rep->stored_voxels = stored;
+    rep->zero_voxels = zero;
+    rep->clamped_negative = negative;
+    rep->fixed_nonfinite = nonfinite;
+    if (stored == 0)
+        fail(SVO_ERR_FORMAT,
+             format("%s: grid '%s' has no voxels > 0 (%llu active: %llu zero, %llu negative, "
+                    "%llu non-finite)",
+                    path, gname, (unsigned long long)active, (unsigned long long)zero,
+                    (unsigned long long)negative, (unsigned long long)nonfinite));
+
+    svo_error e = {};
+    if (svo_volume_init(vol, dims, &e) != SVO_OK)
+        fail(e.status, format("%s: grid '%s': %s", path, gname, e.message));
+    for (int a = 0; a < 3; a++) vol->index_min[a] = index_min[a];
+    const openvdb::math::Mat4d m = xf.baseMap()->getAffineMap()->getMat4();
+    /* OpenVDB multiplies row vectors: world = [c 1] * m, so A(i,j) = m(j,i), t(i) = m(3,i). */
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) vol->index_to_world[i * 4 + j] = m(j, i);
+        vol->index_to_world[i * 4 + 3] = m(3, i);
+    }
+    store.emit(vol);
+    if (cx.opt.progress) cx.opt.progress(1.0, cx.opt.user);
+}
+
+} // namespace
+
+extern "C" {
+
+svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, svo_volume *out,
+                          svo_vdb_import_report *report, svo_error *err)
+{
+    if (!path || !out)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_import: path and out are required");
+    svo_vdb_import_report local_report;
+    svo_vdb_import_report *rep = report ? report : &local_report;
+    memset(rep, 0, sizeof *rep);
+    svo_volume vol;
+    memset(&vol, 0, sizeof vol);
+
+    svo_status st = guarded(path, err, [&] {
+        ImportContext cx{path, std::string(), {}, rep};
+        if (opt) cx.opt = *opt;
+        auto file = open_vdb(path);
+        openvdb::GridPtrVecPtr metas = file->readAllGridMetadata();
+        rep->grid_count = metas->size();
+        if (metas->empty())
+            fail(SVO_ERR_FORMAT, format("%s: the file holds no grids", path));
+
+        openvdb::GridBase::Ptr chosen;
+        if (cx.opt.grid) {
+            for (const auto &g : *metas)
+                if (g->getName() == cx.opt.grid) {
+                    chosen = g;
+                    break;
+                }
+            if (!chosen)
+                fail(SVO_ERR_ARG, format("%s: no grid named '%s'; grids: %s", path, cx.opt.grid,
+                                         grid_list(*metas, false).c_str()));
+        } else {
+            for (const auto &g : *metas)
+                if (g->getName() == "density") {
+                    chosen = g;
+                    break;
+                }
+            if (!chosen)
+                for (const auto &g : *metas)
+                    if (value_type_importable(g->valueType())) {
+                        chosen = g;
+                        break;
+                    }
+            if (!chosen)
+                fail(SVO_ERR_FORMAT, format("%s: no float or double grid; grids: %s", path,
+                                            grid_list(*metas, false).c_str()));
+        }
+        cx.grid = chosen->getName();
+        copy_string(rep->grid, sizeof rep->grid, cx.grid);
+        copy_string(rep->value_type, sizeof rep->value_type, chosen->valueType());
+        copy_string(rep->grid_class, sizeof rep->grid_class,
+                    openvdb::GridBase::gridClassToString(chosen->getGridClass()));
+        rep->saved_as_half = chosen->saveFloatAsHalf() ? 1 : 0;
+        if (!value_type_importable(chosen->valueType())) {
+            std::string usable = grid_list(*metas, true);
+            fail(SVO_ERR_FORMAT,
+                 format("%s: grid '%s' is %s (%s), not a scalar density; usable grids: %s",
+                        path, cx.grid.c_str(), chosen->valueType().c_str(),
+                        chosen->type().c_str(), usable.empty() ? "none" : usable.c_str()));
+        }
+
+        openvdb::GridBase::Ptr grid = file->readGrid(cx.grid);
+        file->close();
+        if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(grid))
+            import_grid(cx, *fg, &vol);
+        else if (auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(grid))
+            import_grid(cx, *dg, &vol);
+        else
+            fail(SVO_ERR_FORMAT, format("%s: grid '%s' has unexpected type %s", path,
+                                        cx.grid.c_str(), grid->type().c_str()));
+    });
+    if (st != SVO_OK) {
+        svo_volume_free(&vol);
+        memset(out, 0, sizeof *out);
+        return st;
+    }
+    *out = vol;
+    return SVO_OK;
+}
+
+void svo_vdb_report_describe(const svo_vdb_import_report *r, char *buf, size_t size)
+{
+    if (!buf || size == 0) return;
+    buf[0] = 0;
+    if (!r) return;
+    char tiles[64] = "";
+    if (r->active_tiles)
+        snprintf(tiles, sizeof tiles, " (%llu active tiles expanded)",
+                 (unsigned long long)r->active_tiles);
+    snprintf(buf, size,
+             "grid '%s' (%s%s, %s%s): %llu active voxels%s; %llu stored, %llu zero, %llu "
+             "negative clamped to 0, %llu non-finite zeroed",
+             r->grid, r->value_type, r->saved_as_half ? " saved as half" : "",
+             r->level_set_converted ? "level set converted to fog" : "class ",
+             r->level_set_converted ? "" : r->grid_class, (unsigned long long)r->active_voxels,
+             tiles, (unsigned long long)r->stored_voxels, (unsigned long long)r->zero_voxels,
+             (unsigned long long)r->clamped_negative, (unsigned long long)r->fixed_nonfinite);
+}
+
+svo_status svo_vdb_export(const char *path, const svo_volume *vol,
+                          const svo_vdb_export_options *opt, svo_error *err)
+{
+    if (!path || !vol)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_export: path and vol are required");
+    svo_atomic out;
+    memset(&out, 0, sizeof out);
+    bool began = false;
+    svo_status st = guarded(path, err, [&] {
+        ensure_initialized();
+        const char *gname = (opt && opt->grid) ? opt->grid : "density";
+        openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(0.0f);
+        grid->setName(gname);
+        grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+        grid->setSaveFloatAsHalf(opt && opt->save_as_half);
+
+        openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++) m(j, i) = vol->index_to_world[i * 4 + j];
+            m(3, i) = vol->index_to_world[i * 4 + 3];
+        }
+        grid->setTransform(openvdb::math::Transform::createLinearTransform(m));
+
+        const int32_t *mn = vol->index_min;
+        grid->insertMeta("svo_index_min", openvdb::Vec3IMetadata(openvdb::Vec3i(mn[0], mn[1], mn[2])));
+        grid->insertMeta("svo_index_max",
+                         openvdb::Vec3IMetadata(openvdb::Vec3i(mn[0] + vol->dims[0] - 1,
+                                                               mn[1] + vol->dims[1] - 1,
+                                                               mn[2] + vol->dims[2] - 1)));
+
+        openvdb::FloatGrid::Accessor acc = grid->getAccessor();
+        for (size_t b = 0; b < vol->brick_count; b++) {
+            const int32_t *c = vol->brick_coords + 3 * b;
+            const float *v = vol->brick_values + (size_t)SVO_BRICK_VOXELS * b;
+            const int32_t base[3] = {mn[0] + 8 * c[0], mn[1] + 8 * c[1], mn[2] + 8 * c[2]};
+            for (int z = 0; z < 8; z++)
+                for (int y = 0; y < 8; y++)
+                    for (int x = 0; x < 8; x++) {
+                        float f = v[x + 8 * (y + 8 * z)];
+                        if (f == 0.0f) continue;
+                        if (!(f > 0.0f) || !std::isfinite(f))
+                            fail(SVO_ERR_ARG,
+                                 format("%s: volume voxel (%d,%d,%d) holds %g; volumes hold "
+                                        "finite values >= 0 only",
+                                        path, 8 * c[0] + x, 8 * c[1] + y, 8 * c[2] + z,
+                                        (double)f));
+                        acc.setValue(openvdb::Coord(base[0] + x, base[1] + y, base[2] + z), f);
+                    }
+        }
+
+        svo_error e = {};
+        if (svo_atomic_begin(&out, path, &e) != SVO_OK) fail(e.status, e.message);
+        began = true;
+        if (svo_atomic_close_stream(&out, &e) != SVO_OK) fail(e.status, e.message);
+        openvdb::MetaMap file_meta;
+        file_meta.insertMeta("creator", openvdb::StringMetadata("svo " OPENVDB_LIBRARY_VERSION_STRING
+                                                                " bridge"));
+        openvdb::GridPtrVec grids{grid};
+        openvdb::io::File file(out.tmp_path);
+        file.write(grids, file_meta);
+        file.close();
+        began = false;
+        if (svo_atomic_commit(&out, &e) != SVO_OK) fail(e.status, e.message);
+    });
+    if (st != SVO_OK && began) svo_atomic_abort(&out);
+    return st;
+}
+
+svo_status svo_vdb_list(const char *path, svo_vdb_grid_info **grids, size_t *count,
+                        svo_error *err)
+{
+    if (!path || !grids || !count)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_list: path, grids and count are required");
+    *grids = nullptr;
+    *count = 0;
+    svo_vdb_grid_info *list = nullptr;
+    size_t n = 0;
+    svo_status st = guarded(path, err, [&] {
+        auto file = open_vdb(path);
+        openvdb::GridPtrVecPtr metas = file->readAllGridMetadata();
+        n = metas->size();
+        list = (svo_vdb_grid_info *)calloc(n ? n : 1, sizeof *list);
+        if (!list) throw std::bad_alloc();
+        for (size_t i = 0; i < n; i++) {
+            const openvdb::GridBase::Ptr &g = (*metas)[i];
+            svo_vdb_grid_info *gi = &list[i];
+            copy_string(gi->name, sizeof gi->name, g->getName());
+            copy_string(gi->value_type, sizeof gi->value_type, g->valueType());
+            copy_string(gi->tree_type, sizeof gi->tree_type, g->type());
+            copy_string(gi->grid_class, sizeof gi->grid_class,
+                        openvdb::GridBase::gridClassToString(g->getGridClass()));
+            gi->importable = value_type_importable(g->valueType());
+            gi->saved_as_half = g->saveFloatAsHalf();
+            gi->linear = g->transform().isLinear();
+            openvdb::Vec3d vs = g->voxelSize();
+            for (int a = 0; a < 3; a++) gi->voxel_size[a] = vs[a];
+
+            auto cnt = g->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT);
+            auto bmin = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+            auto bmax = g->getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+            uint64_t active;
+            openvdb::Coord lo, hi;
+            if (cnt && bmin && bmax) {
+                active = (uint64_t)cnt->value();
+                lo = openvdb::Coord(bmin->value());
+                hi = openvdb::Coord(bmax->value());
+            } else {
+                openvdb::GridBase::Ptr full = file->readGrid(g->getName());
+                active = full->activeVoxelCount();
+                openvdb::CoordBBox bb = full->evalActiveVoxelBoundingBox();
+                lo = bb.min();
+                hi = bb.max();
+            }
+            gi->active_voxels = active;
+            if (active > 0)
+                for (int a = 0; a < 3; a++) {
+                    gi->bbox_min[a] = lo[a];
+                    gi->bbox_max[a] = hi[a];
+                }
+        }
+        file->close();
+    });
+    if (st != SVO_OK) {
+        free(list);
+        return st;
+    }
+    *grids = list;
+    *count = n;
+    return SVO_OK;
+}
+
+void svo_vdb_list_free(svo_vdb_grid_info *grids)
+{
+    free(grids);
+}
+
+int svo_vdb_is_vdb(const char *path)
+{
+    if (!path) return 0;
+    FILE *f = fopen(path, "rb");
+    if (!f) return 0;
+    unsigned char magic[8];
+    size_t n = fread(magic, 1, sizeof magic, f);
+    fclose(f);
+    /* OpenVDB's header starts with the int64 0x56444220 (" BDV") in little-endian order. */
+    static const unsigned char want[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
+    return n == 8 && memcmp(magic, want, 8) == 0;
+}
+
+int svo_vdb_has_extension(const char *path)
+{
+    if (!path) return 0;
+    size_t n = strlen(path);
+    if (n < 4) return 0;
+    const char *e = path + n - 4;
+    return e[0] == '.' && (e[1] | 0x20) == 'v' && (e[2] | 0x20) == 'd' && (e[3] | 0x20) == 'b';
+}
+
+const char *svo_vdb_library_version(void)
+{
+    static char buf[64];
+    static std::once_flag once;
+    std::call_once(once, [] {
+        snprintf(buf, sizeof buf, "%s (file format %u)", OPENVDB_LIBRARY_VERSION_STRING,
+                 (unsigned)openvdb::OPENVDB_FILE_VERSION);
+    });
+    return buf;
+}
+
+} /* extern "C" */
