@@ -44,7 +44,7 @@ expect_usage "--offset" --res 8 --offset 1,2 -o "$out"
 expect_usage "low" --res 8 --low 5 --high 5 -o "$out"
 expect_usage "lattice" --res 8 --octaves 32 --scale 1 -o "$out"
 expect_usage "-o" --res 8
-expect_usage ".svol" --res 8 -o "$tmp/a.vdb"
+expect_usage ".svol" --res 8 -o "$tmp/a.png"
 expect_usage "--res" --res 8 --dims 8,8,8 -o "$out"
 expect_usage "unexpected" --res 8 -o "$out" extra
 

@@ -52,7 +52,4 @@ const char *svo_tool_extension(const char *path);
 /* Prints s as a JSON string literal (quoted, escaped). */
 void svo_tool_json_string(FILE *f, const char *s);
 
-/* Prints s as a JSON string literal (quoted, escaped). */
-void svo_tool_json_string(FILE *f, const char *s);
-
 #endif

@@ -31,7 +31,7 @@ endif()
 target_link_libraries(svo_gen PUBLIC svo_formats Threads::Threads m)
 
 add_executable(svo-gen main.c)
-target_link_libraries(svo-gen PRIVATE svo_gen svo_toolutil)
+target_link_libraries(svo-gen PRIVATE svo_gen svo_toolutil svo_toolvolume)
 
 # Not a test: evaluations/s per kernel and thread count (tools/bench.sh runs it).
 add_executable(bench_noise bench_noise.c)

@@ -1,5 +1,7 @@
-/* svo-gen - writes a sparse volume of thresholded simplex-noise smoke (svo_gen.h). */
+/* svo-gen - writes a sparse volume of thresholded simplex-noise smoke (svo_gen.h), or
+ * converts one (--import: .vdb, .svol, .svo) to .svol or .vdb. */
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -7,19 +9,21 @@
 #include "progress.h"
 #include "svo_gen.h"
 #include "tool_util.h"
+#include "volume_io.h"
 
 #define TOOL "svo-gen"
 
 enum {
     OPT_RES = 256, OPT_DIMS, OPT_OCTAVES, OPT_PERSISTENCE, OPT_SCALE, OPT_LOW, OPT_HIGH,
     OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON,
-    OPT_KERNEL, OPT_NO_EARLY_EXIT
+    OPT_KERNEL, OPT_NO_EARLY_EXIT, OPT_IMPORT, OPT_GRID, OPT_LEVEL_SET_TO_FOG, OPT_FIX_NONFINITE
 };
 
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: " TOOL " (--res N | --dims X,Y,Z) -o OUT.svol [options]\n"
+            "usage: " TOOL " (--res N | --dims X,Y,Z) -o OUT.svol|OUT.vdb [options]\n"
+            "       " TOOL " --import IN.vdb|IN.svol|IN.svo -o OUT.svol|OUT.vdb [import options]\n"
             "\n"
             "Fills a volume with simplex-noise smoke: voxel (i,j,k) holds\n"
             "scaled_octave(octaves, persistence, scale, low, high, (i,j,k) + offset) when that\n"
@@ -28,7 +32,8 @@ static void usage(FILE *f)
             "\n"
             "  --res N              N x N x N voxels (1..65536)\n"
             "  --dims X,Y,Z         any dims, each 1..65536\n"
-            "  -o, --output PATH    output file; supported: .svol\n"
+            "  -o, --output PATH    output file, written atomically: .svol, or .vdb (OpenVDB\n"
+            "                       FloatGrid 'density', fog volume, empty voxels inactive)\n"
             "  --octaves N          octaves, 1..%d (default %d)\n"
             "  --persistence P      amplitude ratio between octaves, > 0 (default %g)\n"
             "  --scale S            frequency of the first octave, > 0 (default %g)\n"
@@ -46,44 +51,21 @@ static void usage(FILE *f)
             "  -q, --quiet          no progress bar, no text report\n"
             "  -h, --help           this help\n"
             "\n"
+            "Import (instead of noise; the volume keeps its placement and transform):\n"
+            "  --import PATH        an OpenVDB file, a .svol, or a packed .svo (decoded: what a\n"
+            "                       lossy svo-pack --tolerance kept)\n"
+            "  --grid NAME          .vdb grid to read (default: density, else the first float grid)\n"
+            "  --level-set-to-fog   convert a level set with OpenVDB's sdfToFogVolume\n"
+            "  --fix-nonfinite      zero NaN/Inf voxels (counted) instead of refusing the file\n"
+            "\n"
             "Examples:\n"
             "  " TOOL " --res 256 -o smoke.svol\n"
-            "  " TOOL " --dims 512,256,128 --seed 7 --threshold 150 --voxel-size 0.01 -o s.svol\n",
+            "  " TOOL " --dims 512,256,128 --seed 7 --threshold 150 --voxel-size 0.01 -o s.svol\n"
+            "  " TOOL " --import smoke.vdb --grid density -o smoke.svol\n"
+            "  " TOOL " --import smoke.svo -o kept.vdb\n",
             SVO_NOISE_MAX_OCTAVES, SVO_GEN_DEFAULT_OCTAVES, SVO_GEN_DEFAULT_PERSISTENCE,
             SVO_GEN_DEFAULT_SCALE, SVO_GEN_DEFAULT_LOW, SVO_GEN_DEFAULT_HIGH,
             SVO_GEN_DEFAULT_THRESHOLD);
-}
-
-/* The output step: one writer per supported extension. A new format (.vdb through the
- * OpenVDB bridge) is one more row. */
-typedef svo_status (*writer_fn)(const char *path, const svo_volume *v, svo_error *err);
-
-static svo_status write_svol(const char *path, const svo_volume *v, svo_error *err)
-{
-    return svo_volume_write(path, v, NULL, err);
-}
-
-static const struct {
-    const char *extension;
-    writer_fn write;
-} writers[] = {{".svol", write_svol}};
-
-static writer_fn find_writer(const char *path)
-{
-    const char *ext = svo_tool_extension(path);
-    for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++)
-        if (strcmp(ext, writers[i].extension) == 0)
-            return writers[i].write;
-    return NULL;
-}
-
-static void supported_list(char *buf, size_t size)
-{
-    buf[0] = 0;
-    for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++) {
-        size_t n = strlen(buf);
-        snprintf(buf + n, size - n, "%s%s", i ? ", " : "", writers[i].extension);
-    }
 }
 
 static void json_string(const char *s)
@@ -151,6 +133,75 @@ static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const
     printf("  write    %.3f s\n", write_seconds);
 }
 
+/* --import: any volume file in, .svol or .vdb out; nothing is generated. */
+static int convert(const char *in_path, svo_tool_input_options *in, const char *out, int json,
+                   int quiet)
+{
+    if (svo_tool_same_file(in_path, out))
+        return svo_tool_usage_error(TOOL, "-o %s: the output would overwrite the input", out);
+    svo_tool_progress bar;
+    svo_tool_progress_init(&bar, "import", quiet || json);
+    in->progress = svo_tool_progress_cb;
+    in->user = &bar;
+    svo_error err = {0};
+    svo_volume vol = {0};
+    char line[512];
+    double t0 = svo_tool_now();
+    svo_status s = svo_tool_volume_read(in_path, in, &vol, line, sizeof line, &err);
+    svo_tool_progress_done(&bar);
+    if (s != SVO_OK) {
+        fprintf(stderr, TOOL ": %s\n", err.message);
+        return s == SVO_ERR_ARG ? SVO_EXIT_USAGE : SVO_EXIT_FAIL;
+    }
+    double t1 = svo_tool_now();
+    s = svo_tool_volume_write(out, &vol, &err);
+    double t2 = svo_tool_now();
+    if (s != SVO_OK) {
+        svo_volume_free(&vol);
+        if (strstr(err.message, out))
+            fprintf(stderr, TOOL ": %s\n", err.message);
+        else
+            fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
+        return SVO_EXIT_FAIL;
+    }
+    svo_volume_stats st;
+    svo_volume_stats_compute(&vol, &st);
+    const double *m = vol.index_to_world;
+    if (json) {
+        printf("{\"tool\":\"" TOOL "\",\"input\":");
+        json_string(in_path);
+        printf(",\"output\":");
+        json_string(out);
+        printf(",\"import\":");
+        json_string(line);
+        printf(",\"dims\":[%d,%d,%d],\"index_min\":[%d,%d,%d],\"index_to_world\":[",
+               vol.dims[0], vol.dims[1], vol.dims[2], vol.index_min[0], vol.index_min[1],
+               vol.index_min[2]);
+        for (int i = 0; i < 12; i++)
+            printf("%s%.17g", i ? "," : "", m[i]);
+        printf("],\"bricks\":%zu,\"active_voxels\":%llu,\"min\":%.9g,\"max\":%.9g,"
+               "\"mean\":%.17g,\"read_seconds\":%.6f,\"write_seconds\":%.6f,\"peak_rss\":%llu}\n",
+               vol.brick_count, (unsigned long long)st.active_voxels, st.min, st.max, st.mean,
+               t1 - t0, t2 - t1, (unsigned long long)svo_tool_peak_rss());
+    } else if (!quiet) {
+        printf("%s -> %s\n", in_path, out);
+        printf("  import   %s\n", line);
+        printf("  grid     %d x %d x %d from index (%d, %d, %d)\n", vol.dims[0], vol.dims[1],
+               vol.dims[2], vol.index_min[0], vol.index_min[1], vol.index_min[2]);
+        printf("  voxel    %g x %g x %g (transform rows [%g %g %g %g] [%g %g %g %g] [%g %g %g %g])\n",
+               sqrt(m[0] * m[0] + m[4] * m[4] + m[8] * m[8]),
+               sqrt(m[1] * m[1] + m[5] * m[5] + m[9] * m[9]),
+               sqrt(m[2] * m[2] + m[6] * m[6] + m[10] * m[10]), m[0], m[1], m[2], m[3], m[4],
+               m[5], m[6], m[7], m[8], m[9], m[10], m[11]);
+        printf("  active   %llu voxels in %zu bricks\n", (unsigned long long)st.active_voxels,
+               vol.brick_count);
+        printf("  values   min %g, max %g, mean %g\n", st.min, st.max, st.mean);
+        printf("  read / write  %.3f s / %.3f s\n", t1 - t0, t2 - t1);
+    }
+    svo_volume_free(&vol);
+    return SVO_EXIT_OK;
+}
+
 int main(int argc, char **argv)
 {
     static const struct option longopts[] = {
@@ -171,6 +222,10 @@ int main(int argc, char **argv)
         {"json", no_argument, NULL, OPT_JSON},
         {"kernel", required_argument, NULL, OPT_KERNEL},
         {"no-early-exit", no_argument, NULL, OPT_NO_EARLY_EXIT},
+        {"import", required_argument, NULL, OPT_IMPORT},
+        {"grid", required_argument, NULL, OPT_GRID},
+        {"level-set-to-fog", no_argument, NULL, OPT_LEVEL_SET_TO_FOG},
+        {"fix-nonfinite", no_argument, NULL, OPT_FIX_NONFINITE},
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
@@ -184,12 +239,20 @@ int main(int argc, char **argv)
     opt.high = SVO_GEN_DEFAULT_HIGH;
     const char *out = NULL;
     int json = 0, quiet = 0, have_res = 0, have_dims = 0;
+    const char *import = NULL;
+    svo_tool_input_options in = {0};
+    const char *noise_opt = NULL; /* the first noise option given: not allowed with --import */
     long l, l3[3];
     double d, d3[3];
 
     opterr = 0;
     int c;
-    while ((c = getopt_long(argc, argv, ":o:qh", longopts, NULL)) != -1) {
+    int li = -1;
+    while ((c = getopt_long(argc, argv, ":o:qh", longopts, &li)) != -1) {
+        if (li >= 0 && !noise_opt && c >= OPT_RES && c <= OPT_NO_EARLY_EXIT && c != OPT_THREADS &&
+            c != OPT_JSON)
+            noise_opt = longopts[li].name;
+        li = -1;
         switch (c) {
         case OPT_RES:
             if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, SVO_MAX_DIM, &l))
@@ -281,6 +344,18 @@ int main(int argc, char **argv)
         case OPT_NO_EARLY_EXIT:
             opt.no_early_exit = 1;
             break;
+        case OPT_IMPORT:
+            import = optarg;
+            break;
+        case OPT_GRID:
+            in.grid = optarg;
+            break;
+        case OPT_LEVEL_SET_TO_FOG:
+            in.level_set_to_fog = 1;
+            break;
+        case OPT_FIX_NONFINITE:
+            in.fix_nonfinite = 1;
+            break;
         case 'q':
             quiet = 1;
             break;
@@ -299,19 +374,24 @@ int main(int argc, char **argv)
     }
     if (optind < argc)
         return svo_tool_usage_error(TOOL, "unexpected argument '%s'", argv[optind]);
+    if (!out)
+        return svo_tool_usage_error(TOOL, "-o OUT is required");
+    if (!svo_tool_volume_can_write(out))
+        return svo_tool_usage_error(TOOL, "-o: '%s' has an unsupported extension (supported: %s)",
+                                    out, svo_tool_volume_outputs());
+    if (import) {
+        if (noise_opt)
+            return svo_tool_usage_error(TOOL, "--%s: a noise option, not allowed with --import",
+                                        noise_opt);
+        return convert(import, &in, out, json, quiet);
+    }
+    if (in.grid || in.level_set_to_fog || in.fix_nonfinite)
+        return svo_tool_usage_error(TOOL, "--grid, --level-set-to-fog and --fix-nonfinite need "
+                                          "--import");
     if (have_res && have_dims)
         return svo_tool_usage_error(TOOL, "--res and --dims: give only one");
     if (!have_res && !have_dims)
-        return svo_tool_usage_error(TOOL, "--res N or --dims X,Y,Z is required");
-    if (!out)
-        return svo_tool_usage_error(TOOL, "-o OUT is required");
-    writer_fn writer = find_writer(out);
-    if (!writer) {
-        char list[128];
-        supported_list(list, sizeof list);
-        return svo_tool_usage_error(TOOL, "-o: '%s' has an unsupported extension (supported: %s)",
-                                    out, list);
-    }
+        return svo_tool_usage_error(TOOL, "--res N or --dims X,Y,Z (or --import FILE) is required");
 
     /* Options the parsers cannot check alone (low < high, the lattice's reach). */
     svo_error err = {0};
@@ -333,7 +413,7 @@ int main(int argc, char **argv)
     }
 
     double t = svo_tool_now();
-    s = writer(out, &vol, &err);
+    s = svo_tool_volume_write(out, &vol, &err);
     double write_seconds = svo_tool_now() - t;
     svo_volume_free(&vol);
     if (s != SVO_OK) {

@@ -5,18 +5,16 @@
 #include <string.h>
 
 #include "progress.h"
-#ifdef SVO_HAVE_VDB
-#include "svo_vdb.h"
-#endif
 #include "svo_build.h"
 #include "tool_util.h"
+#include "volume_io.h"
 
 static const char *TOOL = "svo-pack";
 
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: svo-pack IN.svol|IN.vdb -o OUT.svo [options]\n"
+            "usage: svo-pack IN.svol|IN.vdb|IN.svo -o OUT.svo [options]\n"
             "Builds the sparse voxel octree of a volume and writes the packed int array.\n"
             "A .vdb input (OpenVDB) is imported as svo-gen --import does:\n"
             "      --grid NAME       the grid to read (default: density, else the first float grid)\n"
@@ -94,37 +92,21 @@ int main(int argc, char **argv)
     svo_error err = {0};
     double t0 = svo_tool_now();
     svo_volume vol = {0};
-    svo_read_options ropt = {0};
+    svo_tool_input_options in = {0};
+    in.grid = grid;
+    in.level_set_to_fog = level_set_to_fog;
+    in.fix_nonfinite = fix_nonfinite;
+    in.progress = svo_tool_progress_cb;
+    in.user = &bar;
     svo_tool_progress_init(&bar, "read", quiet);
-    ropt.progress = svo_tool_progress_cb;
-    ropt.user = &bar;
-    svo_status st;
     char import_line[512] = "";
-#ifdef SVO_HAVE_VDB
-    if (svo_vdb_is_vdb(in_path)) {
-        svo_vdb_import_options vopt = {0};
-        vopt.grid = grid;
-        vopt.level_set_to_fog = level_set_to_fog;
-        vopt.fix_nonfinite = fix_nonfinite;
-        vopt.progress = svo_tool_progress_cb;
-        vopt.user = &bar;
-        svo_vdb_import_report rep;
-        st = svo_vdb_import(in_path, &vopt, &vol, &rep, &err);
-        if (st == SVO_OK)
-            svo_vdb_report_describe(&rep, import_line, sizeof import_line);
-    } else
-#endif
-    {
-        if (grid || level_set_to_fog || fix_nonfinite) {
-            svo_tool_progress_done(&bar);
-            return svo_tool_usage_error(TOOL, "--grid, --level-set-to-fog and --fix-nonfinite apply to .vdb inputs only");
-        }
-        st = svo_volume_read(in_path, &ropt, &vol, NULL, &err);
-    }
+    svo_status st = svo_tool_volume_read(in_path, &in, &vol, import_line, sizeof import_line, &err);
+    if (st == SVO_OK && strncmp(import_line, "vdb ", 4) != 0)
+        import_line[0] = 0; /* the report's other lines say it all for .svol/.svo inputs */
     svo_tool_progress_done(&bar);
     if (st != SVO_OK) {
         fprintf(stderr, "%s: %s\n", TOOL, err.message);
-        return SVO_EXIT_FAIL;
+        return st == SVO_ERR_ARG ? SVO_EXIT_USAGE : SVO_EXIT_FAIL;
     }
     double t1 = svo_tool_now();
 

@@ -1,0 +1,146 @@
+#!/bin/sh
+# test_import_cli.sh - svo-gen --import and .vdb export on the command line, checked against
+# OpenVDB's own vdb_print (an independent reader): voxel counts, bounds, grid class, the
+# transform, round trips .svol -> .vdb -> .svol and .svo -> .vdb, usage and runtime errors,
+# and the shared real files (that part is skipped when ../shared/testdata/vdb is absent).
+bin="${SVO_BINARY_DIR:?}/bin"
+src="${SVO_SOURCE_DIR:?}"
+for t in svo-gen svo-pack svo-info; do
+    [ -x "$bin/$t" ] || { echo "test_import_cli: skipped: $bin/$t not built"; exit 77; }
+done
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/svo-import-cli-XXXXXX") || exit 1
+fails=0
+checks=0
+fail() { echo "test_import_cli: FAIL: $*"; fails=$((fails + 1)); }
+
+# expect RC WORD CMD...: exit status RC, exactly one line on stderr, naming WORD.
+expect() {
+    want=$1 word=$2
+    shift 2
+    checks=$((checks + 1))
+    "$bin/$@" >"$tmp/out" 2>"$tmp/err"
+    rc=$?
+    if [ $rc -ne "$want" ]; then
+        fail "'$*' exited $rc, wanted $want: $(cat "$tmp/err")"
+    elif [ "$(wc -l <"$tmp/err")" -ne 1 ]; then
+        fail "'$*' printed $(wc -l <"$tmp/err") lines on stderr: $(cat "$tmp/err")"
+    elif ! grep -q -e "$word" "$tmp/err"; then
+        fail "'$*': message does not name '$word': $(cat "$tmp/err")"
+    fi
+}
+
+# json_field FILE NAME: the first number of "NAME": in a one-line JSON report.
+json_field() { sed -n "s/.*\"$2\": *\([-0-9.e+]*\).*/\1/p" "$1" | head -n 1; }
+
+# vdb_voxels FILE: "Number of active voxels" as vdb_print -l prints it, digits only.
+vdb_voxels() { vdb_print -l "$1" | sed -n 's/.*Number of active voxels: *//p' | tr -d ', ' | head -n 1; }
+
+# --- usage errors (exit 2, one line, naming the option) ---------------------------------
+"$bin/svo-gen" --res 20 --seed 4 --threshold 200 -q -o "$tmp/a.svol" || fail "noise run failed"
+expect 2 "--res" svo-gen --import "$tmp/a.svol" --res 8 -o "$tmp/x.svol"
+expect 2 "--seed" svo-gen --import "$tmp/a.svol" --seed 3 -o "$tmp/x.svol"
+expect 2 "--import" svo-gen --res 8 --grid density -o "$tmp/x.svol"
+expect 2 ".vdb inputs only" svo-gen --import "$tmp/a.svol" --grid density -o "$tmp/x.svol"
+expect 2 "overwrite" svo-gen --import "$tmp/a.svol" -o "$tmp/a.svol"
+expect 2 ".vdb" svo-gen --import "$tmp/a.svol" -o "$tmp/x.png"
+expect 2 "--import" svo-gen --import
+expect 1 "nosuch.vdb" svo-gen --import "$tmp/nosuch.vdb" -o "$tmp/x.svol"
+printf 'not a volume at all' >"$tmp/junk.vdb"
+expect 1 "junk.vdb" svo-gen --import "$tmp/junk.vdb" -o "$tmp/x.svol"
+checks=$((checks + 1))
+[ -e "$tmp/x.svol" ] && fail "a failed import left $tmp/x.svol"
+
+if ! command -v vdb_print >/dev/null 2>&1; then
+    echo "test_import_cli: vdb_print (libopenvdb-tools) missing: the OpenVDB cross-checks are skipped"
+    echo "test_import_cli: $checks checks, $fails failed"
+    [ $fails -eq 0 ] && rm -rf "$tmp"
+    [ $fails -eq 0 ] && exit 77
+    exit 1
+fi
+
+# --- noise straight to .vdb, read back by OpenVDB's vdb_print ------------------------------
+checks=$((checks + 1))
+"$bin/svo-gen" --dims 40,24,17 --seed 4 --threshold 120 --voxel-size 0.25,0.5,2 -q \
+    -o "$tmp/n.svol" || fail "noise .svol failed"
+"$bin/svo-gen" --dims 40,24,17 --seed 4 --threshold 120 --voxel-size 0.25,0.5,2 -q \
+    -o "$tmp/n.vdb" || fail "noise .vdb failed"
+"$bin/svo-info" --json "$tmp/n.svol" >"$tmp/n.json" || fail "svo-info n.svol failed"
+want=$(json_field "$tmp/n.json" active)
+got=$(vdb_voxels "$tmp/n.vdb")
+checks=$((checks + 1))
+[ -n "$want" ] && [ "$want" -gt 0 ] && [ "$got" = "$want" ] ||
+    fail "n.vdb: vdb_print counts '$got' active voxels, the .svol holds '$want'"
+vdb_print -l "$tmp/n.vdb" >"$tmp/n.print"
+for f in "Name: density" "class: fog volume" "Background value: 0" \
+    "voxel dimensions: \[0.25, 0.5, 2\]" "Tree_float_5_4_3"; do
+    checks=$((checks + 1))
+    grep -q -e "$f" "$tmp/n.print" || fail "vdb_print of n.vdb lacks '$f'"
+done
+
+# .vdb back to .svol: the same voxels, so svo-pack makes the same bytes from either.
+checks=$((checks + 1))
+"$bin/svo-gen" --import "$tmp/n.vdb" -q -o "$tmp/n2.svol" || fail "import of n.vdb failed"
+"$bin/svo-pack" -q "$tmp/n.svol" -o "$tmp/n.svo" && "$bin/svo-pack" -q "$tmp/n2.svol" -o "$tmp/n2.svo" ||
+    fail "packing failed"
+cmp -s "$tmp/n.svo" "$tmp/n2.svo" || fail ".svol -> .vdb -> .svol changed the packed octree"
+# svo-pack reads the .vdb directly, through the same import.
+checks=$((checks + 1))
+"$bin/svo-pack" -q "$tmp/n.vdb" -o "$tmp/n3.svo" || fail "svo-pack n.vdb failed"
+cmp -s "$tmp/n.svo" "$tmp/n3.svo" || fail "svo-pack of the .vdb differs from that of the .svol"
+
+# A packed .svo back to .vdb: what a lossless pack kept is every voxel.
+checks=$((checks + 1))
+"$bin/svo-gen" --import "$tmp/n.svo" -q -o "$tmp/k.vdb" || fail "import of n.svo failed"
+got=$(vdb_voxels "$tmp/k.vdb")
+[ "$got" = "$want" ] || fail "k.vdb (from the lossless .svo): $got active voxels, wanted $want"
+# A lossy pack keeps fewer distinct leaves but covers the same space: merged leaves cover
+# their empty siblings only when those are all equal, so the count cannot drop to 0.
+checks=$((checks + 1))
+"$bin/svo-pack" -q --max-depth 3 "$tmp/n.svol" -o "$tmp/c.svo" &&
+    "$bin/svo-gen" --import "$tmp/c.svo" -q -o "$tmp/c.vdb" || fail "coarse .svo -> .vdb failed"
+got=$(vdb_voxels "$tmp/c.vdb")
+[ -n "$got" ] && [ "$got" -ge "$want" ] || fail "c.vdb (max-depth 3): $got active voxels, wanted >= $want"
+
+# A failed import leaves an existing output as it was.
+checks=$((checks + 1))
+cp "$tmp/n2.svol" "$tmp/keep.svol"
+"$bin/svo-gen" --import "$tmp/junk.vdb" -q -o "$tmp/n2.svol" 2>/dev/null && fail "junk import succeeded"
+cmp -s "$tmp/n2.svol" "$tmp/keep.svol" || fail "a failed import changed the existing output"
+
+# --- real files from other tools -------------------------------------------------------------
+real="$src/../shared/testdata/vdb"
+if [ -d "$real" ]; then
+    f="$real/smoke_000002.vdb"
+    if [ -f "$f" ]; then
+        checks=$((checks + 1))
+        "$bin/svo-gen" --import "$f" --json -o "$tmp/s.svol" >"$tmp/s.json" || fail "import $f failed"
+        want=$(vdb_voxels "$f")
+        got=$(json_field "$tmp/s.json" active_voxels)
+        [ "$got" = "$want" ] || fail "smoke_000002: $got voxels imported, vdb_print counts $want"
+        checks=$((checks + 1))
+        grep -q '"index_min":\[1,1,11\]' "$tmp/s.json" || fail "smoke_000002: index_min not kept: $(cat "$tmp/s.json")"
+        checks=$((checks + 1))
+        "$bin/svo-gen" --import "$tmp/s.svol" -q -o "$tmp/s.vdb" || fail "export of s.svol failed"
+        vdb_print -l "$f" | sed -n '/index to world/,/\]  *$/p' >"$tmp/t1"
+        vdb_print -l "$tmp/s.vdb" | sed -n '/index to world/,/\]  *$/p' >"$tmp/t2"
+        [ -s "$tmp/t1" ] && cmp -s "$tmp/t1" "$tmp/t2" || fail "smoke_000002: the transform changed on the way through"
+        checks=$((checks + 1))
+        [ "$(vdb_voxels "$tmp/s.vdb")" = "$want" ] || fail "s.vdb: voxel count changed"
+        expect 1 "vec3s" svo-gen --import "$real/smoke_000001.vdb" --grid velocity -o "$tmp/x.svol"
+        expect 1 "no active voxels" svo-gen --import "$real/smoke_000001.vdb" -o "$tmp/x.svol"
+    fi
+    f="$real/grid0.vdb"
+    if [ -f "$f" ]; then
+        expect 1 "--fix-nonfinite" svo-gen --import "$f" -o "$tmp/x.svol"
+        checks=$((checks + 1))
+        "$bin/svo-gen" --import "$f" --fix-nonfinite --json -o "$tmp/g.svol" >"$tmp/g.json" ||
+            fail "grid0 --fix-nonfinite failed"
+        grep -q "1 non-finite zeroed" "$tmp/g.json" || fail "grid0: the report does not count the NaN: $(cat "$tmp/g.json")"
+    fi
+else
+    echo "test_import_cli: $real absent: real-file checks skipped"
+fi
+
+echo "test_import_cli: $checks checks, $fails failed"
+[ $fails -eq 0 ] && rm -rf "$tmp"
+[ $fails -eq 0 ]

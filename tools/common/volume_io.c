@@ -1,0 +1,182 @@
+/* volume_io.c - see volume_io.h. */
+#include "volume_io.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "svo_packed.h"
+#include "tool_util.h"
+#ifdef SVO_HAVE_VDB
+#include "svo_vdb.h"
+#endif
+
+int svo_tool_volume_has_vdb(void)
+{
+#ifdef SVO_HAVE_VDB
+    return 1;
+#else
+    return 0;
+#endif
+}
+
+svo_status svo_tool_input_kind_of(const char *path, svo_tool_input_kind *kind, svo_error *err)
+{
+    static const unsigned char svol[8] = {'S', 'V', 'O', 'L', '\r', '\n', 0x1a, '\n'};
+    static const unsigned char svop[8] = {'S', 'V', 'O', 'P', '\r', '\n', 0x1a, '\n'};
+    /* OpenVDB's magic number 0x56444220 ("VDB "), little-endian int32 at byte 0. */
+    static const unsigned char vdb[4] = {0x20, 0x42, 0x44, 0x56};
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return svo_error_set(err, SVO_ERR_IO, "%s: %s", path, strerror(errno));
+    unsigned char head[8] = {0};
+    size_t n = fread(head, 1, sizeof head, f);
+    fclose(f);
+    if (n == 8 && memcmp(head, svol, 8) == 0)
+        *kind = SVO_TOOL_INPUT_SVOL;
+    else if (n == 8 && memcmp(head, svop, 8) == 0)
+        *kind = SVO_TOOL_INPUT_SVO;
+    else if (n >= 4 && memcmp(head, vdb, 4) == 0) {
+        if (!svo_tool_volume_has_vdb())
+            return svo_error_set(err, SVO_ERR_FORMAT,
+                                 "%s: an OpenVDB file, but this build has no OpenVDB bridge "
+                                 "(configure with -DSVO_WITH_VDB=ON)",
+                                 path);
+        *kind = SVO_TOOL_INPUT_VDB;
+    } else {
+        /* No known magic: the reader the extension names says what is wrong ("bad magic",
+         * a truncated header, OpenVDB's own reason), and .svol's reader does for the rest. */
+        const char *ext = svo_tool_extension(path);
+        if (strcmp(ext, ".svo") == 0)
+            *kind = SVO_TOOL_INPUT_SVO;
+        else if (strcmp(ext, ".vdb") == 0 && svo_tool_volume_has_vdb())
+            *kind = SVO_TOOL_INPUT_VDB;
+        else
+            *kind = SVO_TOOL_INPUT_SVOL;
+    }
+    return SVO_OK;
+}
+
+static void describe_volume(const char *what, const svo_volume *v, char *buf, size_t size)
+{
+    svo_volume_stats st;
+    svo_volume_stats_compute(v, &st);
+    snprintf(buf, size, "%s: %d x %d x %d, %zu bricks, %llu voxels > 0", what, v->dims[0],
+             v->dims[1], v->dims[2], v->brick_count, (unsigned long long)st.active_voxels);
+}
+
+svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *opt,
+                                svo_volume *out, char *describe, size_t describe_size,
+                                svo_error *err)
+{
+    svo_tool_input_options none = {0};
+    if (!opt)
+        opt = &none;
+    if (describe && describe_size)
+        describe[0] = 0;
+    svo_tool_input_kind kind;
+    svo_status st = svo_tool_input_kind_of(path, &kind, err);
+    if (st != SVO_OK)
+        return st;
+    if (kind != SVO_TOOL_INPUT_VDB && (opt->grid || opt->level_set_to_fog || opt->fix_nonfinite))
+        return svo_error_set(err, SVO_ERR_ARG,
+                             "%s: --grid, --level-set-to-fog and --fix-nonfinite apply to .vdb "
+                             "inputs only",
+                             path);
+    svo_read_options ropt = {0};
+    ropt.progress = opt->progress;
+    ropt.user = opt->user;
+    if (kind == SVO_TOOL_INPUT_SVOL) {
+        st = svo_volume_read(path, &ropt, out, NULL, err);
+        if (st == SVO_OK && describe && describe_size)
+            describe_volume("svol", out, describe, describe_size);
+        return st;
+    }
+    if (kind == SVO_TOOL_INPUT_SVO) {
+        svo_packed p = {0};
+        st = svo_packed_read(path, &ropt, &p, NULL, err);
+        if (st != SVO_OK)
+            return st;
+        st = svo_packed_to_volume(&p, out, err);
+        if (st == SVO_OK && describe && describe_size) {
+            char what[96];
+            snprintf(what, sizeof what, "svo (depth %u, %zu ints) decoded", p.depth, p.int_count);
+            describe_volume(what, out, describe, describe_size);
+        } else if (st != SVO_OK && err && !strstr(err->message, path)) {
+            char m[sizeof err->message];
+            memcpy(m, err->message, sizeof m);
+            svo_error_set(err, st, "%s: %s", path, m);
+        }
+        svo_packed_free(&p);
+        return st;
+    }
+#ifdef SVO_HAVE_VDB
+    svo_vdb_import_options vopt = {0};
+    vopt.grid = opt->grid;
+    vopt.level_set_to_fog = opt->level_set_to_fog;
+    vopt.fix_nonfinite = opt->fix_nonfinite;
+    vopt.progress = opt->progress;
+    vopt.user = opt->user;
+    svo_vdb_import_report rep;
+    st = svo_vdb_import(path, &vopt, out, &rep, err);
+    if (st == SVO_OK && describe && describe_size > 4) {
+        memcpy(describe, "vdb ", 4);
+        svo_vdb_report_describe(&rep, describe + 4, describe_size - 4);
+    }
+    return st;
+#else
+    return svo_error_set(err, SVO_ERR_FORMAT, "%s: no OpenVDB bridge in this build", path);
+#endif
+}
+
+static svo_status write_svol(const char *path, const svo_volume *v, svo_error *err)
+{
+    return svo_volume_write(path, v, NULL, err);
+}
+
+#ifdef SVO_HAVE_VDB
+static svo_status write_vdb(const char *path, const svo_volume *v, svo_error *err)
+{
+    return svo_vdb_export(path, v, NULL, err);
+}
+#endif
+
+/* One row per output format. */
+static const struct {
+    const char *extension;
+    svo_status (*write)(const char *path, const svo_volume *v, svo_error *err);
+} writers[] = {
+    {".svol", write_svol},
+#ifdef SVO_HAVE_VDB
+    {".vdb", write_vdb},
+#endif
+};
+
+static int writer_index(const char *path)
+{
+    const char *ext = svo_tool_extension(path);
+    for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++)
+        if (strcmp(ext, writers[i].extension) == 0)
+            return (int)i;
+    return -1;
+}
+
+int svo_tool_volume_can_write(const char *path) { return writer_index(path) >= 0; }
+
+const char *svo_tool_volume_outputs(void)
+{
+#ifdef SVO_HAVE_VDB
+    return ".svol, .vdb";
+#else
+    return ".svol (.vdb needs the OpenVDB bridge: -DSVO_WITH_VDB=ON)";
+#endif
+}
+
+svo_status svo_tool_volume_write(const char *path, const svo_volume *vol, svo_error *err)
+{
+    int i = writer_index(path);
+    if (i < 0)
+        return svo_error_set(err, SVO_ERR_ARG, "%s: unsupported extension (supported: %s)", path,
+                             svo_tool_volume_outputs());
+    return writers[i].write(path, vol, err);
+}

@@ -1,0 +1,61 @@
+/* volume_io.h - a volume in and out of any file the tools know, chosen by content (input)
+ * or by extension (output). Shared by svo-gen (--import, -o) and svo-pack (its input).
+ *
+ *   svo_tool_input_options in = {0};        // grid "density", else the first float grid
+ *   in.grid = "smoke";                        // .vdb only
+ *   svo_volume vol = {0};
+ *   char line[512];
+ *   if (svo_tool_volume_read("in.vdb", &in, &vol, line, sizeof line, &err) != SVO_OK) ...
+ *   // line: "vdb grid 'smoke' (float, class fog volume): 6124 active voxels; ..."
+ *   if (svo_tool_volume_write("out.vdb", &vol, &err) != SVO_OK) ...
+ *
+ * Inputs: .svol (by magic), .svo (a packed octree, decoded back into its voxels: what a
+ * lossy svo-pack kept), and OpenVDB files (by OpenVDB's magic, when the bridge is built).
+ * Outputs: .svol, and .vdb when the bridge is built. Every output is written atomically.
+ */
+#ifndef SVO_TOOL_VOLUME_IO_H
+#define SVO_TOOL_VOLUME_IO_H
+
+#include <stddef.h>
+
+#include "svo_volume.h"
+
+typedef enum svo_tool_input_kind {
+    SVO_TOOL_INPUT_SVOL = 0,
+    SVO_TOOL_INPUT_SVO,
+    SVO_TOOL_INPUT_VDB
+} svo_tool_input_kind;
+
+typedef struct svo_tool_input_options {
+    const char *grid;          /* .vdb: the grid to read; NULL: "density", else the first float */
+    int level_set_to_fog;      /* .vdb: convert a level set with OpenVDB's sdfToFogVolume */
+    int fix_nonfinite;         /* .vdb: NaN/Inf voxels become 0 (counted) instead of an error */
+    svo_progress_fn progress;  /* optional, called from the calling thread */
+    void *user;
+} svo_tool_input_options;
+
+/* 1 when this build reads and writes OpenVDB files. */
+int svo_tool_volume_has_vdb(void);
+
+/* The kind of an input file, from its first bytes; a file with none of the magics gets the
+ * kind its extension names (.svol when none), whose reader then reports what is wrong.
+ * SVO_ERR_IO when it cannot be opened. */
+svo_status svo_tool_input_kind_of(const char *path, svo_tool_input_kind *kind, svo_error *err);
+
+/* Reads any input into *out (which must hold no bricks). VDB options on a non-VDB input are
+ * SVO_ERR_ARG ("--grid ... apply to .vdb inputs only"). describe (size may be 0) gets one
+ * line about what was read, for the tool's report. opt may be NULL. */
+svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *opt,
+                                svo_volume *out, char *describe, size_t describe_size,
+                                svo_error *err);
+
+/* 1 when path's extension names an output this build can write. */
+int svo_tool_volume_can_write(const char *path);
+
+/* "'.svol, .vdb'": the extensions svo_tool_volume_write accepts, for usage errors. */
+const char *svo_tool_volume_outputs(void);
+
+/* Writes vol by path's extension (.svol; .vdb: FloatGrid "density", fog volume). */
+svo_status svo_tool_volume_write(const char *path, const svo_volume *vol, svo_error *err);
+
+#endif
