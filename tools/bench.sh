@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench.sh BUILD_DIR [core|vdb|view|all] [--quick] - called by `tools/dev bench`.
+# tools/bench.sh BUILD_DIR [core|noise|vdb|view|all] [--quick] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -11,8 +11,8 @@ quick=0
 for a in "$@"; do
     case "$a" in
     --quick) quick=1 ;;
-    core|vdb|view|all) what=$a ;;
-    *) echo "bench: unknown argument '$a' (core|vdb|view|all, --quick)" >&2; exit 2 ;;
+    core|noise|vdb|view|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|all, --quick)" >&2; exit 2 ;;
     esac
 done
 bin="$build/bin"
@@ -63,15 +63,34 @@ core() {
     echo "'octree' + 'array' columns; rss = svo-pack's peak resident memory."
 }
 
+# The OpenVDB bridge on 256^3 thesis noise, OpenVDB's own write/read of the grid as anchor.
+vdb() {
+    if [ ! -x "$bin/bench_vdb" ]; then echo "bench: bench_vdb not built (no OpenVDB bridge)"; return 0; fi
+    echo "== vdb: import/export of 256^3 thesis noise against OpenVDB's own file I/O"
+    machine
+    "$bin/svo-gen" --res 256 -q -o "$work/vdb256.svol"
+    "$bin/bench_vdb" "$work/vdb256.svol"
+    rm -f "$work/vdb256.svol"
+}
+
+# svo-gen's noise kernels: evaluations per second per kernel and thread count.
+noise() {
+    echo "== noise: thesis octave noise, evaluations/s per kernel and thread count"
+    machine
+    if [ $quick -eq 1 ]; then "$bin/bench_noise" --quick; else "$bin/bench_noise"; fi
+}
+
 case $what in
 core) core ;;
-vdb) [ -x "$bin/bench_vdb" ] && "$bin/bench_vdb" || echo "bench: bench_vdb not built" ;;
+vdb) vdb ;;
+noise) noise ;;
 view)
     if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     ;;
 all)
     core
-    if [ -x "$bin/bench_vdb" ]; then echo; "$bin/bench_vdb"; fi
+    echo; noise
+    echo; vdb
     if [ -x "$(dirname "$0")/bench_view.sh" ] && [ -x "$bin/svo-view" ]; then
         echo
         if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
