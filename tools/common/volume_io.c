@@ -57,12 +57,11 @@ svo_status svo_tool_input_kind_of(const char *path, svo_tool_input_kind *kind, s
     return SVO_OK;
 }
 
+/* Cheap on purpose (no pass over the values): svo-pack reads 512^3 volumes through here. */
 static void describe_volume(const char *what, const svo_volume *v, char *buf, size_t size)
 {
-    svo_volume_stats st;
-    svo_volume_stats_compute(v, &st);
-    snprintf(buf, size, "%s: %d x %d x %d, %zu bricks, %llu voxels > 0", what, v->dims[0],
-             v->dims[1], v->dims[2], v->brick_count, (unsigned long long)st.active_voxels);
+    snprintf(buf, size, "%s: %d x %d x %d, %zu bricks", what, v->dims[0], v->dims[1],
+             v->dims[2], v->brick_count);
 }
 
 svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *opt,
