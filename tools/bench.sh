@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench.sh BUILD_DIR [core|noise|vdb|view|all] [--quick] - called by `tools/dev bench`.
+# tools/bench.sh BUILD_DIR [core|noise|vdb|view|batch|all] [--quick] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -11,8 +11,8 @@ quick=0
 for a in "$@"; do
     case "$a" in
     --quick) quick=1 ;;
-    core|noise|vdb|view|all) what=$a ;;
-    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|all, --quick)" >&2; exit 2 ;;
+    core|noise|vdb|view|batch|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|batch|all, --quick)" >&2; exit 2 ;;
     esac
 done
 bin="$build/bin"
@@ -84,6 +84,7 @@ case $what in
 core) core ;;
 vdb) vdb ;;
 noise) noise ;;
+batch) sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
 view)
     if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     ;;
@@ -95,5 +96,6 @@ all)
         echo
         if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     fi
+    echo; sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick)
     ;;
 esac
