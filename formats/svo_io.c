@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <pthread.h>
 #include <stdlib.h>
@@ -18,6 +19,59 @@ int svo_host_is_little_endian(void)
     unsigned char b;
     memcpy(&b, &one, 1);
     return b == 1;
+}
+
+void svo_advise_huge(void *p, size_t n)
+{
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    const uintptr_t huge = (uintptr_t)2 << 20;
+    uintptr_t a = ((uintptr_t)p + huge - 1) & ~(huge - 1), e = ((uintptr_t)p + n) & ~(huge - 1);
+    if (p && e > a)
+        (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)n;
+#endif
+}
+
+int svo_io_threads(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n < 1 ? 1 : n > SVO_IO_MAX_THREADS ? SVO_IO_MAX_THREADS : (int)n;
+}
+
+typedef struct parallel_arg {
+    void (*fn)(void *ctx, int i);
+    void *ctx;
+    int i;
+} parallel_arg;
+
+static void *parallel_main(void *p)
+{
+    parallel_arg *a = p;
+    a->fn(a->ctx, a->i);
+    return NULL;
+}
+
+void svo_io_parallel(int count, void (*fn)(void *ctx, int i), void *ctx)
+{
+    pthread_t tid[SVO_IO_MAX_THREADS];
+    parallel_arg args[SVO_IO_MAX_THREADS];
+    int started[SVO_IO_MAX_THREADS] = {0};
+    if (count > SVO_IO_MAX_THREADS)
+        count = SVO_IO_MAX_THREADS;
+    for (int i = 1; i < count; i++) {
+        args[i] = (parallel_arg){fn, ctx, i};
+        started[i] = pthread_create(&tid[i], NULL, parallel_main, &args[i]) == 0;
+    }
+    if (count > 0)
+        fn(ctx, 0);
+    for (int i = 1; i < count; i++) {
+        if (started[i])
+            pthread_join(tid[i], NULL);
+        else
+            fn(ctx, i);
+    }
 }
 
 svo_status svo_reader_open(svo_reader *r, const char *path, svo_error *err)
@@ -190,7 +244,11 @@ svo_status svo_payload_writer_begin(svo_payload_writer *pw, svo_atomic *out, int
     pw->encoding = zlib_level < 0 ? 0 : 1;
     if (pw->encoding == 0)
         return SVO_OK;
+    /* The default: level 1 with run-length matches only. Measured on 512^3 thesis noise
+     * (4 MiB blocks): the .svo array 0.8% smaller and 2.2x faster to compress than plain
+     * level 1, the .svol records 0.9% larger and 2.4x faster; both inflate a little faster. */
     pw->level = zlib_level == 0 ? 1 : zlib_level;
+    pw->strategy = zlib_level == 0 ? Z_RLE : Z_DEFAULT_STRATEGY;
     if (threads <= 0) {
         long n = sysconf(_SC_NPROCESSORS_ONLN);
         threads = n > 0 ? (int)n : 1;
@@ -206,10 +264,10 @@ svo_status svo_payload_writer_begin(svo_payload_writer *pw, svo_atomic *out, int
 typedef struct deflate_job {
     const unsigned char *in;
     size_t in_len;
-    int level;
+    int level, strategy;
     unsigned char *out;
     size_t out_len;
-    uint32_t adler;
+    uint32_t adler, crc;
     int ok;
 } deflate_job;
 
@@ -222,7 +280,8 @@ static void *deflate_block(void *arg)
     memset(&z, 0, sizeof z);
     j->ok = 0;
     j->adler = (uint32_t)adler32(1L, j->in, (uInt)j->in_len);
-    if (deflateInit2(&z, j->level, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+    j->crc = (uint32_t)crc32(0L, j->in, (uInt)j->in_len);
+    if (deflateInit2(&z, j->level, Z_DEFLATED, -15, 8, j->strategy) != Z_OK)
         return NULL;
     size_t cap = deflateBound(&z, (uLong)j->in_len) + 16;
     j->out = malloc(cap);
@@ -239,15 +298,16 @@ static void *deflate_block(void *arg)
     return NULL;
 }
 
-/* Compresses the waiting blocks, on threads when there are several, and writes them in
- * order. */
-static svo_status flush_blocks(svo_payload_writer *pw, int count, svo_error *err)
+/* Compresses blocks (in[i], len[i]), on threads when there are several, and writes them
+ * in order; the CRC-32 and Adler-32 of each are combined in order too. */
+static svo_status deflate_blocks(svo_payload_writer *pw, int count, const unsigned char *const *in,
+                                 const size_t *len, svo_error *err)
 {
     deflate_job jobs[SVO_DEFLATE_MAX_THREADS];
     pthread_t tid[SVO_DEFLATE_MAX_THREADS];
     int started[SVO_DEFLATE_MAX_THREADS] = {0};
     for (int i = 0; i < count; i++) {
-        jobs[i] = (deflate_job){pw->in[i], pw->in_len[i], pw->level, NULL, 0, 0, 0};
+        jobs[i] = (deflate_job){in[i], len[i], pw->level, pw->strategy, NULL, 0, 0, 0, 0};
         if (i > 0)
             started[i] = pthread_create(&tid[i], NULL, deflate_block, &jobs[i]) == 0;
     }
@@ -268,11 +328,23 @@ static svo_status flush_blocks(svo_payload_writer *pw, int count, svo_error *err
             st = svo_atomic_write(pw->out, jobs[i].out, jobs[i].out_len, err);
         if (st == SVO_OK) {
             pw->payload_size += jobs[i].out_len;
-            pw->adler = (uint32_t)adler32_combine(pw->adler, jobs[i].adler, (z_off_t)pw->in_len[i]);
+            pw->adler = (uint32_t)adler32_combine(pw->adler, jobs[i].adler, (z_off_t)len[i]);
+            pw->crc = (uint32_t)crc32_combine(pw->crc, jobs[i].crc, (z_off_t)len[i]);
         }
         free(jobs[i].out);
-        pw->in_len[i] = 0;
     }
+    return st;
+}
+
+/* Compresses the waiting blocks and writes them in order. */
+static svo_status flush_blocks(svo_payload_writer *pw, int count, svo_error *err)
+{
+    const unsigned char *in[SVO_DEFLATE_MAX_THREADS] = {0};
+    for (int i = 0; i < count; i++)
+        in[i] = pw->in[i];
+    svo_status st = deflate_blocks(pw, count, in, pw->in_len, err);
+    for (int i = 0; i < count; i++)
+        pw->in_len[i] = 0;
     pw->pending = 1;
     pw->fill = 0;
     return st;
@@ -282,16 +354,33 @@ svo_status svo_payload_writer_write(svo_payload_writer *pw, const void *data, si
                                     svo_error *err)
 {
     const unsigned char *p = data;
-    for (size_t left = n; left > 0;) {
-        size_t take = left > (1u << 30) ? (1u << 30) : left;
-        pw->crc = (uint32_t)crc32(pw->crc, p + (n - left), (uInt)take);
-        left -= take;
-    }
     if (pw->encoding == 0) {
+        for (size_t left = n; left > 0;) {
+            size_t take = left > (1u << 30) ? (1u << 30) : left;
+            pw->crc = (uint32_t)crc32(pw->crc, p + (n - left), (uInt)take);
+            left -= take;
+        }
         pw->payload_size += n;
         return svo_atomic_write(pw->out, data, n, err);
     }
     while (n > 0) {
+        if (pw->fill == 0 && pw->pending == 1 && n >= SVO_DEFLATE_BLOCK) {
+            /* Nothing waits: whole blocks straight from the caller's memory, no copy. The
+             * blocks are the same as the copying path's, so are the bytes. */
+            const unsigned char *in[SVO_DEFLATE_MAX_THREADS];
+            size_t len[SVO_DEFLATE_MAX_THREADS];
+            int count = 0;
+            while (count < pw->threads && n >= SVO_DEFLATE_BLOCK) {
+                in[count] = p;
+                len[count++] = SVO_DEFLATE_BLOCK;
+                p += SVO_DEFLATE_BLOCK;
+                n -= SVO_DEFLATE_BLOCK;
+            }
+            svo_status st = deflate_blocks(pw, count, in, len, err);
+            if (st != SVO_OK)
+                return st;
+            continue;
+        }
         int b = pw->pending - 1;
         if (!pw->in[b] && !(pw->in[b] = malloc(SVO_DEFLATE_BLOCK)))
             return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for compression", pw->out->path);

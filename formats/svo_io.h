@@ -44,6 +44,19 @@ svo_status svo_reader_open(svo_reader *r, const char *path, svo_error *err);
 svo_status svo_reader_read(svo_reader *r, void *buf, size_t n, svo_error *err);
 void svo_reader_close(svo_reader *r);
 
+/* Asks the kernel to back [p, p + n) with transparent huge pages where it can (Linux,
+ * THP in "madvise" mode): a large buffer then takes 512x fewer page faults. A hint only. */
+void svo_advise_huge(void *p, size_t n);
+
+/* Threads for parallel work: online CPUs, at most SVO_IO_MAX_THREADS. */
+enum { SVO_IO_MAX_THREADS = 8 };
+int svo_io_threads(void);
+
+/* Runs fn(ctx, i) for i = 0..count-1 (count <= SVO_IO_MAX_THREADS), i = 0 on the calling
+ * thread and the others on threads of their own (or on the calling thread, in turn, where
+ * a thread cannot be had). Returns when all are done. */
+void svo_io_parallel(int count, void (*fn)(void *ctx, int i), void *ctx);
+
 /* zlib cannot expand data by more than about 1032:1; a declared decoded size beyond that
  * for the payload's length is a forgery (a zlib bomb is stopped by the declared size). */
 #define SVO_ZLIB_MAX_RATIO 1032u
@@ -78,7 +91,7 @@ enum { SVO_DEFLATE_BLOCK = 4 << 20, SVO_DEFLATE_MAX_THREADS = 8 };
 typedef struct svo_payload_writer {
     svo_atomic *out;
     uint32_t encoding;
-    int level;
+    int level, strategy;
     int threads;
     uint64_t payload_size;
     uint32_t crc;
@@ -89,7 +102,9 @@ typedef struct svo_payload_writer {
     size_t in_len[SVO_DEFLATE_MAX_THREADS];
 } svo_payload_writer;
 
-/* zlib_level: 0 = default (1), 1..9, -1 = raw. threads: 0 = online CPUs (at most 8). */
+/* zlib_level: 0 = default (level 1, Z_RLE strategy), 1..9 (default strategy), -1 = raw.
+ * threads: 0 = online CPUs (at most 8). Whole blocks given to one write call are compressed
+ * from the caller's memory without a copy. */
 svo_status svo_payload_writer_begin(svo_payload_writer *pw, svo_atomic *out, int zlib_level,
                                     int threads, svo_error *err);
 svo_status svo_payload_writer_write(svo_payload_writer *pw, const void *data, size_t n,

@@ -67,6 +67,17 @@ void svo_packed_update_world_box(svo_packed *p);
 svo_status svo_packed_write(const char *path, const svo_packed *p, const svo_write_options *opt,
                             svo_error *err);
 
+/* Produces ints [first, first + count) of the array, in host order; called with
+ * consecutive ranges from the start, count a multiple of 8. */
+typedef svo_status (*svo_packed_fill_fn)(void *user, int32_t *dst, size_t first, size_t count,
+                                        svo_error *err);
+/* As svo_packed_write, for an array that is never held whole: p's fields describe it
+ * (p->nodes is not read), fill makes it in order. The parent, leaf and empty counts are
+ * read after the last fill, so fill may set them. Nothing is validated: for producers
+ * whose trees are valid by construction (svo_build_write). */
+svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fill_fn fill,
+                                 void *user, const svo_write_options *opt, svo_error *err);
+
 /* Reads and fully validates a .svo file. Messages: "FILE: byte N: reason". info may be NULL.
  * On failure *out is left zeroed. */
 svo_status svo_packed_read(const char *path, const svo_read_options *opt, svo_packed *out,

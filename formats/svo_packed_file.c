@@ -1,5 +1,6 @@
 /* .svo reading and writing; the layout is in formats/FORMAT.md. */
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -9,16 +10,54 @@
 static const unsigned char SVOP_MAGIC[8] = {'S', 'V', 'O', 'P', '\r', '\n', 0x1a, '\n'};
 enum { MAX_HEADER = 4096, CHUNK_INTS = 1 << 18 };
 
+/* One buffer's compression, on a thread of its own while the next buffer is filled. */
+typedef struct compress_job {
+    svo_payload_writer *pw;
+    const void *data;
+    size_t n;
+    svo_status st;
+    svo_error err;
+} compress_job;
+
+static void *compress_run(void *arg)
+{
+    compress_job *j = arg;
+    j->st = svo_payload_writer_write(j->pw, j->data, j->n, &j->err);
+    return NULL;
+}
+
+typedef struct array_fill {
+    const int32_t *nodes;
+} array_fill;
+
+static svo_status fill_from_array(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
+{
+    (void)err;
+    memcpy(dst, ((const array_fill *)user)->nodes + first, count * sizeof *dst);
+    return SVO_OK;
+}
+
 svo_status svo_packed_write(const char *path, const svo_packed *p, const svo_write_options *opt,
                             svo_error *err)
 {
-    svo_write_options defaults = {0};
-    if (!opt)
-        opt = &defaults;
     svo_error verr;
     if (svo_packed_validate(p, &verr) != SVO_OK)
         return svo_error_set(err, verr.status, "%s: refusing to write an invalid tree: %s", path,
                              verr.message);
+    array_fill af = {p->nodes};
+    svo_packed copy = *p;
+    return svo_packed_write_fill(path, &copy, fill_from_array, &af, opt, err);
+}
+
+svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fill_fn fill,
+                                 void *user, const svo_write_options *opt, svo_error *err)
+{
+    svo_write_options defaults = {0};
+    if (!opt)
+        opt = &defaults;
+    if (p->int_count < 8 || p->int_count % 8 != 0 || p->int_count > (size_t)INT32_MAX - 7)
+        return svo_error_set(err, SVO_ERR_ARG, "%s: int count %zu is not a multiple of 8 in 8..%d",
+                             path, p->int_count, INT32_MAX - 7);
     svo_atomic out;
     svo_status st = svo_atomic_begin(&out, path, err);
     if (st != SVO_OK)
@@ -29,18 +68,71 @@ svo_status svo_packed_write(const char *path, const svo_packed *p, const svo_wri
     st = svo_atomic_write(&out, h, sizeof h, err);
     if (st == SVO_OK)
         st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
-    unsigned char *chunk = malloc((size_t)CHUNK_INTS * 4);
-    if (st == SVO_OK && !chunk)
-        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    for (size_t i = 0; st == SVO_OK && i < p->int_count; i += CHUNK_INTS) {
-        size_t n = p->int_count - i < CHUNK_INTS ? p->int_count - i : CHUNK_INTS;
-        for (size_t k = 0; k < n; k++)
-            svo_put_i32(chunk + 4 * k, p->nodes[i + k]);
-        st = svo_payload_writer_write(&pw, chunk, 4 * n, err);
-        if (opt->progress)
-            opt->progress((double)i / (double)p->int_count, opt->user);
+    /* On a little-endian host the ints are the payload's bytes: an array is compressed
+     * where it lies; a fill goes to two buffers of two blocks in turn, one filled while the
+     * other is compressed. Elsewhere the ints are converted to little-endian first. */
+    const int as_is = svo_host_is_little_endian();
+    const int32_t *whole = as_is && fill == fill_from_array ? ((const array_fill *)user)->nodes : NULL;
+    if (whole) {
+        const size_t step = 4 * (size_t)SVO_DEFLATE_BLOCK / 4; /* ints: 4 blocks */
+        for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
+            size_t n = p->int_count - i < step ? p->int_count - i : step;
+            st = svo_payload_writer_write(&pw, whole + i, 4 * n, err);
+            if (opt->progress)
+                opt->progress((double)i / (double)p->int_count, opt->user);
+        }
+    } else if (as_is) {
+        const size_t step = 2 * (size_t)SVO_DEFLATE_BLOCK / 4;
+        int32_t *buf[2] = {malloc(step * sizeof(int32_t)), malloc(step * sizeof(int32_t))};
+        if (st == SVO_OK && (!buf[0] || !buf[1]))
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+        size_t n = p->int_count < step ? p->int_count : step;
+        if (st == SVO_OK)
+            st = fill(user, buf[0], 0, n, err);
+        for (size_t i = 0, k = 0; st == SVO_OK && i < p->int_count; k ^= 1) {
+            size_t next = i + n, m = p->int_count - next < step ? p->int_count - next : step;
+            compress_job job = {&pw, buf[k], 4 * n, SVO_OK, {0}};
+            pthread_t tid;
+            int threaded = next < p->int_count && pthread_create(&tid, NULL, compress_run, &job) == 0;
+            if (!threaded)
+                compress_run(&job);
+            svo_status fst = next < p->int_count ? fill(user, buf[k ^ 1], next, m, err) : SVO_OK;
+            if (threaded)
+                pthread_join(tid, NULL);
+            if (job.st != SVO_OK) {
+                st = job.st;
+                if (err)
+                    *err = job.err;
+            } else {
+                st = fst;
+            }
+            i = next;
+            n = m;
+            if (opt->progress)
+                opt->progress((double)next / (double)p->int_count, opt->user);
+        }
+        free(buf[0]);
+        free(buf[1]);
+    } else {
+        const size_t step = CHUNK_INTS;
+        int32_t *ints = malloc(step * sizeof *ints);
+        unsigned char *chunk = malloc(step * 4);
+        if (st == SVO_OK && (!ints || !chunk))
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+        for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
+            size_t n = p->int_count - i < step ? p->int_count - i : step;
+            const int32_t *src = whole ? whole + i : ints;
+            if (!whole && (st = fill(user, ints, i, n, err)) != SVO_OK)
+                break;
+            for (size_t k = 0; k < n; k++)
+                svo_put_i32(chunk + 4 * k, src[k]);
+            st = svo_payload_writer_write(&pw, chunk, 4 * n, err);
+            if (opt->progress)
+                opt->progress((double)i / (double)p->int_count, opt->user);
+        }
+        free(ints);
+        free(chunk);
     }
-    free(chunk);
     if (st == SVO_OK)
         st = svo_payload_writer_end(&pw, err);
     if (st == SVO_OK) {

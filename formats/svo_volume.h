@@ -55,8 +55,10 @@ typedef struct svo_file_info {
 enum { SVO_ENCODING_RAW = 0, SVO_ENCODING_ZLIB = 1 };
 
 typedef struct svo_write_options {
-    int zlib_level;         /* 0: level 1 (measured on a 512^3 .svo: 2.5x faster to write than
-                               level 6 for a 5% larger file); 1..9; -1: store raw */
+    int zlib_level;         /* 0: level 1 with zlib's Z_RLE strategy (on 512^3 thesis noise
+                               2.2x faster than plain level 1 for a 0.8% smaller .svo, itself
+                               2.5x faster than level 6 for a 5% larger file); 1..9 (zlib's
+                               default strategy); -1: store raw */
     int threads;            /* compression threads; 0: online CPUs (at most 8). The bytes
                                written are the same for any count. */
     svo_progress_fn progress;
@@ -108,6 +110,32 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
  * NULL. On failure *out is left zeroed. */
 svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_volume *out,
                            svo_file_info *info, svo_error *err);
+
+/* A .svol file's bricks as the file stores them (FORMAT.md's records: occupancy mask and
+ * active values), checked exactly as svo_volume_read checks them but never expanded to
+ * whole bricks: for sparse smoke about a sixth of the memory. svo-pack builds from it.
+ *
+ *   svo_volume_records r;
+ *   if (svo_volume_read_records("a.svol", NULL, &r, NULL, &err) != SVO_OK) ...
+ *   float vals[SVO_BRICK_VOXELS];
+ *   svo_volume_records_brick(&r, 0, vals);           // brick 0 as svo_volume holds it
+ *   svo_volume_records_free(&r);
+ */
+typedef struct svo_volume_records {
+    svo_volume vol;         /* dims, placement, brick_count, brick_coords; brick_values NULL */
+    unsigned char *data;    /* the decoded payload */
+    uint64_t *offsets;      /* where brick b's record starts in data */
+    uint64_t active;        /* active voxels in all bricks */
+    float min, max;         /* over the active voxels; 0 when there are none */
+} svo_volume_records;
+
+/* On failure *out is left zeroed. */
+svo_status svo_volume_read_records(const char *path, const svo_read_options *opt,
+                                   svo_volume_records *out, svo_file_info *info, svo_error *err);
+/* Brick b's SVO_BRICK_VOXELS values (0 = empty), thread-safe. */
+void svo_volume_records_brick(const svo_volume_records *r, size_t b, float *vals);
+/* Frees and zeroes *r; safe on a zeroed one. */
+void svo_volume_records_free(svo_volume_records *r);
 
 #ifdef __cplusplus
 }

@@ -34,15 +34,48 @@ static size_t encode_record(unsigned char *rec, const int32_t *c, const float *v
     return RECORD_FIXED + 4 * (size_t)count;
 }
 
+/* Record encoding on threads: each encodes a run of bricks into its own buffer, the
+ * caller writes the buffers in order, so the bytes never depend on the thread count. */
+enum { ENCODE_BRICKS = 2048 };
+
+typedef struct encode_part {
+    unsigned char *buf;       /* ENCODE_BRICKS * RECORD_MAX */
+    size_t lo, hi, len;
+    uint64_t active;
+    float mn, mx;
+} encode_part;
+
+typedef struct encode_job {
+    const svo_volume *v;
+    encode_part part[SVO_IO_MAX_THREADS];
+} encode_job;
+
+static void encode_range(void *ctx, int t)
+{
+    encode_job *j = ctx;
+    encode_part *p = &j->part[t];
+    p->len = 0;
+    for (size_t b = p->lo; b < p->hi; b++) {
+        const float *vals = &j->v->brick_values[(size_t)SVO_BRICK_VOXELS * b];
+        unsigned char *rec = p->buf + p->len;
+        size_t n = encode_record(rec, &j->v->brick_coords[3 * b], vals);
+        const unsigned char *q = rec + RECORD_FIXED;
+        for (size_t k = 0; k < (n - RECORD_FIXED) / 4; k++) {
+            float d = svo_get_f32(q + 4 * k);
+            p->mn = d < p->mn ? d : p->mn;
+            p->mx = d > p->mx ? d : p->mx;
+        }
+        p->active += (n - RECORD_FIXED) / 4;
+        p->len += n;
+    }
+}
+
 svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_write_options *opt,
                             svo_error *err)
 {
     svo_write_options defaults = {0};
     if (!opt)
         opt = &defaults;
-    svo_volume_stats stats;
-    svo_volume_stats_compute(v, &stats);
-
     svo_atomic out;
     svo_status st = svo_atomic_begin(&out, path, err);
     if (st != SVO_OK)
@@ -53,18 +86,47 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
     st = svo_atomic_write(&out, h, sizeof h, err); /* placeholder; filled in below */
     if (st == SVO_OK)
         st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
-    unsigned char *rec = malloc(RECORD_MAX);
-    uint64_t decoded = 0;
-    if (st == SVO_OK && !rec)
+    int threads = v->brick_count >= 2 * ENCODE_BRICKS ? svo_io_threads() : 1;
+    if (opt->threads > 0 && opt->threads < threads)
+        threads = opt->threads;
+    encode_job *job = calloc(1, sizeof *job);
+    if (st == SVO_OK && !job)
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    for (size_t b = 0; st == SVO_OK && b < v->brick_count; b++) {
-        size_t n = encode_record(rec, &v->brick_coords[3 * b], &v->brick_values[(size_t)SVO_BRICK_VOXELS * b]);
-        decoded += n;
-        st = svo_payload_writer_write(&pw, rec, n, err);
-        if (opt->progress && (b & 255) == 0)
+    for (int t = 0; st == SVO_OK && t < threads; t++) {
+        job->part[t].buf = malloc((size_t)ENCODE_BRICKS * RECORD_MAX);
+        job->part[t].mn = INFINITY;
+        if (!job->part[t].buf)
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+    }
+    uint64_t decoded = 0;
+    if (job)
+        job->v = v;
+    for (size_t b = 0; st == SVO_OK && b < v->brick_count;) {
+        for (int t = 0; t < threads; t++) {
+            size_t lo = b + (size_t)t * ENCODE_BRICKS;
+            job->part[t].lo = lo < v->brick_count ? lo : v->brick_count;
+            job->part[t].hi = lo + ENCODE_BRICKS < v->brick_count ? lo + ENCODE_BRICKS : v->brick_count;
+        }
+        svo_io_parallel(threads, encode_range, job);
+        for (int t = 0; st == SVO_OK && t < threads; t++) {
+            decoded += job->part[t].len;
+            st = svo_payload_writer_write(&pw, job->part[t].buf, job->part[t].len, err);
+        }
+        b = job->part[threads - 1].hi;
+        if (opt->progress)
             opt->progress((double)b / (double)v->brick_count, opt->user);
     }
-    free(rec);
+    uint64_t active = 0;
+    float vmin = INFINITY, vmax = 0.0f;
+    for (int t = 0; job && t < threads; t++) {
+        active += job->part[t].active;
+        vmin = job->part[t].mn < vmin ? job->part[t].mn : vmin;
+        vmax = job->part[t].mx > vmax ? job->part[t].mx : vmax;
+        free(job->part[t].buf);
+    }
+    free(job);
+    if (!active)
+        vmin = vmax = 0.0f;
     if (st == SVO_OK)
         st = svo_payload_writer_end(&pw, err);
     if (st == SVO_OK) {
@@ -79,9 +141,9 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
         for (int i = 0; i < 12; i++)
             svo_put_f64(h + 40 + 8 * i, v->index_to_world[i]);
         svo_put_u64(h + 136, v->brick_count);
-        svo_put_u64(h + 144, stats.active_voxels);
-        svo_put_f32(h + 152, stats.min);
-        svo_put_f32(h + 156, stats.max);
+        svo_put_u64(h + 144, active);
+        svo_put_f32(h + 152, vmin);
+        svo_put_f32(h + 156, vmax);
         svo_put_u32(h + 160, SVO_BRICK);
         svo_put_u32(h + 164, pw.encoding);
         svo_put_u64(h + 168, pw.payload_size);
@@ -183,30 +245,82 @@ static const char *record_place(char *buf, size_t size, uint32_t encoding, uint3
     return buf;
 }
 
-/* Checks a record's brick position and order; fills lim with the voxels inside dims. */
-static svo_status check_brick_position(const char *path, uint32_t encoding, uint32_t header_size,
-                                       uint64_t at, const svo_volume *v, const int32_t *c,
-                                       int32_t lim[3], svo_error *err)
+/* The value pass over bricks [lo, hi) of a decoded payload whose records were already
+ * checked for shape (count, mask, position, order): each value must be a finite density > 0
+ * inside dims. Threads take contiguous ranges, so the first failing brick of the lowest
+ * failing range is the first in the file. */
+typedef struct values_part {
+    size_t lo, hi;
+    uint64_t active;
+    float mn, mx;
+    svo_status st;
+    svo_error err;
+} values_part;
+
+typedef struct values_job {
+    const char *path;
+    uint32_t encoding, header_size;
+    const unsigned char *buf;
+    const uint64_t *offs; /* record start per brick, within buf */
+    svo_volume *v;
+    values_part part[SVO_IO_MAX_THREADS];
+} values_job;
+
+static void values_range(void *ctx, int t)
 {
+    values_job *j = ctx;
+    values_part *p = &j->part[t];
+    svo_volume *v = j->v;
+    p->active = 0;
+    p->mn = INFINITY;
+    p->mx = 0.0f;
+    p->st = SVO_OK;
     char where[64];
-    for (int a = 0; a < 3; a++) {
-        if (c[a] < 0 || c[a] >= bricks_along(v->dims[a]))
-            return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: brick %d,%d,%d lies outside the grid",
-                                 path, record_place(where, sizeof where, encoding, header_size, at),
-                                 c[0], c[1], c[2]);
-        int32_t left = v->dims[a] - c[a] * SVO_BRICK;
-        lim[a] = left < SVO_BRICK ? left : SVO_BRICK;
+    for (size_t b = p->lo; b < p->hi; b++) {
+        const unsigned char *rec = j->buf + j->offs[b];
+        const int32_t *c = &v->brick_coords[3 * b];
+        int32_t lim[3];
+        for (int a = 0; a < 3; a++) {
+            int32_t left = v->dims[a] - c[a] * SVO_BRICK;
+            lim[a] = left < SVO_BRICK ? left : SVO_BRICK;
+        }
+        int edge = lim[0] < SVO_BRICK || lim[1] < SVO_BRICK || lim[2] < SVO_BRICK;
+        /* Values go straight into the (zeroed) volume; only the mask's set bits are visited. */
+        float *vals = v->brick_values ? &v->brick_values[(size_t)SVO_BRICK_VOXELS * b] : NULL;
+        const unsigned char *src = rec + RECORD_FIXED;
+        float mn = p->mn, mx = p->mx;
+        for (int w = 0; w < 8; w++)
+            for (uint64_t m = svo_get_u64(rec + 16 + 8 * w); m; m &= m - 1) {
+                int i = 64 * w + __builtin_ctzll(m);
+                float d = svo_get_f32(src);
+                src += 4;
+                int x = i % SVO_BRICK, y = (i / SVO_BRICK) % SVO_BRICK, z = i / (SVO_BRICK * SVO_BRICK);
+                if (!(d > 0.0f) || d == INFINITY || (edge && (x >= lim[0] || y >= lim[1] || z >= lim[2]))) {
+                    p->st = svo_error_set(&p->err, SVO_ERR_FORMAT, "%s: %s: voxel %d,%d,%d holds %g (%s)",
+                                          j->path,
+                                          record_place(where, sizeof where, j->encoding, j->header_size,
+                                                       j->offs[b]),
+                                          c[0] * SVO_BRICK + x, c[1] * SVO_BRICK + y, c[2] * SVO_BRICK + z,
+                                          (double)d,
+                                          d > 0.0f && d != INFINITY ? "outside the grid"
+                                                                    : "marked active but not a finite density > 0");
+                    return;
+                }
+                if (vals)
+                    vals[i] = d;
+                mn = d < mn ? d : mn;
+                mx = d > mx ? d : mx;
+            }
+        p->mn = mn;
+        p->mx = mx;
+        p->active += svo_get_u32(rec + 12);
     }
-    if (v->brick_count > 0 &&
-        svo_volume_brick_key(v, &v->brick_coords[3 * (v->brick_count - 1)]) >= svo_volume_brick_key(v, c))
-        return svo_error_set(err, SVO_ERR_FORMAT,
-                             "%s: %s: brick %d,%d,%d is out of ascending order or repeated", path,
-                             record_place(where, sizeof where, encoding, header_size, at), c[0], c[1], c[2]);
-    return SVO_OK;
 }
 
-svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_volume *out,
-                           svo_file_info *info, svo_error *err)
+/* Reads and checks a .svol file; with expand, into whole bricks (*out's volume), else
+ * keeping the decoded records (out->data, out->offsets; out->vol.brick_values NULL). */
+static svo_status read_svol(const char *path, const svo_read_options *opt, int expand,
+                            svo_volume_records *out, svo_file_info *info, svo_error *err)
 {
     svo_read_options defaults = {0};
     if (!opt)
@@ -217,7 +331,8 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
     if (st != SVO_OK)
         return st;
     unsigned char fixed[16] = {0}; /* read below even when the file is shorter */
-    unsigned char *h = NULL, *rec = NULL;
+    unsigned char *h = NULL, *buf = NULL;
+    uint64_t *offs = NULL;
     svo_payload_reader *pr = NULL;
     svo_volume v = {0};
     st = svo_reader_read(&r, fixed, sizeof fixed, err);
@@ -246,28 +361,54 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
     if (st == SVO_OK)
         st = parse_header(path, h, header_size, r.size, &v, &bricks, &active, &vmin, &vmax,
                           &encoding, &payload, &decoded, &crc, err);
-    if (st == SVO_OK && !((pr = malloc(sizeof *pr)) && (rec = malloc(RECORD_MAX))))
+    if (st == SVO_OK && !(pr = malloc(sizeof *pr)))
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
     if (st == SVO_OK)
         st = svo_payload_reader_begin(pr, &r, encoding, payload, decoded, err);
-    /* Grow as records actually arrive: a forged count never allocates more than the data. */
-    uint64_t seen_active = 0;
-    float seen_min = INFINITY, seen_max = 0.0f;
+    /* 1. The whole decoded payload into memory (about 1/6 of the bricks it describes), in
+     *    pieces, grown as bytes actually arrive: a forged size allocates no more than the
+     *    data holds. */
+    size_t have = 0, cap = 0;
+    /* The first allocation: all of it where the file's bytes make that plausible (zlib's
+     * 1032:1 would allow a forged size 1000 times the file). */
+    uint64_t first = encoding == SVO_ENCODING_RAW ? decoded : 16 * payload + (1u << 20);
+    while (st == SVO_OK && have < decoded) {
+        size_t piece = decoded - have < (4u << 20) ? (size_t)(decoded - have) : (4u << 20);
+        if (have + piece > cap) {
+            size_t want = cap ? 2 * cap : first > (8u << 20) ? (size_t)first : (8u << 20);
+            if (want > decoded)
+                want = (size_t)decoded;
+            unsigned char *grown = realloc(buf, want);
+            if (!grown) {
+                st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu decoded bytes", path, want);
+                break;
+            }
+            buf = grown;
+            cap = want;
+            svo_advise_huge(buf, cap);
+        }
+        st = svo_payload_reader_read(pr, buf + have, piece, err);
+        have += piece;
+        if (st == SVO_OK && opt->progress)
+            opt->progress(0.5 * (double)have / (double)decoded, opt->user);
+    }
+    /* 2. The records' shape, in order: counts, masks, positions, ascending order. */
+    size_t n = 0, offs_cap = 0;
+    uint64_t at = 0, prev_key = 0;
     char where[64];
     for (uint64_t b = 0; st == SVO_OK && b < bricks; b++) {
-        uint64_t at = pr->decoded_pos;
-        st = svo_payload_reader_read(pr, rec, RECORD_FIXED, err);
-        if (st != SVO_OK)
+        if (decoded - at < RECORD_FIXED) {
+            st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
+                               path, (unsigned long long)(encoding ? r.pos : header_size + at));
             break;
-        int32_t c[3], lim[3] = {SVO_BRICK, SVO_BRICK, SVO_BRICK};
+        }
+        const unsigned char *rec = buf + at;
+        int32_t c[3];
         for (int a = 0; a < 3; a++)
             c[a] = svo_get_i32(rec + 4 * a);
         uint32_t count = svo_get_u32(rec + 12), bits = 0;
-        uint64_t mask[8];
-        for (int w = 0; w < 8; w++) {
-            mask[w] = svo_get_u64(rec + 16 + 8 * w);
-            bits += (uint32_t)__builtin_popcountll(mask[w]);
-        }
+        for (int w = 0; w < 8; w++)
+            bits += (uint32_t)__builtin_popcountll(svo_get_u64(rec + 16 + 8 * w));
         if (count != bits || count == 0) {
             st = svo_error_set(err, SVO_ERR_FORMAT,
                                "%s: %s: brick %d,%d,%d says %u active voxels, its mask holds %u", path,
@@ -275,50 +416,94 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
                                c[0], c[1], c[2], count, bits);
             break;
         }
-        st = check_brick_position(path, encoding, header_size, at, &v, c, lim, err);
-        if (st == SVO_OK)
-            st = svo_payload_reader_read(pr, rec + RECORD_FIXED, 4 * (size_t)count, err);
-        if (st == SVO_OK && v.brick_count == v.brick_capacity)
-            st = svo_volume_reserve(&v, v.brick_capacity ? v.brick_capacity * 2 : 64, err);
+        for (int a = 0; a < 3 && st == SVO_OK; a++)
+            if (c[a] < 0 || c[a] >= bricks_along(v.dims[a]))
+                st = svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: brick %d,%d,%d lies outside the grid",
+                                   path, record_place(where, sizeof where, encoding, header_size, at),
+                                   c[0], c[1], c[2]);
         if (st != SVO_OK)
             break;
-        /* Values go straight into the volume; only the mask's set bits are visited. */
-        float *vals = &v.brick_values[(size_t)SVO_BRICK_VOXELS * v.brick_count];
-        memset(vals, 0, SVO_BRICK_VOXELS * sizeof *vals);
-        const unsigned char *src = rec + RECORD_FIXED;
-        int edge = lim[0] < SVO_BRICK || lim[1] < SVO_BRICK || lim[2] < SVO_BRICK;
-        for (int w = 0; w < 8 && st == SVO_OK; w++)
-            for (uint64_t m = mask[w]; m; m &= m - 1) {
-                int i = 64 * w + __builtin_ctzll(m);
-                float d = svo_get_f32(src);
-                src += 4;
-                int x = i % SVO_BRICK, y = (i / SVO_BRICK) % SVO_BRICK, z = i / (SVO_BRICK * SVO_BRICK);
-                if (!(d > 0.0f) || d == INFINITY || (edge && (x >= lim[0] || y >= lim[1] || z >= lim[2]))) {
-                    st = svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: voxel %d,%d,%d holds %g (%s)", path,
-                                       record_place(where, sizeof where, encoding, header_size, at),
-                                       c[0] * SVO_BRICK + x, c[1] * SVO_BRICK + y, c[2] * SVO_BRICK + z,
-                                       (double)d,
-                                       d > 0.0f && d != INFINITY ? "outside the grid"
-                                                                 : "marked active but not a finite density > 0");
+        uint64_t key = svo_volume_brick_key(&v, c);
+        if (n > 0 && prev_key >= key) {
+            st = svo_error_set(err, SVO_ERR_FORMAT,
+                               "%s: %s: brick %d,%d,%d is out of ascending order or repeated", path,
+                               record_place(where, sizeof where, encoding, header_size, at), c[0], c[1], c[2]);
+            break;
+        }
+        prev_key = key;
+        if (decoded - at - RECORD_FIXED < 4 * (uint64_t)count) {
+            st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
+                               path, (unsigned long long)(encoding ? r.pos : header_size + at + RECORD_FIXED));
+            break;
+        }
+        if (n == offs_cap) {
+            size_t want = offs_cap ? 2 * offs_cap : 1024;
+            uint64_t *grown = realloc(offs, want * sizeof *offs);
+            if (!grown) {
+                st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+                break;
+            }
+            offs = grown;
+            offs_cap = want;
+        }
+        offs[n++] = at;
+        at += RECORD_FIXED + 4 * (uint64_t)count;
+    }
+    if (st == SVO_OK && decoded != at)
+        st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 176: %llu decoded bytes follow the last brick",
+                           path, (unsigned long long)(decoded - at));
+    /* 3. The bricks, exactly as many as the records, zeroed by the allocator; the values on
+     *    threads, each brick independent of the others. */
+    if (st == SVO_OK && n > 0) {
+        v.brick_coords = malloc(n * 3 * sizeof *v.brick_coords);
+        v.brick_values = expand ? calloc(n * SVO_BRICK_VOXELS, sizeof *v.brick_values) : NULL;
+        if (!v.brick_coords || (expand && !v.brick_values))
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu bricks (%zu MiB)", path, n,
+                               expand ? n * SVO_BRICK_VOXELS * sizeof(float) >> 20 : n * 12 >> 20);
+        v.brick_capacity = st == SVO_OK ? n : 0;
+    }
+    uint64_t seen_active = 0;
+    float seen_min = INFINITY, seen_max = 0.0f;
+    if (st == SVO_OK && n > 0) {
+        if (expand)
+            svo_advise_huge(v.brick_values, n * SVO_BRICK_VOXELS * sizeof *v.brick_values);
+        v.brick_count = n;
+        for (size_t b = 0; b < n; b++)
+            for (int a = 0; a < 3; a++)
+                v.brick_coords[3 * b + a] = svo_get_i32(buf + offs[b] + 4 * a);
+        values_job *job = malloc(sizeof *job);
+        if (!job) {
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+        } else {
+            int threads = n < 2048 ? 1 : svo_io_threads();
+            job->path = path;
+            job->encoding = encoding;
+            job->header_size = header_size;
+            job->buf = buf;
+            job->offs = offs;
+            job->v = &v;
+            for (int t = 0; t < threads; t++) {
+                job->part[t].lo = n * (size_t)t / (size_t)threads;
+                job->part[t].hi = n * (size_t)(t + 1) / (size_t)threads;
+            }
+            svo_io_parallel(threads, values_range, job);
+            for (int t = 0; t < threads; t++) {
+                values_part *p = &job->part[t];
+                if (p->st != SVO_OK) {
+                    st = p->st;
+                    if (err)
+                        *err = p->err;
                     break;
                 }
-                vals[i] = d;
-                seen_min = d < seen_min ? d : seen_min;
-                seen_max = d > seen_max ? d : seen_max;
+                seen_active += p->active;
+                seen_min = p->mn < seen_min ? p->mn : seen_min;
+                seen_max = p->mx > seen_max ? p->mx : seen_max;
             }
-        if (st != SVO_OK)
-            break;
-        seen_active += count;
-        memcpy(&v.brick_coords[3 * v.brick_count], c, sizeof c);
-        v.brick_count++;
-        if (opt->progress && (b & 255) == 0)
-            opt->progress((double)b / (double)bricks, opt->user);
+            free(job);
+        }
     }
     if (!seen_active)
         seen_min = 0.0f;
-    if (st == SVO_OK && pr->decoded_left != 0)
-        st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 176: %llu decoded bytes follow the last brick",
-                           path, (unsigned long long)pr->decoded_left);
     uint32_t got_crc = 0;
     if (st == SVO_OK)
         st = svo_payload_reader_end(pr, &got_crc, err);
@@ -333,7 +518,12 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
     if (pr)
         svo_payload_reader_free(pr);
     free(pr);
-    free(rec);
+    if (expand || st != SVO_OK) {
+        free(buf);
+        free(offs);
+        buf = NULL;
+        offs = NULL;
+    }
     if (st == SVO_OK && info) {
         info->major = major;
         info->minor = minor;
@@ -348,8 +538,47 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
         svo_volume_free(&v);
         return st;
     }
-    *out = v;
+    out->vol = v;
+    out->data = buf;
+    out->offsets = offs;
+    out->active = seen_active;
+    out->min = seen_min;
+    out->max = seen_max;
     if (opt->progress)
         opt->progress(1.0, opt->user);
     return SVO_OK;
+}
+
+svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_volume *out,
+                           svo_file_info *info, svo_error *err)
+{
+    svo_volume_records r;
+    svo_status st = read_svol(path, opt, 1, &r, info, err);
+    *out = r.vol;
+    return st;
+}
+
+svo_status svo_volume_read_records(const char *path, const svo_read_options *opt,
+                                   svo_volume_records *out, svo_file_info *info, svo_error *err)
+{
+    return read_svol(path, opt, 0, out, info, err);
+}
+
+void svo_volume_records_brick(const svo_volume_records *r, size_t b, float *vals)
+{
+    memset(vals, 0, SVO_BRICK_VOXELS * sizeof *vals);
+    const unsigned char *rec = r->data + r->offsets[b], *src = rec + RECORD_FIXED;
+    for (int w = 0; w < 8; w++)
+        for (uint64_t m = svo_get_u64(rec + 16 + 8 * w); m; m &= m - 1) {
+            vals[64 * w + __builtin_ctzll(m)] = svo_get_f32(src);
+            src += 4;
+        }
+}
+
+void svo_volume_records_free(svo_volume_records *r)
+{
+    svo_volume_free(&r->vol);
+    free(r->data);
+    free(r->offsets);
+    memset(r, 0, sizeof *r);
 }

@@ -4,6 +4,7 @@
  *  - a point-query decoder for the packed array;
  *  - brute-force means for --max-depth. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -467,9 +468,109 @@ static void check_sparse_deep(void)
     svo_volume_free(&vol);
 }
 
+static unsigned char *slurp(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *b = malloc((size_t)n + 1);
+    *size = fread(b, 1, (size_t)n, f);
+    fclose(f);
+    return b;
+}
+
+static int same_tree(const svo_packed *a, const svo_packed *b)
+{
+    return a->int_count == b->int_count && a->depth == b->depth && a->value_scale == b->value_scale &&
+           a->parent_count == b->parent_count && a->leaf_count == b->leaf_count &&
+           a->empty_count == b->empty_count && memcmp(a->nodes, b->nodes, a->int_count * 4) == 0;
+}
+
+/* The build's other paths against the single-threaded build of the same volume (itself
+ * checked against the naive build by check_lossless): any thread count, bricks from a
+ * .svol's records, and the streamed write, which must give svo_packed_write's bytes. */
+static void check_paths(void)
+{
+    dense d = dense_new(96, 80, 72); /* 1080 bricks: the threaded path */
+    for (int z = 0; z < 72; z++)
+        for (int y = 0; y < 80; y++)
+            for (int x = 0; x < 96; x++) {
+                float v = 0.0f;
+                if (x >= 64 && y < 32)
+                    v = 2.5f; /* merges to coarse leaves */
+                else if ((x / 8 + y / 8 + z / 8) % 4 == 0)
+                    v = 0.0f; /* empty bricks */
+                else if (rnd01() < 0.2)
+                    v = (float)(rnd01() * 40.0 + 0.01);
+                *at(&d, x, y, z) = v;
+            }
+    check_lossless("threaded 96x80x72", &d);
+    svo_volume vol = to_volume(&d);
+    const char *svol = svo_test_path("paths.svol");
+    svo_error err = {0};
+    CHECKF(svo_volume_write(svol, &vol, NULL, &err) == SVO_OK, "write: %s", err.message);
+    svo_volume_records recs;
+    CHECKF(svo_volume_read_records(svol, NULL, &recs, NULL, &err) == SVO_OK, "records: %s", err.message);
+    svo_build_options opts[6];
+    memset(opts, 0, sizeof opts);
+    opts[1].tolerance = 0.5f;
+    opts[2].max_depth = 5;
+    opts[3].threshold = 20.0f;
+    opts[4].max_depth = 1; /* above the threads' level */
+    opts[5].max_depth = 2; /* at it */
+    for (int o = 0; o < 6; o++) {
+        svo_build_options one = opts[o];
+        one.threads = 1;
+        svo_packed ref;
+        CHECKF(svo_build(&vol, &one, &ref, NULL, &err) == SVO_OK, "options %d: %s", o, err.message);
+        const int counts[] = {2, 3, 5, 8};
+        for (int t = 0; t < 4; t++) {
+            svo_build_options many = opts[o];
+            many.threads = counts[t];
+            svo_packed p;
+            CHECKF(svo_build(&vol, &many, &p, NULL, &err) == SVO_OK, "%s", err.message);
+            CHECKF(same_tree(&ref, &p), "options %d: %d threads build another tree", o, counts[t]);
+            svo_packed_free(&p);
+            CHECKF(svo_build_records(&recs, &many, &p, NULL, &err) == SVO_OK, "%s", err.message);
+            CHECKF(same_tree(&ref, &p), "options %d: %d threads from records build another tree", o,
+                   counts[t]);
+            svo_packed_free(&p);
+        }
+        /* The streamed write: the same file as writing the array. */
+        const char *a = svo_test_path("paths-array.svo"), *b = svo_test_path("paths-stream.svo");
+        const char *c = svo_test_path("paths-stream-records.svo");
+        CHECKF(svo_packed_write(a, &ref, NULL, &err) == SVO_OK, "%s", err.message);
+        svo_packed hdr;
+        svo_build_stats st;
+        CHECKF(svo_build_write(&vol, NULL, &opts[o], b, NULL, &hdr, &st, &err) == SVO_OK, "%s", err.message);
+        CHECK(hdr.nodes == NULL && hdr.int_count == ref.int_count && hdr.leaf_count == ref.leaf_count);
+        CHECK(st.parents == ref.parent_count && st.leaves == ref.leaf_count && st.empties == ref.empty_count);
+        CHECKF(svo_build_write(NULL, &recs, &opts[o], c, NULL, &hdr, NULL, &err) == SVO_OK, "%s", err.message);
+        size_t na = 0, nb = 0, nc = 0;
+        unsigned char *fa = slurp(a, &na), *fb = slurp(b, &nb), *fc = slurp(c, &nc);
+        CHECKF(fa && fb && na == nb && memcmp(fa, fb, na) == 0, "options %d: streamed .svo differs", o);
+        CHECKF(fa && fc && na == nc && memcmp(fa, fc, na) == 0, "options %d: streamed .svo from records differs", o);
+        free(fa);
+        free(fb);
+        free(fc);
+        svo_packed back;
+        CHECKF(svo_packed_read(b, NULL, &back, NULL, &err) == SVO_OK, "read back: %s", err.message);
+        CHECK(same_tree(&ref, &back));
+        svo_packed_free(&back);
+        svo_packed_free(&ref);
+    }
+    svo_volume_records_free(&recs);
+    svo_volume_free(&vol);
+    free(d.v);
+}
+
 int main(void)
 {
     fixtures_lossless();
+    check_paths();
     check_tolerance();
     check_max_depth();
     check_sparse_deep();

@@ -21,6 +21,31 @@ static unsigned char *slurp(const char *path, size_t *n)
     return b;
 }
 
+/* A fill that hands out the array in order and checks it is asked in order. */
+typedef struct fill_state {
+    const int32_t *nodes;
+    size_t next;
+    int calls;
+    svo_packed *target;
+    const svo_packed *p;
+} fill_state;
+
+static svo_status fill_piece(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
+{
+    fill_state *f = user;
+    (void)err;
+    CHECK(first == f->next && count % 8 == 0);
+    memcpy(dst, f->nodes + first, count * sizeof *dst);
+    f->next = first + count;
+    f->calls++;
+    if (f->next == f->p->int_count) {
+        f->target->parent_count = f->p->parent_count;
+        f->target->leaf_count = f->p->leaf_count;
+        f->target->empty_count = f->p->empty_count;
+    }
+    return SVO_OK;
+}
+
 int main(void)
 {
     /* A pre-order tree whose groups have 3 parents and 5 pseudo-random leaves (poorly
@@ -102,6 +127,22 @@ int main(void)
             CHECKF(len == first_len && memcmp(b, first, len) == 0, "threads %d: different bytes", counts[t]);
             free(b);
         }
+        /* The array made piece by piece as the writer asks (svo_build_write's way, filled
+         * while the previous piece is compressed): the same bytes. */
+        fill_state fs = {nodes, 0, 0, NULL, NULL};
+        svo_packed q = p;
+        q.nodes = NULL;
+        q.parent_count = q.leaf_count = q.empty_count = 0; /* set by the last fill */
+        fs.target = &q;
+        fs.p = &p;
+        const char *fpath = svo_test_path("par-fill.svo");
+        CHECKF(svo_packed_write_fill(fpath, &q, fill_piece, &fs, &opt, &err) == SVO_OK, "%s", err.message);
+        CHECKF(fs.next == n && fs.calls >= 2, "fill: %zu of %zu ints in %d calls", fs.next, n, fs.calls);
+        size_t flen;
+        unsigned char *fb = slurp(fpath, &flen);
+        CHECKF(fb && first && flen == first_len && memcmp(fb, first, flen) == 0, "threads %d: fill gives other bytes",
+               counts[t]);
+        free(fb);
     }
     free(first);
     free(nodes);

@@ -206,6 +206,17 @@ static void expect_read_fail(const char *path, svo_status want, const char *need
     CHECKF(fx_all_zero(&out, sizeof out), "%s: *out not zeroed", what);
     if (st == SVO_OK)
         svo_volume_free(&out);
+    /* The records reader checks the same things and says the same. */
+    svo_volume_records rec;
+    memset(&rec, 0xAB, sizeof rec);
+    svo_error rerr;
+    memset(&rerr, 0, sizeof rerr);
+    svo_status rst = svo_volume_read_records(path, NULL, &rec, NULL, &rerr);
+    CHECKF(rst == st && strcmp(rerr.message, err.message) == 0, "%s: records reader: %d \"%s\"", what,
+           (int)rst, rerr.message);
+    CHECKF(fx_all_zero(&rec, sizeof rec), "%s: records not zeroed", what);
+    if (rst == SVO_OK)
+        svo_volume_records_free(&rec);
 }
 
 static void write_bytes(const char *path, const unsigned char *b, size_t n)
@@ -249,6 +260,26 @@ static void test_round_trips(void)
                 continue;
             CHECKF(volumes_identical(&v, &back), "%s level %d: volume differs after a round trip",
                    fixture_name[fx], levels[l]);
+            /* The records reader: the same bricks, expanded one at a time. */
+            svo_volume_records recs;
+            st = svo_volume_read_records(path, NULL, &recs, NULL, &err);
+            CHECKF(st == SVO_OK, "%s level %d: records: %s", fixture_name[fx], levels[l], err.message);
+            if (st == SVO_OK) {
+                fx_svol_fields want = fields_of(&v);
+                CHECK(recs.vol.brick_count == v.brick_count && recs.vol.brick_values == NULL);
+                CHECK(recs.active == want.active && recs.min == want.vmin && recs.max == want.vmax);
+                CHECK(v.brick_count == 0 || memcmp(recs.vol.brick_coords, v.brick_coords,
+                                                   v.brick_count * 3 * sizeof(int32_t)) == 0);
+                size_t differ = 0;
+                float vals[512];
+                for (size_t b = 0; b < v.brick_count; b++) {
+                    svo_volume_records_brick(&recs, b, vals);
+                    differ += memcmp(vals, &v.brick_values[512 * b], sizeof vals) != 0;
+                }
+                CHECKF(differ == 0, "%s level %d: %zu bricks differ from the records", fixture_name[fx],
+                       levels[l], differ);
+                svo_volume_records_free(&recs);
+            }
             size_t size = 0;
             unsigned char *file = fx_read_file(path, &size);
             CHECK(info.major == 1 && info.minor == 0 && info.header_size == SVOL_HEADER);
@@ -735,9 +766,80 @@ static void test_bad_inputs(void)
     svo_volume_free(&v);
 }
 
+/* Enough bricks for the reader's threads (a range each): the error named is the first bad
+ * voxel in the file, whichever range it is in. One voxel per brick, raw, so record b starts
+ * at byte 192 + 84 b. */
+static void test_many_bricks(void)
+{
+    int32_t dims[3] = {160, 120, 120}; /* 20 x 15 x 15 = 4500 bricks */
+    svo_volume v;
+    svo_error err = {0};
+    CHECK(svo_volume_init(&v, dims, &err) == SVO_OK);
+    float vals[512] = {0};
+    for (int b = 0; b < 4500; b++) {
+        int32_t c[3] = {b % 20, b / 20 % 15, b / 300};
+        vals[0] = 1.0f + (float)b;
+        CHECK(svo_volume_add_brick(&v, c, vals, &err) == SVO_OK);
+    }
+    const char *path = svo_test_path("many.svol");
+    svo_write_options raw = {0};
+    raw.zlib_level = -1;
+    CHECK(svo_volume_write(path, &v, &raw, &err) == SVO_OK);
+    size_t size = 0;
+    unsigned char *good = fx_read_file(path, &size);
+    CHECK(good && size == 192 + 84 * 4500);
+    /* Records are encoded on threads: the same bytes for any count, raw or zlib. */
+    for (int zl = -1; zl <= 0; zl++) {
+        unsigned char *first = NULL;
+        size_t first_size = 0;
+        for (int t = 1; t <= 3; t++) {
+            svo_write_options wo = {0};
+            wo.zlib_level = zl;
+            wo.threads = t;
+            const char *tp = svo_test_path("many-threads.svol");
+            CHECK(svo_volume_write(tp, &v, &wo, &err) == SVO_OK);
+            size_t n = 0;
+            unsigned char *b = fx_read_file(tp, &n);
+            if (t == 1) {
+                first = b;
+                first_size = n;
+                CHECK(zl != -1 || (n == size && memcmp(b, good, n) == 0));
+                svo_volume back1;
+                CHECK(svo_volume_read(tp, NULL, &back1, NULL, &err) == SVO_OK && volumes_identical(&v, &back1));
+                svo_volume_free(&back1);
+            } else {
+                CHECKF(b && n == first_size && memcmp(b, first, n) == 0, "zlib %d, %d threads: other bytes", zl, t);
+                free(b);
+            }
+        }
+        free(first);
+    }
+    svo_volume back;
+    CHECK(svo_volume_read(path, NULL, &back, NULL, &err) == SVO_OK && volumes_identical(&v, &back));
+    svo_volume_free(&back);
+    const int bad[][2] = {{1000, 4400}, {2900, 4450}, {10, 4499}};
+    for (int k = 0; k < 3 && good; k++) {
+        unsigned char *file = malloc(size);
+        memcpy(file, good, size);
+        for (int i = 0; i < 2; i++) {
+            const float minus = -1.0f;
+            memcpy(file + 192 + 84 * (size_t)bad[k][i] + 80, &minus, 4); /* little-endian hosts */
+        }
+        /* The header CRC covers only the header: the value check speaks first. */
+        write_bytes(path, file, size);
+        char needle[48];
+        snprintf(needle, sizeof needle, ": byte %d:", 192 + 84 * bad[k][0]);
+        expect_read_fail(path, SVO_ERR_FORMAT, needle, "bad voxels in two ranges");
+        free(file);
+    }
+    free(good);
+    svo_volume_free(&v);
+}
+
 int main(void)
 {
     test_round_trips();
+    test_many_bricks();
     test_truncation();
     test_bit_flips();
     test_header_forgeries();

@@ -59,8 +59,9 @@ core() {
                 n, g, rd + bu + fl + wr, bu + fl, rss / 1048576, ints, sk, 100 * sk / vx, to, ta, ti }'
         rm -f "$work/bench$n.svol"
     done
-    echo "pack_s = read + build + flatten + write (zlib); build_s = build + flatten, the thesis's"
-    echo "'octree' + 'array' columns; rss = svo-pack's peak resident memory."
+    echo "pack_s = svo-pack's read + build + write (zlib); build_s = build + flatten, beside the"
+    echo "thesis's 'octree' + 'array' columns (svo-pack now flattens while it writes, so its"
+    echo "flatten time is 0 and the flattening is inside pack_s); rss = svo-pack's peak memory."
 }
 
 # The OpenVDB bridge on 256^3 thesis noise, OpenVDB's own write/read of the grid as anchor.

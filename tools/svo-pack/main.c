@@ -2,6 +2,7 @@
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "progress.h"
@@ -30,6 +31,47 @@ static void usage(FILE *f)
             "      --json            print the report as one JSON object\n"
             "  -q, --quiet           no progress bar, no report\n"
             "  -h, --help            this text\n");
+}
+
+/* The pack bar, then the write bar from the write's first report on; the input's bricks
+ * are freed once the tree is built. */
+typedef struct two_bars {
+    svo_tool_progress pack, write;
+    int quiet, switched;
+    svo_volume_records *recs;
+    svo_volume *vol;
+} two_bars;
+
+static void pack_progress(double fraction, void *user)
+{
+    svo_tool_progress_cb(fraction, &((two_bars *)user)->pack);
+}
+
+static void free_bricks(void *user)
+{
+    two_bars *b = user;
+    if (b->recs) {
+        free(b->recs->data);
+        free(b->recs->offsets);
+        b->recs->data = NULL;
+        b->recs->offsets = NULL;
+    }
+    free(b->vol->brick_values);
+    free(b->vol->brick_coords);
+    b->vol->brick_values = NULL;
+    b->vol->brick_coords = NULL;
+    b->vol->brick_count = b->vol->brick_capacity = 0;
+}
+
+static void write_progress(double fraction, void *user)
+{
+    two_bars *b = user;
+    if (!b->switched) {
+        svo_tool_progress_done(&b->pack);
+        svo_tool_progress_init(&b->write, "write", b->quiet);
+        b->switched = 1;
+    }
+    svo_tool_progress_cb(fraction, &b->write);
 }
 
 int main(int argc, char **argv)
@@ -100,7 +142,30 @@ int main(int argc, char **argv)
     in.user = &bar;
     svo_tool_progress_init(&bar, "read", quiet);
     char import_line[512] = "";
-    svo_status st = svo_tool_volume_read(in_path, &in, &vol, import_line, sizeof import_line, &err);
+    /* A .svol input stays as its records (a sixth of the memory of whole bricks for sparse
+     * smoke); the build expands each brick when it gets there. Other inputs: a volume. */
+    svo_volume_records recs = {0};
+    int use_records = 0;
+    {
+        static const unsigned char svol[8] = {'S', 'V', 'O', 'L', '\r', '\n', 0x1a, '\n'};
+        unsigned char head[8] = {0};
+        FILE *f = fopen(in_path, "rb");
+        if (f) {
+            use_records = fread(head, 1, 8, f) == 8 && memcmp(head, svol, 8) == 0 && !grid &&
+                          !level_set_to_fog && !fix_nonfinite;
+            fclose(f);
+        }
+    }
+    svo_status st;
+    if (use_records) {
+        svo_read_options ropt = {0};
+        ropt.progress = svo_tool_progress_cb;
+        ropt.user = &bar;
+        st = svo_volume_read_records(in_path, &ropt, &recs, NULL, &err);
+        vol = recs.vol; /* dims and placement only: its bricks' values are in recs */
+    } else {
+        st = svo_tool_volume_read(in_path, &in, &vol, import_line, sizeof import_line, &err);
+    }
     if (st == SVO_OK && strncmp(import_line, "vdb ", 4) != 0)
         import_line[0] = 0; /* the report's other lines say it all for .svol/.svo inputs */
     svo_tool_progress_done(&bar);
@@ -117,35 +182,41 @@ int main(int argc, char **argv)
         while ((1 << depth) < m)
             depth++;
         if (bopt.max_depth > depth) {
-            svo_volume_free(&vol);
+            if (use_records)
+                svo_volume_records_free(&recs);
+            else
+                svo_volume_free(&vol);
             return svo_tool_usage_error(TOOL, "--max-depth %d: this volume's tree is %d deep (allowed: 1..%d)",
                                         bopt.max_depth, depth, depth);
         }
     }
+    /* Build and write in one go: the array is made as the compressor takes it. */
     svo_packed tree;
     svo_build_stats bs;
-    svo_tool_progress_init(&bar, "pack", quiet);
-    bopt.progress = svo_tool_progress_cb;
-    bopt.user = &bar;
-    st = svo_build(&vol, &bopt, &tree, &bs, &err);
-    svo_tool_progress_done(&bar);
-    svo_volume_free(&vol);
-    if (st != SVO_OK) {
-        fprintf(stderr, "%s: %s: %s\n", TOOL, in_path, err.message);
-        return SVO_EXIT_FAIL;
-    }
-    double t2 = svo_tool_now();
-    svo_tool_progress_init(&bar, "write", quiet);
-    wopt.progress = svo_tool_progress_cb;
-    wopt.user = &bar;
-    st = svo_packed_write(out_path, &tree, &wopt, &err);
-    svo_tool_progress_done(&bar);
+    two_bars bars = {{0}, {0}, quiet, 0, use_records ? &recs : NULL, use_records ? &recs.vol : &vol};
+    svo_tool_progress_init(&bars.pack, "pack", quiet);
+    bopt.progress = pack_progress;
+    bopt.user = &bars;
+    bopt.input_done = free_bricks;
+    wopt.progress = write_progress;
+    wopt.user = &bars;
+    st = svo_build_write(use_records ? NULL : &vol, use_records ? &recs : NULL, &bopt, out_path, &wopt,
+                         &tree, &bs, &err);
+    svo_tool_progress_done(bars.switched ? &bars.write : &bars.pack);
+    if (use_records)
+        svo_volume_records_free(&recs);
+    else
+        svo_volume_free(&vol);
     double t3 = svo_tool_now();
     if (st != SVO_OK) {
-        svo_packed_free(&tree);
-        fprintf(stderr, "%s: %s\n", TOOL, err.message);
+        /* Write errors name the output; build errors get the input's name. */
+        if (strncmp(err.message, out_path, strlen(out_path)) == 0)
+            fprintf(stderr, "%s: %s\n", TOOL, err.message);
+        else
+            fprintf(stderr, "%s: %s: %s\n", TOOL, in_path, err.message);
         return SVO_EXIT_FAIL;
     }
+    double t2 = t1 + bs.build_seconds;
     uint64_t rss = svo_tool_peak_rss();
     if (json) {
         printf("{\"input\": ");
@@ -173,8 +244,8 @@ int main(int argc, char **argv)
         printf("  grid            %d x %d x %d, root %u^3 (depth %u)\n", tree.dims[0], tree.dims[1],
                tree.dims[2], 1u << tree.depth, tree.depth);
         printf("  build           %.3f s (bottom-up)\n", bs.build_seconds);
-        printf("  flatten         %.3f s\n", bs.flatten_seconds);
-        printf("  read / write    %.3f s / %.3f s\n", t1 - t0, t3 - t2);
+        printf("  read / write    %.3f s / %.3f s (the array is flattened as it is written)\n", t1 - t0,
+               t3 - t2);
         printf("  array           %zu ints (%.2f MiB)\n", tree.int_count, tree.int_count * 4.0 / 1048576.0);
         printf("  voxels          %llu, skipped (empty) %llu (%.1f%%)\n", (unsigned long long)bs.voxels,
                (unsigned long long)bs.voxels_skipped,

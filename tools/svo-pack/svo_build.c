@@ -5,9 +5,13 @@
 #include "svo_build.h"
 
 #include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#include "svo_io.h"
 
 enum { NODE_EMPTY = 0, NODE_LEAF = 1, NODE_PARENT = 2 };
 
@@ -17,10 +21,24 @@ typedef struct node {
     int kind;
     int32_t q;        /* leaf value */
     uint32_t group;   /* parent: pool group index */
+    uint32_t groups;  /* parent: groups in its subtree, its own included */
     int32_t qmin, qmax;
     int full;         /* no empty voxel inside */
     double qsum;      /* sum of q over covered voxels, empty = 0 */
 } node;
+
+/* The pool of groups, shared by the build threads: fixed segments of SEG_GROUPS groups
+ * (2 MiB), each handed whole to one thread, so a thread's groups never move and no thread
+ * waits for another. Group g is at segs[g >> SEG_SHIFT], slot (g & SEG_MASK) * 8. */
+enum { SEG_SHIFT = 16, SEG_GROUPS = 1 << SEG_SHIFT, SEG_MASK = SEG_GROUPS - 1 };
+
+typedef struct pool {
+    int32_t **segs;
+    uint32_t **sizes;        /* per group, as segs: the groups in its subtree */
+    size_t seg_capacity;     /* entries in segs: enough for the worst case */
+    atomic_size_t segs_used;
+    atomic_size_t bricks_done;
+} pool;
 
 typedef struct builder {
     const svo_build_options *opt;
@@ -29,15 +47,55 @@ typedef struct builder {
     double scale;
     double inv_scale;
     int64_t tol_q;
-    int32_t *pool;      /* 8 slots per group; parent slot = pool group + 1 */
-    size_t pool_groups, pool_capacity;
+    pool *pool;
+    size_t cur, end;    /* this thread's free groups [cur, end) in its current segment */
+    size_t groups;      /* groups this thread made */
     const svo_volume *vol;
-    uint64_t *codes;    /* Morton code per brick, sorted; brick index in the low bits' twin */
-    size_t *order;
-    size_t bricks_done;
+    const svo_volume_records *recs; /* non-NULL: bricks come from here, expanded one by one */
+    size_t brick_count;
+    uint64_t *codes;    /* Morton code per brick, sorted */
+    size_t *order;      /* brick index per sorted position */
+    int reports;        /* this thread calls opt->progress */
     svo_status st;
     svo_error *err;
 } builder;
+
+static inline int32_t *group_at(const pool *p, size_t g)
+{
+    return p->segs[g >> SEG_SHIFT] + ((g & SEG_MASK) << 3);
+}
+
+static inline uint32_t *size_at(const pool *p, size_t g)
+{
+    return p->sizes[g >> SEG_SHIFT] + (g & SEG_MASK);
+}
+
+/* A fresh group for this thread; returns its index (b->st says whether it worked). */
+static size_t group_new(builder *b)
+{
+    if (b->cur == b->end) {
+        size_t s = atomic_fetch_add(&b->pool->segs_used, 1);
+        /* Aligned to a huge page, so that the hint below can take the segment whole. */
+        void *mem = NULL;
+        if (s < b->pool->seg_capacity && posix_memalign(&mem, (size_t)2 << 20, (size_t)SEG_GROUPS * 8 * sizeof(int32_t)) != 0)
+            mem = NULL;
+        int32_t *seg = mem;
+        uint32_t *sz = seg ? malloc((size_t)SEG_GROUPS * sizeof *sz) : NULL;
+        if (!sz) {
+            free(seg);
+            b->st = svo_error_set(b->err, SVO_ERR_NOMEM, "pack: out of memory for %zu groups",
+                                  (s + 1) * (size_t)SEG_GROUPS);
+            return 0;
+        }
+        svo_advise_huge(seg, (size_t)SEG_GROUPS * 8 * sizeof *seg);
+        b->pool->segs[s] = seg;
+        b->pool->sizes[s] = sz;
+        b->cur = s * SEG_GROUPS;
+        b->end = b->cur + SEG_GROUPS;
+    }
+    b->groups++;
+    return b->cur++;
+}
 
 static double now_seconds(void)
 {
@@ -65,20 +123,17 @@ static uint64_t morton3(const int32_t c[3])
 
 static uint32_t pool_add(builder *b, const node ch[8])
 {
-    if (b->pool_groups == b->pool_capacity) {
-        size_t want = b->pool_capacity ? 2 * b->pool_capacity : 1024;
-        int32_t *p = realloc(b->pool, want * 8 * sizeof *p);
-        if (!p) {
-            b->st = svo_error_set(b->err, SVO_ERR_NOMEM, "pack: out of memory for %zu groups", want);
-            return 0;
-        }
-        b->pool = p;
-        b->pool_capacity = want;
-    }
-    int32_t *g = &b->pool[8 * b->pool_groups];
-    for (int i = 0; i < 8; i++)
+    size_t id = group_new(b);
+    if (b->st != SVO_OK)
+        return 0;
+    int32_t *g = group_at(b->pool, id);
+    uint32_t size = 1;
+    for (int i = 0; i < 8; i++) {
         g[i] = ch[i].kind == NODE_PARENT ? (int32_t)ch[i].group + 1 : ch[i].kind == NODE_LEAF ? -ch[i].q : 0;
-    return (uint32_t)b->pool_groups++;
+        size += ch[i].kind == NODE_PARENT ? ch[i].groups : 0;
+    }
+    *size_at(b->pool, id) = size;
+    return (uint32_t)id;
 }
 
 /* Combines 8 children at level `level` + 1 into the node at `level`. */
@@ -129,6 +184,7 @@ static node combine(builder *b, const node ch[8], int level, int64_t child_voxel
     }
     n.kind = NODE_PARENT;
     n.group = pool_add(b, ch);
+    n.groups = b->st == SVO_OK ? *size_at(b->pool, n.group) : 0;
     return n;
 }
 
@@ -170,16 +226,13 @@ static node combine_voxels(builder *b, const int32_t q[8])
         return n;
     }
     n.kind = NODE_PARENT;
-    if (b->pool_groups == b->pool_capacity) {
-        node ch[8];
-        memset(ch, 0, sizeof ch);
-        n.group = pool_add(b, ch); /* grows the pool; the slots are set below */
-        if (b->st != SVO_OK)
-            return n;
-    } else {
-        n.group = (uint32_t)b->pool_groups++;
-    }
-    int32_t *g = &b->pool[8 * (size_t)n.group];
+    size_t id = group_new(b);
+    if (b->st != SVO_OK)
+        return n;
+    n.group = (uint32_t)id;
+    n.groups = 1;
+    *size_at(b->pool, id) = 1;
+    int32_t *g = group_at(b->pool, id);
     for (int c = 0; c < 8; c++)
         g[c] = -q[c];
     return n;
@@ -261,10 +314,16 @@ static node build_range(builder *b, int level, size_t lo, size_t hi)
     int brick_level = (int)b->depth - 3;
     if (level == brick_level) {
         size_t i = b->order[lo];
-        node r = reduce_brick(b, &b->vol->brick_values[i * SVO_BRICK_VOXELS], SVO_BRICK, level, level == 0);
-        b->bricks_done++;
-        if (b->opt->progress && (b->bricks_done & 1023) == 0)
-            b->opt->progress(0.9 * (double)b->bricks_done / (double)b->vol->brick_count, b->opt->user);
+        float tmp[SVO_BRICK_VOXELS];
+        const float *vals = &tmp[0];
+        if (b->recs)
+            svo_volume_records_brick(b->recs, i, tmp);
+        else
+            vals = &b->vol->brick_values[i * SVO_BRICK_VOXELS];
+        node r = reduce_brick(b, vals, SVO_BRICK, level, level == 0);
+        size_t done = atomic_fetch_add_explicit(&b->pool->bricks_done, 1, memory_order_relaxed) + 1;
+        if (b->reports && b->opt->progress && (done & 1023) == 0)
+            b->opt->progress(0.9 * (double)done / (double)b->brick_count, b->opt->user);
         return r;
     }
     int shift = 3 * (brick_level - level - 1);
@@ -289,14 +348,161 @@ static int compare_coded(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-svo_status svo_build(const svo_volume *vol, const svo_build_options *opt_in, svo_packed *out,
-                     svo_build_stats *stats, svo_error *err)
+/* The quantization pass: the largest kept density and the kept voxel count, over brick
+ * ranges on threads. */
+typedef struct scan_job {
+    const svo_volume *vol;
+    const svo_volume_records *recs;
+    float floor_value;
+    size_t n;
+    int parts;
+    float vmax[SVO_IO_MAX_THREADS];
+    uint64_t active[SVO_IO_MAX_THREADS];
+} scan_job;
+
+static void scan_range(void *ctx, int t)
 {
-    svo_build_options defaults = {0};
-    const svo_build_options *opt = opt_in ? opt_in : &defaults;
-    svo_build_stats s;
-    memset(&s, 0, sizeof s);
-    memset(out, 0, sizeof *out);
+    scan_job *j = ctx;
+    size_t lo = j->n * (size_t)t / (size_t)j->parts, hi = j->n * (size_t)(t + 1) / (size_t)j->parts;
+    float vmax = 0.0f, floor_value = j->floor_value;
+    uint64_t active = 0;
+    if (j->recs) {
+        for (size_t b = lo; b < hi; b++) {
+            const unsigned char *rec = j->recs->data + j->recs->offsets[b];
+            uint32_t count = svo_get_u32(rec + 12);
+            for (uint32_t k = 0; k < count; k++) {
+                float d = svo_get_f32(rec + 80 + 4 * (size_t)k);
+                int on = d > floor_value;
+                float kept = on ? d : 0.0f;
+                active += (uint64_t)on;
+                vmax = kept > vmax ? kept : vmax;
+            }
+        }
+    } else {
+        /* Branch-free so that it vectorises: this pass reads every stored voxel. */
+        const float *v = j->vol->brick_values;
+        for (size_t i = lo * SVO_BRICK_VOXELS; i < hi * SVO_BRICK_VOXELS; i++) {
+            float d = v[i];
+            int on = d > floor_value;
+            float kept = on ? d : 0.0f;
+            active += (uint64_t)on;
+            vmax = kept > vmax ? kept : vmax;
+        }
+    }
+    j->vmax[t] = vmax;
+    j->active[t] = active;
+}
+
+/* The subtrees at one level, built on threads: each takes the next unbuilt subtree. */
+typedef struct task_job {
+    builder *b;          /* one per thread, b[0] the caller's */
+    int level;
+    size_t count;        /* subtrees: 8^level */
+    size_t *lo;          /* count + 1 brick bounds */
+    node *out;
+    atomic_size_t next;
+} task_job;
+
+static void task_run(void *ctx, int t)
+{
+    task_job *j = ctx;
+    builder *b = &j->b[t];
+    for (;;) {
+        size_t k = atomic_fetch_add(&j->next, 1);
+        if (k >= j->count || b->st != SVO_OK)
+            break;
+        j->out[k] = build_range(b, j->level, j->lo[k], j->lo[k + 1]);
+    }
+}
+
+/* The tree over all bricks: the subtrees of one level on threads, the levels above on the
+ * caller's builder, exactly as build_range would combine them. */
+static node build_parallel(builder *bs, int threads, svo_error *errs)
+{
+    builder *b = &bs[0];
+    int brick_level = (int)b->depth - 3;
+    int level = brick_level < 2 ? brick_level : 2;
+    if (threads < 2 || level < 1)
+        return build_range(b, 0, 0, b->brick_count);
+    size_t count = (size_t)1 << (3 * level);
+    size_t *lo = malloc((count + 1) * sizeof *lo);
+    node *out = malloc(count * sizeof *out);
+    node root = {0};
+    if (!lo || !out) {
+        free(lo);
+        free(out);
+        b->st = svo_error_set(b->err, SVO_ERR_NOMEM, "pack: out of memory");
+        return root;
+    }
+    int shift = 3 * (brick_level - level);
+    size_t at = 0;
+    for (size_t k = 0; k < count; k++) {
+        lo[k] = at;
+        while (at < b->brick_count && (b->codes[at] >> shift) == k)
+            at++;
+    }
+    lo[count] = at;
+    task_job job;
+    job.b = bs;
+    job.level = level;
+    job.count = count;
+    job.lo = lo;
+    job.out = out;
+    atomic_init(&job.next, 0);
+    for (int t = 1; t < threads; t++) {
+        bs[t] = *b;
+        bs[t].cur = bs[t].end = 0;
+        bs[t].groups = 0;
+        bs[t].reports = 0;
+        bs[t].err = &errs[t];
+    }
+    svo_io_parallel(threads, task_run, &job);
+    for (int t = 1; t < threads; t++)
+        if (bs[t].st != SVO_OK && b->st == SVO_OK) {
+            b->st = bs[t].st;
+            if (b->err)
+                *b->err = errs[t];
+        }
+    /* The levels above, as build_range does them. */
+    for (int lv = level - 1; lv >= 0 && b->st == SVO_OK; lv--) {
+        size_t nodes = (size_t)1 << (3 * lv);
+        int64_t child_voxels = (int64_t)1 << (3 * ((int)b->depth - lv - 1));
+        for (size_t k = 0; k < nodes && b->st == SVO_OK; k++)
+            out[k] = combine(b, &out[8 * k], lv, child_voxels, lv == 0);
+    }
+    root = out[0];
+    free(lo);
+    free(out);
+    return root;
+}
+
+/* A built tree, before it becomes an array. */
+typedef struct tree {
+    pool pl;
+    size_t segs;         /* segments allocated */
+    node root;
+    size_t groups;       /* groups in the tree: the array holds 8 ints each */
+    double scale;
+    double t0, t1;
+    uint64_t sort_bytes;
+} tree;
+
+static void tree_free(tree *t)
+{
+    for (size_t i = 0; i < t->segs; i++) {
+        free(t->pl.segs[i]);
+        free(t->pl.sizes[i]);
+    }
+    free(t->pl.segs);
+    free(t->pl.sizes);
+    memset(t, 0, sizeof *t);
+}
+
+static svo_status build_tree(const svo_volume *vol, const svo_volume_records *recs,
+                             const svo_build_options *opt, uint32_t *depth_out, tree *tr,
+                             svo_build_stats *s, svo_error *err)
+{
+    memset(tr, 0, sizeof *tr);
     if (!isfinite(opt->threshold) || !isfinite(opt->tolerance) || opt->tolerance < 0.0f)
         return svo_error_set(err, SVO_ERR_ARG, "pack: threshold and tolerance must be finite, tolerance >= 0");
     uint32_t depth = 1;
@@ -312,45 +518,75 @@ svo_status svo_build(const svo_volume *vol, const svo_build_options *opt_in, svo
     if (opt->max_depth < 0 || opt->max_depth > (int)depth)
         return svo_error_set(err, SVO_ERR_ARG, "pack: max depth %d is not in 1..%u (this volume's depth)",
                              opt->max_depth, depth);
-    double t0 = now_seconds();
+    *depth_out = depth;
+    tr->t0 = now_seconds();
+    size_t n = vol->brick_count;
+    int threads = opt->threads > 0 ? opt->threads : n >= 256 ? svo_io_threads() : 1;
+    if (threads > SVO_IO_MAX_THREADS)
+        threads = SVO_IO_MAX_THREADS;
 
-    builder b = {0};
-    b.opt = opt;
-    b.depth = depth;
-    b.max_depth = opt->max_depth ? opt->max_depth : (int)depth;
-    b.vol = vol;
-    b.st = SVO_OK;
-    b.err = err;
+    pool *pl = &tr->pl;
+    atomic_init(&pl->segs_used, 0);
+    atomic_init(&pl->bricks_done, 0);
+    builder bs[SVO_IO_MAX_THREADS];
+    svo_error errs[SVO_IO_MAX_THREADS];
+    builder *bp = &bs[0];
+    memset(bs, 0, sizeof bs);
+    bp->opt = opt;
+    bp->depth = depth;
+    bp->max_depth = opt->max_depth ? opt->max_depth : (int)depth;
+    bp->vol = vol;
+    bp->recs = recs;
+    bp->brick_count = n;
+    bp->pool = pl;
+    bp->reports = 1;
+    bp->st = SVO_OK;
+    bp->err = err;
 
     /* Quantization: a power-of-two scale with max / scale <= 2^30. */
-    /* Branch-free so that it vectorises: this pass reads every stored voxel. */
     float vmax = 0.0f, floor_value = opt->threshold > 0.0f ? opt->threshold : 0.0f;
     uint64_t active = 0;
-    for (size_t i = 0; i < vol->brick_count * SVO_BRICK_VOXELS; i++) {
-        float d = vol->brick_values[i];
-        int on = d > floor_value;
-        float kept = on ? d : 0.0f;
-        active += (uint64_t)on;
-        vmax = kept > vmax ? kept : vmax;
+    if (recs && floor_value == 0.0f) {
+        vmax = recs->max; /* every stored value is > 0: the reader counted them */
+        active = recs->active;
+    } else if (n) {
+        scan_job sj;
+        sj.vol = vol;
+        sj.recs = recs;
+        sj.floor_value = floor_value;
+        sj.n = n;
+        sj.parts = threads;
+        svo_io_parallel(threads, scan_range, &sj);
+        for (int t = 0; t < threads; t++) {
+            vmax = sj.vmax[t] > vmax ? sj.vmax[t] : vmax;
+            active += sj.active[t];
+        }
     }
-    s.voxels_active = active;
+    s->voxels_active = active;
     int e2 = 0;
     if (vmax > 0.0f)
         frexp((double)vmax, &e2);
-    b.scale = vmax > 0.0f ? ldexp(1.0, e2 - 30) : 1.0;
-    b.inv_scale = 1.0 / b.scale;
-    double tq = floor((double)opt->tolerance * b.inv_scale);
-    b.tol_q = tq > (double)INT32_MAX ? INT32_MAX : (int64_t)tq;
+    bp->scale = vmax > 0.0f ? ldexp(1.0, e2 - 30) : 1.0;
+    bp->inv_scale = 1.0 / bp->scale;
+    double tq = floor((double)opt->tolerance * bp->inv_scale);
+    bp->tol_q = tq > (double)INT32_MAX ? INT32_MAX : (int64_t)tq;
+    tr->scale = bp->scale;
 
     /* Morton order of the bricks. */
-    size_t n = vol->brick_count;
     coded *cd = n ? malloc(n * sizeof *cd) : NULL;
-    b.codes = n ? malloc(n * sizeof *b.codes) : NULL;
-    b.order = n ? malloc(n * sizeof *b.order) : NULL;
-    if (n && (!cd || !b.codes || !b.order)) {
+    bp->codes = n ? malloc(n * sizeof *bp->codes) : NULL;
+    bp->order = n ? malloc(n * sizeof *bp->order) : NULL;
+    /* The worst case: 1 + 8 + 64 groups inside each brick and one per level above it, and
+     * a partly used segment per thread. */
+    size_t worst = n * (73 + (size_t)depth) + 1;
+    pl->seg_capacity = worst / SEG_GROUPS + (size_t)threads + 1;
+    pl->segs = calloc(pl->seg_capacity, sizeof *pl->segs);
+    pl->sizes = calloc(pl->seg_capacity, sizeof *pl->sizes);
+    if ((n && (!cd || !bp->codes || !bp->order)) || !pl->segs || !pl->sizes) {
         free(cd);
-        free(b.codes);
-        free(b.order);
+        free(bp->codes);
+        free(bp->order);
+        tree_free(tr);
         return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu bricks", n);
     }
     for (size_t i = 0; i < n; i++) {
@@ -360,104 +596,241 @@ svo_status svo_build(const svo_volume *vol, const svo_build_options *opt_in, svo
     if (n)
         qsort(cd, n, sizeof *cd, compare_coded);
     for (size_t i = 0; i < n; i++) {
-        b.codes[i] = cd[i].code;
-        b.order[i] = cd[i].index;
+        bp->codes[i] = cd[i].code;
+        bp->order[i] = cd[i].index;
     }
     free(cd);
-    uint64_t sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t));
+    tr->sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t));
 
-    /* Thesis noise needs ~21 groups per stored brick at 512^3; sizing the pool once avoids
-     * copying it while it doubles. */
-    b.pool_capacity = n ? n * 24 : 16;
-    b.pool = malloc(b.pool_capacity * 8 * sizeof *b.pool);
-    if (!b.pool) {
-        free(b.codes);
-        free(b.order);
-        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu groups", b.pool_capacity);
-    }
     node root;
     if (depth <= 3) {
         /* The root cube fits in the single brick (0,0,0). */
-        float zeros[SVO_BRICK_VOXELS] = {0};
-        const float *vals = n ? vol->brick_values : zeros;
-        root = reduce_brick(&b, vals, 1 << depth, 0, 1);
+        float vals[SVO_BRICK_VOXELS] = {0};
+        if (n && recs)
+            svo_volume_records_brick(recs, 0, vals);
+        else if (n)
+            memcpy(vals, vol->brick_values, sizeof vals);
+        root = reduce_brick(bp, vals, 1 << depth, 0, 1);
     } else {
-        root = build_range(&b, 0, 0, n);
+        root = build_parallel(bs, threads, errs);
     }
-    free(b.codes);
-    free(b.order);
-    if (b.st == SVO_OK && root.kind != NODE_PARENT)
-        b.st = svo_error_set(err, SVO_ERR_ARG, "pack: internal error: root is not a parent");
-    if (b.st != SVO_OK) {
-        free(b.pool);
-        return b.st;
+    free(bp->codes);
+    free(bp->order);
+    tr->segs = atomic_load(&pl->segs_used);
+    if (tr->segs > pl->seg_capacity)
+        tr->segs = pl->seg_capacity;
+    if (bp->st == SVO_OK && root.kind != NODE_PARENT)
+        bp->st = svo_error_set(err, SVO_ERR_ARG, "pack: internal error: root is not a parent");
+    if (bp->st == SVO_OK && root.groups > ((size_t)INT32_MAX - 7) / 8)
+        bp->st = svo_error_set(err, SVO_ERR_LIMIT, "pack: %u groups do not fit the format's 2^31 ints", root.groups);
+    if (bp->st != SVO_OK) {
+        tree_free(tr);
+        return bp->st;
     }
-    double t1 = now_seconds();
+    tr->root = root;
+    tr->groups = root.groups;
+    tr->t1 = now_seconds();
+    s->voxels = (uint64_t)vol->dims[0] * (uint64_t)vol->dims[1] * (uint64_t)vol->dims[2];
+    s->voxels_skipped = s->voxels - s->voxels_active;
+    s->build_seconds = tr->t1 - tr->t0;
+    return SVO_OK;
+}
 
-    /* Pre-order flatten: the k-th parent met gets group k. */
-    size_t groups = b.pool_groups;
-    int32_t *nodes = malloc(groups * 8 * sizeof *nodes);
-    if (!nodes) {
-        free(b.pool);
-        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu ints", groups * 8);
-    }
-    struct { uint32_t pool; size_t base; int slot; } stack[SVO_MAX_DEPTH + 1];
-    int sp = 1;
-    stack[0].pool = root.group;
-    stack[0].base = 0;
-    stack[0].slot = 0;
-    size_t next = 1;
-    while (sp > 0) {
-        if (stack[sp - 1].slot == 8) {
-            sp--;
-            continue;
-        }
-        int slot = stack[sp - 1].slot++;
-        int32_t v = b.pool[8 * (size_t)stack[sp - 1].pool + (size_t)slot];
-        size_t at = stack[sp - 1].base + (size_t)slot;
-        if (v > 0) {
-            nodes[at] = (int32_t)(8 * next);
-            s.parents++;
-            s.parents_at_level[sp]++;
-            stack[sp].pool = (uint32_t)(v - 1);
-            stack[sp].base = 8 * next;
-            stack[sp].slot = 0;
-            next++;
-            sp++;
-        } else {
-            nodes[at] = v;
-            if (v < 0) {
-                s.leaves++;
-                s.leaves_at_level[sp]++;
-            } else {
-                s.empties++;
-            }
-        }
-    }
-    uint64_t pool_bytes = b.pool_capacity * 8 * sizeof(int32_t);
-    free(b.pool);
-    double t2 = now_seconds();
-
+static void describe(svo_packed *out, const svo_volume *vol, uint32_t depth, const tree *tr,
+                     const svo_build_stats *s)
+{
     out->depth = depth;
     memcpy(out->dims, vol->dims, sizeof out->dims);
     memcpy(out->index_min, vol->index_min, sizeof out->index_min);
     memcpy(out->index_to_world, vol->index_to_world, sizeof out->index_to_world);
     svo_packed_update_world_box(out);
-    out->value_scale = b.scale;
-    out->int_count = groups * 8;
-    out->parent_count = s.parents;
-    out->leaf_count = s.leaves;
-    out->empty_count = s.empties;
-    out->nodes = nodes;
+    out->value_scale = tr->scale;
+    out->int_count = tr->groups * 8;
+    out->parent_count = s->parents;
+    out->leaf_count = s->leaves;
+    out->empty_count = s->empties;
+}
 
-    s.build_seconds = t1 - t0;
+/* The pre-order array made group by group, in order: when group k is written, its
+ * children's indices follow from the subtree sizes of the children before them, so the
+ * array never needs to be held whole. The k-th parent met is group k. */
+typedef struct emitter {
+    const pool *pl;
+    const int32_t *root;
+    size_t groups;       /* in the tree */
+    struct { const int32_t *g; int slot; size_t next; } stack[SVO_MAX_DEPTH + 1];
+    int sp;              /* frames on the stack; the top's group was written last */
+    size_t written;      /* groups written */
+    svo_build_stats *s;
+    svo_packed *desc;    /* non-NULL: its counts are set once the last group is out */
+} emitter;
+
+/* Writes group g (index k, its slots at level `level`) to dst and pushes its frame. */
+static void emit_group(emitter *e, const int32_t *g, size_t k, int level, int32_t *dst)
+{
+    size_t child = k + 1;
+    svo_build_stats *s = e->s;
+    for (int i = 0; i < 8; i++) {
+        int32_t v = g[i];
+        if (v > 0) {
+            dst[i] = (int32_t)(8 * child);
+            child += *size_at(e->pl, (size_t)(v - 1));
+            s->parents++;
+            s->parents_at_level[level]++;
+        } else {
+            dst[i] = v;
+            if (v < 0) {
+                s->leaves++;
+                s->leaves_at_level[level]++;
+            } else {
+                s->empties++;
+            }
+        }
+    }
+    e->stack[e->sp].g = g;
+    e->stack[e->sp].slot = 0;
+    e->stack[e->sp].next = k + 1;
+    e->sp++;
+    e->written++;
+}
+
+/* svo_packed_fill_fn: the next count / 8 groups. */
+static svo_status emit_fill(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
+{
+    emitter *e = user;
+    if (first != 8 * e->written || count % 8 != 0 || count / 8 > e->groups - e->written)
+        return svo_error_set(err, SVO_ERR_ARG, "pack: internal error: ints %zu..%zu asked out of order",
+                             first, first + count);
+    for (size_t at = 0; at < count; at += 8) {
+        if (e->written == 0) {
+            emit_group(e, e->root, 0, 1, dst);
+            continue;
+        }
+        /* The next group in pre-order: the next parent slot of the deepest open group. */
+        for (;;) {
+            if (e->sp == 0)
+                return svo_error_set(err, SVO_ERR_ARG, "pack: internal error: the tree ends early");
+            int top = e->sp - 1;
+            if (e->stack[top].slot == 8) {
+                e->sp--;
+                continue;
+            }
+            int32_t v = e->stack[top].g[e->stack[top].slot++];
+            if (v > 0) {
+                size_t k = e->stack[top].next;
+                e->stack[top].next += *size_at(e->pl, (size_t)(v - 1));
+                emit_group(e, group_at(e->pl, (size_t)(v - 1)), k, top + 2, dst + at);
+                break;
+            }
+        }
+    }
+    if (e->written == e->groups && e->desc) {
+        e->desc->parent_count = e->s->parents;
+        e->desc->leaf_count = e->s->leaves;
+        e->desc->empty_count = e->s->empties;
+    }
+    return SVO_OK;
+}
+
+static void emitter_init(emitter *e, const tree *tr, svo_build_stats *s, svo_packed *desc)
+{
+    memset(e, 0, sizeof *e);
+    e->pl = &tr->pl;
+    e->root = group_at(&tr->pl, tr->root.group);
+    e->groups = tr->groups;
+    e->s = s;
+    e->desc = desc;
+}
+
+svo_status svo_build_write(const svo_volume *vol, const svo_volume_records *recs,
+                           const svo_build_options *opt_in, const char *path,
+                           const svo_write_options *wopt, svo_packed *out,
+                           svo_build_stats *stats, svo_error *err)
+{
+    svo_build_options defaults = {0};
+    const svo_build_options *opt = opt_in ? opt_in : &defaults;
+    svo_build_stats s;
+    memset(&s, 0, sizeof s);
+    memset(out, 0, sizeof *out);
+    if (recs)
+        vol = &recs->vol;
+    tree tr;
+    uint32_t depth = 0;
+    svo_status st = build_tree(vol, recs, opt, &depth, &tr, &s, err);
+    if (st != SVO_OK)
+        return st;
+    if (opt->progress)
+        opt->progress(1.0, opt->user);
+    svo_packed desc = {0};
+    describe(&desc, vol, depth, &tr, &s); /* the counts follow from the last group out */
+    if (opt->input_done)
+        opt->input_done(opt->user);
+    emitter e;
+    emitter_init(&e, &tr, &s, &desc);
+    st = svo_packed_write_fill(path, &desc, emit_fill, &e, wopt, err);
+    s.flatten_seconds = 0.0; /* part of the write */
+    s.work_bytes = tr.sort_bytes + (uint64_t)tr.segs * SEG_GROUPS * (8 * sizeof(int32_t) + sizeof(uint32_t));
+    tree_free(&tr);
+    if (st != SVO_OK)
+        return st;
+    *out = desc;
+    if (stats)
+        *stats = s;
+    return SVO_OK;
+}
+
+static svo_status build(const svo_volume *vol, const svo_volume_records *recs,
+                        const svo_build_options *opt_in, svo_packed *out, svo_build_stats *stats,
+                        svo_error *err)
+{
+    svo_build_options defaults = {0};
+    const svo_build_options *opt = opt_in ? opt_in : &defaults;
+    svo_build_stats s;
+    memset(&s, 0, sizeof s);
+    memset(out, 0, sizeof *out);
+    tree tr;
+    uint32_t depth = 0;
+    svo_status st = build_tree(vol, recs, opt, &depth, &tr, &s, err);
+    if (st != SVO_OK)
+        return st;
+    size_t groups = tr.groups;
+    int32_t *nodes = malloc(groups * 8 * sizeof *nodes);
+    if (!nodes) {
+        tree_free(&tr);
+        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu ints", groups * 8);
+    }
+    svo_advise_huge(nodes, groups * 8 * sizeof *nodes);
+    emitter e;
+    emitter_init(&e, &tr, &s, NULL);
+    st = emit_fill(&e, nodes, 0, groups * 8, err);
+    uint64_t pool_bytes = (uint64_t)tr.segs * SEG_GROUPS * (8 * sizeof(int32_t) + sizeof(uint32_t));
+    uint64_t sort_bytes = tr.sort_bytes;
+    double t1 = tr.t1, t2 = now_seconds();
+    describe(out, vol, depth, &tr, &s);
+    tree_free(&tr);
+    if (st != SVO_OK) {
+        free(nodes);
+        memset(out, 0, sizeof *out);
+        return st;
+    }
+    out->nodes = nodes;
     s.flatten_seconds = t2 - t1;
-    s.voxels = (uint64_t)vol->dims[0] * (uint64_t)vol->dims[1] * (uint64_t)vol->dims[2];
-    s.voxels_skipped = s.voxels - s.voxels_active;
     s.work_bytes = sort_bytes + pool_bytes + groups * 8 * sizeof(int32_t);
     if (stats)
         *stats = s;
     if (opt->progress)
         opt->progress(1.0, opt->user);
     return SVO_OK;
+}
+
+svo_status svo_build(const svo_volume *vol, const svo_build_options *opt, svo_packed *out,
+                     svo_build_stats *stats, svo_error *err)
+{
+    return build(vol, NULL, opt, out, stats, err);
+}
+
+svo_status svo_build_records(const svo_volume_records *recs, const svo_build_options *opt,
+                             svo_packed *out, svo_build_stats *stats, svo_error *err)
+{
+    return build(&recs->vol, recs, opt, out, stats, err);
 }

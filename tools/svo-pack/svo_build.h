@@ -10,7 +10,9 @@
  * The root is the smallest power-of-two cube (at least 2^1) holding dims. Bricks are
  * visited once in Morton order and each 8^3 brick is reduced in place, so the build is
  * linear in the stored voxels plus a sort of the brick list; the pre-order array is then
- * written in one pass. Densities are quantized with value_scale = 2^(ceil(log2(max)) - 30),
+ * written in one pass. The 64 subtrees two levels below the root are built on threads
+ * (each takes the next), the levels above by the caller. Densities are quantized with
+ * value_scale = 2^(ceil(log2(max)) - 30),
  * a power of two, so q <= 2^30 and the relative error is below 1e-9 of the maximum.
  */
 #ifndef SVO_BUILD_H
@@ -28,8 +30,13 @@ typedef struct svo_build_options {
     float tolerance;   /* merge 8 non-empty sibling leaves whose voxels span <= tolerance
                           into one leaf of their mean; 0: only identical values (lossless) */
     int max_depth;     /* 1..depth: leaves no deeper, averaging voxels (empty = 0); 0: full */
+    int threads;       /* build threads; 0: online CPUs (at most 8; 1 under 256 bricks).
+                          The tree is the same for any count */
     svo_progress_fn progress;
     void *user;
+    /* svo_build_write: called with user once the bricks are read no more, before the write
+     * (to free the input early); the volume's dims and placement must stay. NULL: none. */
+    void (*input_done)(void *user);
 } svo_build_options;
 
 typedef struct svo_build_stats {
@@ -47,6 +54,20 @@ typedef struct svo_build_stats {
 /* Builds *out (allocated; free with svo_packed_free). stats may be NULL. */
 svo_status svo_build(const svo_volume *vol, const svo_build_options *opt, svo_packed *out,
                      svo_build_stats *stats, svo_error *err);
+
+/* The same tree (the same bytes) from a volume read with svo_volume_read_records, whose
+ * bricks are expanded one at a time as the build reaches them. */
+svo_status svo_build_records(const svo_volume_records *recs, const svo_build_options *opt,
+                             svo_packed *out, svo_build_stats *stats, svo_error *err);
+
+/* Builds and writes the .svo in one go (svo_packed_write's file, the same bytes), the
+ * array made group by group as the compressor takes it, so it is never held whole: the
+ * peak is the input and the tree's groups, not also the array. vol or recs (then vol is
+ * ignored) gives the volume; *out gets the header's fields (nodes NULL). */
+svo_status svo_build_write(const svo_volume *vol, const svo_volume_records *recs,
+                           const svo_build_options *opt, const char *path,
+                           const svo_write_options *wopt, svo_packed *out,
+                           svo_build_stats *stats, svo_error *err);
 
 #ifdef __cplusplus
 }
