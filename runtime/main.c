@@ -1,6 +1,7 @@
 /* svo-view: renders a .svo file's smoke over a platform, in a window or headless.
  * Options are parsed here; everything else lives in the runtime library (view_app.h). */
 #include <getopt.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,6 +12,9 @@
 
 static const char *const tool = "svo-view";
 
+/* Largest image --size accepts: 8192x8192 pixels, a 1.25 GiB frame. */
+#define MAX_PIXELS (8192ull * 8192ull)
+
 static void usage(FILE *f)
 {
     fprintf(f,
@@ -20,7 +24,8 @@ static void usage(FILE *f)
 "\n"
 "Rendering:\n"
 "  --mode octree|texture    traverse the packed octree (default) or march a 3D texture\n"
-"  --traversal revelles     octree traversal (Revelles et al. 2000; the only one so far)\n"
+"  --traversal revelles|hdda  octree traversal: Revelles et al. 2000 (default), or a\n"
+"                           hierarchical DDA with ancestor pops (shaders/svo_traverse_hdda.h)\n"
 "  --composite beer|thesis  opacity 1-exp(-tau) (default) or the thesis's min(1, tau)\n"
 "  --sigma-scale S          tau = S * sum(density * length); default 2 / (mean non-empty\n"
 "                           density * V): tau 2 across the box in average smoke\n"
@@ -38,7 +43,7 @@ static void usage(FILE *f)
 "  --world-units            keep the file's own world box (scene = world)\n"
 "  --eye X,Y,Z              camera position (default: a three-quarter view)\n"
 "  --target X,Y,Z           look-at point (default: the box's centre); up is +y\n"
-"  --fov DEG                vertical field of view (default 45)\n"
+"  --fov DEG                vertical field of view, 0.001..179 (default 45)\n"
 "  --light X,Y,Z            point light position\n"
 "\n"
 "Output:\n"
@@ -144,7 +149,8 @@ int main(int argc, char **argv)
             break;
         case OPT_TRAVERSAL:
             if (strcmp(optarg, "revelles") == 0) o.traversal = SVO_TRAVERSAL_REVELLES;
-            else return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles)", optarg);
+            else if (strcmp(optarg, "hdda") == 0) o.traversal = SVO_TRAVERSAL_HDDA;
+            else return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles, hdda)", optarg);
             break;
         case OPT_COMPOSITE:
             if (strcmp(optarg, "beer") == 0) o.composite = SVO_COMPOSITE_BEER;
@@ -181,7 +187,7 @@ int main(int argc, char **argv)
             o.has_light = 1;
             break;
         case OPT_FOV:
-            if (!svo_tool_parse_double(tool, "--fov", optarg, 1, 179, &o.fov))
+            if (!svo_tool_parse_double(tool, "--fov", optarg, 0.001, 179, &o.fov))
                 return SVO_EXIT_USAGE;
             break;
         case OPT_FRAMES:
@@ -204,8 +210,7 @@ int main(int argc, char **argv)
         case OPT_OPTICAL_DEPTH: o.optical_depth = optarg; break;
         case OPT_STATS: o.stats = optarg; break;
         case OPT_HELP: usage(stdout); return SVO_EXIT_OK;
-        default: return svo_tool_getopt_error(tool, optopt > 0 && optopt < 256 ? optopt : 0,
-                                              argv[optind - 1]);
+        default: return svo_tool_getopt_error(tool, optopt, argv[optind - 1]);
         }
     }
     if (optind + 1 != argc)
@@ -219,6 +224,29 @@ int main(int argc, char **argv)
                                     o.optical_depth ? "--optical-depth" : "--stats");
     if (o.cpu && o.gpu_only)
         return svo_tool_usage_error(tool, "--gpu: not allowed with --cpu");
+    /* An absurd image is refused before anything is allocated: the frame holds 8-bit RGBA
+     * and 4 floats a pixel (20 bytes), and the GPU as much again. */
+    uint64_t pixels = (uint64_t)(o.width > 0 ? o.width : 1) * (uint64_t)(o.height > 0 ? o.height : 1);
+    if (pixels > MAX_PIXELS)
+        return svo_tool_usage_error(tool, "--size %dx%d: %llu pixels would need %llu bytes (%.1f GiB) "
+                                    "for the frame; at most %llu pixels are allowed (8192x8192)",
+                                    o.width, o.height, (unsigned long long)pixels,
+                                    (unsigned long long)(pixels * 20u), (double)pixels * 20.0 / 1073741824.0,
+                                    (unsigned long long)MAX_PIXELS);
+    /* Outputs never overwrite the input, nor each other. */
+    const char *outs[3] = {o.screenshot, o.optical_depth, o.stats};
+    static const char *const out_names[3] = {"--screenshot", "--optical-depth", "--stats"};
+    for (int i = 0; i < 3; i++) {
+        if (!outs[i])
+            continue;
+        if (svo_tool_same_file(outs[i], o.path))
+            return svo_tool_usage_error(tool, "%s %s: the output would overwrite the input (not allowed)",
+                                        out_names[i], outs[i]);
+        for (int j = 0; j < i; j++)
+            if (outs[j] && svo_tool_same_file(outs[i], outs[j]))
+                return svo_tool_usage_error(tool, "%s %s: the same file as %s (not allowed)",
+                                            out_names[i], outs[i], out_names[j]);
+    }
 
     svo_error err = {0};
     if (svo_view_run(&o, &err) != SVO_OK) {

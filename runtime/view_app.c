@@ -24,7 +24,8 @@ const char *svo_view_mode_name(int mode)
 
 const char *svo_view_traversal_name(int traversal)
 {
-    return traversal == SVO_TRAVERSAL_REVELLES ? "revelles" : NULL;
+    return traversal == SVO_TRAVERSAL_REVELLES ? "revelles"
+                                               : (traversal == SVO_TRAVERSAL_HDDA ? "hdda" : NULL);
 }
 
 const char *svo_view_composite_name(int composite)

@@ -148,6 +148,10 @@ static svo_vec4 v4(double x, double y, double z, double w)
 
 static svo_vec4 v4a(const double a[3], double w) { return v4(a[0], a[1], a[2], w); }
 
+/* An extinction factor as a finite float: the shader caps sigma * density at
+ * SVO_MAX_EXTINCTION anyway, so anything past 1e38 renders the same. */
+static double finite_float(double x) { return x < 1e38 ? x : 1e38; }
+
 static void cross(const double a[3], const double b[3], double out[3])
 {
     out[0] = a[1] * b[2] - a[2] * b[1];
@@ -202,11 +206,11 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->data_min = v4a(pl->box_min, 0.0);
     out->data_max = v4a(pl->box_max, 0.0);
     out->root_max = v4a(pl->root_max, 0.0);
-    out->cell = v4a(pl->cell, st->sigma_scale * p->value_scale);
+    out->cell = v4a(pl->cell, finite_float(st->sigma_scale * p->value_scale));
     out->platform_c = v4a(pl->platform_c, 0.0);
     out->platform_h = v4a(pl->platform_h, 0.0);
     out->light = v4a(st->light, 0.0);
-    out->params = v4(st->sigma_scale, st->step, svo_view_tau_stop(st->composite),
+    out->params = v4(finite_float(st->sigma_scale), st->step, svo_view_tau_stop(st->composite),
                      SVO_VIEW_EPSILON);
     out->background = v4(0.18, 0.22, 0.30, 1.0);
     out->smoke = v4(0.92, 0.92, 0.94, 1.0);
@@ -218,6 +222,7 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->image.x = st->width;
     out->image.y = st->height;
     out->image.z = st->shadows ? 1 : 0;
+    out->image.w = p->int_count <= (size_t)INT32_MAX ? (int32_t)p->int_count : INT32_MAX;
     return SVO_OK;
 }
 
@@ -228,6 +233,14 @@ svo_status svo_view_make_texels(const svo_packed *p, int half, float **out, svo_
     if (n == 0 || n > SIZE_MAX / sizeof(float))
         return svo_error_set(err, SVO_ERR_LIMIT, "texture mode: %dx%dx%d voxels do not fit in memory",
                              p->dims[0], p->dims[1], p->dims[2]);
+    /* A small file can hold a huge sparse grid: refuse before allocating, with the bytes. */
+    const uint64_t max_bytes = (uint64_t)8 << 30;
+    if (n * sizeof(float) > max_bytes)
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "texture mode: %dx%dx%d voxels would need %llu bytes of texels, "
+                             "over the limit of %llu; use --mode octree",
+                             p->dims[0], p->dims[1], p->dims[2],
+                             (unsigned long long)(n * sizeof(float)), (unsigned long long)max_bytes);
     float *t = malloc((size_t)n * sizeof(float));
     if (!t)
         return svo_error_set(err, SVO_ERR_NOMEM,

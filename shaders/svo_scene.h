@@ -123,15 +123,10 @@ SVO_INLINE svo_pixel svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d)
     float ndotl = svo_dot(n, l);
     float transmittance = 1.0f;
     if (ndotl > 0.0f && SVO_SCENE.image.z != 0) {
-        svo_span s = svo_box_span(p, l, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
-        float t0 = svo_maxf(s.t0, 0.0f);
-        float t1 = svo_minf(s.t1, dist);
-        if (s.hit != 0 && t0 < t1) {
-            svo_march m = svo_integrate(SVO_CTX p, l, t0, t1, SVO_SCENE.params.z);
-            transmittance = 1.0f - svo_opacity(SVO_CTX m.tau);
-            r.nodes = m.nodes;
-            r.samples = m.samples;
-        }
+        svo_march m = svo_integrate_segment(SVO_CTX p, l, 0.0f, dist, SVO_SCENE.params.z);
+        transmittance = 1.0f - svo_opacity(SVO_CTX m.tau);
+        r.nodes = m.nodes;
+        r.samples = m.samples;
     }
     float diffuse = svo_maxf(ndotl, 0.0f);
     /* Reflection of l about n, against the direction back to the eye. */
@@ -156,14 +151,19 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
     svo_vec3 behind = svo_xyz(SVO_SCENE.background);
 
     /* The sphere tracer finds the first surface; the volume's exact interval comes from the
-     * slab test, which also covers rays grazing the box that the tracer gives up on. */
+     * slab test, which also covers rays grazing the box that the tracer gives up on. Whether
+     * the platform is in front of the volume is decided by the platform's own slab test too:
+     * the tracer's hit (sdf < EPSILON * t) comes EPSILON * t early, 10 units at t = 1e5. */
     svo_span s = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
     svo_hit h = svo_sphere_trace(SVO_CTX o, d, 0.0f, 1);
-    int in_volume = (s.hit != 0 && s.t1 > 0.0f &&
-                     (h.object != SVO_OBJECT_PLATFORM || s.t0 < h.t)) ? 1 : 0;
+    svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
+    svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
+    svo_span ps = svo_box_span(o, d, svo_sub(pc, ph), svo_add(pc, ph));
+    int platform_first = (h.object == SVO_OBJECT_PLATFORM && ps.hit != 0 && ps.t0 < s.t0) ? 1 : 0;
+    int in_volume = (svo_span_maybe(s) != 0 && s.t1 > 0.0f && platform_first == 0) ? 1 : 0;
     float tau_stop = SVO_SCENE.params.z;
     if (in_volume != 0) {
-        svo_march m = svo_integrate(SVO_CTX o, d, svo_maxf(s.t0, 0.0f), s.t1, tau_stop);
+        svo_march m = svo_integrate_segment(SVO_CTX o, d, 0.0f, SVO_BIG, tau_stop);
         px.tau = m.tau;
         px.nodes = m.nodes;
         px.samples = m.samples;

@@ -22,7 +22,8 @@
 #define SVO_MODE_OCTREE 0
 #define SVO_MODE_TEXTURE 1
 #define SVO_TRAVERSAL_REVELLES 0
-#define SVO_TRAVERSAL_COUNT 1
+#define SVO_TRAVERSAL_HDDA 1
+#define SVO_TRAVERSAL_COUNT 2
 #define SVO_COMPOSITE_BEER 0
 #define SVO_COMPOSITE_THESIS 1
 
@@ -44,6 +45,8 @@
 #define SVO_CTX
 #define SVO_SCENE u_scene
 #define SVO_NODE(i) svo_nodes[(i)]
+/* Ints the traversal may read: the scene's count, and never more than the bound buffer. */
+#define SVO_NODE_COUNT min(u_scene.image.w, int(svo_nodes.length()))
 /* Normalized texture coordinates of the data box; the sampler holds the filter mode. */
 #define SVO_TEX3(u, v, w) textureLod(u_volume, vec3((u), (v), (w)), 0.0).r
 
@@ -66,6 +69,25 @@
 #define svo_sqrtf(a) sqrt(a)
 #define svo_itof(i) float(i)
 #define svo_ftoi(x) int(x)
+#define SVO_PRECISE precise
+/* a * b + c with the product exact, as C's fmaf: GLSL's fma may round its product (Mesa
+ * lowers it to a multiply and an add, even where precise), so the product is split into
+ * 12-bit halves (Veltkamp) whose partial products are exact (Dekker); precise keeps the
+ * compiler from simplifying the split away. Error: a few ulps of the result. */
+float svo_fmaf(float a, float b, float c)
+{
+    precise float ca = 4097.0 * a;
+    precise float ah = ca - (ca - a);
+    precise float al = a - ah;
+    precise float cb = 4097.0 * b;
+    precise float bh = cb - (cb - b);
+    precise float bl = b - bh;
+    precise float hi = ah * bh;
+    precise float mid = ah * bl + al * bh;
+    precise float s = c + hi;
+    precise float r = (s + mid) + al * bl;
+    return r;
+}
 
 #else /* C */
 
@@ -79,6 +101,7 @@
 #define SVO_CTX ctx,
 #define SVO_SCENE (ctx->scene)
 #define SVO_NODE(i) (ctx->nodes[(i)])
+#define SVO_NODE_COUNT (ctx->scene.image.w)
 #define SVO_TEX3(u, v, w) svo_cpu_tex_fetch(ctx, (u), (v), (w))
 
 typedef struct svo_vec3 { float x, y, z; } svo_vec3;
@@ -118,6 +141,8 @@ SVO_INLINE float svo_powf(float a, float b) { return powf(a, b); }
 SVO_INLINE float svo_sqrtf(float a) { return sqrtf(a); }
 SVO_INLINE float svo_itof(int i) { return (float)i; }
 SVO_INLINE int svo_ftoi(float x) { return (int)x; }
+SVO_INLINE float svo_fmaf(float a, float b, float c) { return fmaf(a, b, c); }
+#define SVO_PRECISE
 
 #endif
 
@@ -142,7 +167,8 @@ SVO_STRUCT_BEGIN(svo_scene)
     svo_vec4 smoke;      /* rgb */
     svo_vec4 albedo;     /* rgb: the platform's diffuse colour; w: specular weight */
     svo_ivec4 mode;      /* x: SVO_MODE_*, y: SVO_TRAVERSAL_*, z: SVO_COMPOSITE_*, w: depth */
-    svo_ivec4 image;     /* x, y: width, height; z: 1 to cast shadow rays */
+    svo_ivec4 image;     /* x, y: width, height; z: 1 to cast shadow rays; w: ints in the
+                            node array (the traversal reads no slot at or past it) */
 SVO_STRUCT_END(svo_scene)
 
 #ifndef SVO_GLSL

@@ -20,6 +20,25 @@
 /* Upper bound on texture samples along one ray, so a tiny --step cannot hang a GPU. */
 #define SVO_MAX_SAMPLES 1048576
 
+/* A direction component below this in magnitude is taken as parallel to its axis (no
+ * division: t-values stay below SVO_BIG for coordinates up to 1e9). Over a path of length L
+ * the true ray moves less than 1e-20 L along that axis, which no float position resolves. */
+#define SVO_TINY_DIR 1.0e-20f
+/* A parallel axis's side rule: a component <= -SVO_NEG_SIDE (a normal float, so GPUs that
+ * flush subnormals agree with C) keeps the ray in cells (lo, hi], anything else (+0.0, -0.0,
+ * subnormals, tiny positives) in [lo, hi). So a ray starting exactly on a face goes where
+ * its sign sends it, and +-0.0 and subnormals behave as +0.0. */
+#define SVO_NEG_SIDE 1.0e-37f
+/* Extinction (sigma * density, tau per scene unit) is capped here, so tau stays finite for
+ * any density and --sigma-scale: such a voxel is opaque over any chord longer than 1e-29. */
+#define SVO_MAX_EXTINCTION 1.0e30f
+
+/* Upper bound on loop iterations of one octree traversal, so no array can hang a GPU. A
+ * line crosses at most 3 * 2^L - 2 of the 8^L cells of level L, so a valid tree of depth
+ * 16 has fewer than 3 * 2^17 frames, each of at most 4 children and one pop: under 2^21
+ * iterations. Twice that never cuts a valid ray short. */
+#define SVO_MAX_VISITS 4194304
+
 SVO_STRUCT_BEGIN(svo_march)
     float tau;    /* optical depth, sigma_scale applied */
     int nodes;    /* octree slots read */
@@ -32,26 +51,33 @@ SVO_STRUCT_BEGIN(svo_span)
     int hit;      /* 1 when t0 < t1 */
 SVO_STRUCT_END(svo_span)
 
-/* Entry and exit t of the slab lo <= x < hi along one axis. A zero direction component
- * (+0.0 or -0.0) is tested by position instead of divided by, so no infinity or NaN is
- * ever made: inside the slab the axis does not limit the ray (-BIG, BIG), outside it the
- * ray misses (BIG, -BIG). */
+/* 1 when the ray is taken as parallel to an axis (|d| < SVO_TINY_DIR). */
+SVO_INLINE int svo_dir_parallel(float d) { return svo_absf(d) < SVO_TINY_DIR ? 1 : 0; }
+
+/* 1 when o lies in the slab of a parallel axis: [lo, hi), or (lo, hi] for d <= -NEG_SIDE. */
+SVO_INLINE int svo_parallel_inside(float o, float d, float lo, float hi)
+{
+    if (d <= -SVO_NEG_SIDE)
+        return (o > lo && o <= hi) ? 1 : 0;
+    return (o >= lo && o < hi) ? 1 : 0;
+}
+
+/* Entry and exit t of the slab lo <= x < hi along one axis. A parallel axis (see
+ * SVO_TINY_DIR; +0.0 and -0.0 included) is tested by position instead of divided by, so no
+ * infinity or NaN is ever made: inside the slab the axis does not limit the ray
+ * (-BIG, BIG), outside it the ray misses (BIG, -BIG). */
 SVO_INLINE float svo_slab_enter(float o, float d, float lo, float hi)
 {
-    if (d > 0.0f)
-        return (lo - o) / d;
-    if (d < 0.0f)
-        return (hi - o) / d;
-    return (o >= lo && o < hi) ? -SVO_BIG : SVO_BIG;
+    if (svo_dir_parallel(d) != 0)
+        return svo_parallel_inside(o, d, lo, hi) != 0 ? -SVO_BIG : SVO_BIG;
+    return d > 0.0f ? (lo - o) / d : (hi - o) / d;
 }
 
 SVO_INLINE float svo_slab_exit(float o, float d, float lo, float hi)
 {
-    if (d > 0.0f)
-        return (hi - o) / d;
-    if (d < 0.0f)
-        return (lo - o) / d;
-    return (o >= lo && o < hi) ? SVO_BIG : -SVO_BIG;
+    if (svo_dir_parallel(d) != 0)
+        return svo_parallel_inside(o, d, lo, hi) != 0 ? SVO_BIG : -SVO_BIG;
+    return d > 0.0f ? (hi - o) / d : (lo - o) / d;
 }
 
 SVO_INLINE float svo_max3(float a, float b, float c) { return svo_maxf(a, svo_maxf(b, c)); }
@@ -67,6 +93,14 @@ SVO_INLINE svo_span svo_box_span(svo_vec3 o, svo_vec3 d, svo_vec3 lo, svo_vec3 h
                     svo_slab_exit(o.z, d.z, lo.z, hi.z));
     s.hit = s.t0 < s.t1 ? 1 : 0;
     return s;
+}
+
+/* 1 when the span may hold part of the ray: t0 < t1 up to the rounding of t-values taken
+ * from a far origin (1e-6 relative, a few float ulps). At t = 1e5 a float resolves 0.008, so
+ * a box 1e-3 across could otherwise be missed; svo_integrate_segment decides exactly. */
+SVO_INLINE int svo_span_maybe(svo_span s)
+{
+    return s.t0 - s.t1 <= 1.0e-6f * (svo_absf(s.t0) + svo_absf(s.t1)) ? 1 : 0;
 }
 
 /* ---- Revelles, Urena and Lastra (2000), "An efficient parametric algorithm for octree
@@ -122,11 +156,16 @@ SVO_INLINE int svo_revelles_next(int c, float t1x, float t1y, float t1z)
     return (c & 1) != 0 ? 8 : (c | 1);
 }
 
-SVO_INLINE int svo_parallel_cell(float o, float lo, float cell, int depth)
+SVO_INLINE int svo_parallel_cell(float o, float d, float lo, float cell, int depth)
 {
-    int c = svo_ftoi(svo_floorf((o - lo) / cell));
+    /* Clamped as a float: a far origin (or NaN) must not reach the int conversion. The
+     * side rule of svo_parallel_inside: exactly on a plane, (lo, hi] takes the cell below. */
+    float u = (o - lo) / cell;
+    float f = svo_floorf(u);
+    if (d <= -SVO_NEG_SIDE && f == u)
+        f = f - 1.0f;
     int last = (1 << depth) - 1;
-    return c < 0 ? 0 : (c > last ? last : c);
+    return f >= 0.0f ? (f < svo_itof(last) ? svo_ftoi(f) : last) : 0;
 }
 
 SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
@@ -139,19 +178,24 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
 
     svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
     svo_vec3 hi = svo_xyz(SVO_SCENE.root_max);
-    int depth = SVO_SCENE.mode.w;
+    /* Defence in depth (svo-view only uploads validated arrays): the depth is clamped to
+     * the stack, and a child group is entered only when all 8 of its slots lie inside the
+     * array, so even a hostile array is never indexed outside its bounds. */
+    int depth = SVO_SCENE.mode.w < 1 ? 1 : (SVO_SCENE.mode.w > SVO_STACK_DEPTH ? SVO_STACK_DEPTH : SVO_SCENE.mode.w);
+    int node_count = SVO_NODE_COUNT;
     float leaf_scale = SVO_SCENE.cell.w;
 
+    int px = svo_dir_parallel(d.x);
+    int py = svo_dir_parallel(d.y);
+    int pz = svo_dir_parallel(d.z);
+    /* Parallel axes are never mirrored (their octant comes from parallel_cell). */
     int a = 0;
-    if (d.x < 0.0f) a |= 4;
-    if (d.y < 0.0f) a |= 2;
-    if (d.z < 0.0f) a |= 1;
-    int px = d.x == 0.0f ? 1 : 0;
-    int py = d.y == 0.0f ? 1 : 0;
-    int pz = d.z == 0.0f ? 1 : 0;
-    int cx = px != 0 ? svo_parallel_cell(o.x, lo.x, SVO_SCENE.cell.x, depth) : 0;
-    int cy = py != 0 ? svo_parallel_cell(o.y, lo.y, SVO_SCENE.cell.y, depth) : 0;
-    int cz = pz != 0 ? svo_parallel_cell(o.z, lo.z, SVO_SCENE.cell.z, depth) : 0;
+    if (px == 0 && d.x < 0.0f) a |= 4;
+    if (py == 0 && d.y < 0.0f) a |= 2;
+    if (pz == 0 && d.z < 0.0f) a |= 1;
+    int cx = px != 0 ? svo_parallel_cell(o.x, d.x, lo.x, SVO_SCENE.cell.x, depth) : 0;
+    int cy = py != 0 ? svo_parallel_cell(o.y, d.y, lo.y, SVO_SCENE.cell.y, depth) : 0;
+    int cz = pz != 0 ? svo_parallel_cell(o.z, d.z, lo.z, SVO_SCENE.cell.z, depth) : 0;
 
     float t0x = svo_slab_enter(o.x, d.x, lo.x, hi.x);
     float t0y = svo_slab_enter(o.y, d.y, lo.y, hi.y);
@@ -161,7 +205,7 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
     float t1z = svo_slab_exit(o.z, d.z, lo.z, hi.z);
     float e0 = svo_max3(t0x, t0y, t0z);
     float e1 = svo_min3(t1x, t1y, t1z);
-    if (!(e0 < e1) || e1 <= tmin || e0 >= tmax)
+    if (!(e0 < e1) || e1 <= tmin || e0 >= tmax || node_count < 8)
         return r;
 
     /* One frame per level: the node's t-interval per axis, the group of its 8 children,
@@ -180,7 +224,7 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
                                   svo_revelles_mid(t0y, t1y, py, cy, depth - 1),
                                   svo_revelles_mid(t0z, t1z, pz, cz, depth - 1));
 
-    while (sp >= 0) {
+    for (int visit = 0; sp >= 0 && visit < SVO_MAX_VISITS; visit++) {
         int c = snext[sp];
         if (c >= 8) {
             sp--;
@@ -210,14 +254,16 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
         if (v < 0) {
             float len = svo_minf(ce1, tmax) - svo_maxf(ce0, tmin);
             if (len > 0.0f) {
-                r.tau += leaf_scale * svo_itof(-v) * len;
+                /* not itof(-v): v may be INT32_MIN; capped: see SVO_MAX_EXTINCTION */
+                r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
                 r.samples++;
                 if (r.tau > tau_stop)
                     break;
             }
-        } else if (v > 0 && sp + 1 < depth) {
-            /* A validated tree has parents only above the leaf level, so sp + 1 < depth
-             * always holds there; the test keeps a bad array from indexing past the stack. */
+        } else if (v > 0 && sp + 1 < depth && v <= node_count - 8) {
+            /* A validated tree has parents only above the leaf level, pointing inside the
+             * array, so both tests always hold there; they keep a bad array from indexing
+             * past the stack or the array. */
             sp++;
             s0x[sp] = c0x; s0y[sp] = c0y; s0z[sp] = c0z;
             s1x[sp] = c1x; s1y[sp] = c1y; s1z[sp] = c1z;
@@ -232,11 +278,15 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
     return r;
 }
 
+#include "svo_traverse_hdda.h"
+
 /* The octree integration of the current traversal (SVO_SCENE.mode.y). */
 SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
                                           float tmax, float tau_stop)
 {
-    /* One case per SVO_TRAVERSAL_*; Revelles is the default and the fallback. */
+    /* One case per SVO_TRAVERSAL_*; Revelles is the fallback. */
+    if (SVO_SCENE.mode.y == SVO_TRAVERSAL_HDDA)
+        return svo_traverse_hdda(SVO_CTX o, d, tmin, tmax, tau_stop);
     return svo_traverse_revelles(SVO_CTX o, d, tmin, tmax, tau_stop);
 }
 
@@ -264,7 +314,7 @@ SVO_INLINE svo_march svo_march_texture(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, flo
         float tb = svo_minf(tmin + svo_itof(k + 1) * step_len, tmax);
         svo_vec3 p = svo_madd(o, d, 0.5f * (ta + tb));
         float density = SVO_TEX3((p.x - lo.x) * ix, (p.y - lo.y) * iy, (p.z - lo.z) * iz);
-        r.tau += sigma * density * (tb - ta);
+        r.tau += svo_minf(sigma * density, SVO_MAX_EXTINCTION) * (tb - ta);
         r.samples++;
         if (r.tau > tau_stop)
             break;
@@ -279,6 +329,47 @@ SVO_INLINE svo_march svo_integrate(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float t
     if (SVO_SCENE.mode.x == SVO_MODE_TEXTURE)
         return svo_march_texture(SVO_CTX o, d, tmin, tmax, tau_stop);
     return svo_integrate_octree(SVO_CTX o, d, tmin, tmax, tau_stop);
+}
+
+/* Optical depth along o + t d over the part of [tmin, tmax] inside the data box, with the
+ * ray re-based at that part's start p = o + t0 d (one rounding, by fma, so p stays on the
+ * line): the traversal's t-values are then distances inside the box, as precise for an eye
+ * 1e5 units away as for one beside the box. The ends are the box's entry and exit seen
+ * from p, or the caller's limits where those come first (tmax - t0 loses the precision the
+ * re-basing wins, so callers pass SVO_BIG for "to the box's exit"). */
+SVO_INLINE svo_march svo_integrate_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
+                                           float tmax, float tau_stop)
+{
+    svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
+    svo_vec3 hi = svo_xyz(SVO_SCENE.data_max);
+    svo_span s = svo_box_span(o, d, lo, hi);
+    svo_span c;
+    c.t0 = svo_maxf(s.t0, tmin);
+    c.t1 = svo_minf(s.t1, tmax);
+    c.hit = 0;
+    float t0 = svo_span_maybe(s) != 0 && svo_span_maybe(c) != 0 ? c.t0 : 0.0f;
+    /* A parallel axis keeps o's coordinate exactly (its side rule decides, not rounding).
+     * precise: GLSL compilers may otherwise split fma into a multiply and an add, and at
+     * t0 = 1e5 the product's rounding moves p 0.004 off the line. */
+    SVO_PRECISE float px = svo_fmaf(d.x, t0, o.x);
+    SVO_PRECISE float py = svo_fmaf(d.y, t0, o.y);
+    SVO_PRECISE float pz = svo_fmaf(d.z, t0, o.z);
+    svo_vec3 p = svo_v3(svo_dir_parallel(d.x) != 0 ? o.x : px, svo_dir_parallel(d.y) != 0 ? o.y : py,
+                        svo_dir_parallel(d.z) != 0 ? o.z : pz);
+    svo_span q = svo_box_span(p, d, lo, hi);
+    if (svo_span_maybe(s) == 0 || svo_span_maybe(c) == 0 || q.hit == 0) {
+        svo_march r;
+        r.tau = 0.0f;
+        r.nodes = 0;
+        r.samples = 0;
+        return r;
+    }
+    /* From p, the box's entry is q.t0 (about 0, either sign: t0 carries a rounding of
+     * its own, so p may even lie past a small box: q's t-values are then negative); the
+     * caller's tmin, when it comes later, is p itself. q decides whether the ray hits. */
+    float u0 = s.t0 >= tmin ? q.t0 : 0.0f;
+    float u1 = tmax < s.t1 ? tmax - t0 : q.t1;
+    return svo_integrate(SVO_CTX p, d, u0, u1, tau_stop);
 }
 
 #endif

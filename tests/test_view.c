@@ -509,12 +509,18 @@ static void setup_ctx(svo_cpu_ctx *ctx, const fixture *f, double v, double sigma
     ctx->nodes = f->tree.nodes;
 }
 
-static double test_rays(const fixture *f, double v)
+static const char *traversal_name(int t)
+{
+    return t == SVO_TRAVERSAL_HDDA ? "hdda" : (t == SVO_TRAVERSAL_REVELLES ? "revelles" : "?");
+}
+
+static double test_rays(const fixture *f, double v, int traversal)
 {
     double sigma = 2.0 / (f->max_density * v);
     svo_cpu_ctx ctxv, *ctx = &ctxv;
     svo_view_placement pl;
     setup_ctx(ctx, f, v, sigma, &pl);
+    ctx->scene.mode.y = traversal;
     ref_scene r;
     ref_place(&r, f, v, sigma);
     double worst = 0.0;
@@ -571,7 +577,7 @@ static double test_rays(const fixture *f, double v)
         double ref = dda_tau(&r, od, dd, 0.0, INFINITY);
         double got = 0.0;
         if (s.hit)
-            got = svo_traverse_revelles(ctx, ov, dv, svo_maxf(s.t0, 0.0f), s.t1, 1e30f).tau;
+            got = svo_integrate_octree(ctx, ov, dv, svo_maxf(s.t0, 0.0f), s.t1, 1e30f).tau;
         double e = fabs(got - ref);
         double floor_abs = 1e-6 * sigma * f->max_density * v;
         if (kind == 3) {
@@ -591,6 +597,17 @@ static double test_rays(const fixture *f, double v)
                 }
             }
         }
+        /* A grazing ray's plane crossings are ill-conditioned in float: a plane's position
+         * carries a rounding of eps * |coordinate|, which moves the crossing's t by that
+         * over |d_a| (0.24 degrees off a plane: 240x). Two such crossings per leaf, each
+         * worth at most the largest extinction, bound what any float traversal can do. */
+        double reach = 0.0, dmin = 1.0;
+        for (int a = 0; a < 3; a++) {
+            reach = fmax(reach, fabs(od[a]) + fmax(fabs(lo[a]), fabs(hi[a])));
+            if (dd[a] != 0.0)
+                dmin = fmin(dmin, fabs(dd[a]));
+        }
+        floor_abs += 2.0 * sigma * f->max_density * 0x1p-24 * reach / dmin;
         if (ref > floor_abs && e / ref > worst)
             worst = e / ref;
         if (!(e <= 1e-4 * ref + floor_abs)) {
@@ -600,7 +617,8 @@ static double test_rays(const fixture *f, double v)
                         f->name, v, k, kind, o[0], o[1], o[2], d[0], d[1], d[2], got, ref);
         }
     }
-    CHECKF(bad == 0, "%s V=%g: %d of 3000 rays off the DDA", f->name, v, bad);
+    CHECKF(bad == 0, "%s V=%g %s: %d of 3000 rays off the DDA", f->name, v,
+           traversal_name(traversal), bad);
     return worst;
 }
 
@@ -611,10 +629,12 @@ static int cmd_traverse(void)
         fixture f;
         if (!make_fixture(&f, k))
             continue;
-        for (int s = 0; s < 4; s++) {
-            double worst = test_rays(&f, sizes[s]);
-            printf("traverse %-9s V=%-3g max rel err %.3g\n", f.name, sizes[s], worst);
-        }
+        for (int s = 0; s < 4; s++)
+            for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
+                double worst = test_rays(&f, sizes[s], t);
+                printf("traverse %-9s V=%-3g %-8s max rel err %.3g\n", f.name, sizes[s],
+                       traversal_name(t), worst);
+            }
         free_fixture(&f);
     }
     /* A hand-made tree: the root's octant 4 (x upper) is a leaf, octant 1 (z upper) a parent
@@ -628,21 +648,26 @@ static int cmd_traverse(void)
     ctx.scene.root_max = (svo_vec4){4, 4, 4, 0};
     ctx.scene.cell = (svo_vec4){1, 1, 1, 1};
     ctx.scene.mode.w = 2;
-    /* Along +x through y,z in [0,1): only the octant-4 leaf (x in [2,4)): tau = 3 * 2. */
-    svo_march m = svo_traverse_revelles(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1e30f);
-    CHECKF(fabsf(m.tau - 6.0f) < 1e-5f, "x leaf: tau %g", m.tau);
-    /* Along -z at x in [0,1), y = 1.5 (octant 2 of the z-upper parent: y in [1,2), z [2,3)). */
-    m = svo_traverse_revelles(&ctx, svo_v3(0.5f, 1.5f, 9), svo_v3(0, 0, -1), 0, 100, 1e30f);
-    CHECKF(fabsf(m.tau - 5.0f) < 1e-5f, "z parent's y leaf: tau %g", m.tau);
-    /* Same ray with -0.0 components. */
-    m = svo_traverse_revelles(&ctx, svo_v3(0.5f, 1.5f, 9), svo_v3(-0.0f, -0.0f, -1), 0, 100, 1e30f);
-    CHECKF(fabsf(m.tau - 5.0f) < 1e-5f, "-0.0 components: tau %g", m.tau);
-    /* tmin/tmax clip a leaf: along +x from inside the leaf, over [0.5, 1.0] of it. */
-    m = svo_traverse_revelles(&ctx, svo_v3(2.5f, 0.5f, 0.5f), svo_v3(1, 0, 0), 0.5f, 1.0f, 1e30f);
-    CHECKF(fabsf(m.tau - 1.5f) < 1e-5f, "clipped leaf: tau %g", m.tau);
-    /* The stop threshold ends the ray after the leaf that crosses it. */
-    m = svo_traverse_revelles(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1.0f);
-    CHECK(m.tau >= 1.0f && m.samples == 1);
+    ctx.scene.image.w = 16; /* the array's ints */
+    for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
+        const char *tn = traversal_name(t);
+        ctx.scene.mode.y = t;
+        /* Along +x through y,z in [0,1): only the octant-4 leaf (x in [2,4)): tau = 3 * 2. */
+        svo_march m = svo_integrate_octree(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1e30f);
+        CHECKF(fabsf(m.tau - 6.0f) < 1e-5f, "%s: x leaf: tau %g", tn, m.tau);
+        /* Along -z at x in [0,1), y = 1.5 (octant 2 of the z-upper parent: y in [1,2), z [2,3)). */
+        m = svo_integrate_octree(&ctx, svo_v3(0.5f, 1.5f, 9), svo_v3(0, 0, -1), 0, 100, 1e30f);
+        CHECKF(fabsf(m.tau - 5.0f) < 1e-5f, "%s: z parent's y leaf: tau %g", tn, m.tau);
+        /* Same ray with -0.0 components. */
+        m = svo_integrate_octree(&ctx, svo_v3(0.5f, 1.5f, 9), svo_v3(-0.0f, -0.0f, -1), 0, 100, 1e30f);
+        CHECKF(fabsf(m.tau - 5.0f) < 1e-5f, "%s: -0.0 components: tau %g", tn, m.tau);
+        /* tmin/tmax clip a leaf: along +x from inside the leaf, over [0.5, 1.0] of it. */
+        m = svo_integrate_octree(&ctx, svo_v3(2.5f, 0.5f, 0.5f), svo_v3(1, 0, 0), 0.5f, 1.0f, 1e30f);
+        CHECKF(fabsf(m.tau - 1.5f) < 1e-5f, "%s: clipped leaf: tau %g", tn, m.tau);
+        /* The stop threshold ends the ray after the leaf that crosses it. */
+        m = svo_integrate_octree(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1.0f);
+        CHECKF(m.tau >= 1.0f && m.samples == 1, "%s: stop: tau %g, %d leaves", tn, m.tau, m.samples);
+    }
     return svo_test_finish("test_view traverse");
 }
 

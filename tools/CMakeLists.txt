@@ -11,7 +11,7 @@ if(TARGET svo_vdb)
   target_compile_definitions(svo_toolvolume PRIVATE SVO_HAVE_VDB=1)
 endif()
 
-foreach(tool svo-gen svo-pack svo-info)
+foreach(tool svo-gen svo-pack svo-info svo-bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${tool}/CMakeLists.txt)
     add_subdirectory(${tool})
   endif()

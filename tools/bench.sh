@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench.sh BUILD_DIR [core|noise|vdb|view|batch|all] [--quick] - called by `tools/dev bench`.
+# tools/bench.sh BUILD_DIR [core|noise|vdb|view|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -8,11 +8,13 @@ build=$1
 shift
 what=all
 quick=0
+full=0
 for a in "$@"; do
     case "$a" in
     --quick) quick=1 ;;
-    core|noise|vdb|view|batch|all) what=$a ;;
-    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|batch|all, --quick)" >&2; exit 2 ;;
+    --full) full=1 ;;
+    core|noise|vdb|view|batch|accuracy|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|batch|accuracy|all, --quick, --full)" >&2; exit 2 ;;
     esac
 done
 bin="$build/bin"
@@ -86,6 +88,8 @@ core) core ;;
 vdb) vdb ;;
 noise) noise ;;
 batch) sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
+# Speed against accuracy (tools/bench_accuracy.sh; not part of all: minutes): --full adds 512^3.
+accuracy) sh "$(dirname "$0")/bench_accuracy.sh" "$build" $([ $full -eq 1 ] && echo --full) ;;
 view)
     if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     ;;

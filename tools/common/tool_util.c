@@ -112,7 +112,19 @@ int svo_tool_usage_error(const char *tool, const char *fmt, ...)
 
 int svo_tool_getopt_error(const char *tool, int optopt_char, const char *arg)
 {
-    if (optopt_char)
+    /* getopt_long sets optopt to a long option's value when it knows the option (a missing
+     * value, or a value given to an option that takes none) and to 0 when it does not. */
+    if (arg && strncmp(arg, "--", 2) == 0) {
+        const char *eq = strchr(arg, '=');
+        int n = eq ? (int)(eq - arg) : (int)strlen(arg);
+        if (optopt_char == 0)
+            return svo_tool_usage_error(tool, "option '%.*s' is unknown or ambiguous", n, arg);
+        if (eq)
+            return svo_tool_usage_error(tool, "option '%.*s' takes no value (allowed: '%.*s' alone)",
+                                        n, arg, n, arg);
+        return svo_tool_usage_error(tool, "option '%.*s' needs a value", n, arg);
+    }
+    if (optopt_char > 0 && optopt_char < 256)
         return svo_tool_usage_error(tool, "option -%c is unknown or needs a value", optopt_char);
     return svo_tool_usage_error(tool, "option '%s' is unknown or needs a value", arg ? arg : "?");
 }

@@ -33,7 +33,8 @@ int svo_tool_usage_error(const char *tool, const char *fmt, ...)
 #endif
     ;
 
-/* Handles getopt_long's '?' and ':' returns uniformly (unknown option, missing value). */
+/* Handles getopt_long's '?' and ':' returns uniformly (unknown option, missing value, a
+ * value given to a flag): pass optopt as it is and argv[optind - 1]. */
 int svo_tool_getopt_error(const char *tool, int optopt_char, const char *arg);
 
 /* Monotonic seconds. */

@@ -1,0 +1,151 @@
+#!/bin/sh
+# tools/bench_accuracy.sh BUILD_DIR [--full] [--cpu] - speed against accuracy (`tools/dev bench accuracy`).
+#
+# For each asset (the thesis's noise at 64, 128 and 256^3; 512^3 with --full; the shared
+# smoke_000002.vdb through svo-pack when ../shared/testdata/vdb has it) and each setting
+# (octree: svo-pack --tolerance 0 and fractions of the value range, --max-depth one and two
+# levels coarser; texture: --step 0.4 .. 0.0125 and one voxel, --filter nearest|linear,
+# R32F and --half), renders 256x192 headless (--no-shadows) and writes one CSV row:
+#   asset,mode,filter,format,step,tolerance,max_depth,frame_ms,array_bytes,
+#   tau_mean_abs,tau_max_abs,tau_rel,pix_differ,psnr
+# frame_ms: median of 5 frames after 1 warm-up (svo-view --stats); array_bytes: the octree's
+# int array or the texture's texels. Errors are against svo-accuracy's exact reference of
+# the full-resolution asset: the voxel integral for octree and nearest, the trilinear
+# integral for linear. Output: BUILD_DIR/bench-accuracy/accuracy.csv and one PNG plot per
+# asset (error against frame time, gnuplot), accuracy_ASSET.png.
+set -eu
+if [ $# -lt 1 ]; then sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+build=$1
+shift
+full=0 device=--gpu
+for a in "$@"; do
+    case "$a" in
+    --full) full=1 ;;
+    --cpu) device=--cpu ;;
+    --quick) ;;
+    *) echo "bench_accuracy.sh: unknown option $a (allowed: --full, --cpu)" >&2; exit 2 ;;
+    esac
+done
+bin="$build/bin"
+for t in svo-gen svo-pack svo-view svo-accuracy; do
+    [ -x "$bin/$t" ] || { echo "bench_accuracy.sh: $bin/$t is missing: build first" >&2; exit 1; }
+done
+work="${SVO_BENCH_DIR:-$build/bench-accuracy}"
+mkdir -p "$work"
+size=256x192
+csv="$work/accuracy.csv"
+echo "asset,mode,filter,format,step,tolerance,max_depth,frame_ms,array_bytes,tau_mean_abs,tau_max_abs,tau_rel,pix_differ,psnr" >"$csv"
+
+jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" | head -n 1; }
+
+assets="noise64 noise128 noise256"
+[ $full = 1 ] && assets="$assets noise512"
+vdb="$(dirname "$0")/../../shared/testdata/vdb/smoke_000002.vdb"
+[ -f "$vdb" ] && assets="$assets smoke2"
+
+make_asset() { # NAME -> $work/NAME.svo
+    f="$work/$1.svo"
+    [ -f "$f" ] && return 0
+    case $1 in
+    noise*) n=${1#noise}
+        "$bin/svo-gen" --res "$n" -o "$work/$1.svol" -q
+        "$bin/svo-pack" "$work/$1.svol" -o "$f" -q >/dev/null
+        rm -f "$work/$1.svol" ;;
+    smoke2) "$bin/svo-pack" "$vdb" -o "$f" -q >/dev/null ;;
+    esac
+}
+
+# point ASSET FILE.svo MODE FILTER FORMAT STEP TOL MAXDEPTH [svo-view options...]
+point() {
+    asset=$1 file=$2 mode=$3 filter=$4 format=$5 step=$6 tol=$7 md=$8
+    shift 8
+    rm -f "$work/p.json" "$work/p.pfm" "$work/p.png"
+    if ! "$bin/svo-view" --headless $device --size $size --no-shadows --frames 5 \
+        --stats "$work/p.json" --optical-depth "$work/p.pfm" --screenshot "$work/p.png" \
+        --mode "$mode" --filter "$filter" "$@" "$file" >"$work/p.log" 2>&1; then
+        echo "  skipped $asset $mode $filter $format $step: $(tail -n 1 "$work/p.log")" >&2
+        return 0
+    fi
+    ms=$(jget median <"$work/p.json")
+    ref="$work/$asset.ref.pfm"
+    [ "$filter" = linear ] && ref="$work/$asset.refl.pfm"
+    err=$("$bin/svo-accuracy" compare "$ref" "$work/p.pfm" "$work/$asset.behind.png")
+    echo "$asset,$mode,$filter,$format,$step,$tol,$md,$ms,$bytes,$err" >>"$csv"
+    echo "  $asset $mode $filter $format step=$step tol=$tol depth=$md: $ms ms, $err"
+}
+
+echo "speed against accuracy: $size, device $device, machine $(nproc) cores (loaded: shared)"
+for a in $assets; do
+    make_asset "$a"
+    f="$work/$a.svo"
+    info=$("$bin/svo-pack" "$f" -o "$work/tmp.svo" --json -q 2>/dev/null || true)
+    "$bin/svo-accuracy" ref "$f" --size $size -o "$work/$a.ref.pfm"
+    "$bin/svo-accuracy" ref "$f" --size $size --linear -o "$work/$a.refl.pfm"
+    "$bin/svo-view" --headless $device --size $size --no-shadows --sigma-scale 1e-30 \
+        --screenshot "$work/$a.behind.png" "$f" >/dev/null 2>&1
+    # The default sigma is the full asset's: keep it for the coarser variants.
+    "$bin/svo-view" --headless $device --size 8x8 --stats "$work/s.json" "$f" >/dev/null 2>&1
+    sigma=$(jget sigma_scale <"$work/s.json")
+    depth=$(echo "$info" | jget depth)
+    ints=$(echo "$info" | jget ints)
+    vmax=$("$bin/svo-accuracy" range "$f")
+    dims=$(echo "$info" | sed -n 's/.*"dims": *\[\([0-9]*\), *\([0-9]*\), *\([0-9]*\)\].*/\1 \2 \3/p')
+    longest=$(echo $dims | tr ' ' '\n' | sort -n | tail -n 1)
+    texels=$(echo $dims | awk '{print $1 * $2 * $3}')
+    bytes=$((ints * 4))
+    point "$a" "$f" octree nearest int32 0 0 "$depth" --sigma-scale "$sigma"
+    for frac in 0.01 0.05 0.2; do
+        tol=$(awk -v m="${vmax:-1}" -v f=$frac 'BEGIN { print m * f }')
+        "$bin/svo-pack" "$f" -o "$work/t.svo" --tolerance "$tol" -q >/dev/null
+        bytes=$(( $("$bin/svo-pack" "$work/t.svo" -o "$work/tmp.svo" --json -q | jget ints) * 4 ))
+        point "$a" "$work/t.svo" octree nearest int32 0 "$frac" "$depth" --sigma-scale "$sigma"
+    done
+    for dd in 1 2; do
+        md=$((depth - dd))
+        "$bin/svo-pack" "$f" -o "$work/t.svo" --max-depth "$md" -q >/dev/null
+        bytes=$(( $("$bin/svo-pack" "$work/t.svo" -o "$work/tmp.svo" --json -q | jget ints) * 4 ))
+        point "$a" "$work/t.svo" octree nearest int32 0 0 "$md" --sigma-scale "$sigma"
+    done
+    voxel=$(awk -v n="$longest" 'BEGIN { printf "%.6g", 8.0 / n }')
+    for filter in nearest linear; do
+        for format in r32f r16f; do
+            half=""
+            bytes=$((texels * 4))
+            [ $format = r16f ] && { half=--half; bytes=$((texels * 2)); }
+            for step in 0.4 0.2 0.1 0.05 0.025 0.0125 "$voxel"; do
+                point "$a" "$f" texture $filter $format "$step" 0 "$depth" --step "$step" $half \
+                    --sigma-scale "$sigma"
+            done
+        done
+    done
+done
+rm -f "$work/t.svo" "$work/tmp.svo"
+
+if command -v gnuplot >/dev/null 2>&1; then
+    for a in $assets; do
+        grep "^$a," "$csv" >"$work/$a.csv" || continue
+        gnuplot <<EOF
+set terminal pngcairo size 900,620 noenhanced font ",10"
+set output "$work/accuracy_$a.png"
+set datafile separator ","
+set logscale xy
+set xlabel "frame ms (median of 5, $size, $device; shared, loaded 2-core machine)"
+set ylabel "mean |tau error| vs the exact reference"
+set title "$a: error against frame time"
+set key inside top right box opaque
+set grid
+oct(t, m) = strcol(2) eq "octree" && (m == 0 ? \$6 == 0 : \$6 > 0) ? t : 1/0
+tex(f, r, t) = strcol(2) eq "texture" && strcol(3) eq f && strcol(4) eq r ? t : 1/0
+plot "$work/$a.csv" using (oct(\$8, 0)):(\$10 > 1e-9 ? \$10 : 1e-9) with points pt 7 ps 1.5 title "octree, tolerance 0 (full, coarser --max-depth)", \
+     "$work/$a.csv" using (oct(\$8, 1)):10 with points pt 5 ps 1.2 title "octree, --tolerance 1%, 5%, 20%", \
+     "$work/$a.csv" using (tex("nearest", "r32f", \$8)):10 with points pt 9 title "texture nearest R32F (--step)", \
+     "$work/$a.csv" using (tex("nearest", "r16f", \$8)):10 with points pt 8 title "texture nearest R16F", \
+     "$work/$a.csv" using (tex("linear", "r32f", \$8)):10 with points pt 11 title "texture linear R32F (vs trilinear)", \
+     "$work/$a.csv" using (tex("linear", "r16f", \$8)):10 with points pt 10 title "texture linear R16F (vs trilinear)"
+EOF
+        echo "plot: $work/accuracy_$a.png"
+    done
+else
+    echo "bench_accuracy.sh: gnuplot not found (tools/dev setup installs gnuplot-nox): CSV only" >&2
+fi
+echo "csv: $csv"

@@ -1,0 +1,343 @@
+/* svo-accuracy: the exact reference of tools/bench_accuracy.sh, and the error of a render
+ * against it. Independent of the renderer's integration: its own double-precision rays,
+ * slab tests and cell walks; only the placement (svo_view_place), default camera and
+ * default sigma are svo-view's, so both look at the same scene.
+ *
+ *   svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] -o REF.pfm
+ *       tau of every pixel's ray, exact in double: nearest, the sum over voxels of density
+ *       times the chord; --linear, the trilinear field of the texel centres (clamped at the
+ *       edges as GL_CLAMP_TO_EDGE), integrated per dual cell by Simpson's rule, exact for
+ *       the cubic the field is along a ray (well inside 1e-9 per cell).
+ *   svo-accuracy range FILE.svo
+ *       prints the largest density (svo-pack --tolerance takes fractions of it)
+ *   svo-accuracy compare REF.pfm GOT.pfm BEHIND.png
+ *       prints "tau_mean_abs,tau_max_abs,tau_rel,pix_differ,psnr": errors of tau (clamped
+ *       at ln 1000, where rays stop), mean relative error over pixels with ref tau > 0.01,
+ *       share of pixels whose 8-bit colour differs, and PSNR (dB) of the 8-bit image. The
+ *       colours are svo-view's compositing without shadows: the smoke (0.92, 0.92, 0.94)
+ *       over BEHIND.png (svo-view's render with no smoke and no shadows) at opacity
+ *       1 - e^-tau, rounded to 8 bits, for the reference tau and for the render's tau
+ *       alike, so the backdrop's own 8-bit rounding is an error of neither.
+ */
+#include <math.h>
+#include <png.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "svo_packed.h"
+#include "view_scene.h"
+
+#define TAU_STOP 6.907755278982137
+
+typedef struct grid {
+    int n[3];
+    double lo[3], cell[3];
+    const float *v;
+    double sigma;
+} grid;
+
+static double at(const grid *g, int x, int y, int z)
+{
+    x = x < 0 ? 0 : (x >= g->n[0] ? g->n[0] - 1 : x);
+    y = y < 0 ? 0 : (y >= g->n[1] ? g->n[1] - 1 : y);
+    z = z < 0 ? 0 : (z >= g->n[2] ? g->n[2] - 1 : z);
+    return g->v[((size_t)z * g->n[1] + y) * g->n[0] + x];
+}
+
+/* Trilinear field (texel centres at lo + (i + 0.5) cell) at p. */
+static double trilinear(const grid *g, const double p[3])
+{
+    double f[3];
+    int b[3];
+    for (int a = 0; a < 3; a++) {
+        double u = (p[a] - g->lo[a]) / g->cell[a] - 0.5;
+        b[a] = (int)floor(u);
+        f[a] = u - b[a];
+    }
+    double s = 0;
+    for (int k = 0; k < 8; k++) {
+        double w = 1;
+        for (int a = 0; a < 3; a++)
+            w *= ((k >> a) & 1) ? f[a] : 1 - f[a];
+        s += w * at(g, b[0] + (k & 1), b[1] + ((k >> 1) & 1), b[2] + ((k >> 2) & 1));
+    }
+    return s;
+}
+
+static int slab(const double o[3], const double d[3], const double lo[3], const double hi[3],
+                double *t0, double *t1)
+{
+    double a0 = -INFINITY, a1 = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        if (d[a] == 0) {
+            if (o[a] < lo[a] || o[a] >= hi[a])
+                return 0;
+            continue;
+        }
+        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+        a0 = fmax(a0, fmin(ta, tb));
+        a1 = fmin(a1, fmax(ta, tb));
+    }
+    *t0 = a0;
+    *t1 = a1;
+    return a0 < a1;
+}
+
+/* Walks the lattice lo + k * cell (shift 0: voxel faces; 0.5: texel centres) from t0 to t1
+ * and integrates each piece: nearest, density of the voxel times length; linear, Simpson. */
+static double walk(const grid *g, const double o[3], const double d[3], double t0, double t1,
+                   int linear)
+{
+    double shift = linear ? 0.5 : 0.0, sum = 0, t = t0;
+    for (int guard = 0; guard < 1 << 22 && t < t1; guard++) {
+        double tn = t1;
+        double pm[3];
+        for (int a = 0; a < 3; a++) {
+            if (d[a] == 0)
+                continue;
+            double u = (o[a] + d[a] * t - g->lo[a]) / g->cell[a] - shift;
+            double k = d[a] > 0 ? floor(u) + 1 : ceil(u) - 1;
+            double tp = (g->lo[a] + (k + shift) * g->cell[a] - o[a]) / d[a];
+            if (tp <= t) /* rounding: the plane we stand on */
+                tp = (g->lo[a] + (k + shift + (d[a] > 0 ? 1 : -1)) * g->cell[a] - o[a]) / d[a];
+            tn = fmin(tn, tp);
+        }
+        if (!linear) {
+            double tm = 0.5 * (t + tn);
+            for (int a = 0; a < 3; a++)
+                pm[a] = o[a] + d[a] * tm;
+            int ix = (int)floor((pm[0] - g->lo[0]) / g->cell[0]);
+            int iy = (int)floor((pm[1] - g->lo[1]) / g->cell[1]);
+            int iz = (int)floor((pm[2] - g->lo[2]) / g->cell[2]);
+            sum += at(g, ix, iy, iz) * (tn - t);
+        } else {
+            double pa[3], pb[3];
+            for (int a = 0; a < 3; a++) {
+                pa[a] = o[a] + d[a] * t;
+                pb[a] = o[a] + d[a] * tn;
+                pm[a] = 0.5 * (pa[a] + pb[a]);
+            }
+            sum += (tn - t) / 6.0 * (trilinear(g, pa) + 4 * trilinear(g, pm) + trilinear(g, pb));
+        }
+        t = tn;
+    }
+    return g->sigma * sum;
+}
+
+static int write_pfm(const char *path, const float *v, int w, int h)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return 0;
+    fprintf(f, "Pf\n%d %d\n-1.0\n", w, h);
+    for (int j = h - 1; j >= 0; j--)
+        fwrite(v + (size_t)j * w, sizeof(float), (size_t)w, f);
+    return fclose(f) == 0;
+}
+
+static float *read_pfm(const char *path, int *w, int *h)
+{
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return NULL;
+    char magic[3] = {0};
+    double scale = 0;
+    float *img = NULL;
+    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && fgetc(fp) == '\n' && *w > 0 &&
+        *h > 0) {
+        img = malloc((size_t)*w * *h * sizeof(float));
+        for (int j = *h - 1; j >= 0; j--)
+            if (fread(img + (size_t)j * *w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
+                free(img);
+                img = NULL;
+                break;
+            }
+    }
+    fclose(fp);
+    return img;
+}
+
+static unsigned char *read_png(const char *path, int *w, int *h)
+{
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&im, path))
+        return NULL;
+    im.format = PNG_FORMAT_RGB;
+    unsigned char *buf = malloc(PNG_IMAGE_SIZE(im));
+    if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
+        free(buf);
+        return NULL;
+    }
+    *w = (int)im.width;
+    *h = (int)im.height;
+    return buf;
+}
+
+static int cmd_ref(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL;
+    int w = 320, h = 240, linear = 0;
+    double v = 0;
+    for (int i = 2; i < argc; i++) {
+        if (!strcmp(argv[i], "--size") && i + 1 < argc && sscanf(argv[i + 1], "%dx%d", &w, &h) == 2)
+            i++;
+        else if (!strcmp(argv[i], "--volume-size") && i + 1 < argc)
+            v = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--linear"))
+            linear = 1;
+        else if (!strcmp(argv[i], "-o") && i + 1 < argc)
+            out = argv[++i];
+        else if (argv[i][0] != '-')
+            in = argv[i];
+        else {
+            fprintf(stderr, "svo-accuracy: unknown option %s\n", argv[i]);
+            return 2;
+        }
+    }
+    if (!in || !out || w < 1 || h < 1) {
+        fprintf(stderr, "usage: svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] -o REF.pfm\n");
+        return 2;
+    }
+    svo_packed p = {0};
+    svo_error err = {0};
+    svo_view_placement pl;
+    if (svo_packed_read(in, NULL, &p, NULL, &err) != SVO_OK ||
+        svo_view_place(&p, v, 0, &pl, &err) != SVO_OK) {
+        fprintf(stderr, "svo-accuracy: %s\n", err.message);
+        return 1;
+    }
+    size_t n = (size_t)p.dims[0] * p.dims[1] * p.dims[2];
+    float *vox = malloc(n * sizeof(float));
+    if (!vox || svo_packed_decode(&p, vox, n, &err) != SVO_OK) {
+        fprintf(stderr, "svo-accuracy: %s: %s\n", in, vox ? err.message : "no memory");
+        return 1;
+    }
+    svo_view_state st;
+    svo_view_state_defaults(&st, &pl, &p, w, h);
+    grid g = {{p.dims[0], p.dims[1], p.dims[2]}, {0}, {0}, vox, st.sigma_scale};
+    for (int a = 0; a < 3; a++) {
+        g.lo[a] = pl.box_min[a];
+        g.cell[a] = pl.cell[a];
+    }
+    /* The README's camera, in double. */
+    double f[3], r[3], u[3], l = 0;
+    for (int a = 0; a < 3; a++) {
+        f[a] = st.target[a] - st.eye[a];
+        l += f[a] * f[a];
+    }
+    for (int a = 0; a < 3; a++)
+        f[a] /= sqrt(l);
+    r[0] = -f[2];
+    r[1] = 0;
+    r[2] = f[0];
+    l = sqrt(r[0] * r[0] + r[2] * r[2]);
+    r[0] /= l;
+    r[2] /= l;
+    u[0] = r[1] * f[2] - r[2] * f[1];
+    u[1] = r[2] * f[0] - r[0] * f[2];
+    u[2] = r[0] * f[1] - r[1] * f[0];
+    double th = tan(st.fov_deg * M_PI / 360.0);
+    double plo[3], phi[3];
+    for (int a = 0; a < 3; a++) {
+        plo[a] = pl.platform_c[a] - pl.platform_h[a];
+        phi[a] = pl.platform_c[a] + pl.platform_h[a];
+    }
+    float *tau = calloc((size_t)w * h, sizeof(float));
+    for (int j = 0; j < h; j++)
+        for (int i = 0; i < w; i++) {
+            double sx = (double)(2 * i + 1 - w) / w * th * w / h;
+            double sy = (double)(h - 2 * j - 1) / h * th, d[3];
+            for (int a = 0; a < 3; a++)
+                d[a] = f[a] + r[a] * sx + u[a] * sy;
+            l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            for (int a = 0; a < 3; a++)
+                d[a] /= l;
+            double t0, t1, p0, p1;
+            if (!slab(st.eye, d, pl.box_min, pl.box_max, &t0, &t1) || t1 <= 0)
+                continue;
+            if (slab(st.eye, d, plo, phi, &p0, &p1) && p1 > 0 && p0 < t0)
+                continue; /* the platform is in front */
+            tau[(size_t)j * w + i] = (float)walk(&g, st.eye, d, fmax(t0, 0.0), t1, linear);
+        }
+    int ok = write_pfm(out, tau, w, h);
+    if (!ok)
+        fprintf(stderr, "svo-accuracy: cannot write %s\n", out);
+    free(tau);
+    free(vox);
+    svo_packed_free(&p);
+    return ok ? 0 : 1;
+}
+
+static int cmd_compare(int argc, char **argv)
+{
+    if (argc != 5) {
+        fprintf(stderr, "usage: svo-accuracy compare REF.pfm GOT.pfm BEHIND.png\n");
+        return 2;
+    }
+    int w, h, w2, h2, w3, h3;
+    float *ref = read_pfm(argv[2], &w, &h), *got = read_pfm(argv[3], &w2, &h2);
+    unsigned char *behind = read_png(argv[4], &w3, &h3);
+    if (!ref || !got || !behind || w != w2 || h != h2 || w != w3 || h != h3) {
+        fprintf(stderr, "svo-accuracy: missing or mismatched inputs\n");
+        return 1;
+    }
+    static const double smoke[3] = {0.92, 0.92, 0.94};
+    double sum_abs = 0, max_abs = 0, sum_rel = 0, se = 0;
+    long nrel = 0, differ = 0, npx = (long)w * h;
+    for (long k = 0; k < npx; k++) {
+        double r = fmin(ref[k], TAU_STOP), g = fmin(got[k], TAU_STOP), e = fabs(g - r);
+        sum_abs += e;
+        max_abs = fmax(max_abs, e);
+        if (r > 0.01) {
+            sum_rel += e / r;
+            nrel++;
+        }
+        double op_r = 1.0 - exp(-(double)ref[k]), op_g = 1.0 - exp(-(double)got[k]);
+        int dif = 0;
+        for (int c = 0; c < 3; c++) {
+            double b = behind[3 * k + c] / 255.0;
+            int qr = (int)((b + (smoke[c] - b) * op_r) * 255.0 + 0.5);
+            int qg = (int)((b + (smoke[c] - b) * op_g) * 255.0 + 0.5);
+            int diff = qg - qr;
+            se += (double)diff * diff;
+            if (diff != 0)
+                dif = 1;
+        }
+        differ += dif;
+    }
+    double mse = se / (3.0 * npx);
+    double psnr = mse > 0 ? 10.0 * log10(255.0 * 255.0 / mse) : 99.0;
+    printf("%.6g,%.6g,%.6g,%.6g,%.3f\n", sum_abs / npx, max_abs, nrel ? sum_rel / nrel : 0.0,
+           (double)differ / npx, psnr);
+    return 0;
+}
+
+static int cmd_range(int argc, char **argv)
+{
+    svo_packed p = {0};
+    svo_error err = {0};
+    if (argc != 3 || svo_packed_read(argv[2], NULL, &p, NULL, &err) != SVO_OK) {
+        fprintf(stderr, "svo-accuracy range FILE.svo: %s\n", argc != 3 ? "usage" : err.message);
+        return argc != 3 ? 2 : 1;
+    }
+    double mean, max;
+    svo_view_density_stats(&p, &mean, &max);
+    printf("%.9g\n", max);
+    svo_packed_free(&p);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc > 1 && !strcmp(argv[1], "range"))
+        return cmd_range(argc, argv);
+    if (argc > 1 && !strcmp(argv[1], "ref"))
+        return cmd_ref(argc, argv);
+    if (argc > 1 && !strcmp(argv[1], "compare"))
+        return cmd_compare(argc, argv);
+    fprintf(stderr, "usage: svo-accuracy ref|compare ... (see the source's header)\n");
+    return 2;
+}
