@@ -23,6 +23,10 @@ endif()
 if(SVO_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Third-party header code exempted, narrowly and with the proof: tests/sanitize/.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/tests/sanitize/ubsan-ignorelist.txt>)
+  endif()
 endif()
 # POSIX (mkstemp, fsync, getopt_long, clock_gettime) with -std=c11.
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE)

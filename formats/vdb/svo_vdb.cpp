@@ -208,6 +208,32 @@ private:
     int64_t size_;
 };
 
+/* io::File::write reports no failed write: a full disk (or RLIMIT_FSIZE) leaves a short
+ * file and no error, which svo_vdb_export would then rename over the old one. So the file
+ * must walk back: every grid descriptor and offset inside the file, which a short file
+ * fails (the offsets are written last, by seeking back). Measured: svo-gen --res 96 -o
+ * x.vdb under ulimit -f 32 came out 16 KiB instead of 2.9 MB, with exit status 0. */
+void check_written(const char *tmp_path, const char *path)
+{
+    FILE *f = fopen(tmp_path, "rb");
+    if (!f) fail(SVO_ERR_IO, format("%s: write failed: %s", path, strerror(errno)));
+    struct Closer {
+        FILE *f;
+        ~Closer() { fclose(f); }
+    } closer{f};
+    int64_t size = -1;
+    if (fseeko(f, 0, SEEK_END) == 0) size = ftello(f);
+    rewind(f);
+    try {
+        if (size < 0) fail(SVO_ERR_IO, "no size");
+        HeaderCheck(path, f, size).run();
+    } catch (const Failure &) {
+        fail(SVO_ERR_IO, format("%s: write failed: OpenVDB's output is %lld bytes and does not "
+                                "read back (disk full or file too large?)",
+                                path, (long long)size));
+    }
+}
+
 /* Opens a file without delayed loading: a delay-loaded (memory-mapped) truncated file would
  * fault later, when a leaf buffer is touched, instead of failing the read. */
 std::unique_ptr<openvdb::io::File> open_vdb(const char *path)
@@ -681,6 +707,7 @@ svo_status svo_vdb_export(const char *path, const svo_volume *vol,
         openvdb::io::File file(out.tmp_path);
         file.write(grids, file_meta);
         file.close();
+        check_written(out.tmp_path, path);
         began = false;
         if (svo_atomic_commit(&out, &e) != SVO_OK) fail(e.status, e.message);
     });

@@ -1,0 +1,126 @@
+#!/bin/sh
+# tests/fuzz/run.sh BUILD_DIR SECONDS - what `tools/dev fuzz [SECONDS]` runs.
+#
+# Builds the tests/fuzz harnesses with clang, libFuzzer, AddressSanitizer and
+# UndefinedBehaviorSanitizer into BUILD_DIR (default build-fuzz), makes seed corpora from
+# real files (small .svol/.svo made by this build's svo-gen and svo-pack, .vdb files from
+# ../shared/testdata/vdb when present: read in place, never copied into the repository),
+# and runs each harness for SECONDS. A crash, a leak, a timeout (one input over 25 s) or an
+# out-of-memory (over 2.5 GiB) fails the run: the input lands in BUILD_DIR/artifacts/ and
+# belongs, once fixed, in tests/fuzz/regressions/<harness>/. Prints one line per harness:
+# executions, execs/s, corpus size, result.
+set -eu
+root=$(cd "$(dirname "$0")/../.." && pwd)
+build=${1:-$root/build-fuzz}
+seconds=${2:-60}
+jobs=$(nproc 2>/dev/null || echo 2)
+
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+    -DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link -DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link \
+    -DSVO_SANITIZE=ON -DSVO_FUZZ=ON -DSVO_WERROR=OFF >/dev/null
+harnesses="svo svol options traverse vdb"
+targets="svo-gen svo-pack"
+for h in $harnesses; do targets="$targets fuzz_$h"; done
+# shellcheck disable=SC2086
+cmake --build "$build" -j "$jobs" --target $targets >/dev/null
+
+bin="$build/bin"
+seeds="$build/seeds"
+rm -rf "$seeds"
+mkdir -p "$seeds" "$build/artifacts"
+for h in $harnesses; do mkdir -p "$seeds/$h" "$build/corpus/$h"; done
+
+# .svol and .svo seeds: small, odd-shaped, empty, raw and compressed, lossy and coarse.
+# (The tools are this ASan build's: leak checks of their own are not the point here.)
+export ASAN_OPTIONS=detect_leaks=0
+g="$bin/svo-gen" p="$bin/svo-pack" s="$seeds"
+"$g" --res 16 -q -o "$s/svol/a.svol"
+"$g" --dims 9,17,5 --threshold 150 --seed 3 -q -o "$s/svol/b.svol"
+"$g" --res 8 --threshold 100000 -q -o "$s/svol/empty.svol"
+"$g" --dims 24,8,12 --low 0 --high 400 --threshold 0 -q -o "$s/svol/full.svol"
+for v in a b full; do
+    "$p" "$s/svol/$v.svol" -q -o "$s/svo/$v.svo"
+    "$p" "$s/svol/$v.svol" -q --raw -o "$s/svo/$v-raw.svo"
+done
+"$p" "$s/svol/a.svol" -q --max-depth 2 -o "$s/svo/a-lod.svo"
+"$p" "$s/svol/full.svol" -q --tolerance 50 --raw -o "$s/svo/full-lossy-raw.svo"
+"$p" "$s/svol/empty.svol" -q --raw -o "$s/svo/empty-raw.svo"
+# traverse: byte 0 = depth - 1, 12 ray bytes, then a packed array (a raw .svo's payload).
+i=0
+for f in "$s"/svo/*-raw.svo; do
+    for d in 1 3 4 15 19; do
+        i=$((i + 1))
+        { printf "\\$(printf %o "$d")"; printf 'ray-0123456\001'; tail -c +257 "$f"; } >"$s/traverse/t$i"
+    done
+done
+# options: byte 0 picks the parser and range, the rest is the text.
+n=0
+for t in 0 0100 x1,2,3 1e308 -0 nan inf 0x1f 1,2 ,,, 9999999999999999999 " 5" 3e-7 a.b/c.svo; do
+    for sel in 0 1 2 3 4 5 6 7 10 27 51; do
+        n=$((n + 1))
+        { printf "\\$(printf %o "$sel")"; printf '%s' "$t"; } >"$s/options/o$n"
+    done
+done
+# vdb: the shared real files (linked, not copied), plus one this build exports.
+if [ -d "$root/../shared/testdata/vdb" ]; then
+    for f in "$root"/../shared/testdata/vdb/*.vdb; do [ -f "$f" ] && ln -s "$f" "$s/vdb/"; done
+fi
+"$g" --res 12 -q -o "$s/vdb/gen.vdb" 2>/dev/null || rm -f "$s/vdb/gen.vdb"
+unset ASAN_OPTIONS
+
+# Every harness for SECONDS. Leaks are on (libFuzzer's default under ASan).
+export ASAN_OPTIONS="allocator_may_return_null=1:detect_stack_use_after_return=0:suppressions=$root/tests/sanitize/asan.supp"
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+export LSAN_OPTIONS="suppressions=$root/tests/sanitize/lsan.supp:print_suppressions=0"
+failed=0
+for h in $harnesses; do
+    exe="$bin/fuzz_$h"
+    [ -x "$exe" ] || { echo "fuzz $h: not built (its library is not part of this build)"; continue; }
+    log="$build/fuzz_$h.log"
+    rm -f "$build/artifacts/$h-"*
+    rc=0
+    if [ "$h" = vdb ]; then
+        # OpenVDB 10.0's own parser overflows a heap buffer in io::bloscFromStream (see
+        # tests/sanitize/asan.supp) and allocates what forged metadata lengths ask for
+        # (1 GiB strings from a 3 KB file, UnknownMetadata): the fuzzer reaches both within
+        # minutes. Fork mode keeps fuzzing past them; afterwards every crash and
+        # out-of-memory input is replayed, and the run fails unless the first frame of the
+        # report that is OpenVDB's or ours is OpenVDB's (for a crash: bloscFromStream).
+        "$exe" -fork=1 -ignore_crashes=1 -ignore_ooms=1 -max_total_time="$seconds" -timeout=25 \
+            -rss_limit_mb=2560 -artifact_prefix="$build/artifacts/$h-" "$build/corpus/$h" \
+            "$seeds/$h" >"$log" 2>&1 || rc=$?
+        known=0
+        for a in "$build/artifacts/$h-"*; do
+            case "$a" in *.log) continue ;; esac
+            [ -f "$a" ] || continue
+            "$exe" -rss_limit_mb=2560 "$a" >"$a.log" 2>&1 && continue
+            first=$(grep -m 1 -E "in openvdb::|/formats/vdb/|/tests/fuzz/fuzz_vdb.cpp:[0-9]+:[0-9]+ in LLVMFuzzer" "$a.log")
+            case "$a:$first" in
+            *-crash-*:*"in openvdb::v10_0::io::bloscFromStream"* | *-oom-*:*"in openvdb::"*)
+                known=$((known + 1)) ;;
+            *) rc=1 ;;
+            esac
+        done
+        [ "$rc" -ne 0 ] || [ "$known" -eq 0 ] ||
+            echo "fuzz $h: $known input(s) stopped inside OpenVDB's own parser (known, not ours; logs in $build/artifacts)"
+        execs=$(sed -n 's/^#\([0-9]*\):.*/\1/p' "$log" | tail -n 1)
+        rate=$(sed -n 's/.*exec\/s:* *\([0-9]*\).*/\1/p' "$log" | tail -n 1)
+    else
+        "$exe" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2560 -print_final_stats=1 \
+            -artifact_prefix="$build/artifacts/$h-" "$build/corpus/$h" "$seeds/$h" \
+            >"$log" 2>&1 || rc=$?
+        execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
+        rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
+    fi
+    units=$(find "$build/corpus/$h" -type f | wc -l)
+    if [ "$rc" -eq 0 ]; then
+        echo "fuzz $h: ${execs:-?} executions in ${seconds} s (${rate:-?}/s), corpus $units inputs: no crash"
+    else
+        failed=$((failed + 1))
+        echo "fuzz $h: FAILED (exit $rc) after ${execs:-?} executions; log $log:"
+        grep -h -E "ERROR|SUMMARY|Test unit written|==[0-9]+==|runtime error" "$log" \
+            "$build/artifacts/$h-"*.log 2>/dev/null | head -n 12
+    fi
+done
+[ "$failed" -eq 0 ] || { echo "tools/dev fuzz: $failed harness(es) failed" >&2; exit 1; }
