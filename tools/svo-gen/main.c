@@ -30,7 +30,8 @@ static void usage(FILE *f)
             "is above the threshold, else it is empty. Defaults are the thesis's\n"
             "scaled_octave_noise_3d(8, 1, 0.0015, -70, 400, x, y, z).\n"
             "\n"
-            "  --res N              N x N x N voxels (1..65536)\n"
+            "  --res N              N x N x N voxels (1..65536; more is refused with the memory\n"
+            "                       it would need)\n"
             "  --dims X,Y,Z         any dims, each 1..65536\n"
             "  -o, --output PATH    output file, written atomically: .svol, or .vdb (OpenVDB\n"
             "                       FloatGrid 'density', fog volume, empty voxels inactive)\n"
@@ -131,6 +132,18 @@ static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const
            o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
            o->reference || o->no_early_exit ? "" : " (early exit)");
     printf("  write    %.3f s\n", write_seconds);
+}
+
+/* A grid past the format's axis limit: refused up front, with what it could need (every
+ * voxel stored as a float, the worst case of a volume with no empty space). */
+static int too_big(const char *opt, long x, long y, long z)
+{
+    double bytes = (double)x * (double)y * (double)z * 4.0;
+    return svo_tool_usage_error(TOOL,
+                                "%s: %ld x %ld x %ld: at most %d voxels are allowed along an "
+                                "axis (the formats' limit); such a grid could need %.3g bytes "
+                                "(%.3g GiB)",
+                                opt, x, y, z, SVO_MAX_DIM, bytes, bytes / 1073741824.0);
 }
 
 /* --import: any volume file in, .svol or .vdb out; nothing is generated. */
@@ -255,14 +268,18 @@ int main(int argc, char **argv)
         li = -1;
         switch (c) {
         case OPT_RES:
-            if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, SVO_MAX_DIM, &l))
+            if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, 1L << 30, &l))
                 return SVO_EXIT_USAGE;
+            if (l > SVO_MAX_DIM)
+                return too_big("--res", l, l, l);
             opt.dims[0] = opt.dims[1] = opt.dims[2] = (int32_t)l;
             have_res = 1;
             break;
         case OPT_DIMS:
-            if (!svo_tool_parse_long3(TOOL, "--dims", optarg, 1, SVO_MAX_DIM, 0, l3))
+            if (!svo_tool_parse_long3(TOOL, "--dims", optarg, 1, 1L << 30, 0, l3))
                 return SVO_EXIT_USAGE;
+            if (l3[0] > SVO_MAX_DIM || l3[1] > SVO_MAX_DIM || l3[2] > SVO_MAX_DIM)
+                return too_big("--dims", l3[0], l3[1], l3[2]);
             for (int a = 0; a < 3; a++)
                 opt.dims[a] = (int32_t)l3[a];
             have_dims = 1;

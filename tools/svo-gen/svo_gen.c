@@ -49,7 +49,7 @@ svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *o
         return svo_error_set(err, SVO_ERR_ARG,
                              "low/high: %g, %g must be finite, within -1e30..1e30", o.low, o.high);
     if (!(o.low < o.high))
-        return svo_error_set(err, SVO_ERR_ARG, "low/high: low %g must be below high %g", o.low,
+        return svo_error_set(err, SVO_ERR_ARG, "--low %g must be below --high %g", o.low,
                              o.high);
     if (!isfinite(o.threshold) || o.threshold < 0.0)
         return svo_error_set(err, SVO_ERR_ARG,
