@@ -168,6 +168,13 @@ SVO_INLINE int svo_parallel_cell(float o, float d, float lo, float cell, int dep
     return f >= 0.0f ? (f < svo_itof(last) ? svo_ftoi(f) : last) : 0;
 }
 
+/* A tree depth clamped to 1..SVO_STACK_DEPTH, so no header value can overrun a traversal's
+ * per-level arrays. */
+SVO_INLINE int svo_stack_depth(int depth)
+{
+    return depth < 1 ? 1 : (depth > SVO_STACK_DEPTH ? SVO_STACK_DEPTH : depth);
+}
+
 SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
                                            float tmax, float tau_stop)
 {
@@ -181,7 +188,7 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
     /* Defence in depth (svo-view only uploads validated arrays): the depth is clamped to
      * the stack, and a child group is entered only when all 8 of its slots lie inside the
      * array, so even a hostile array is never indexed outside its bounds. */
-    int depth = SVO_SCENE.mode.w < 1 ? 1 : (SVO_SCENE.mode.w > SVO_STACK_DEPTH ? SVO_STACK_DEPTH : SVO_SCENE.mode.w);
+    int depth = svo_stack_depth(SVO_SCENE.mode.w);
     int node_count = SVO_NODE_COUNT;
     float leaf_scale = SVO_SCENE.cell.w;
 

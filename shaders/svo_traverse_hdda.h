@@ -25,10 +25,6 @@
 #ifndef SVO_TRAVERSE_HDDA_H
 #define SVO_TRAVERSE_HDDA_H
 
-#ifndef SVO_HDDA_REBASE
-#define SVO_HDDA_REBASE 0
-#endif
-
 #ifdef SVO_GLSL
 #define svo_msb(x) findMSB(x)
 #else
@@ -71,7 +67,7 @@ SVO_INLINE svo_march svo_traverse_hdda(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, flo
     svo_vec3 cell = svo_xyz(SVO_SCENE.cell);
     /* Defence in depth as in Revelles: depth clamped to the stack, child groups entered
      * only when all 8 slots lie inside the array. */
-    int depth = SVO_SCENE.mode.w < 1 ? 1 : (SVO_SCENE.mode.w > SVO_STACK_DEPTH ? SVO_STACK_DEPTH : SVO_SCENE.mode.w);
+    int depth = svo_stack_depth(SVO_SCENE.mode.w);
     int node_count = SVO_NODE_COUNT;
     float leaf_scale = SVO_SCENE.cell.w;
     int last = (1 << depth) - 1;
@@ -91,15 +87,6 @@ SVO_INLINE svo_march svo_traverse_hdda(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, flo
     if (!(t < tend) || node_count < 8)
         return r;
 
-    /* Re-based at the start: every plane's t is then a distance inside the root, with the
-     * rounding of a small number (svo_integrate_segment does the same for the eye; this
-     * covers callers that pass a far origin). A parallel axis keeps its coordinate. */
-    if (SVO_HDDA_REBASE != 0 && t != 0.0f) {
-        o = svo_v3(px != 0 ? o.x : o.x + t * d.x, py != 0 ? o.y : o.y + t * d.y,
-                   pz != 0 ? o.z : o.z + t * d.z);
-        tend = tend - t;
-        t = 0.0f;
-    }
     float ix = px != 0 ? 0.0f : 1.0f / d.x;
     float iy = py != 0 ? 0.0f : 1.0f / d.y;
     float iz = pz != 0 ? 0.0f : 1.0f / d.z;

@@ -30,6 +30,7 @@
 #include "svo_traverse.h"
 #include "svo_volume.h"
 #include "testutil.h"
+#include "view_app.h"
 #include "view_output.h"
 #include "view_scene.h"
 
@@ -509,11 +510,6 @@ static void setup_ctx(svo_cpu_ctx *ctx, const fixture *f, double v, double sigma
     ctx->nodes = f->tree.nodes;
 }
 
-static const char *traversal_name(int t)
-{
-    return t == SVO_TRAVERSAL_HDDA ? "hdda" : (t == SVO_TRAVERSAL_REVELLES ? "revelles" : "?");
-}
-
 static double test_rays(const fixture *f, double v, int traversal)
 {
     double sigma = 2.0 / (f->max_density * v);
@@ -618,7 +614,7 @@ static double test_rays(const fixture *f, double v, int traversal)
         }
     }
     CHECKF(bad == 0, "%s V=%g %s: %d of 3000 rays off the DDA", f->name, v,
-           traversal_name(traversal), bad);
+           svo_view_traversal_name(traversal), bad);
     return worst;
 }
 
@@ -633,7 +629,7 @@ static int cmd_traverse(void)
             for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
                 double worst = test_rays(&f, sizes[s], t);
                 printf("traverse %-9s V=%-3g %-8s max rel err %.3g\n", f.name, sizes[s],
-                       traversal_name(t), worst);
+                       svo_view_traversal_name(t), worst);
             }
         free_fixture(&f);
     }
@@ -650,7 +646,7 @@ static int cmd_traverse(void)
     ctx.scene.mode.w = 2;
     ctx.scene.image.w = 16; /* the array's ints */
     for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
-        const char *tn = traversal_name(t);
+        const char *tn = svo_view_traversal_name(t);
         ctx.scene.mode.y = t;
         /* Along +x through y,z in [0,1): only the octant-4 leaf (x in [2,4)): tau = 3 * 2. */
         svo_march m = svo_integrate_octree(&ctx, svo_v3(-1, 0.5f, 0.5f), svo_v3(1, 0, 0), 0, 100, 1e30f);
