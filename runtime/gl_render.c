@@ -148,18 +148,31 @@ svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo
 
 svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err)
 {
-    uint64_t bytes = (uint64_t)p->int_count * 4u;
-    if ((int64_t)bytes > r->max_ssbo_bytes)
+    /* The node array, then its groups' occupancy bytes (svo_view_node_masks), in one SSBO:
+     * the shader finds them at int image.w (shaders/svo_traverse_lattice.h). */
+    uint8_t *masks;
+    size_t mask_bytes;
+    svo_status st = svo_view_node_masks(p, &masks, &mask_bytes, err);
+    if (st != SVO_OK)
+        return st;
+    uint64_t node_bytes = (uint64_t)p->int_count * 4u;
+    uint64_t bytes = node_bytes + mask_bytes;
+    if ((int64_t)bytes > r->max_ssbo_bytes) {
+        free(masks);
         return svo_error_set(err, SVO_ERR_LIMIT,
-                             "octree mode: the packed array is %llu bytes, more than this GL's "
-                             "GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld bytes on %s); "
-                             "try --mode texture or --cpu",
+                             "octree mode: the packed array and its occupancy bytes are %llu "
+                             "bytes, more than this GL's GL_MAX_SHADER_STORAGE_BLOCK_SIZE "
+                             "(%lld bytes on %s); try --mode texture or --cpu",
                              (unsigned long long)bytes, (long long)r->max_ssbo_bytes, r->device);
+    }
     gl_take_error();
     if (!r->ssbo)
         glGenBuffers(1, &r->ssbo);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, r->ssbo);
-    glBufferData(GL_SHADER_STORAGE_BUFFER, (GLsizeiptr)bytes, p->nodes, GL_STATIC_DRAW);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, (GLsizeiptr)bytes, NULL, GL_STATIC_DRAW);
+    glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, (GLsizeiptr)node_bytes, p->nodes);
+    glBufferSubData(GL_SHADER_STORAGE_BUFFER, (GLintptr)node_bytes, (GLsizeiptr)mask_bytes, masks);
+    free(masks);
     GLenum e = gl_take_error();
     if (e != GL_NO_ERROR) {
         glDeleteBuffers(1, &r->ssbo);

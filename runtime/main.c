@@ -24,8 +24,10 @@ static void usage(FILE *f)
 "\n"
 "Rendering:\n"
 "  --mode octree|texture    traverse the packed octree (default) or march a 3D texture\n"
-"  --traversal revelles|hdda  octree traversal: Revelles et al. 2000 (default), or a\n"
-"                           hierarchical DDA with ancestor pops (shaders/svo_traverse_hdda.h)\n"
+"  --traversal lattice|revelles|hdda  octree traversal: Revelles's ray order with t-values\n"
+"                           from the voxel lattice and empty children skipped by occupancy\n"
+"                           masks (default, the fastest); Revelles et al. 2000 as published;\n"
+"                           or a hierarchical DDA with ancestor pops (shaders/svo_traverse_*.h)\n"
 "  --composite beer|thesis  opacity 1-exp(-tau) (default) or the thesis's min(1, tau)\n"
 "  --sigma-scale S          tau = S * sum(density * length); default 2 / (mean non-empty\n"
 "                           density * V): tau 2 across the box in average smoke\n"
@@ -150,7 +152,8 @@ int main(int argc, char **argv)
         case OPT_TRAVERSAL:
             if (strcmp(optarg, "revelles") == 0) o.traversal = SVO_TRAVERSAL_REVELLES;
             else if (strcmp(optarg, "hdda") == 0) o.traversal = SVO_TRAVERSAL_HDDA;
-            else return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles, hdda)", optarg);
+            else if (strcmp(optarg, "lattice") == 0) o.traversal = SVO_TRAVERSAL_LATTICE;
+            else return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles, hdda, lattice)", optarg);
             break;
         case OPT_COMPOSITE:
             if (strcmp(optarg, "beer") == 0) o.composite = SVO_COMPOSITE_BEER;

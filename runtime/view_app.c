@@ -24,8 +24,12 @@ const char *svo_view_mode_name(int mode)
 
 const char *svo_view_traversal_name(int traversal)
 {
-    return traversal == SVO_TRAVERSAL_REVELLES ? "revelles"
-                                               : (traversal == SVO_TRAVERSAL_HDDA ? "hdda" : NULL);
+    switch (traversal) {
+    case SVO_TRAVERSAL_REVELLES: return "revelles";
+    case SVO_TRAVERSAL_HDDA: return "hdda";
+    case SVO_TRAVERSAL_LATTICE: return "lattice";
+    default: return NULL;
+    }
 }
 
 const char *svo_view_composite_name(int composite)
@@ -38,7 +42,7 @@ void svo_view_options_defaults(svo_view_options *o)
 {
     memset(o, 0, sizeof *o);
     o->mode = SVO_MODE_OCTREE;
-    o->traversal = SVO_TRAVERSAL_REVELLES;
+    o->traversal = SVO_TRAVERSAL_LATTICE;
     o->composite = SVO_COMPOSITE_BEER;
 }
 
@@ -53,6 +57,7 @@ typedef struct app {
     svo_gl_renderer gr;
     int have_gr;
     float *texels;
+    uint8_t *masks; /* the --cpu path's occupancy bytes (svo_view_node_masks) */
     svo_cpu_ctx cpu;
     svo_view_frame frame;
 } app;
@@ -118,6 +123,13 @@ static svo_status app_prepare_mode(app *a, int mode, svo_error *err)
 {
     if (mode == SVO_MODE_OCTREE) {
         a->cpu.nodes = a->packed.nodes;
+        if (!a->use_gpu && !a->masks) {
+            size_t bytes;
+            svo_status s = svo_view_node_masks(&a->packed, &a->masks, &bytes, err);
+            if (s != SVO_OK)
+                return s;
+            a->cpu.masks = a->masks;
+        }
         if (a->use_gpu && !a->gr.has_octree)
             return svo_gl_upload_octree(&a->gr, &a->packed, err);
         return SVO_OK;
@@ -177,6 +189,7 @@ static void app_free(app *a)
     svo_gl_context_destroy(&a->gc);
     svo_view_frame_free(&a->frame);
     free(a->texels);
+    free(a->masks);
     svo_packed_free(&a->packed);
 }
 

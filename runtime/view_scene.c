@@ -343,3 +343,22 @@ void svo_view_zoom(svo_view_state *st, double factor)
     for (int a = 0; a < 3; a++)
         st->eye[a] = st->target[a] + (st->eye[a] - st->target[a]) * factor;
 }
+
+svo_status svo_view_node_masks(const svo_packed *p, uint8_t **out, size_t *bytes, svo_error *err)
+{
+    size_t groups = p->int_count / 8;
+    size_t n = (groups + 3) / 4 * 4;
+    uint8_t *m = calloc(n ? n : 4, 1);
+    if (!m)
+        return svo_error_set(err, SVO_ERR_NOMEM, "out of memory for %zu occupancy bytes", n);
+    for (size_t g = 0; g < groups; g++) {
+        const int32_t *s = p->nodes + 8 * g;
+        unsigned bits = 0;
+        for (unsigned k = 0; k < 8; k++)
+            bits |= (unsigned)(s[k] != 0) << k;
+        m[g] = (uint8_t)bits;
+    }
+    *out = m;
+    *bytes = n;
+    return SVO_OK;
+}

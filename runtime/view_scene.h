@@ -89,6 +89,12 @@ double svo_view_tau_stop(int composite);
  * half: round every value to the nearest IEEE half, as the R16F texture holds it. */
 svo_status svo_view_make_texels(const svo_packed *p, int half, float **out, svo_error *err);
 
+/* The occupancy of every group of 8 slots, one byte per group (bit k: slot 8 g + k is not
+ * empty), which the lattice traversal reads to skip empty children without reading them.
+ * *out gets *bytes = int_count / 8 bytes rounded up to a multiple of 4 (zero padded, so the
+ * GPU reads them as whole ints), to free(). */
+svo_status svo_view_node_masks(const svo_packed *p, uint8_t **out, size_t *bytes, svo_error *err);
+
 uint16_t svo_view_float_to_half(float f);
 float svo_view_half_to_float(uint16_t h);
 

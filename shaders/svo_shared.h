@@ -23,7 +23,8 @@
 #define SVO_MODE_TEXTURE 1
 #define SVO_TRAVERSAL_REVELLES 0
 #define SVO_TRAVERSAL_HDDA 1
-#define SVO_TRAVERSAL_COUNT 2
+#define SVO_TRAVERSAL_LATTICE 2
+#define SVO_TRAVERSAL_COUNT 3
 #define SVO_COMPOSITE_BEER 0
 #define SVO_COMPOSITE_THESIS 1
 
@@ -176,6 +177,8 @@ SVO_STRUCT_END(svo_scene)
 typedef struct svo_cpu_ctx {
     svo_scene scene;
     const int32_t *nodes;   /* the packed array (octree mode) */
+    const uint8_t *masks;   /* optional: one occupancy byte per group of 8 slots
+                               (svo_view_node_masks); NULL: derived from nodes */
     const float *texels;    /* dims[0]*dims[1]*dims[2] densities, x fastest (texture mode) */
     int32_t tex_dims[3];
     int tex_linear;         /* 0: GL_NEAREST, 1: GL_LINEAR, both with GL_CLAMP_TO_EDGE */

@@ -286,6 +286,7 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
 }
 
 #include "svo_traverse_hdda.h"
+#include "svo_traverse_lattice.h"
 
 /* The octree integration of the current traversal (SVO_SCENE.mode.y). */
 SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
@@ -294,6 +295,8 @@ SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
     /* One case per SVO_TRAVERSAL_*; Revelles is the fallback. */
     if (SVO_SCENE.mode.y == SVO_TRAVERSAL_HDDA)
         return svo_traverse_hdda(SVO_CTX o, d, tmin, tmax, tau_stop);
+    if (SVO_SCENE.mode.y == SVO_TRAVERSAL_LATTICE)
+        return svo_traverse_lattice(SVO_CTX o, d, tmin, tmax, tau_stop);
     return svo_traverse_revelles(SVO_CTX o, d, tmin, tmax, tau_stop);
 }
 

@@ -37,6 +37,7 @@
 #include <epoxy/gl.h>
 
 #include "gl_context.h"
+#include "view_app.h"
 #include "shader_source.h"
 #include "svo_packed.h"
 #include "svo_traverse.h"
@@ -73,6 +74,8 @@ typedef struct tcase {
     leaf leaves[512];
     int nleaves;
     svo_packed tree;
+    uint8_t *masks;       /* the tree's occupancy bytes (svo_view_node_masks) */
+    size_t mask_bytes;
     float *texels;        /* dense grid when small enough for texture mode */
 } tcase;
 
@@ -382,6 +385,9 @@ static int make_case(tcase *c, int kind)
     c->sigma = (kind == T_TINY_RHO || kind == T_HUGE_RHO) ? 1.0 : 4.0 / (mean * edge);
     if (!pack_leaves(c))
         return 0;
+    svo_error err;
+    if (svo_view_node_masks(&c->tree, &c->masks, &c->mask_bytes, &err) != SVO_OK)
+        return 0;
     if (depth <= 5)
         make_texels(c);
     return 1;
@@ -390,6 +396,7 @@ static int make_case(tcase *c, int kind)
 static void free_case(tcase *c)
 {
     svo_packed_free(&c->tree);
+    free(c->masks);
     free(c->texels);
 }
 
@@ -645,21 +652,29 @@ static answer cpu_answer(const svo_cpu_ctx *ctx, const ray *r)
 
 static const double stops[2] = {1e30, 6.907755278982137};
 
-static void report(const char *where, const tcase *c, int mode, const stats *st)
+static const char *mode_name(int mode, int traversal)
 {
-    printf("%s %-9s %-7s %5d rays: worst %.3f of the bound, max rel err %.3g, nodes <= %.2f of "
+    if (mode != SVO_MODE_OCTREE)
+        return "texture";
+    return svo_view_traversal_name(traversal);
+}
+
+static void report(const char *where, const tcase *c, int mode, int traversal, const stats *st)
+{
+    printf("%s %-9s %-8s %5d rays: worst %.3f of the bound, max rel err %.3g, nodes <= %.2f of "
            "the cells touched\n",
-           where, c->name, mode == SVO_MODE_OCTREE ? "octree" : "texture", st->rays, st->worst_use,
-           st->worst_rel, st->worst_nodes);
+           where, c->name, mode_name(mode, traversal), st->rays, st->worst_use, st->worst_rel,
+           st->worst_nodes);
     CHECKF(st->bad == 0, "%s %s %s: %d of %d rays outside the bounds", where, c->name,
-           mode == SVO_MODE_OCTREE ? "octree" : "texture", st->bad, st->rays);
+           mode_name(mode, traversal), st->bad, st->rays);
 }
 
 static void cpu_rays(tcase *c)
 {
     static ray rays[NRAYS];
     int n = make_rays(c, rays, NRAYS);
-    for (int mode = 0; mode < 2; mode++) {
+    for (int mode = 0; mode < 2; mode++)
+        for (int t = 0; t < (mode == SVO_MODE_OCTREE ? SVO_TRAVERSAL_COUNT : 1); t++) {
         if (mode == SVO_MODE_TEXTURE && !c->texels)
             continue;
         double step = TEX_STEP_CELLS * c->cell;
@@ -668,7 +683,9 @@ static void cpu_rays(tcase *c)
             svo_cpu_ctx ctx;
             memset(&ctx, 0, sizeof ctx);
             case_scene(c, mode, step, stops[s], &ctx.scene);
+            ctx.scene.mode.y = t;
             ctx.nodes = c->tree.nodes;
+            ctx.masks = c->masks;
             ctx.texels = c->texels;
             memcpy(ctx.tex_dims, c->dims, sizeof ctx.tex_dims);
             for (int k = 0; k < n; k++) {
@@ -676,8 +693,8 @@ static void cpu_rays(tcase *c)
                 check_ray(c, &rays[k], mode, step, stops[s], &a, "cpu", &st);
             }
         }
-        report("cpu", c, mode, &st);
-    }
+        report("cpu", c, mode, t, &st);
+        }
 }
 
 /* ---- The GLSL build ------------------------------------------------------------------ */
@@ -762,9 +779,14 @@ static int harness_init(harness *h)
 
 static void harness_case(harness *h, const tcase *c)
 {
+    /* The node array and its occupancy bytes after it, as svo-view uploads them. */
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, h->nodes);
-    glBufferData(GL_SHADER_STORAGE_BUFFER, (GLsizeiptr)(c->tree.int_count * 4), c->tree.nodes,
+    size_t node_bytes = c->tree.int_count * 4;
+    glBufferData(GL_SHADER_STORAGE_BUFFER, (GLsizeiptr)(node_bytes + c->mask_bytes), NULL,
                  GL_STATIC_DRAW);
+    glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, (GLsizeiptr)node_bytes, c->tree.nodes);
+    glBufferSubData(GL_SHADER_STORAGE_BUFFER, (GLintptr)node_bytes, (GLsizeiptr)c->mask_bytes,
+                    c->masks);
     glBindTexture(GL_TEXTURE_3D, h->tex);
     float zero = 0.0f;
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
@@ -822,7 +844,8 @@ static void gl_rays(harness *h, tcase *c)
     static answer ans[NRAYS];
     int n = make_rays(c, rays, NRAYS);
     harness_case(h, c);
-    for (int mode = 0; mode < 2; mode++) {
+    for (int mode = 0; mode < 2; mode++)
+        for (int t = 0; t < (mode == SVO_MODE_OCTREE ? SVO_TRAVERSAL_COUNT : 1); t++) {
         if (mode == SVO_MODE_TEXTURE && !c->texels)
             continue;
         double step = TEX_STEP_CELLS * c->cell;
@@ -830,13 +853,14 @@ static void gl_rays(harness *h, tcase *c)
         for (int s = 0; s < 2; s++) {
             svo_scene sc;
             case_scene(c, mode, step, stops[s], &sc);
+            sc.mode.y = t;
             if (!harness_run(h, &sc, rays, n, ans))
                 return;
             for (int k = 0; k < n; k++)
                 check_ray(c, &rays[k], mode, step, stops[s], &ans[k], "gl", &st);
         }
-        report("gl", c, mode, &st);
-    }
+        report("gl", c, mode, t, &st);
+        }
 }
 
 /* ---- Frames through svo-view ---------------------------------------------------------- */

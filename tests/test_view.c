@@ -1256,7 +1256,8 @@ static int cmd_limits(void)
     fixture f;
     if (!make_fixture(&f, FX_SPARSE))
         return svo_test_finish("test_view limits");
-    long long bytes = (long long)f.tree.int_count * 4;
+    /* The SSBO holds the array and one occupancy byte per group of 8, padded to an int. */
+    long long bytes = (long long)f.tree.int_count * 4 + (long long)(f.tree.int_count / 8 + 3) / 4 * 4;
     struct { const char *env; long long value; const char *mode; int rc; const char *word; } cases[] = {
         {"SVO_VIEW_LIMIT_SSBO", bytes - 4, "octree", 1, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"},
         {"SVO_VIEW_LIMIT_SSBO", bytes, "octree", 0, NULL},
