@@ -6,6 +6,9 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "svo_common.h"
 
@@ -250,6 +253,39 @@ static int compute_row(const gen_shared *g, uint64_t r, row_slot *s)
     return ok;
 }
 
+/* Bytes of the volume's brick values prefaulted ahead of the collector's copy. */
+#define PREFAULT_AHEAD ((size_t)8 << 20)
+
+/* Makes sure bytes [0, need) of the volume's brick values are backed by pages, prefaulting
+ * up to PREFAULT_AHEAD past it (within the capacity) in one call. The collector's copy
+ * into the freshly grown array otherwise takes a page fault per 4 KiB, and on the 2-core
+ * dev VM (a PVM guest) each costs about 13 us: 0.7 s of the serial collector for the 107k
+ * bricks (220 MB) of 512^3 (perf record of svo-gen --res 512 --threads 1: 20% of the
+ * process in svo_gen_volume's memcpy, nearly all of it in exc_page_fault).
+ * MADV_POPULATE_WRITE (Linux 5.14) maps them without the exceptions. Transparent huge
+ * pages were tried instead and were slower there (direct compaction: more system time).
+ * Advice only: where it fails or is missing, the copy faults the pages in as before. */
+static void prefault(const svo_volume *vol, size_t *done, size_t need)
+{
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+    size_t cap = vol->brick_capacity * SVO_BRICK_VOXELS * sizeof(float);
+    if (need <= *done || !vol->brick_values)
+        return;
+    const uintptr_t page = 4096;
+    uintptr_t base = (uintptr_t)vol->brick_values;
+    uintptr_t b = (base + *done + page - 1) & ~(page - 1);
+    size_t want = need + PREFAULT_AHEAD < cap ? need + PREFAULT_AHEAD : cap;
+    uintptr_t e = (base + want) & ~(page - 1);
+    if (e > b)
+        (void)madvise((void *)b, (size_t)(e - b), MADV_POPULATE_WRITE);
+    *done = want;
+#else
+    (void)vol;
+    (void)done;
+    (void)need;
+#endif
+}
+
 static void *worker(void *arg)
 {
     gen_shared *g = arg;
@@ -393,6 +429,7 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
     }
 
     uint64_t active = 0, bricks_limit = o->max_bytes / BRICK_BYTES;
+    size_t prefaulted = 0;
     double sum = 0.0;
     float mn = INFINITY, mx = -INFINITY;
     for (uint64_t r = 0; r < g->rows; r++) {
@@ -417,6 +454,8 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
             st = svo_volume_reserve(&vol, want, err);
         }
         if (st == SVO_OK && s->count) {
+            prefault(&vol, &prefaulted,
+                     (vol.brick_count + s->count) * SVO_BRICK_VOXELS * sizeof(float));
             memcpy(vol.brick_coords + 3 * vol.brick_count, s->coords,
                    s->count * 3 * sizeof(int32_t));
             memcpy(vol.brick_values + (size_t)SVO_BRICK_VOXELS * vol.brick_count, s->values,
