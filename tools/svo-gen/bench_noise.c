@@ -8,6 +8,14 @@
  * it), all octaves of every voxel, no threshold. "gen": svo_gen_volume at N^3 with the
  * thesis noise and threshold 230, with and without the early exit (same bytes). Wall and
  * CPU seconds (getrusage of the process); per-core figures are evaluations / CPU second.
+ *
+ * FastNoise2-style figures: G evaluations/s counts every octave of every voxel (1.07 G for
+ * the thesis 512^3), the early exit's skipped octaves included, as the issue's FastNoise2
+ * figure (its own simplex FBm over the same grid: 0.8 s, 1.3 G/s on 2 threads with
+ * AVX-512; quoted there, not measured here) does. cyc/eval is CPU seconds times the clock
+ * measured by a chain of dependent integer adds (one per cycle), per evaluation: a figure
+ * that survives a shared machine better than wall time. The early-exit line gives the
+ * octaves a 16-voxel group really evaluates (sampled with the scalar exit rule).
  */
 #include <math.h>
 #include <pthread.h>
@@ -28,12 +36,88 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* The 1-minute load average, for the record ("?" where /proc is missing). */
+static const char *load_average(void)
+{
+    static char buf[32] = "?";
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%31s", buf) != 1)
+            strcpy(buf, "?");
+        fclose(f);
+    }
+    return buf;
+}
+
 static double cpu_now(void)
 {
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
            (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+/* Cycles per second of this core: 4e8 dependent adds take 4e8 cycles on any x86 core of
+ * the last decade; timed on the thread's own CPU clock, so other load does not count. */
+static double thread_cpu(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double clock_hz(void)
+{
+#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
+    double best = 0.0;
+    for (int rep = 0; rep < 3; rep++) {
+        unsigned long v = 0;
+        double t0 = thread_cpu();
+        for (long i = 0; i < 100000000L; i++)
+            __asm__ volatile("add $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\tadd $1, %0" : "+r"(v));
+        double hz = 4e8 / (thread_cpu() - t0);
+        best = hz > best ? hz : best;
+    }
+    return best;
+#else
+    return 0.0;
+#endif
+}
+
+/* Octaves a 16-voxel group evaluates with the early exit, averaged over voxels of a sample
+ * of the n^3 thesis grid (every 64th z, every 4th y), and what a per-voxel exit would. */
+static void early_exit_work(int n, double *per_group, double *per_voxel)
+{
+    svo_noise noise;
+    svo_noise_octaves oct;
+    svo_noise_rows rows;
+    svo_noise_init(&noise, 0);
+    svo_noise_octaves_init(&oct, SVO_GEN_DEFAULT_OCTAVES, SVO_GEN_DEFAULT_PERSISTENCE,
+                           SVO_GEN_DEFAULT_SCALE, SVO_GEN_DEFAULT_LOW, SVO_GEN_DEFAULT_HIGH);
+    svo_noise_rows_init(&rows, &noise, &oct, SVO_NOISE_KERNEL_SCALAR, SVO_GEN_DEFAULT_THRESHOLD,
+                        1, NULL);
+    long voxels = 0, group = 0, single = 0;
+    for (int z = 0; z < n; z += 64)
+        for (int y = 0; y < n; y += 4)
+            for (int x0 = 0; x0 < n; x0 += 16) {
+                int most = 0, lanes = n - x0 < 16 ? n - x0 : 16;
+                for (int l = 0; l < lanes; l++) {
+                    float total = 0.0f;
+                    int k = 0;
+                    while (k < oct.count) {
+                        double f = oct.frequency[k];
+                        total += svo_noise3f(&noise, (x0 + l) * f, y * f, z * f) * oct.amplitude_f[k];
+                        if (total <= rows.cut[k++])
+                            break;
+                    }
+                    most = k > most ? k : most;
+                    single += k;
+                }
+                group += (long)most * lanes;
+                voxels += lanes;
+            }
+    *per_group = (double)group / (double)voxels;
+    *per_voxel = (double)single / (double)voxels;
 }
 
 typedef struct job {
@@ -107,8 +191,20 @@ int main(int argc, char **argv)
     printf("bench_noise: thesis noise (8 octaves, persistence 1, scale 0.0015, -70..400); "
            "best kernel here: %s; %d threads max\n",
            svo_noise_kernel_name(svo_noise_kernel_best()), max_threads);
-    printf("%-6s %-7s %7s %8s %8s %8s %10s %14s\n", "what", "kernel", "threads", "grid",
-           "wall_s", "cpu_s", "G_eval/s", "M_eval/s/core");
+    double hz = clock_hz();
+    printf("clock: %.2f GHz (dependent adds on this thread's CPU clock); load average %s\n",
+           hz / 1e9, load_average());
+    if (!quick) {
+        double per_group, per_voxel;
+        early_exit_work(gen_res, &per_group, &per_voxel);
+        printf("early exit at %d^3, threshold %.0f: a 16-voxel group evaluates %.2f of %d "
+               "octaves (a per-voxel exit would: %.2f)\n",
+               gen_res, SVO_GEN_DEFAULT_THRESHOLD, per_group, oct.count, per_voxel);
+    }
+    printf("FastNoise2 (quoted in issue 7, not measured here): simplex FBm, 512^3 x 8 octaves, "
+           "2 threads AVX-512: 0.8 s, 1.3 G_eval/s\n");
+    printf("%-6s %-7s %7s %8s %8s %8s %10s %14s %9s %6s\n", "what", "kernel", "threads", "grid",
+           "wall_s", "cpu_s", "G_eval/s", "M_eval/s/core", "cyc/eval", "load");
 
     static const svo_noise_kernel kernels[] = {SVO_NOISE_KERNEL_SCALAR, SVO_NOISE_KERNEL_AVX2,
                                                SVO_NOISE_KERNEL_AVX512};
@@ -124,9 +220,9 @@ int main(int argc, char **argv)
             double ev = (double)res * res * nz * oct.count;
             char grid[32];
             snprintf(grid, sizeof grid, "%dx%dx%d", res, res, nz);
-            printf("%-6s %-7s %7d %8s %8.3f %8.3f %10.3f %14.1f\n", "raw",
+            printf("%-6s %-7s %7d %8s %8.3f %8.3f %10.3f %14.1f %9.2f %6s\n", "raw",
                    svo_noise_kernel_name(kernels[k]), t, grid, wall, cpu, ev / wall / 1e9,
-                   ev / cpu / 1e6);
+                   ev / cpu / 1e6, cpu * hz / ev, load_average());
             fflush(stdout);
         }
     }
@@ -156,9 +252,10 @@ int main(int argc, char **argv)
                 char what[16], grid[32];
                 snprintf(what, sizeof what, "gen%s", early ? "+ee" : "");
                 snprintf(grid, sizeof grid, "%d^3", gen_res);
-                printf("%-6s %-7s %7d %8s %8.3f %8.3f %10.3f %14.1f\n", what,
+                printf("%-6s %-7s %7d %8s %8.3f %8.3f %10.3f %14.1f %9.2f %6s\n", what,
                        svo_noise_kernel_name(kernels[k]), t, grid, wall, cpu,
-                       (double)st.evaluations / wall / 1e9, (double)st.evaluations / cpu / 1e6);
+                       (double)st.evaluations / wall / 1e9, (double)st.evaluations / cpu / 1e6,
+                       cpu * hz / (double)st.evaluations, load_average());
                 fflush(stdout);
                 svo_volume_free(&v);
             }
