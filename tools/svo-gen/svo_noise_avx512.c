@@ -14,6 +14,27 @@
  *    0 or +-1 are exact, so that rounds like the scalar code's three products and two adds.
  * Everything else is plain IEEE add/sub/mul/max in the scalar code's order (no contraction:
  * the file is built with -ffp-contract=off).
+ *
+ * Why the cell stays in double (tried 2026-12-15, thread CPU time on the 2-core EPYC dev VM,
+ * 512x512x32 thesis rows, all octaves, alternating builds in one run):
+ *  - This kernel: about 570 M evaluations/s per core, 5.4-6 cycles each (~3.1-3.5 GHz).
+ *    With the double cell replaced by a dummy of a few ops (wrong values, same hash and
+ *    kernels): 970 M/s. So the cell is ~40% of the time and the hash, corner offsets and
+ *    kernels ~60%; the three byte-table lookups alone are ~8%, the ranking masks ~10%.
+ *  - A float cell (coordinates split exactly into a multiple of 3 plus a remainder |r| <= 3
+ *    in double, then skew, floor and ranking in float over 16 lanes) ran at 500-550 M/s: no
+ *    faster, and it picks a different simplex than the reference wherever a skewed
+ *    coordinate or an offset difference is within ~1e-6 of an integer or a tie. On the
+ *    thesis grid those are exact ties, not rare near-misses: f = 3 * 2^k / 2000, so
+ *    2^k (4X + Y + Z) / 2000 is an integer for about 1 in 125 voxels per octave and axis,
+ *    and (X - Y) f is one on the diagonals and at X - Y = 125 m; the double reference's
+ *    choice there is its own rounding. Result: 0.71% of voxels off by more than 1e-5 of
+ *    the range (up to 5.5e-4), on a 262k-voxel sample of 512^3.
+ *  - The same float cell falling back to this double cell for any 16 voxels with a
+ *    decision inside a proven margin: no jumps left (max error 1.7e-7), but the fallback
+ *    ran for 31-34% of the 16-voxel octaves, and the kernel fell to ~440 M/s.
+ *  - Two octaves per loop step (more independent work in flight): no change; the core is
+ *    not waiting on latency. Fused multiply-adds in the kernels (other bits): +4%.
  */
 #include "svo_noise_simd.h"
 
