@@ -259,11 +259,13 @@ static int compute_row(const gen_shared *g, uint64_t r, row_slot *s)
 /* Makes sure bytes [0, need) of the volume's brick values are backed by pages, prefaulting
  * up to PREFAULT_AHEAD past it (within the capacity) in one call. The collector's copy
  * into the freshly grown array otherwise takes a page fault per 4 KiB, and on the 2-core
- * dev VM (a PVM guest) each costs about 13 us: 0.7 s of the serial collector for the 107k
- * bricks (220 MB) of 512^3 (perf record of svo-gen --res 512 --threads 1: 20% of the
- * process in svo_gen_volume's memcpy, nearly all of it in exc_page_fault).
- * MADV_POPULATE_WRITE (Linux 5.14) maps them without the exceptions. Transparent huge
- * pages were tried instead and were slower there (direct compaction: more system time).
+ * dev VM (a PVM guest) those are dear: perf record of svo-gen --res 512 --threads 1 put
+ * 20% of the process in svo_gen_volume's memcpy of the 107k bricks (220 MB), nearly all of
+ * it in exc_page_fault. MADV_POPULATE_WRITE (Linux 5.14) maps the pages in one call: a
+ * 220 MB memcpy into fresh memory took 0.37-0.46 s of CPU after it against 0.87-0.88 s
+ * without (a second pass over the same memory: 0.03-0.05 s; what is left is the host
+ * backing each new page, which the guest cannot avoid). Transparent huge pages, alone or
+ * with it, were slower in svo-gen (direct compaction: more system time), so none here.
  * Advice only: where it fails or is missing, the copy faults the pages in as before. */
 static void prefault(const svo_volume *vol, size_t *done, size_t need)
 {
