@@ -33,6 +33,10 @@ static void usage(FILE *f)
 "  --filter nearest|linear  texture filtering (default nearest)\n"
 "  --half                   R16F texture instead of R32F\n"
 "  --no-shadows             no shadow rays (the platform is lit as if no smoke)\n"
+"  --volume-only            only the smoke over the background: no platform, no sphere\n"
+"                           tracing, no shadow rays (a plain volume renderer's work)\n"
+"  --no-ray-stop            rays integrate the whole volume instead of stopping at\n"
+"                           opacity 0.999 (exact optical depth everywhere; benchmarks)\n"
 "  --cpu                    render on the CPU (the same shader code compiled as C)\n"
 "  --gpu                    fail instead of falling back to --cpu when OpenGL is missing\n"
 "  --threads N              CPU threads (default: one per core)\n"
@@ -86,7 +90,7 @@ static void print_note(const char *message, void *user)
 enum {
     OPT_HEADLESS = 256, OPT_CPU, OPT_GPU, OPT_SIZE, OPT_VOLUME_SIZE, OPT_WORLD_UNITS, OPT_MODE,
     OPT_TRAVERSAL, OPT_COMPOSITE, OPT_SIGMA, OPT_STEP, OPT_FILTER, OPT_HALF, OPT_EYE,
-    OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_TILE,
+    OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_VOLUME_ONLY, OPT_NO_RAY_STOP, OPT_TILE,
     OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_HELP
 };
 
@@ -113,6 +117,8 @@ int main(int argc, char **argv)
         {"frames", required_argument, 0, OPT_FRAMES},
         {"threads", required_argument, 0, OPT_THREADS},
         {"no-shadows", no_argument, 0, OPT_NO_SHADOWS},
+        {"volume-only", no_argument, 0, OPT_VOLUME_ONLY},
+        {"no-ray-stop", no_argument, 0, OPT_NO_RAY_STOP},
         {"tile", required_argument, 0, OPT_TILE},
         {"screenshot", required_argument, 0, OPT_SCREENSHOT},
         {"optical-depth", required_argument, 0, OPT_OPTICAL_DEPTH},
@@ -201,6 +207,8 @@ int main(int argc, char **argv)
             o.threads = (int)l;
             break;
         case OPT_NO_SHADOWS: o.no_shadows = 1; break;
+        case OPT_VOLUME_ONLY: o.volume_only = 1; break;
+        case OPT_NO_RAY_STOP: o.no_ray_stop = 1; break;
         case OPT_TILE:
             if (!svo_tool_parse_long(tool, "--tile", optarg, 8, 16384, &l))
                 return SVO_EXIT_USAGE;

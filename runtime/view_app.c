@@ -108,6 +108,8 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     a->st.traversal = o->traversal;
     a->st.composite = o->composite;
     a->st.shadows = !o->no_shadows;
+    a->st.volume_only = o->volume_only;
+    a->st.no_ray_stop = o->no_ray_stop;
     a->filter_linear = o->filter_linear;
     a->cpu.tex_linear = o->filter_linear;
     return svo_view_frame_alloc(&a->frame, width, height, err);

@@ -40,6 +40,8 @@ typedef struct svo_view_options {
     int frames;           /* 0: 1 */
     int threads;          /* CPU path; 0: one per core */
     int no_shadows;
+    int volume_only;      /* --volume-only: the smoke over the background, no platform */
+    int no_ray_stop;      /* --no-ray-stop: integrate whole rays (no stop at opacity 0.999) */
     int tile;             /* GPU tile edge in pixels; 0: 128 */
     const char *screenshot;
     const char *optical_depth;

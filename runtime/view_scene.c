@@ -207,10 +207,11 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->data_max = v4a(pl->box_max, 0.0);
     out->root_max = v4a(pl->root_max, 0.0);
     out->cell = v4a(pl->cell, finite_float(st->sigma_scale * p->value_scale));
-    out->platform_c = v4a(pl->platform_c, 0.0);
+    out->platform_c = v4a(pl->platform_c, st->volume_only ? 1.0 : 0.0);
     out->platform_h = v4a(pl->platform_h, 0.0);
     out->light = v4a(st->light, 0.0);
-    out->params = v4(finite_float(st->sigma_scale), st->step, svo_view_tau_stop(st->composite),
+    out->params = v4(finite_float(st->sigma_scale), st->step,
+                     st->no_ray_stop ? SVO_VIEW_NO_RAY_STOP : svo_view_tau_stop(st->composite),
                      SVO_VIEW_EPSILON);
     out->background = v4(0.18, 0.22, 0.30, 1.0);
     out->smoke = v4(0.92, 0.92, 0.94, 1.0);

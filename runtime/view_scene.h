@@ -52,6 +52,8 @@ typedef struct svo_view_state {
     int traversal;         /* SVO_TRAVERSAL_* */
     int composite;         /* SVO_COMPOSITE_* */
     int shadows;           /* 1: shadow rays */
+    int volume_only;       /* 1: only the smoke over the background (no platform) */
+    int no_ray_stop;       /* 1: rays integrate the whole volume (no stop at opacity 0.999) */
 } svo_view_state;
 
 #define SVO_VIEW_DEFAULT_VOLUME_SIZE 8.0
@@ -82,7 +84,9 @@ void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
 svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
                                const svo_packed *p, svo_scene *out, svo_error *err);
 
-/* Opacity beyond which rays stop (0.999) as an optical depth for the compositing rule. */
+/* Opacity beyond which rays stop (0.999) as an optical depth for the compositing rule.
+ * With no_ray_stop the scene gets SVO_VIEW_NO_RAY_STOP instead (beyond any float tau). */
+#define SVO_VIEW_NO_RAY_STOP 3.0e38
 double svo_view_tau_stop(int composite);
 
 /* Dense density grid for texture mode (allocates dims product floats; free with free()).

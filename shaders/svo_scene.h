@@ -8,6 +8,7 @@
  * where rays miss. The smoke is unlit (a constant colour) and composited over what lies
  * behind it; the platform gets Phong shading from the point light, attenuated by the
  * smoke's transmittance along the shadow ray, integrated the same way as the primary ray.
+ * With platform_c.w != 0 (svo-view --volume-only) a pixel is the smoke over the background.
  */
 #ifndef SVO_SCENE_H
 #define SVO_SCENE_H
@@ -149,6 +150,20 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
     px.nodes = 0;
     px.samples = 0;
     svo_vec3 behind = svo_xyz(SVO_SCENE.background);
+
+    /* --volume-only: the smoke over the background; no sphere tracing, no platform, no
+     * shadow rays (the work of a plain volume renderer, for benchmarks against one). */
+    if (SVO_SCENE.platform_c.w != 0.0f) {
+        svo_span v = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
+        if (svo_span_maybe(v) != 0 && v.t1 > 0.0f) {
+            svo_march m = svo_integrate_segment(SVO_CTX o, d, 0.0f, SVO_BIG, SVO_SCENE.params.z);
+            px.tau = m.tau;
+            px.nodes = m.nodes;
+            px.samples = m.samples;
+        }
+        px.color = svo_mix3(behind, svo_xyz(SVO_SCENE.smoke), svo_opacity(SVO_CTX px.tau));
+        return px;
+    }
 
     /* The sphere tracer finds the first surface; the volume's exact interval comes from the
      * slab test, which also covers rays grazing the box that the tracer gives up on. Whether

@@ -158,7 +158,8 @@ SVO_STRUCT_BEGIN(svo_scene)
     svo_vec4 data_max;
     svo_vec4 root_max;   /* xyz: far corner of the octree's root (its near corner is data_min) */
     svo_vec4 cell;       /* xyz: one voxel's edge per axis; w: sigma_scale * value_scale */
-    svo_vec4 platform_c; /* xyz: the platform's centre */
+    svo_vec4 platform_c; /* xyz: the platform's centre; w: 1 for the volume alone over the
+                            background (--volume-only: no platform, no sphere tracing) */
     svo_vec4 platform_h; /* xyz: the platform's half extents */
     svo_vec4 light;      /* xyz: point light position */
     svo_vec4 params;     /* x: sigma_scale, y: texture step, z: tau at which rays stop,
