@@ -27,3 +27,21 @@ target_link_libraries(svo_vdb_openvdb INTERFACE svo_vdb OpenVDB::openvdb)
 # Not a test: timings for tools/dev bench.
 add_executable(bench_vdb bench_vdb.cpp)
 target_link_libraries(bench_vdb PRIVATE svo_vdb_openvdb)
+
+# The benchmark peers (tools/bench.sh peers): NanoVDB's HDDA over the same grid. Only when
+# Debian's libnanovdb-dev is installed (a benchmark-only dependency: header-only).
+find_path(SVO_NANOVDB_INCLUDE_DIR nanovdb/NanoVDB.h)
+if(SVO_NANOVDB_INCLUDE_DIR)
+  message(STATUS "NanoVDB in ${SVO_NANOVDB_INCLUDE_DIR}: building the benchmark peers")
+  add_library(svo_nanovdb STATIC svo_nanovdb.cpp)
+  target_include_directories(svo_nanovdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+    SYSTEM PRIVATE ${SVO_NANOVDB_INCLUDE_DIR})
+  target_link_libraries(svo_nanovdb PUBLIC svo_formats Threads::Threads PRIVATE OpenVDB::openvdb)
+  set_target_properties(svo_nanovdb PROPERTIES LINKER_LANGUAGE CXX)
+  # PNanoVDB.h is read at run time by the GLSL peer (never copied into this repository).
+  set(SVO_PNANOVDB_HEADER ${SVO_NANOVDB_INCLUDE_DIR}/nanovdb/PNanoVDB.h CACHE INTERNAL "")
+  add_executable(bench_nanovdb bench_nanovdb.cpp)
+  target_link_libraries(bench_nanovdb PRIVATE svo_nanovdb)
+else()
+  message(STATUS "NanoVDB not found (libnanovdb-dev): no benchmark peers")
+endif()

@@ -5,3 +5,12 @@ if(SVO_WITH_VIEWER)
   add_executable(svo-accuracy svo_accuracy.c)
   target_link_libraries(svo-accuracy PRIVATE svo_view_cpu svo_formats PNG::PNG m)
 endif()
+
+# bench_pnanovdb: the GLSL peer of tools/bench.sh peers (PNanoVDB.h's HDDA in a compute
+# shader, headless through the viewer's GL context). Only with NanoVDB and the viewer.
+if(TARGET svo_nanovdb AND SVO_WITH_VIEWER)
+  add_executable(bench_pnanovdb bench_pnanovdb.c)
+  target_link_libraries(bench_pnanovdb PRIVATE svo_nanovdb svo_view)
+  target_compile_definitions(bench_pnanovdb PRIVATE SVO_PNANOVDB_HEADER="${SVO_PNANOVDB_HEADER}")
+  set_target_properties(bench_pnanovdb PROPERTIES LINKER_LANGUAGE CXX)
+endif()
