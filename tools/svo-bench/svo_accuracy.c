@@ -18,6 +18,14 @@
  *       over BEHIND.png (svo-view's render with no smoke and no shadows) at opacity
  *       1 - e^-tau, rounded to 8 bits, for the reference tau and for the render's tau
  *       alike, so the backdrop's own 8-bit rounding is an error of neither.
+ *   svo-accuracy agree REF.pfm GOT.pfm [--max-rel R] [--mean-rel R] [--clamp T]
+ *       prints "compared,max_rel,mean_rel,max_abs,worst_i,worst_j,ref,got": per-pixel
+ *       |got - ref| / max(ref, got) over the pixels where max(ref, got) > 1e-3 of the image's
+ *       largest tau (fainter ones are corner clips of a voxel, all rounding), its maximum
+ *       (and where) and mean, and the largest |got - ref| over all pixels; exit 1 when
+ *       max_rel > R or mean_rel > R (tools/bench.sh peers and the peers test: equal work).
+ *       --clamp T compares min(tau, T): with rays that stop once tau > T, how far past T a
+ *       ray got depends on which voxel float rounding puts the crossing in.
  */
 #include <math.h>
 #include <png.h>
@@ -315,6 +323,60 @@ static int cmd_compare(int argc, char **argv)
     return 0;
 }
 
+static int cmd_agree(int argc, char **argv)
+{
+    double lim_max = 1e300, lim_mean = 1e300, clamp = 1e300;
+    int ok_args = argc >= 4;
+    for (int a = 4; a + 1 < argc + 1 && ok_args; a += 2) {
+        if (a + 1 >= argc) ok_args = 0;
+        else if (strcmp(argv[a], "--max-rel") == 0) lim_max = atof(argv[a + 1]);
+        else if (strcmp(argv[a], "--mean-rel") == 0) lim_mean = atof(argv[a + 1]);
+        else if (strcmp(argv[a], "--clamp") == 0) clamp = atof(argv[a + 1]);
+        else ok_args = 0;
+    }
+    if (!ok_args) {
+        fprintf(stderr, "usage: svo-accuracy agree REF.pfm GOT.pfm [--max-rel R] [--mean-rel R] [--clamp T]\n");
+        return 2;
+    }
+    int w, h, w2, h2;
+    float *ref = read_pfm(argv[2], &w, &h), *got = read_pfm(argv[3], &w2, &h2);
+    if (!ref || !got || w != w2 || h != h2) {
+        fprintf(stderr, "svo-accuracy: missing or mismatched inputs %s, %s\n", argv[2], argv[3]);
+        return 1;
+    }
+    long npx = (long)w * h, n = 0, worst = 0;
+    for (long k = 0; k < npx; k++) {
+        ref[k] = (float)fmin(ref[k], clamp);
+        got[k] = (float)fmin(got[k], clamp);
+    }
+    double top = 0, max_rel = 0, sum_rel = 0, max_abs = 0;
+    for (long k = 0; k < npx; k++)
+        top = fmax(top, fmax(ref[k], got[k]));
+    for (long k = 0; k < npx; k++) {
+        double r = ref[k], g = got[k], e = fabs(g - r), m = fmax(r, g);
+        max_abs = fmax(max_abs, e);
+        if (!(m > 1e-3 * top))
+            continue;
+        double rel = e / m;
+        n++;
+        sum_rel += rel;
+        if (rel > max_rel) {
+            max_rel = rel;
+            worst = k;
+        }
+    }
+    double mean_rel = n ? sum_rel / n : 0.0;
+    printf("%ld,%.3g,%.3g,%.3g,%ld,%ld,%.9g,%.9g\n", n, max_rel, mean_rel, max_abs, worst % w,
+           worst / w, ref[worst], got[worst]);
+    int fail = !(max_rel <= lim_max) || !(mean_rel <= lim_mean) || (n == 0 && top > 0);
+    if (fail)
+        fprintf(stderr, "svo-accuracy agree: %s vs %s: max_rel %.3g (limit %.3g), mean_rel %.3g "
+                "(limit %.3g)\n", argv[2], argv[3], max_rel, lim_max, mean_rel, lim_mean);
+    free(ref);
+    free(got);
+    return fail ? 1 : 0;
+}
+
 static int cmd_range(int argc, char **argv)
 {
     svo_packed p = {0};
@@ -338,6 +400,8 @@ int main(int argc, char **argv)
         return cmd_ref(argc, argv);
     if (argc > 1 && !strcmp(argv[1], "compare"))
         return cmd_compare(argc, argv);
-    fprintf(stderr, "usage: svo-accuracy ref|compare ... (see the source's header)\n");
+    if (argc >= 2 && strcmp(argv[1], "agree") == 0)
+        return cmd_agree(argc, argv);
+    fprintf(stderr, "usage: svo-accuracy ref|compare|agree|range ... (see the source's header)\n");
     return 2;
 }
