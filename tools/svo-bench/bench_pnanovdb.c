@@ -188,7 +188,8 @@ int main(int argc, char **argv)
 {
     const char *tool = "bench_pnanovdb";
     svo_peer_args a;
-    int rc = svo_peer_parse_args(tool, "  --pnanovdb PATH        PNanoVDB.h to compile (default " SVO_PNANOVDB_HEADER ")\n",
+    int rc = svo_peer_parse_args(tool, "  --pnanovdb PATH        PNanoVDB.h to compile (default " SVO_PNANOVDB_HEADER ")\n"
+                                 "(--threads does nothing here: the GL's driver decides.)\n",
                                  argc, argv, &a);
     if (rc >= 0)
         return rc;
