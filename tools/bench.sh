@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench.sh BUILD_DIR [core|noise|vdb|view|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
+# tools/bench.sh BUILD_DIR [core|noise|vdb|view|peers|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -13,8 +13,8 @@ for a in "$@"; do
     case "$a" in
     --quick) quick=1 ;;
     --full) full=1 ;;
-    core|noise|vdb|view|batch|accuracy|all) what=$a ;;
-    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|batch|accuracy|all, --quick, --full)" >&2; exit 2 ;;
+    core|noise|vdb|view|peers|batch|accuracy|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|peers|batch|accuracy|all, --quick, --full)" >&2; exit 2 ;;
     esac
 done
 bin="$build/bin"
@@ -83,8 +83,100 @@ noise() {
     if [ $quick -eq 1 ]; then "$bin/bench_noise" --quick; else "$bin/bench_noise"; fi
 }
 
+# The public peers on the same asset, camera and machine: NanoVDB's C++ HDDA (double, 2
+# threads) against svo-view --cpu (2 threads), and PNanoVDB.h's HDDA in a GLSL compute
+# shader against svo-view's octree mode, both on the GL svo-view gets (llvmpipe here).
+# svo-view renders --volume-only --world-units (the smoke's optical depth over the
+# background, no platform or shadows: the peers' work) and every program gets the same
+# --eye/--target/--fov (svo-view's default three-quarter view of the box, aimed at its
+# centre), --sigma-scale (svo-view's default for the asset) and ray stop (tau > ln 1000).
+# Three rounds, each running the four programs in turn (the order alternating between
+# rounds); each figure is the median over the rounds of each run's median frame (--frames 3
+# after a warm-up); the load average is printed with each row. "agree" is svo-accuracy
+# agree of each peer's tau against svo-view's (mean and max relative difference, tau clamped
+# at the stop) from the last round: equal work. Assets: 256^3 thesis noise (128^3 with --quick), and
+# ../shared/testdata/vdb/smoke_000002.vdb when present.
+peers() {
+    for t in bench_nanovdb bench_pnanovdb svo-view svo-gen svo-pack svo-info svo-accuracy; do
+        if [ ! -x "$bin/$t" ]; then
+            echo "bench: peers: $t not built (the peers need libnanovdb-dev: tools/dev setup)"
+            return 0
+        fi
+    done
+    res=256 rounds=3 size=512x384
+    [ $quick -eq 1 ] && res=128 rounds=1
+    echo "== peers: NanoVDB HDDA (C++, GLSL) against svo-view --volume-only, $size, tau stop ln 1000"
+    machine
+    p="$work/peers"
+    mkdir -p "$p"
+    "$bin/svo-gen" --res $res -q -o "$p/noise$res.svol"
+    "$bin/svo-gen" --import "$p/noise$res.svol" -q -o "$p/noise$res.vdb"
+    "$bin/svo-pack" "$p/noise$res.svol" -q -o "$p/noise$res.svo" >/dev/null
+    rm -f "$p/noise$res.svol"
+    assets="noise$res:$p/noise$res.vdb"
+    smoke="$(dirname "$0")/../../shared/testdata/vdb/smoke_000002.vdb"
+    if [ -f "$smoke" ]; then
+        "$bin/svo-pack" "$smoke" -q -o "$p/smoke2.svo" >/dev/null
+        assets="$assets smoke2:$smoke"
+    else
+        echo "(../shared/testdata/vdb/smoke_000002.vdb absent: noise only)"
+    fi
+    printf '%-9s %9s %9s %6s %9s %9s %6s  %-24s %-24s %s\n' asset nano_ms cpu_ms ratio \
+        pnano_ms oct_ms ratio "agree nano/cpu" "agree pnano/oct" load
+    for a in $assets; do
+        name=${a%%:*} vdb=${a#*:} svo="$p/$name.svo"
+        # svo-view's default view of the box (view_scene.c), aimed at the box's centre.
+        cam=$("$bin/svo-info" --json "$svo" | awk '{
+            match($0, /"world_min": \[[^]]*\]/); lo = substr($0, RSTART + 14, RLENGTH - 15)
+            match($0, /"world_max": \[[^]]*\]/); hi = substr($0, RSTART + 14, RLENGTH - 15)
+            split(lo, l, ", "); split(hi, h, ", ")
+            v = 0; for (k = 1; k <= 3; k++) { c[k] = (l[k] + h[k]) / 2; if (h[k] - l[k] > v) v = h[k] - l[k] }
+            printf "--eye %.9g,%.9g,%.9g --target %.9g,%.9g,%.9g --fov 45",
+                c[1] + 1.45 * v, c[2] + 0.65 * v, c[3] + 2.6 * v, c[1], c[2], c[3] }')
+        "$bin/svo-view" --headless --cpu --world-units --size 8x8 --stats "$p/sigma.json" "$svo" >/dev/null
+        sigma=$(jget sigma_scale < "$p/sigma.json")
+        common="--size $size --frames 3 --sigma-scale $sigma $cam"
+        : > "$p/$name.times"
+        r=1
+        while [ $r -le $rounds ]; do
+            # One round: the four programs; odd rounds peer first, even rounds ours first.
+            for prog in $([ $((r % 2)) -eq 1 ] && echo "nano cpu pnano gl" || echo "cpu nano gl pnano"); do
+                case $prog in
+                nano) "$bin/bench_nanovdb" "$vdb" --threads 2 $common --stats "$p/$prog.json" \
+                          --optical-depth "$p/$prog.pfm" >/dev/null ;;
+                pnano) "$bin/bench_pnanovdb" "$vdb" $common --stats "$p/$prog.json" \
+                          --optical-depth "$p/$prog.pfm" >/dev/null ;;
+                cpu) "$bin/svo-view" --headless --cpu --threads 2 --world-units --volume-only $common \
+                          --stats "$p/$prog.json" --optical-depth "$p/$prog.pfm" "$svo" ;;
+                gl) "$bin/svo-view" --headless --gpu --world-units --volume-only $common \
+                          --stats "$p/$prog.json" --optical-depth "$p/$prog.pfm" "$svo" ;;
+                esac
+                echo "$prog $(sed -n 's/.*"median": \([0-9.]*\).*/\1/p' "$p/$prog.json")" >> "$p/$name.times"
+            done
+            r=$((r + 1))
+        done
+        ac=$("$bin/svo-accuracy" agree "$p/cpu.pfm" "$p/nano.pfm" --clamp 6.907755278982137 | awk -F, '{printf "mean %.1e max %.1e", $3, $2}')
+        ag=$("$bin/svo-accuracy" agree "$p/gl.pfm" "$p/pnano.pfm" --clamp 6.907755278982137 | awk -F, '{printf "mean %.1e max %.1e", $3, $2}')
+        load=$(sed 's/ .*//' /proc/loadavg)
+        awk -v name="$name" -v ac="$ac" -v ag="$ag" -v load="$load" '
+            { v[$1, ++n[$1]] = $2 }
+            function med(p,   k, i, j, t, a) {
+                for (i = 1; i <= n[p]; i++) a[i] = v[p, i]
+                for (i = 1; i <= n[p]; i++) for (j = i + 1; j <= n[p]; j++) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
+                k = n[p]; return k % 2 ? a[(k + 1) / 2] : (a[k / 2] + a[k / 2 + 1]) / 2 }
+            END {
+                nm = med("nano"); c = med("cpu"); pn = med("pnano"); g = med("gl")
+                printf "%-9s %9.1f %9.1f %6.2f %9.1f %9.1f %6.2f  %-24s %-24s %s\n",
+                    name, nm, c, c / nm, pn, g, g / pn, ac, ag, load }' "$p/$name.times"
+    done
+    echo "nano_ms: bench_nanovdb (nanovdb::HDDA, double, 2 threads); cpu_ms: svo-view --cpu --threads 2;"
+    echo "pnano_ms: bench_pnanovdb (PNanoVDB.h's HDDA, GLSL 4.50); oct_ms: svo-view octree mode on"
+    echo "the same GL; ratio = ours / peer (the goal: <= 1.00); load: 1-minute load average after the row."
+}
+
 case $what in
 core) core ;;
+peers) peers ;;
 vdb) vdb ;;
 noise) noise ;;
 batch) sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
@@ -101,6 +193,7 @@ all)
         echo
         if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     fi
+    echo; peers
     echo; sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick)
     ;;
 esac
