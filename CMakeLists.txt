@@ -14,6 +14,7 @@ endif()
 option(SVO_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(SVO_WITH_VDB "Build the OpenVDB bridge (formats/vdb)" ON)
 option(SVO_WITH_VIEWER "Build svo-view (runtime/)" ON)
+option(SVO_WITH_PEERS "Build the NanoVDB benchmark peers when libnanovdb-dev is installed" ON)
 option(SVO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 add_compile_options(-Wall -Wextra)

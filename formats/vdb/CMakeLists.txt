@@ -30,8 +30,10 @@ target_link_libraries(bench_vdb PRIVATE svo_vdb_openvdb)
 
 # The benchmark peers (tools/bench.sh peers): NanoVDB's HDDA over the same grid. Only when
 # Debian's libnanovdb-dev is installed (a benchmark-only dependency: header-only).
-find_path(SVO_NANOVDB_INCLUDE_DIR nanovdb/NanoVDB.h)
-if(SVO_NANOVDB_INCLUDE_DIR)
+if(SVO_WITH_PEERS)
+  find_path(SVO_NANOVDB_INCLUDE_DIR nanovdb/NanoVDB.h)
+endif()
+if(SVO_WITH_PEERS AND SVO_NANOVDB_INCLUDE_DIR)
   message(STATUS "NanoVDB in ${SVO_NANOVDB_INCLUDE_DIR}: building the benchmark peers")
   add_library(svo_nanovdb STATIC svo_nanovdb.cpp)
   target_include_directories(svo_nanovdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
@@ -43,5 +45,5 @@ if(SVO_NANOVDB_INCLUDE_DIR)
   add_executable(bench_nanovdb bench_nanovdb.cpp)
   target_link_libraries(bench_nanovdb PRIVATE svo_nanovdb)
 else()
-  message(STATUS "NanoVDB not found (libnanovdb-dev): no benchmark peers")
+  message(STATUS "No benchmark peers (SVO_WITH_PEERS is OFF, or no nanovdb/NanoVDB.h: libnanovdb-dev)")
 endif()
