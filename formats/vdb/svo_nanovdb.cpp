@@ -395,13 +395,18 @@ extern "C" int svo_peer_parse_args(const char *tool, const char *usage_extra, in
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : nullptr;
+        static const char *const valued[] = {"--eye", "--target", "--fov", "--size",
+                                             "--sigma-scale", "--tau-stop", "--threads",
+                                             "--frames", "--grid", "--optical-depth",
+                                             "--stats", "--pnanovdb"};
+        for (const char *name : valued)
+            if (!val && std::strcmp(a, name) == 0) {
+                std::fprintf(stderr, "%s: %s needs a value\n", tool, name);
+                return 2;
+            }
         auto takes = [&](const char *name) {
             if (std::strcmp(a, name) != 0)
                 return false;
-            if (!val) {
-                std::fprintf(stderr, "%s: %s needs a value\n", tool, name);
-                std::exit(2);
-            }
             i++;
             return true;
         };
