@@ -69,8 +69,11 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
     if (st == SVO_OK)
         st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
     /* On a little-endian host the ints are the payload's bytes: an array is compressed
-     * where it lies; a fill goes to two buffers of two blocks in turn, one filled while the
-     * other is compressed. Elsewhere the ints are converted to little-endian first. */
+     * where it lies; a fill goes to two buffers in turn, one filled while the other is
+     * compressed, each of one block, or two from 4 compression threads on (a fill is on
+     * threads of its own, and the buffers are the write's memory: with 2 threads, 8 MiB
+     * less at the peak of svo-pack 512^3).
+     * Elsewhere the ints are converted to little-endian first. */
     const int as_is = svo_host_is_little_endian();
     const int32_t *whole = as_is && fill == fill_from_array ? ((const array_fill *)user)->nodes : NULL;
     if (whole) {
@@ -82,7 +85,7 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
                 opt->progress((double)i / (double)p->int_count, opt->user);
         }
     } else if (as_is) {
-        const size_t step = 2 * (size_t)SVO_DEFLATE_BLOCK / 4;
+        const size_t step = (size_t)(pw.threads >= 4 ? 2 : 1) * SVO_DEFLATE_BLOCK / 4;
         int32_t *buf[2] = {malloc(step * sizeof(int32_t)), malloc(step * sizeof(int32_t))};
         if (st == SVO_OK && (!buf[0] || !buf[1]))
             st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);

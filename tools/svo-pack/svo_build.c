@@ -1,11 +1,18 @@
-/* Bottom-up octree build. Each 8^3 brick is reduced on its own (voxels -> 4^3 -> 2^3 -> 1
- * node), bricks are combined in Morton order above that, and every parent's group goes to a
- * pool in post-order. One pre-order pass then writes the array of svo_packed.h. Nothing is
- * inserted from the root, and empty space is never visited: absent bricks are empty nodes. */
+/* Bottom-up octree build in two passes over the bricks, so that the tree's groups are never
+ * held: only the groups above the bricks and one count per brick are.
+ *
+ * Pass 1 (build_tree) reduces each 8^3 brick on its own (voxels -> 4^3 -> 2^3 -> 1 node),
+ * keeping of it only the node it becomes and how many groups its subtree holds; bricks are
+ * combined in Morton order above that, and those parents' groups (a few per thousand of the
+ * tree at 512^3) go to a pool. A walk of the pool (plan) then lays the array out in
+ * pre-order: runs of one group above the bricks (final ints) or of one brick's subtree
+ * (its first group's index). Pass 2 (fill) makes any range of the array from the runs,
+ * reducing each brick a second time into a small local pool and writing its groups in
+ * pre-order; ranges go to threads. Nothing is inserted from the root, and empty space is
+ * never visited: absent bricks are empty nodes. */
 #include "svo_build.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,17 +27,20 @@ enum { NODE_EMPTY = 0, NODE_LEAF = 1, NODE_PARENT = 2 };
 typedef struct node {
     int kind;
     int32_t q;        /* leaf value */
-    uint32_t group;   /* parent: pool group index */
+    uint32_t group;   /* parent: its group (pool or local index; for a brick's own node in
+                         pass 1, the brick's sorted position) */
     uint32_t groups;  /* parent: groups in its subtree, its own included */
     int32_t qmin, qmax;
     int full;         /* no empty voxel inside */
     double qsum;      /* sum of q over covered voxels, empty = 0 */
 } node;
 
-/* The pool of groups, shared by the build threads: fixed segments of SEG_GROUPS groups
- * (2 MiB), each handed whole to one thread, so a thread's groups never move and no thread
- * waits for another. Group g is at segs[g >> SEG_SHIFT], slot (g & SEG_MASK) * 8. */
-enum { SEG_SHIFT = 16, SEG_GROUPS = 1 << SEG_SHIFT, SEG_MASK = SEG_GROUPS - 1 };
+/* The pool of the groups above the bricks, shared by the build threads: fixed segments of
+ * SEG_GROUPS groups (128 KiB), each handed whole to one thread, so a thread's groups never
+ * move and no thread waits for another. Group g is at segs[g >> SEG_SHIFT], slot
+ * (g & SEG_MASK) * 8. A slot > 0 holds the child's group + 1: a pool group, or, in the
+ * groups whose children are bricks, the brick's sorted position + 1. */
+enum { SEG_SHIFT = 12, SEG_GROUPS = 1 << SEG_SHIFT, SEG_MASK = SEG_GROUPS - 1 };
 
 typedef struct pool {
     int32_t **segs;
@@ -40,6 +50,26 @@ typedef struct pool {
     atomic_size_t bricks_done;
 } pool;
 
+/* One brick's groups, made again in pass 2: at most 1 + 8 + 64 (the root cube, when it
+ * fits in one brick, has as many). A slot > 0 holds the child's local index + 1. */
+enum { LOCAL_GROUPS = 73 };
+typedef struct local_pool {
+    int32_t g[LOCAL_GROUPS * 8];
+    uint32_t size[LOCAL_GROUPS];
+    size_t n;
+} local_pool;
+
+/* Where a new group goes: the pool (above the bricks, pass 1), nowhere but the counts
+ * (inside a brick, pass 1), or the local pool (inside a brick, pass 2). */
+enum { SINK_POOL, SINK_COUNT, SINK_LOCAL };
+
+/* The slot counts of the groups made, per level of the slots. */
+typedef struct counts {
+    uint64_t parents, leaves, empties;
+    uint64_t parents_at_level[SVO_MAX_DEPTH + 1];
+    uint64_t leaves_at_level[SVO_MAX_DEPTH + 1];
+} counts;
+
 typedef struct builder {
     const svo_build_options *opt;
     uint32_t depth;
@@ -47,14 +77,19 @@ typedef struct builder {
     double scale;
     double inv_scale;
     int64_t tol_q;
+    int sink;
     pool *pool;
+    local_pool *local;  /* SINK_LOCAL */
     size_t cur, end;    /* this thread's free groups [cur, end) in its current segment */
-    size_t groups;      /* groups this thread made */
+    size_t groups;      /* pool groups this thread made */
+    size_t parent_bricks; /* bricks whose node is a parent */
+    counts c;
     const svo_volume *vol;
     const svo_volume_records *recs; /* non-NULL: bricks come from here, expanded one by one */
     size_t brick_count;
     uint64_t *codes;    /* Morton code per brick, sorted */
     size_t *order;      /* brick index per sorted position */
+    uint32_t *brick_groups; /* groups in each brick's subtree, per sorted position */
     int reports;        /* this thread calls opt->progress */
     svo_status st;
     svo_error *err;
@@ -70,16 +105,12 @@ static inline uint32_t *size_at(const pool *p, size_t g)
     return p->sizes[g >> SEG_SHIFT] + (g & SEG_MASK);
 }
 
-/* A fresh group for this thread; returns its index (b->st says whether it worked). */
+/* A fresh pool group for this thread; returns its index (b->st says whether it worked). */
 static size_t group_new(builder *b)
 {
     if (b->cur == b->end) {
         size_t s = atomic_fetch_add(&b->pool->segs_used, 1);
-        /* Aligned to a huge page, so that the hint below can take the segment whole. */
-        void *mem = NULL;
-        if (s < b->pool->seg_capacity && posix_memalign(&mem, (size_t)2 << 20, (size_t)SEG_GROUPS * 8 * sizeof(int32_t)) != 0)
-            mem = NULL;
-        int32_t *seg = mem;
+        int32_t *seg = s < b->pool->seg_capacity ? malloc((size_t)SEG_GROUPS * 8 * sizeof *seg) : NULL;
         uint32_t *sz = seg ? malloc((size_t)SEG_GROUPS * sizeof *sz) : NULL;
         if (!sz) {
             free(seg);
@@ -87,7 +118,6 @@ static size_t group_new(builder *b)
                                   (s + 1) * (size_t)SEG_GROUPS);
             return 0;
         }
-        svo_advise_huge(seg, (size_t)SEG_GROUPS * 8 * sizeof *seg);
         b->pool->segs[s] = seg;
         b->pool->sizes[s] = sz;
         b->cur = s * SEG_GROUPS;
@@ -95,6 +125,43 @@ static size_t group_new(builder *b)
     }
     b->groups++;
     return b->cur++;
+}
+
+/* Adds the group of the node at `level` (its slots lie at level + 1) where b->sink says;
+ * returns its index (0 for SINK_COUNT). Pass 1 counts the slots of every group once. */
+static uint32_t group_add(builder *b, const int32_t slots[8], uint32_t size, int level)
+{
+    if (b->sink == SINK_LOCAL) {
+        local_pool *l = b->local;
+        if (l->n == LOCAL_GROUPS) { /* cannot happen: a brick holds at most 73 */
+            b->st = svo_error_set(b->err, SVO_ERR_ARG, "pack: internal error: a brick makes over %d groups",
+                                  LOCAL_GROUPS);
+            return 0;
+        }
+        memcpy(&l->g[8 * l->n], slots, 8 * sizeof *slots);
+        l->size[l->n] = size;
+        return (uint32_t)l->n++;
+    }
+    counts *c = &b->c;
+    for (int i = 0; i < 8; i++) {
+        if (slots[i] > 0) {
+            c->parents++;
+            c->parents_at_level[level + 1]++;
+        } else if (slots[i] < 0) {
+            c->leaves++;
+            c->leaves_at_level[level + 1]++;
+        } else {
+            c->empties++;
+        }
+    }
+    if (b->sink == SINK_COUNT)
+        return 0;
+    size_t id = group_new(b);
+    if (b->st != SVO_OK)
+        return 0;
+    memcpy(group_at(b->pool, id), slots, 8 * sizeof *slots);
+    *size_at(b->pool, id) = size;
+    return (uint32_t)id;
 }
 
 static double now_seconds(void)
@@ -119,21 +186,6 @@ static uint64_t spread3(uint32_t v)
 static uint64_t morton3(const int32_t c[3])
 {
     return spread3((uint32_t)c[0]) << 2 | spread3((uint32_t)c[1]) << 1 | spread3((uint32_t)c[2]);
-}
-
-static uint32_t pool_add(builder *b, const node ch[8])
-{
-    size_t id = group_new(b);
-    if (b->st != SVO_OK)
-        return 0;
-    int32_t *g = group_at(b->pool, id);
-    uint32_t size = 1;
-    for (int i = 0; i < 8; i++) {
-        g[i] = ch[i].kind == NODE_PARENT ? (int32_t)ch[i].group + 1 : ch[i].kind == NODE_LEAF ? -ch[i].q : 0;
-        size += ch[i].kind == NODE_PARENT ? ch[i].groups : 0;
-    }
-    *size_at(b->pool, id) = size;
-    return (uint32_t)id;
 }
 
 /* Combines 8 children at level `level` + 1 into the node at `level`. */
@@ -182,9 +234,15 @@ static node combine(builder *b, const node ch[8], int level, int64_t child_voxel
         n.q = (int32_t)llround(n.qsum / (double)(8 * child_voxels));
         return n;
     }
+    int32_t slots[8];
+    uint32_t size = 1;
+    for (int i = 0; i < 8; i++) {
+        slots[i] = ch[i].kind == NODE_PARENT ? (int32_t)ch[i].group + 1 : ch[i].kind == NODE_LEAF ? -ch[i].q : 0;
+        size += ch[i].kind == NODE_PARENT ? ch[i].groups : 0;
+    }
     n.kind = NODE_PARENT;
-    n.group = pool_add(b, ch);
-    n.groups = b->st == SVO_OK ? *size_at(b->pool, n.group) : 0;
+    n.group = group_add(b, slots, size, level);
+    n.groups = size;
     return n;
 }
 
@@ -196,10 +254,10 @@ static int32_t quantize(const builder *b, float d)
     return qd < 1.0 ? 1 : (int32_t)(qd + 0.5); /* qd <= 2^30: no overflow */
 }
 
-/* The first reduction at full depth: 8 voxel values (q, 0 = empty) into their parent. The
- * same rules as combine(), on plain ints, because this runs for every 2^3 cell of every
- * stored brick (six cells in seven of the work). */
-static node combine_voxels(builder *b, const int32_t q[8])
+/* The first reduction at full depth: 8 voxel values (q, 0 = empty) into their parent, the
+ * node at `level`. The same rules as combine(), on plain ints, because this runs for every
+ * 2^3 cell of every stored brick (six cells in seven of the work), in both passes. */
+static node combine_voxels(builder *b, const int32_t q[8], int level)
 {
     node n = {0};
     int empties = 0;
@@ -225,16 +283,12 @@ static node combine_voxels(builder *b, const int32_t q[8])
         n.q = (int32_t)((sum + 4) / 8); /* round half up: the mean lies in [mn, mx] */
         return n;
     }
-    n.kind = NODE_PARENT;
-    size_t id = group_new(b);
-    if (b->st != SVO_OK)
-        return n;
-    n.group = (uint32_t)id;
-    n.groups = 1;
-    *size_at(b->pool, id) = 1;
-    int32_t *g = group_at(b->pool, id);
+    int32_t slots[8];
     for (int c = 0; c < 8; c++)
-        g[c] = -q[c];
+        slots[c] = -q[c];
+    n.kind = NODE_PARENT;
+    n.group = group_add(b, slots, 1, level);
+    n.groups = 1;
     return n;
 }
 
@@ -255,7 +309,7 @@ static node reduce_brick(builder *b, const float *vals, int e, int level, int is
                         int cx = 2 * x + (c >> 2 & 1), cy = 2 * y + (c >> 1 & 1), cz = 2 * z + (c & 1);
                         q[c] = quantize(b, vals[cx + SVO_BRICK * (cy + SVO_BRICK * cz)]);
                     }
-                    cur[x + 4 * (y + 4 * z)] = combine_voxels(b, q);
+                    cur[x + 4 * (y + 4 * z)] = combine_voxels(b, q, level + 2);
                     if (b->st != SVO_OK)
                         return cur[0];
                 }
@@ -304,7 +358,25 @@ static node reduce_brick(builder *b, const float *vals, int e, int level, int is
     return cur[0];
 }
 
-/* Builds the node at `level` over the sorted bricks [lo, hi), all inside it. */
+/* The brick at sorted position pos, reduced to its node (the root's, when the root cube
+ * fits in one brick); its groups go where b->sink says. */
+static node reduce_at(builder *b, size_t pos)
+{
+    float tmp[SVO_BRICK_VOXELS];
+    const float *vals = tmp;
+    size_t i = b->order ? b->order[pos] : 0;
+    if (b->brick_count == 0)
+        memset(tmp, 0, sizeof tmp);
+    else if (b->recs)
+        svo_volume_records_brick(b->recs, i, tmp);
+    else
+        vals = &b->vol->brick_values[i * SVO_BRICK_VOXELS];
+    if (b->depth <= 3) /* the root cube fits in the single brick (0,0,0) */
+        return reduce_brick(b, vals, 1 << b->depth, 0, 1);
+    return reduce_brick(b, vals, SVO_BRICK, (int)b->depth - 3, 0);
+}
+
+/* Builds the node at `level` over the sorted bricks [lo, hi), all inside it (pass 1). */
 static node build_range(builder *b, int level, size_t lo, size_t hi)
 {
     node n = {0};
@@ -313,14 +385,14 @@ static node build_range(builder *b, int level, size_t lo, size_t hi)
         return n;
     int brick_level = (int)b->depth - 3;
     if (level == brick_level) {
-        size_t i = b->order[lo];
-        float tmp[SVO_BRICK_VOXELS];
-        const float *vals = &tmp[0];
-        if (b->recs)
-            svo_volume_records_brick(b->recs, i, tmp);
-        else
-            vals = &b->vol->brick_values[i * SVO_BRICK_VOXELS];
-        node r = reduce_brick(b, vals, SVO_BRICK, level, level == 0);
+        b->sink = SINK_COUNT;
+        node r = reduce_at(b, lo);
+        b->sink = SINK_POOL;
+        if (r.kind == NODE_PARENT) {
+            r.group = (uint32_t)lo;
+            b->brick_groups[lo] = r.groups;
+            b->parent_bricks++;
+        }
         size_t done = atomic_fetch_add_explicit(&b->pool->bricks_done, 1, memory_order_relaxed) + 1;
         if (b->reports && b->opt->progress && (done & 1023) == 0)
             b->opt->progress(0.9 * (double)done / (double)b->brick_count, b->opt->user);
@@ -393,6 +465,7 @@ static void scan_range(void *ctx, int t)
     j->active[t] = active;
 }
 
+
 /* The subtrees at one level, built on threads: each takes the next unbuilt subtree. */
 typedef struct task_job {
     builder *b;          /* one per thread, b[0] the caller's */
@@ -416,7 +489,8 @@ static void task_run(void *ctx, int t)
 }
 
 /* The tree over all bricks: the subtrees of one level on threads, the levels above on the
- * caller's builder, exactly as build_range would combine them. */
+ * caller's builder, exactly as build_range would combine them. bs[1..threads) start as
+ * copies of bs[0] with nothing made. */
 static node build_parallel(builder *bs, int threads, svo_error *errs)
 {
     builder *b = &bs[0];
@@ -453,6 +527,8 @@ static node build_parallel(builder *bs, int threads, svo_error *errs)
         bs[t] = *b;
         bs[t].cur = bs[t].end = 0;
         bs[t].groups = 0;
+        bs[t].parent_bricks = 0;
+        memset(&bs[t].c, 0, sizeof bs[t].c);
         bs[t].reports = 0;
         bs[t].err = &errs[t];
     }
@@ -476,18 +552,34 @@ static node build_parallel(builder *bs, int threads, svo_error *errs)
     return root;
 }
 
-/* A built tree, before it becomes an array. */
+/* A run of the array in pre-order: one group above the bricks (its final ints in upper) or
+ * the groups of one brick's subtree. */
+#define RUN_BRICK ((size_t)1 << (sizeof(size_t) * 8 - 1))
+
+/* A built tree (pass 1) and its layout, from which any range of the array is made. */
 typedef struct tree {
     pool pl;
     size_t segs;         /* segments allocated */
+    size_t pool_groups;  /* groups in the pool */
+    size_t parent_bricks;
     node root;
     size_t groups;       /* groups in the tree: the array holds 8 ints each */
     double scale;
     double t0, t1;
-    uint64_t sort_bytes;
+    int threads;
+    builder proto;       /* what pass 2 reduces bricks with */
+    size_t *order;       /* brick index per sorted position */
+    uint32_t *brick_groups;
+    counts c;
+    size_t runs;         /* the layout: runs[r] starts at group run_group[r] */
+    uint32_t *run_group;
+    size_t *run_ref;     /* RUN_BRICK | sorted position, or the run's index in upper */
+    int32_t *upper;      /* 8 final ints per group above the bricks, in pre-order */
+    size_t upper_n;
+    uint64_t peak_bytes; /* the most the build held at once */
 } tree;
 
-static void tree_free(tree *t)
+static void pool_free(tree *t)
 {
     for (size_t i = 0; i < t->segs; i++) {
         free(t->pl.segs[i]);
@@ -495,9 +587,22 @@ static void tree_free(tree *t)
     }
     free(t->pl.segs);
     free(t->pl.sizes);
+    memset(&t->pl, 0, sizeof t->pl);
+    t->segs = 0;
+}
+
+static void tree_free(tree *t)
+{
+    pool_free(t);
+    free(t->order);
+    free(t->brick_groups);
+    free(t->run_group);
+    free(t->run_ref);
+    free(t->upper);
     memset(t, 0, sizeof *t);
 }
 
+/* Pass 1: the node of every brick and the groups above them. */
 static svo_status build_tree(const svo_volume *vol, const svo_volume_records *recs,
                              const svo_build_options *opt, uint32_t *depth_out, tree *tr,
                              svo_build_stats *s, svo_error *err)
@@ -518,12 +623,16 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
     if (opt->max_depth < 0 || opt->max_depth > (int)depth)
         return svo_error_set(err, SVO_ERR_ARG, "pack: max depth %d is not in 1..%u (this volume's depth)",
                              opt->max_depth, depth);
+    size_t n = vol->brick_count;
+    /* A brick's sorted position + 1 is a pool slot. */
+    if (n >= (size_t)INT32_MAX)
+        return svo_error_set(err, SVO_ERR_LIMIT, "pack: %zu bricks are more than the builder indexes (2^31 - 1)", n);
     *depth_out = depth;
     tr->t0 = now_seconds();
-    size_t n = vol->brick_count;
     int threads = opt->threads > 0 ? opt->threads : n >= 256 ? svo_io_threads() : 1;
     if (threads > SVO_IO_MAX_THREADS)
         threads = SVO_IO_MAX_THREADS;
+    tr->threads = threads;
 
     pool *pl = &tr->pl;
     atomic_init(&pl->segs_used, 0);
@@ -535,6 +644,7 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
     bp->opt = opt;
     bp->depth = depth;
     bp->max_depth = opt->max_depth ? opt->max_depth : (int)depth;
+    bp->sink = SINK_POOL;
     bp->vol = vol;
     bp->recs = recs;
     bp->brick_count = n;
@@ -576,16 +686,18 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
     coded *cd = n ? malloc(n * sizeof *cd) : NULL;
     bp->codes = n ? malloc(n * sizeof *bp->codes) : NULL;
     bp->order = n ? malloc(n * sizeof *bp->order) : NULL;
-    /* The worst case: 1 + 8 + 64 groups inside each brick and one per level above it, and
-     * a partly used segment per thread. */
-    size_t worst = n * (73 + (size_t)depth) + 1;
+    bp->brick_groups = n ? calloc(n, sizeof *bp->brick_groups) : NULL;
+    tr->order = bp->order;
+    tr->brick_groups = bp->brick_groups;
+    /* The worst case above the bricks: one group per level above each brick, and a partly
+     * used segment per thread. */
+    size_t worst = n * ((size_t)depth + 1) + 1;
     pl->seg_capacity = worst / SEG_GROUPS + (size_t)threads + 1;
     pl->segs = calloc(pl->seg_capacity, sizeof *pl->segs);
     pl->sizes = calloc(pl->seg_capacity, sizeof *pl->sizes);
-    if ((n && (!cd || !bp->codes || !bp->order)) || !pl->segs || !pl->sizes) {
+    if ((n && (!cd || !bp->codes || !bp->order || !bp->brick_groups)) || !pl->segs || !pl->sizes) {
         free(cd);
         free(bp->codes);
-        free(bp->order);
         tree_free(tr);
         return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu bricks", n);
     }
@@ -600,25 +712,33 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
         bp->order[i] = cd[i].index;
     }
     free(cd);
-    tr->sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t));
+    uint64_t sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t) + sizeof(uint32_t));
 
     node root;
     if (depth <= 3) {
-        /* The root cube fits in the single brick (0,0,0). */
-        float vals[SVO_BRICK_VOXELS] = {0};
-        if (n && recs)
-            svo_volume_records_brick(recs, 0, vals);
-        else if (n)
-            memcpy(vals, vol->brick_values, sizeof vals);
-        root = reduce_brick(bp, vals, 1 << depth, 0, 1);
+        bp->sink = SINK_COUNT; /* made again in pass 2, as the brick runs are */
+        root = reduce_at(bp, 0);
+        bp->sink = SINK_POOL;
     } else {
         root = build_parallel(bs, threads, errs);
     }
     free(bp->codes);
-    free(bp->order);
+    bp->codes = NULL;
     tr->segs = atomic_load(&pl->segs_used);
     if (tr->segs > pl->seg_capacity)
         tr->segs = pl->seg_capacity;
+    for (int t = 0; t < threads; t++) {
+        const counts *c = &bs[t].c;
+        tr->c.parents += c->parents;
+        tr->c.leaves += c->leaves;
+        tr->c.empties += c->empties;
+        for (int lv = 0; lv <= SVO_MAX_DEPTH; lv++) {
+            tr->c.parents_at_level[lv] += c->parents_at_level[lv];
+            tr->c.leaves_at_level[lv] += c->leaves_at_level[lv];
+        }
+        tr->pool_groups += bs[t].groups;
+        tr->parent_bricks += bs[t].parent_bricks;
+    }
     if (bp->st == SVO_OK && root.kind != NODE_PARENT)
         bp->st = svo_error_set(err, SVO_ERR_ARG, "pack: internal error: root is not a parent");
     if (bp->st == SVO_OK && root.groups > ((size_t)INT32_MAX - 7) / 8)
@@ -627,17 +747,183 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
         tree_free(tr);
         return bp->st;
     }
+    tr->proto = *bp;
+    tr->proto.err = NULL;
     tr->root = root;
     tr->groups = root.groups;
-    tr->t1 = now_seconds();
+    tr->peak_bytes = sort_bytes + (uint64_t)tr->segs * SEG_GROUPS * (8 * sizeof(int32_t) + sizeof(uint32_t));
     s->voxels = (uint64_t)vol->dims[0] * (uint64_t)vol->dims[1] * (uint64_t)vol->dims[2];
     s->voxels_skipped = s->voxels - s->voxels_active;
-    s->build_seconds = tr->t1 - tr->t0;
     return SVO_OK;
 }
 
-static void describe(svo_packed *out, const svo_volume *vol, uint32_t depth, const tree *tr,
-                     const svo_build_stats *s)
+/* The layout below pool group g, the node at `level`, whose group is the array's k-th. */
+static void plan_walk(tree *t, size_t g, size_t k, int level)
+{
+    const int32_t *src = group_at(&t->pl, g);
+    size_t u = t->upper_n++;
+    int32_t *dst = &t->upper[8 * u];
+    t->run_group[t->runs] = (uint32_t)k;
+    t->run_ref[t->runs++] = u;
+    size_t child = k + 1;
+    for (int i = 0; i < 8; i++) {
+        int32_t v = src[i];
+        if (v <= 0) {
+            dst[i] = v;
+            continue;
+        }
+        size_t c = (size_t)(v - 1);
+        dst[i] = (int32_t)(8 * child);
+        if (level + 1 == (int)t->proto.depth - 3) {
+            t->run_group[t->runs] = (uint32_t)child;
+            t->run_ref[t->runs++] = RUN_BRICK | c;
+            child += t->brick_groups[c];
+        } else {
+            plan_walk(t, c, child, level + 1);
+            child += *size_at(&t->pl, c);
+        }
+    }
+}
+
+/* Lays the array out in runs and frees the pool. */
+static svo_status plan(tree *t, svo_error *err)
+{
+    size_t cap = t->pool_groups + t->parent_bricks + 1;
+    t->run_group = malloc(cap * sizeof *t->run_group);
+    t->run_ref = malloc(cap * sizeof *t->run_ref);
+    t->upper = t->pool_groups ? malloc(t->pool_groups * 8 * sizeof *t->upper) : NULL;
+    if (!t->run_group || !t->run_ref || (t->pool_groups && !t->upper))
+        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu runs", cap);
+    if (t->proto.depth <= 3) {
+        t->run_group[0] = 0;
+        t->run_ref[0] = RUN_BRICK | 0;
+        t->runs = 1;
+    } else {
+        plan_walk(t, t->root.group, 0, 0);
+    }
+    uint64_t bytes = t->peak_bytes - t->proto.brick_count * (sizeof(coded) + sizeof(uint64_t)) +
+                     cap * (sizeof *t->run_group + sizeof *t->run_ref) + t->pool_groups * 8 * sizeof *t->upper;
+    t->peak_bytes = bytes > t->peak_bytes ? bytes : t->peak_bytes;
+    pool_free(t);
+    free(t->brick_groups);
+    t->brick_groups = NULL;
+    t->proto.brick_groups = NULL;
+    t->proto.pool = NULL;
+    if (t->upper_n != t->pool_groups)
+        return svo_error_set(err, SVO_ERR_ARG, "pack: internal error: %zu of %zu groups above the bricks laid out",
+                             t->upper_n, t->pool_groups);
+    t->t1 = now_seconds();
+    return SVO_OK;
+}
+
+/* Writes local group g, the array's k-th, and its subtree, in pre-order: group j of the
+ * subtree at out[8 * (j - base)]. */
+static void local_emit(const local_pool *l, size_t g, size_t k, size_t base, int32_t *out)
+{
+    const int32_t *src = &l->g[8 * g];
+    int32_t *dst = &out[8 * (k - base)];
+    size_t child = k + 1;
+    for (int i = 0; i < 8; i++) {
+        int32_t v = src[i];
+        if (v <= 0) {
+            dst[i] = v;
+            continue;
+        }
+        dst[i] = (int32_t)(8 * child);
+        local_emit(l, (size_t)(v - 1), child, base, out);
+        child += l->size[v - 1];
+    }
+}
+
+/* Pass 2: groups [g0, g0 + gn) of the array into dst, the range cut in parts on threads. */
+typedef struct fill_job {
+    const tree *t;
+    int32_t *dst;
+    size_t g0, gn;
+    int parts;
+    svo_status st[SVO_IO_MAX_THREADS];
+    svo_error err[SVO_IO_MAX_THREADS];
+} fill_job;
+
+static void fill_part(void *ctx, int p)
+{
+    fill_job *j = ctx;
+    const tree *t = j->t;
+    size_t lo = j->g0 + j->gn * (size_t)p / (size_t)j->parts;
+    size_t hi = j->g0 + j->gn * (size_t)(p + 1) / (size_t)j->parts;
+    j->st[p] = SVO_OK;
+    if (lo == hi)
+        return;
+    /* The last run that starts at or before lo. */
+    size_t a = 0, z = t->runs;
+    while (z - a > 1) {
+        size_t m = a + (z - a) / 2;
+        if (t->run_group[m] <= lo)
+            a = m;
+        else
+            z = m;
+    }
+    builder b = t->proto;
+    local_pool lp;
+    b.sink = SINK_LOCAL;
+    b.local = &lp;
+    b.st = SVO_OK;
+    b.err = &j->err[p];
+    int32_t scratch[LOCAL_GROUPS * 8];
+    for (size_t r = a; r < t->runs && t->run_group[r] < hi; r++) {
+        size_t first = t->run_group[r], end = r + 1 < t->runs ? t->run_group[r + 1] : t->groups;
+        const int32_t *src;
+        if (t->run_ref[r] & RUN_BRICK) {
+            lp.n = 0;
+            node nd = reduce_at(&b, t->run_ref[r] & ~RUN_BRICK);
+            if (b.st == SVO_OK && (nd.kind != NODE_PARENT || nd.groups != end - first))
+                b.st = svo_error_set(b.err, SVO_ERR_ARG, "pack: internal error: a brick makes %u groups, not %zu",
+                                     nd.groups, end - first);
+            if (b.st != SVO_OK) {
+                j->st[p] = b.st;
+                return;
+            }
+            local_emit(&lp, nd.group, first, first, scratch);
+            src = scratch;
+        } else {
+            src = &t->upper[8 * t->run_ref[r]];
+        }
+        size_t from = first > lo ? first : lo, to = end < hi ? end : hi;
+        memcpy(j->dst + 8 * (from - j->g0), src + 8 * (from - first), 8 * (to - from) * sizeof *src);
+    }
+}
+
+/* svo_packed_fill_fn: ints [first, first + count) of the array, from the layout. */
+static svo_status tree_fill(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
+{
+    const tree *t = user;
+    if (first % 8 != 0 || count % 8 != 0 || first / 8 > t->groups || count / 8 > t->groups - first / 8)
+        return svo_error_set(err, SVO_ERR_ARG, "pack: internal error: ints %zu..%zu asked of %zu", first,
+                             first + count, 8 * t->groups);
+    fill_job *j = malloc(sizeof *j);
+    if (!j)
+        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory");
+    j->t = t;
+    j->dst = dst;
+    j->g0 = first / 8;
+    j->gn = count / 8;
+    /* A part is at least 64 Ki groups (2 MiB of ints): below that a thread costs more than
+     * it saves. */
+    size_t most = j->gn / 65536 + 1;
+    j->parts = (size_t)t->threads < most ? t->threads : (int)most;
+    svo_io_parallel(j->parts, fill_part, j);
+    svo_status st = SVO_OK;
+    for (int p = 0; p < j->parts && st == SVO_OK; p++)
+        if (j->st[p] != SVO_OK) {
+            st = j->st[p];
+            if (err)
+                *err = j->err[p];
+        }
+    free(j);
+    return st;
+}
+
+static void describe(svo_packed *out, const svo_volume *vol, uint32_t depth, const tree *tr)
 {
     out->depth = depth;
     memcpy(out->dims, vol->dims, sizeof out->dims);
@@ -646,100 +932,27 @@ static void describe(svo_packed *out, const svo_volume *vol, uint32_t depth, con
     svo_packed_update_world_box(out);
     out->value_scale = tr->scale;
     out->int_count = tr->groups * 8;
-    out->parent_count = s->parents;
-    out->leaf_count = s->leaves;
-    out->empty_count = s->empties;
+    out->parent_count = tr->c.parents;
+    out->leaf_count = tr->c.leaves;
+    out->empty_count = tr->c.empties;
 }
 
-/* The pre-order array made group by group, in order: when group k is written, its
- * children's indices follow from the subtree sizes of the children before them, so the
- * array never needs to be held whole. The k-th parent met is group k. */
-typedef struct emitter {
-    const pool *pl;
-    const int32_t *root;
-    size_t groups;       /* in the tree */
-    struct { const int32_t *g; int slot; size_t next; } stack[SVO_MAX_DEPTH + 1];
-    int sp;              /* frames on the stack; the top's group was written last */
-    size_t written;      /* groups written */
-    svo_build_stats *s;
-    svo_packed *desc;    /* non-NULL: its counts are set once the last group is out */
-} emitter;
-
-/* Writes group g (index k, its slots at level `level`) to dst and pushes its frame. */
-static void emit_group(emitter *e, const int32_t *g, size_t k, int level, int32_t *dst)
+static void fill_stats(svo_build_stats *s, const tree *tr)
 {
-    size_t child = k + 1;
-    svo_build_stats *s = e->s;
-    for (int i = 0; i < 8; i++) {
-        int32_t v = g[i];
-        if (v > 0) {
-            dst[i] = (int32_t)(8 * child);
-            child += *size_at(e->pl, (size_t)(v - 1));
-            s->parents++;
-            s->parents_at_level[level]++;
-        } else {
-            dst[i] = v;
-            if (v < 0) {
-                s->leaves++;
-                s->leaves_at_level[level]++;
-            } else {
-                s->empties++;
-            }
-        }
-    }
-    e->stack[e->sp].g = g;
-    e->stack[e->sp].slot = 0;
-    e->stack[e->sp].next = k + 1;
-    e->sp++;
-    e->written++;
+    s->parents = tr->c.parents;
+    s->leaves = tr->c.leaves;
+    s->empties = tr->c.empties;
+    memcpy(s->parents_at_level, tr->c.parents_at_level, sizeof s->parents_at_level);
+    memcpy(s->leaves_at_level, tr->c.leaves_at_level, sizeof s->leaves_at_level);
+    s->build_seconds = tr->t1 - tr->t0;
 }
 
-/* svo_packed_fill_fn: the next count / 8 groups. */
-static svo_status emit_fill(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
+/* Both passes' memory after pass 1: the layout and the brick order. */
+static uint64_t layout_bytes(const tree *tr)
 {
-    emitter *e = user;
-    if (first != 8 * e->written || count % 8 != 0 || count / 8 > e->groups - e->written)
-        return svo_error_set(err, SVO_ERR_ARG, "pack: internal error: ints %zu..%zu asked out of order",
-                             first, first + count);
-    for (size_t at = 0; at < count; at += 8) {
-        if (e->written == 0) {
-            emit_group(e, e->root, 0, 1, dst);
-            continue;
-        }
-        /* The next group in pre-order: the next parent slot of the deepest open group. */
-        for (;;) {
-            if (e->sp == 0)
-                return svo_error_set(err, SVO_ERR_ARG, "pack: internal error: the tree ends early");
-            int top = e->sp - 1;
-            if (e->stack[top].slot == 8) {
-                e->sp--;
-                continue;
-            }
-            int32_t v = e->stack[top].g[e->stack[top].slot++];
-            if (v > 0) {
-                size_t k = e->stack[top].next;
-                e->stack[top].next += *size_at(e->pl, (size_t)(v - 1));
-                emit_group(e, group_at(e->pl, (size_t)(v - 1)), k, top + 2, dst + at);
-                break;
-            }
-        }
-    }
-    if (e->written == e->groups && e->desc) {
-        e->desc->parent_count = e->s->parents;
-        e->desc->leaf_count = e->s->leaves;
-        e->desc->empty_count = e->s->empties;
-    }
-    return SVO_OK;
-}
-
-static void emitter_init(emitter *e, const tree *tr, svo_build_stats *s, svo_packed *desc)
-{
-    memset(e, 0, sizeof *e);
-    e->pl = &tr->pl;
-    e->root = group_at(&tr->pl, tr->root.group);
-    e->groups = tr->groups;
-    e->s = s;
-    e->desc = desc;
+    return (uint64_t)tr->proto.brick_count * sizeof(size_t) +
+           (uint64_t)(tr->pool_groups + tr->parent_bricks + 1) * (sizeof(uint32_t) + sizeof(size_t)) +
+           (uint64_t)tr->pool_groups * 8 * sizeof(int32_t);
 }
 
 svo_status svo_build_write(const svo_volume *vol, const svo_volume_records *recs,
@@ -757,19 +970,22 @@ svo_status svo_build_write(const svo_volume *vol, const svo_volume_records *recs
     tree tr;
     uint32_t depth = 0;
     svo_status st = build_tree(vol, recs, opt, &depth, &tr, &s, err);
-    if (st != SVO_OK)
+    if (st == SVO_OK)
+        st = plan(&tr, err);
+    if (st != SVO_OK) {
+        tree_free(&tr);
         return st;
+    }
     if (opt->progress)
         opt->progress(1.0, opt->user);
     svo_packed desc = {0};
-    describe(&desc, vol, depth, &tr, &s); /* the counts follow from the last group out */
+    describe(&desc, vol, depth, &tr);
+    fill_stats(&s, &tr);
+    st = svo_packed_write_fill(path, &desc, tree_fill, &tr, wopt, err);
     if (opt->input_done)
         opt->input_done(opt->user);
-    emitter e;
-    emitter_init(&e, &tr, &s, &desc);
-    st = svo_packed_write_fill(path, &desc, emit_fill, &e, wopt, err);
     s.flatten_seconds = 0.0; /* part of the write */
-    s.work_bytes = tr.sort_bytes + (uint64_t)tr.segs * SEG_GROUPS * (8 * sizeof(int32_t) + sizeof(uint32_t));
+    s.work_bytes = tr.peak_bytes;
     tree_free(&tr);
     if (st != SVO_OK)
         return st;
@@ -791,8 +1007,12 @@ static svo_status build(const svo_volume *vol, const svo_volume_records *recs,
     tree tr;
     uint32_t depth = 0;
     svo_status st = build_tree(vol, recs, opt, &depth, &tr, &s, err);
-    if (st != SVO_OK)
+    if (st == SVO_OK)
+        st = plan(&tr, err);
+    if (st != SVO_OK) {
+        tree_free(&tr);
         return st;
+    }
     size_t groups = tr.groups;
     int32_t *nodes = malloc(groups * 8 * sizeof *nodes);
     if (!nodes) {
@@ -800,13 +1020,13 @@ static svo_status build(const svo_volume *vol, const svo_volume_records *recs,
         return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu ints", groups * 8);
     }
     svo_advise_huge(nodes, groups * 8 * sizeof *nodes);
-    emitter e;
-    emitter_init(&e, &tr, &s, NULL);
-    st = emit_fill(&e, nodes, 0, groups * 8, err);
-    uint64_t pool_bytes = (uint64_t)tr.segs * SEG_GROUPS * (8 * sizeof(int32_t) + sizeof(uint32_t));
-    uint64_t sort_bytes = tr.sort_bytes;
-    double t1 = tr.t1, t2 = now_seconds();
-    describe(out, vol, depth, &tr, &s);
+    st = tree_fill(&tr, nodes, 0, groups * 8, err);
+    double t2 = now_seconds();
+    describe(out, vol, depth, &tr);
+    fill_stats(&s, &tr);
+    s.flatten_seconds = t2 - tr.t1;
+    uint64_t both = layout_bytes(&tr) + groups * 8 * sizeof(int32_t);
+    s.work_bytes = both > tr.peak_bytes ? both : tr.peak_bytes;
     tree_free(&tr);
     if (st != SVO_OK) {
         free(nodes);
@@ -814,8 +1034,6 @@ static svo_status build(const svo_volume *vol, const svo_volume_records *recs,
         return st;
     }
     out->nodes = nodes;
-    s.flatten_seconds = t2 - t1;
-    s.work_bytes = sort_bytes + pool_bytes + groups * 8 * sizeof(int32_t);
     if (stats)
         *stats = s;
     if (opt->progress)

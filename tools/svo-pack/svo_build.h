@@ -8,10 +8,14 @@
  *   svo_packed_free(&tree);
  *
  * The root is the smallest power-of-two cube (at least 2^1) holding dims. Bricks are
- * visited once in Morton order and each 8^3 brick is reduced in place, so the build is
- * linear in the stored voxels plus a sort of the brick list; the pre-order array is then
- * written in one pass. The 64 subtrees two levels below the root are built on threads
- * (each takes the next), the levels above by the caller. Densities are quantized with
+ * visited in Morton order and each 8^3 brick is reduced on its own, so the build is linear
+ * in the stored voxels plus a sort of the brick list. It takes two passes over the bricks:
+ * the first keeps of each brick only its node and its subtree's group count (and the few
+ * groups above the bricks), which lays the pre-order array out; the second reduces each
+ * brick again as its part of the array is made. So the tree's groups are never held, only
+ * the array (svo_build) or not even that (svo_build_write). The 64 subtrees two levels
+ * below the root are built on threads (each takes the next), the levels above by the
+ * caller; the array is made on threads too, in ranges. Densities are quantized with
  * value_scale = 2^(ceil(log2(max)) - 30),
  * a power of two, so q <= 2^30 and the relative error is below 1e-9 of the maximum.
  */
@@ -34,14 +38,16 @@ typedef struct svo_build_options {
                           The tree is the same for any count */
     svo_progress_fn progress;
     void *user;
-    /* svo_build_write: called with user once the bricks are read no more, before the write
-     * (to free the input early); the volume's dims and placement must stay. NULL: none. */
+    /* svo_build_write: called with user once the bricks are read no more, which is after
+     * the array's last int is made (the second pass reads them as it makes the array);
+     * the volume's dims and placement must stay. NULL: none. */
     void (*input_done)(void *user);
 } svo_build_options;
 
 typedef struct svo_build_stats {
-    double build_seconds;    /* volume -> tree (bottom-up reduction) */
-    double flatten_seconds;  /* tree -> pre-order int array */
+    double build_seconds;    /* volume -> tree (the first pass) and its layout */
+    double flatten_seconds;  /* layout -> pre-order int array (the second pass); 0 from
+                                svo_build_write, where it is part of the write */
     uint64_t voxels;         /* dims product */
     uint64_t voxels_skipped; /* empty voxels (after threshold): never stored */
     uint64_t voxels_active;
@@ -61,9 +67,10 @@ svo_status svo_build_records(const svo_volume_records *recs, const svo_build_opt
                              svo_packed *out, svo_build_stats *stats, svo_error *err);
 
 /* Builds and writes the .svo in one go (svo_packed_write's file, the same bytes), the
- * array made group by group as the compressor takes it, so it is never held whole: the
- * peak is the input and the tree's groups, not also the array. vol or recs (then vol is
- * ignored) gives the volume; *out gets the header's fields (nodes NULL). */
+ * array made range by range as the compressor takes it, so it is never held whole: the
+ * peak is the input, the layout (about 2% of the input at 512^3) and the compressor's
+ * buffers. vol or recs (then vol is ignored) gives the volume; *out gets the header's
+ * fields (nodes NULL). */
 svo_status svo_build_write(const svo_volume *vol, const svo_volume_records *recs,
                            const svo_build_options *opt, const char *path,
                            const svo_write_options *wopt, svo_packed *out,
