@@ -10,8 +10,6 @@
 
 void svo_put_f64(unsigned char *p, double v) { uint64_t u; memcpy(&u, &v, 8); svo_put_u64(p, u); }
 double svo_get_f64(const unsigned char *p) { uint64_t u = svo_get_u64(p); double v; memcpy(&v, &u, 8); return v; }
-void svo_put_f32(unsigned char *p, float v) { uint32_t u; memcpy(&u, &v, 4); svo_put_u32(p, u); }
-float svo_get_f32(const unsigned char *p) { uint32_t u = svo_get_u32(p); float v; memcpy(&v, &u, 4); return v; }
 
 int svo_host_is_little_endian(void)
 {

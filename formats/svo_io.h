@@ -11,6 +11,7 @@
 #define SVO_IO_H
 
 #include <stdio.h>
+#include <string.h>
 #include <zlib.h>
 
 #include "svo_atomic.h"
@@ -26,8 +27,9 @@ static inline void svo_put_i32(unsigned char *p, int32_t v) { svo_put_u32(p, (ui
 static inline int32_t svo_get_i32(const unsigned char *p) { return (int32_t)svo_get_u32(p); }
 void svo_put_f64(unsigned char *p, double v);
 double svo_get_f64(const unsigned char *p);
-void svo_put_f32(unsigned char *p, float v);
-float svo_get_f32(const unsigned char *p);
+/* Inline: the .svol reader and svo-pack's builder call these once per stored voxel. */
+static inline void svo_put_f32(unsigned char *p, float v) { uint32_t u; memcpy(&u, &v, 4); svo_put_u32(p, u); }
+static inline float svo_get_f32(const unsigned char *p) { uint32_t u = svo_get_u32(p); float v; memcpy(&v, &u, 4); return v; }
 
 /* 1 when this machine stores int32/float in little-endian order (then arrays are copied
  * as they are). */

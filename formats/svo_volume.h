@@ -134,6 +134,10 @@ svo_status svo_volume_read_records(const char *path, const svo_read_options *opt
                                    svo_volume_records *out, svo_file_info *info, svo_error *err);
 /* Brick b's SVO_BRICK_VOXELS values (0 = empty), thread-safe. */
 void svo_volume_records_brick(const svo_volume_records *r, size_t b, float *vals);
+/* Brick b's record as stored, thread-safe: mask gets its occupancy (value index i is
+ * active when bit i % 64 of mask[i / 64] is set); returns its active values, in index
+ * order, as little-endian IEEE-754 float32, 4 bytes each. */
+const unsigned char *svo_volume_records_active(const svo_volume_records *r, size_t b, uint64_t mask[8]);
 /* Frees and zeroes *r; safe on a zeroed one. */
 void svo_volume_records_free(svo_volume_records *r);
 

@@ -575,6 +575,14 @@ void svo_volume_records_brick(const svo_volume_records *r, size_t b, float *vals
         }
 }
 
+const unsigned char *svo_volume_records_active(const svo_volume_records *r, size_t b, uint64_t mask[8])
+{
+    const unsigned char *rec = r->data + r->offsets[b];
+    for (int w = 0; w < 8; w++)
+        mask[w] = svo_get_u64(rec + 16 + 8 * w);
+    return rec + RECORD_FIXED;
+}
+
 void svo_volume_records_free(svo_volume_records *r)
 {
     svo_volume_free(&r->vol);

@@ -292,9 +292,9 @@ static node combine_voxels(builder *b, const int32_t q[8], int level)
     return n;
 }
 
-/* Reduces one brick (8^3 values, or the top-left e^3 of it when the root is smaller) to the
- * node at `level`, the level whose nodes have edge e. */
-static node reduce_brick(builder *b, const float *vals, int e, int level, int is_root)
+/* Reduces one brick (8^3 quantized values, 0 = empty, or the top-left e^3 of them when the
+ * root is smaller) to the node at `level`, the level whose nodes have edge e. */
+static node reduce_brick(builder *b, const int32_t *qv, int e, int level, int is_root)
 {
     node buf[2][SVO_BRICK_VOXELS];
     node *cur = buf[0], *next = buf[1];
@@ -307,7 +307,7 @@ static node reduce_brick(builder *b, const float *vals, int e, int level, int is
                     int32_t q[8];
                     for (int c = 0; c < 8; c++) {
                         int cx = 2 * x + (c >> 2 & 1), cy = 2 * y + (c >> 1 & 1), cz = 2 * z + (c & 1);
-                        q[c] = quantize(b, vals[cx + SVO_BRICK * (cy + SVO_BRICK * cz)]);
+                        q[c] = qv[cx + SVO_BRICK * (cy + SVO_BRICK * cz)];
                     }
                     cur[x + 4 * (y + 4 * z)] = combine_voxels(b, q, level + 2);
                     if (b->st != SVO_OK)
@@ -321,7 +321,7 @@ static node reduce_brick(builder *b, const float *vals, int e, int level, int is
                 for (int x = 0; x < e; x++) {
                     node *n = &cur[x + e * (y + e * z)];
                     memset(n, 0, sizeof *n);
-                    int32_t q = quantize(b, vals[x + SVO_BRICK * (y + SVO_BRICK * z)]);
+                    int32_t q = qv[x + SVO_BRICK * (y + SVO_BRICK * z)];
                     if (q) {
                         n->kind = NODE_LEAF;
                         n->q = n->qmin = n->qmax = q;
@@ -359,21 +359,31 @@ static node reduce_brick(builder *b, const float *vals, int e, int level, int is
 }
 
 /* The brick at sorted position pos, reduced to its node (the root's, when the root cube
- * fits in one brick); its groups go where b->sink says. */
+ * fits in one brick); its groups go where b->sink says. From records only the active
+ * voxels are quantized (an eighth of a brick's at 512^3). */
 static node reduce_at(builder *b, size_t pos)
 {
-    float tmp[SVO_BRICK_VOXELS];
-    const float *vals = tmp;
+    int32_t q[SVO_BRICK_VOXELS];
     size_t i = b->order ? b->order[pos] : 0;
-    if (b->brick_count == 0)
-        memset(tmp, 0, sizeof tmp);
-    else if (b->recs)
-        svo_volume_records_brick(b->recs, i, tmp);
-    else
-        vals = &b->vol->brick_values[i * SVO_BRICK_VOXELS];
+    if (b->brick_count == 0) {
+        memset(q, 0, sizeof q);
+    } else if (b->recs) {
+        memset(q, 0, sizeof q);
+        uint64_t mask[8];
+        const unsigned char *src = svo_volume_records_active(b->recs, i, mask);
+        for (int w = 0; w < 8; w++)
+            for (uint64_t m = mask[w]; m; m &= m - 1) {
+                q[64 * w + __builtin_ctzll(m)] = quantize(b, svo_get_f32(src));
+                src += 4;
+            }
+    } else {
+        const float *vals = &b->vol->brick_values[i * SVO_BRICK_VOXELS];
+        for (int k = 0; k < SVO_BRICK_VOXELS; k++)
+            q[k] = quantize(b, vals[k]);
+    }
     if (b->depth <= 3) /* the root cube fits in the single brick (0,0,0) */
-        return reduce_brick(b, vals, 1 << b->depth, 0, 1);
-    return reduce_brick(b, vals, SVO_BRICK, (int)b->depth - 3, 0);
+        return reduce_brick(b, q, 1 << b->depth, 0, 1);
+    return reduce_brick(b, q, SVO_BRICK, (int)b->depth - 3, 0);
 }
 
 /* Builds the node at `level` over the sorted bricks [lo, hi), all inside it (pass 1). */
