@@ -1,6 +1,7 @@
-/* Octree builder tests. References live here, independent of the builder:
- *  - a naive build in the thesis's manner (Algorithm 1: insert every voxel from the root
- *    into a pointer tree; Algorithm 2: flatten depth first), decoded by point queries;
+/* Octree builder tests. References, independent of the builder:
+ *  - the reference pack (tools/svo-bench/svo_reference.h: the thesis's naive build, every
+ *    voxel inserted from the root, equal leaf siblings merged, flattened depth first),
+ *    which must make the same array, byte for byte;
  *  - a point-query decoder for the packed array;
  *  - brute-force means for --max-depth. */
 #include <math.h>
@@ -10,6 +11,7 @@
 
 #include "svo_build.h"
 #include "svo_packed.h"
+#include "svo_reference.h"
 #include "testutil.h"
 
 /* ---- the volume fixtures ---- */
@@ -114,74 +116,31 @@ static int check_preorder(const svo_packed *p, size_t base, int level)
     return ok;
 }
 
-/* ---- independent reference: the thesis's naive build ---- */
-
-typedef struct naive_node {
-    struct naive_node *child[8];
-    int leaf;
-    float value;
-} naive_node;
-
-static naive_node *naive_new(void) { return calloc(1, sizeof(naive_node)); }
-
-static void naive_insert(naive_node *root, int depth, int x, int y, int z, float value)
-{
-    naive_node *n = root;
-    int half = 1 << (depth - 1), ox = 0, oy = 0, oz = 0;
-    for (int level = 1; level <= depth; level++) {
-        int cx = x >= ox + half, cy = y >= oy + half, cz = z >= oz + half;
-        int c = cx << 2 | cy << 1 | cz;
-        if (!n->child[c])
-            n->child[c] = naive_new();
-        n = n->child[c];
-        ox += cx * half;
-        oy += cy * half;
-        oz += cz * half;
-        half /= 2;
-    }
-    n->leaf = 1;
-    n->value = value;
-}
-
-static void naive_free(naive_node *n)
-{
-    if (!n)
-        return;
-    for (int i = 0; i < 8; i++)
-        naive_free(n->child[i]);
-    free(n);
-}
-
-/* Algorithm 2: depth-first flatten into int slots (leaf = -q, with the same quantizer
- * rule the format specifies: q = max(1, round(d / scale))). */
-static size_t naive_flatten(const naive_node *n, int32_t *out, size_t base, size_t *next, double scale)
-{
-    for (int c = 0; c < 8; c++) {
-        const naive_node *ch = n->child[c];
-        if (!ch) {
-            out[base + (size_t)c] = 0;
-        } else if (ch->leaf) {
-            long long q = llround((double)ch->value / scale);
-            out[base + (size_t)c] = (int32_t)-(q < 1 ? 1 : q);
-        } else {
-            size_t g = (*next)++;
-            out[base + (size_t)c] = (int32_t)(8 * g);
-            naive_flatten(ch, out, 8 * g, next, scale);
-        }
-    }
-    return *next;
-}
-
-static size_t naive_count(const naive_node *n)
-{
-    size_t groups = 1;
-    for (int c = 0; c < 8; c++)
-        if (n->child[c] && !n->child[c]->leaf)
-            groups += naive_count(n->child[c]);
-    return groups;
-}
-
 /* ---- the checks ---- */
+
+static int same_tree(const svo_packed *a, const svo_packed *b)
+{
+    return a->int_count == b->int_count && a->depth == b->depth && a->value_scale == b->value_scale &&
+           a->parent_count == b->parent_count && a->leaf_count == b->leaf_count &&
+           a->empty_count == b->empty_count && memcmp(a->nodes, b->nodes, a->int_count * 4) == 0;
+}
+
+/* The reference pack of vol (threshold opt's) against p, svo_build's tree of it. */
+static void check_reference(const char *name, const svo_volume *vol, const svo_build_options *opt,
+                            const svo_packed *p)
+{
+    svo_reference_options ro = {0};
+    ro.threshold = opt ? opt->threshold : 0.0f;
+    svo_packed ref;
+    svo_error err = {0};
+    svo_reference_stats rs;
+    CHECKF(svo_reference_build(vol, &ro, &ref, &rs, &err) == SVO_OK, "%s: reference: %s", name, err.message);
+    CHECKF(svo_packed_validate(&ref, &err) == SVO_OK, "%s: reference: validate: %s", name, err.message);
+    CHECKF(same_tree(&ref, p), "%s: the reference pack makes another array (%zu ints, %zu from svo_build)",
+           name, ref.int_count, p->int_count);
+    svo_packed_free(&ref);
+}
+
 
 static double expected_scale(const dense *d)
 {
@@ -232,7 +191,6 @@ static void check_lossless(const char *name, dense *d)
 
     /* Every voxel comes back exactly as the quantizer defines it, outside voxels are empty. */
     long bad = 0;
-    naive_node *root = naive_new();
     uint64_t active = 0;
     for (int z = 0; z < (1 << depth); z++)
         for (int y = 0; y < (1 << depth); y++)
@@ -244,7 +202,6 @@ static void check_lossless(const char *name, dense *d)
                     long long q = llround((double)want / p.value_scale);
                     q = q < 1 ? 1 : q;
                     bad += got != -q;
-                    naive_insert(root, depth, x, y, z, want);
                     active++;
                 } else {
                     bad += got != 0;
@@ -255,24 +212,8 @@ static void check_lossless(const char *name, dense *d)
            (unsigned long long)st.voxels_active, (unsigned long long)active);
     CHECKF(st.parents + st.leaves + st.empties == p.int_count, "%s: stats counts", name);
 
-    /* Against the thesis's naive build: the same decoded voxel values. */
-    size_t groups = naive_count(root);
-    int32_t *arr = calloc(groups * 8, sizeof *arr);
-    size_t next = 1;
-    naive_flatten(root, arr, 0, &next, p.value_scale);
-    svo_packed np = p;
-    np.nodes = arr;
-    np.int_count = groups * 8;
-    long differ = 0;
-    for (int z = 0; z < d->dims[2]; z++)
-        for (int y = 0; y < d->dims[1]; y++)
-            for (int x = 0; x < d->dims[0]; x++)
-                differ += decoded(&np, x, y, z) != decoded(&p, x, y, z);
-    CHECKF(differ == 0, "%s: %ld voxels differ from the naive build", name, differ);
-    /* Merging identical siblings never makes the array larger than the naive one. */
-    CHECKF(p.int_count <= np.int_count, "%s: %zu ints vs naive %zu", name, p.int_count, np.int_count);
-    free(arr);
-    naive_free(root);
+    /* The reference pack (the thesis's naive build): the same array, slot for slot. */
+    check_reference(name, &vol, NULL, &p);
     svo_packed_free(&p);
     svo_volume_free(&vol);
 }
@@ -482,15 +423,9 @@ static unsigned char *slurp(const char *path, size_t *size)
     return b;
 }
 
-static int same_tree(const svo_packed *a, const svo_packed *b)
-{
-    return a->int_count == b->int_count && a->depth == b->depth && a->value_scale == b->value_scale &&
-           a->parent_count == b->parent_count && a->leaf_count == b->leaf_count &&
-           a->empty_count == b->empty_count && memcmp(a->nodes, b->nodes, a->int_count * 4) == 0;
-}
 
 /* The build's other paths against the single-threaded build of the same volume (itself
- * checked against the naive build by check_lossless): any thread count, bricks from a
+ * checked against the reference pack by check_lossless): any thread count, bricks from a
  * .svol's records, and the streamed write, which must give svo_packed_write's bytes. */
 static void check_paths(void)
 {
@@ -526,6 +461,8 @@ static void check_paths(void)
         one.threads = 1;
         svo_packed ref;
         CHECKF(svo_build(&vol, &one, &ref, NULL, &err) == SVO_OK, "options %d: %s", o, err.message);
+        if (opts[o].tolerance == 0.0f && opts[o].max_depth == 0)
+            check_reference(o ? "threshold 20" : "lossless", &vol, &opts[o], &ref);
         const int counts[] = {2, 3, 5, 8};
         for (int t = 0; t < 4; t++) {
             svo_build_options many = opts[o];

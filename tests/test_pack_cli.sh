@@ -90,6 +90,27 @@ checks=$((checks + 1))
 a=$(stat -c %s "$out") b=$(stat -c %s "$tmp/lod.svo")
 [ "$b" -lt "$a" ] || fail "--max-depth 3 did not shrink the file ($b vs $a bytes)"
 
+# The reference pack (the bench's baseline): svo-pack's bytes, and the tools' manners.
+if [ -x "$bindir/svo-pack-reference" ]; then
+    for th in 0 260; do
+        checks=$((checks + 1))
+        "$bindir/svo-pack" "$in" -o "$tmp/t$th.svo" --threshold $th --quiet &&
+            "$bindir/svo-pack-reference" "$in" -o "$tmp/r$th.svo" --threshold $th --quiet &&
+            cmp -s "$tmp/t$th.svo" "$tmp/r$th.svo" || fail "svo-pack-reference --threshold $th: not svo-pack's bytes"
+    done
+    checks=$((checks + 1))
+    "$bindir/svo-pack-reference" "$in" -o "$tmp/r.svo" --json | grep -q '"peak_rss_bytes"' ||
+        fail "svo-pack-reference --json lacks peak_rss_bytes"
+    expect 2 "--bogus" svo-pack-reference --bogus "$in" -o "$tmp/r.svo"
+    expect 2 "--threshold" svo-pack-reference "$in" -o "$tmp/r.svo" --threshold nan
+    expect 2 "overwrite" svo-pack-reference "$in" -o "$in"
+    expect 2 ".svo" svo-pack-reference "$in" -o "$tmp/r.txt"
+    printf 'precious' >"$tmp/r.svo"
+    expect 1 "bad magic" svo-pack-reference "$tmp/junk.svol" -o "$tmp/r.svo"
+    checks=$((checks + 1))
+    [ "$(cat "$tmp/r.svo")" = precious ] || fail "a failed reference pack changed the existing output"
+fi
+
 echo "test_pack_cli: $checks checks, $fails failed"
 [ $fails -eq 0 ] && rm -rf "$tmp"
 [ $fails -eq 0 ]

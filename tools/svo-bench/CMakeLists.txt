@@ -1,3 +1,12 @@
+# The reference pack (svo_reference.h): the thesis's naive build, shared by tests/test_pack.c
+# (it must make svo_build's array) and svo-pack-reference (tools/bench.sh core times it).
+add_library(svo_reference STATIC svo_reference.c)
+target_include_directories(svo_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(svo_reference PUBLIC svo_formats m)
+
+add_executable(svo-pack-reference pack_reference.c)
+target_link_libraries(svo-pack-reference PRIVATE svo_reference svo_toolutil svo_toolvolume)
+
 # svo-accuracy: exact reference and error metrics for tools/bench_accuracy.sh. It uses the
 # viewer's placement (runtime/view_scene.c), so it is built only with the viewer.
 if(SVO_WITH_VIEWER)
