@@ -34,7 +34,8 @@ static void usage(FILE *f)
 }
 
 /* The pack bar, then the write bar from the write's first report on; the input's bricks
- * are freed once the tree is built. */
+ * are freed once the build reads them no more (its second pass makes the array as it is
+ * written, so that is after the write). */
 typedef struct two_bars {
     svo_tool_progress pack, write;
     int quiet, switched;

@@ -260,6 +260,10 @@ static int32_t quantize(const builder *b, float d)
 static node combine_voxels(builder *b, const int32_t q[8], int level)
 {
     node n = {0};
+    if ((q[0] | q[1] | q[2] | q[3] | q[4] | q[5] | q[6] | q[7]) == 0) {
+        n.qmin = INT32_MAX; /* what the loop below gives for 8 empties: most cells of smoke */
+        return n;
+    }
     int empties = 0;
     int64_t sum = 0;
     int32_t mn = INT32_MAX, mx = 0;
