@@ -34,8 +34,10 @@ core() {
     [ $quick -eq 1 ] && sizes="32 64 128"
     echo "== core: svo-gen + svo-pack, thesis noise (8 octaves, persistence 1, scale 0.0015, -70..400)"
     machine
-    printf '%5s | %8s %8s %8s | %8s %12s %12s %9s | %9s %9s %12s\n' \
-        res gen_s pack_s build_s rss_MiB array_ints skipped empty% thesis_oct thesis_arr thesis_ints
+    echo "load: $(cut -d' ' -f1-3 /proc/loadavg) (1/5/15 min) at the start"
+    printf '%5s | %8s %8s %8s | %8s %7s | %8s %8s %7s %7s %4s | %12s %12s %9s | %9s %9s %12s\n' \
+        res gen_s pack_s build_s rss_MiB rss/io ref_s ref_MiB ref/pk refm/pk same array_ints skipped empty% \
+        thesis_oct thesis_arr thesis_ints
     for n in $sizes; do
         case $n in
         32) t_oct=0.126 t_arr=0.145 t_ints=27352 ;;
@@ -46,6 +48,12 @@ core() {
         esac
         g=$("$bin/svo-gen" --res "$n" -o "$work/bench$n.svol" --json --quiet)
         p=$("$bin/svo-pack" "$work/bench$n.svol" -o "$work/bench$n.svo" --json --quiet)
+        # The reference pack (svo-pack-reference: the thesis's naive build, one thread) on
+        # the same file in the same run; its .svo must be svo-pack's, byte for byte.
+        r=$("$bin/svo-pack-reference" "$work/bench$n.svol" -o "$work/bench$n-ref.svo" --json --quiet)
+        same=no
+        cmp -s "$work/bench$n.svo" "$work/bench$n-ref.svo" && same=yes
+        io=$(($(wc -c <"$work/bench$n.svol") + $(wc -c <"$work/bench$n.svo")))
         gen_s=$(echo "$g" | jget gen_seconds)
         rd=$(echo "$p" | jget read_seconds)
         bu=$(echo "$p" | jget build_seconds)
@@ -55,15 +63,27 @@ core() {
         skipped=$(echo "$p" | jget skipped)
         voxels=$(echo "$p" | jget voxels)
         rss=$(echo "$p" | jget peak_rss_bytes)
+        r_s=$(awk -v a="$(echo "$r" | jget read_seconds)" -v b="$(echo "$r" | jget build_seconds)" \
+            -v c="$(echo "$r" | jget flatten_seconds)" -v d="$(echo "$r" | jget write_seconds)" \
+            'BEGIN { print a + b + c + d }')
+        r_rss=$(echo "$r" | jget peak_rss_bytes)
         awk -v n="$n" -v g="$gen_s" -v rd="$rd" -v bu="$bu" -v fl="$fl" -v wr="$wr" -v ints="$ints" \
-            -v sk="$skipped" -v vx="$voxels" -v rss="$rss" -v to="$t_oct" -v ta="$t_arr" -v ti="$t_ints" 'BEGIN {
-            printf "%5d | %8.3f %8.3f %8.3f | %8.1f %12d %12d %8.1f%% | %9.3f %9.3f %12d\n",
-                n, g, rd + bu + fl + wr, bu + fl, rss / 1048576, ints, sk, 100 * sk / vx, to, ta, ti }'
-        rm -f "$work/bench$n.svol"
+            -v sk="$skipped" -v vx="$voxels" -v rss="$rss" -v io="$io" -v rs="$r_s" -v rr="$r_rss" \
+            -v same="$same" -v to="$t_oct" -v ta="$t_arr" -v ti="$t_ints" 'BEGIN {
+            pk = rd + bu + fl + wr
+            printf "%5d | %8.3f %8.3f %8.3f | %8.1f %7.2f | %8.3f %8.1f %7.1f %7.1f %4s | %12d %12d %8.1f%% | %9.3f %9.3f %12d\n",
+                n, g, pk, bu + fl, rss / 1048576, rss / io, rs, rr / 1048576, rs / pk, rr / rss, same,
+                ints, sk, 100 * sk / vx, to, ta, ti }'
+        rm -f "$work/bench$n.svol" "$work/bench$n.svo" "$work/bench$n-ref.svo"
     done
-    echo "pack_s = svo-pack's read + build + write (zlib); build_s = build + flatten, beside the"
-    echo "thesis's 'octree' + 'array' columns (svo-pack now flattens while it writes, so its"
-    echo "flatten time is 0 and the flattening is inside pack_s); rss = svo-pack's peak memory."
+    echo "load: $(cut -d' ' -f1-3 /proc/loadavg) (1/5/15 min) at the end"
+    echo "pack_s = svo-pack's read + build + write (zlib); build_s = its first pass (build +"
+    echo "layout), beside the thesis's 'octree' + 'array' columns (svo-pack makes the array while"
+    echo "it writes, so the flattening is inside pack_s); rss = svo-pack's peak memory (process"
+    echo "RSS), rss/io = that over the .svol read plus the .svo written. ref = svo-pack-reference,"
+    echo "the thesis's naive build (one thread) in the same run: ref_s its read + build + flatten"
+    echo "+ write, ref/pk and refm/pk its time and memory over svo-pack's; same = its .svo is"
+    echo "svo-pack's byte for byte."
 }
 
 # The OpenVDB bridge on 256^3 thesis noise, OpenVDB's own write/read of the grid as anchor.
