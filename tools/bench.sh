@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench.sh BUILD_DIR [core|noise|vdb|view|peers|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
+# tools/bench.sh BUILD_DIR [core|noise|vdb|view|traversal|peers|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -13,8 +13,8 @@ for a in "$@"; do
     case "$a" in
     --quick) quick=1 ;;
     --full) full=1 ;;
-    core|noise|vdb|view|peers|batch|accuracy|all) what=$a ;;
-    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|peers|batch|accuracy|all, --quick, --full)" >&2; exit 2 ;;
+    core|noise|vdb|view|traversal|peers|batch|accuracy|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|traversal|peers|batch|accuracy|all, --quick, --full)" >&2; exit 2 ;;
     esac
 done
 bin="$build/bin"
@@ -205,6 +205,8 @@ accuracy) sh "$(dirname "$0")/bench_accuracy.sh" "$build" $([ $full -eq 1 ] && e
 view)
     if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     ;;
+# The traversals against the texture on issue 7's default asset (tools/bench_traversal.sh).
+traversal) sh "$(dirname "$0")/bench_traversal.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
 all)
     core
     echo; noise
@@ -213,6 +215,7 @@ all)
         echo
         if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     fi
+    echo; sh "$(dirname "$0")/bench_traversal.sh" "$build" $([ $quick -eq 1 ] && echo --quick)
     echo; peers
     echo; sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick)
     ;;
