@@ -33,15 +33,32 @@ static GLenum gl_take_error(void)
     return first;
 }
 
-static svo_status build_program(svo_gl_renderer *r, svo_error *err)
+/* Program index of a mode and traversal: the traversals, then texture mode. */
+static int variant_of(int mode, int traversal)
+{
+    if (mode == SVO_MODE_TEXTURE)
+        return SVO_TRAVERSAL_COUNT;
+    return traversal >= 0 && traversal < SVO_TRAVERSAL_COUNT ? traversal : SVO_TRAVERSAL_REVELLES;
+}
+
+/* Builds r->programs[variant]: svo_view.comp with the variant's SVO_ONLY_* defines after
+ * its #version line (which GLSL wants first). */
+static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
 {
     char *src = NULL;
     svo_status s = svo_shader_expand("svo_view.comp", &src, err);
     if (s != SVO_OK)
         return s;
+    char defs[96];
+    snprintf(defs, sizeof defs, "#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
+             variant == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
+             variant == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : variant);
+    char *nl = strchr(src, '\n');
+    size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     GLuint sh = glCreateShader(GL_COMPUTE_SHADER);
-    const GLchar *srcs[1] = {src};
-    glShaderSource(sh, 1, srcs, NULL);
+    const GLchar *srcs[3] = {src, defs, src + head};
+    const GLint lens[3] = {(GLint)head, (GLint)strlen(defs), -1};
+    glShaderSource(sh, 3, srcs, lens);
     glCompileShader(sh);
     free(src);
     GLint ok = 0;
@@ -63,7 +80,7 @@ static svo_status build_program(svo_gl_renderer *r, svo_error *err)
         glDeleteProgram(prog);
         return svo_error_set(err, SVO_ERR_FORMAT, "svo_view.comp does not link: %.160s", r->log);
     }
-    r->program = prog;
+    r->programs[variant] = prog;
     return SVO_OK;
 }
 
@@ -90,7 +107,9 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
     lim = getenv("SVO_VIEW_LIMIT_3D_TEXTURE");
     if (lim && atoi(lim) > 0 && atoi(lim) < r->max_3d_texture)
         r->max_3d_texture = atoi(lim);
-    svo_status s = build_program(r, err);
+    /* The default variant now, so a GL that cannot build the shader is found at start
+     * (svo-view then falls back to --cpu); the others when a frame first needs them. */
+    svo_status s = build_program(r, variant_of(SVO_MODE_OCTREE, SVO_TRAVERSAL_LATTICE), err);
     if (s != SVO_OK)
         return s;
 
@@ -239,9 +258,15 @@ void svo_gl_set_filter(svo_gl_renderer *r, int linear)
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, f);
 }
 
-void svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene)
+svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err)
 {
-    glUseProgram(r->program);
+    int v = variant_of(scene->mode.x, scene->mode.y);
+    if (!r->programs[v]) {
+        svo_status s = build_program(r, v, err);
+        if (s != SVO_OK)
+            return s;
+    }
+    glUseProgram(r->programs[v]);
     glBindBuffer(GL_UNIFORM_BUFFER, r->ubo);
     glBufferSubData(GL_UNIFORM_BUFFER, 0, sizeof *scene, scene);
     glBindBufferBase(GL_UNIFORM_BUFFER, 0, r->ubo);
@@ -252,6 +277,7 @@ void svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene)
     glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);
     glBindImageTexture(0, r->color_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA8);
     glBindImageTexture(1, r->aux_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+    return SVO_OK;
 }
 
 int svo_gl_tile_count(const svo_gl_renderer *r)
@@ -312,8 +338,9 @@ void svo_gl_present(svo_gl_renderer *r, int fb_w, int fb_h)
 
 void svo_gl_renderer_destroy(svo_gl_renderer *r)
 {
-    if (r->program)
-        glDeleteProgram(r->program);
+    for (int k = 0; k <= SVO_TRAVERSAL_COUNT; k++)
+        if (r->programs[k])
+            glDeleteProgram(r->programs[k]);
     GLuint bufs[3] = {r->ubo, r->ssbo, r->dummy_ssbo};
     glDeleteBuffers(3, bufs);
     GLuint texs[4] = {r->volume_tex, r->color_tex, r->aux_tex, r->dummy_tex};

@@ -5,7 +5,7 @@
  *   svo_gl_renderer_init(&r, &err);                  // needs a current 4.3 context
  *   svo_gl_renderer_resize(&r, 640, 480, &err);
  *   svo_gl_upload_octree(&r, &packed, &err);         // or svo_gl_upload_texture
- *   svo_gl_begin_frame(&r, &scene);
+ *   svo_gl_begin_frame(&r, &scene, &err);           // builds the scene's variant once
  *   for (int k = 0; k < svo_gl_tile_count(&r); k++) svo_gl_dispatch_tile(&r, k);
  *   svo_gl_read_frame(&r, &frame, &err);             // waits for the GPU
  *   svo_gl_renderer_destroy(&r);
@@ -29,7 +29,9 @@ extern "C" {
 #endif
 
 typedef struct svo_gl_renderer {
-    unsigned program, ubo, ssbo, volume_tex, color_tex, aux_tex, dummy_tex, dummy_ssbo, fbo;
+    unsigned programs[SVO_TRAVERSAL_COUNT + 1]; /* one per variant: octree with each
+                                                   traversal, then texture; 0 until used */
+    unsigned ubo, ssbo, volume_tex, color_tex, aux_tex, dummy_tex, dummy_ssbo, fbo;
     int width, height;
     int tile;                  /* pixels; 0 at init means 128 */
     int has_octree, has_texture;
@@ -52,7 +54,10 @@ svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
                                  const int32_t dims[3], int half, svo_error *err);
 void svo_gl_set_filter(svo_gl_renderer *r, int linear);
 
-void svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene);
+/* Binds the program of the scene's mode and traversal (compiled on first use: svo_view.comp
+ * with SVO_ONLY_MODE and SVO_ONLY_TRAVERSAL defined, see shaders/svo_traverse.h) and the
+ * frame's buffers. Fails only when that program does not build. */
+svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err);
 int svo_gl_tile_count(const svo_gl_renderer *r);
 void svo_gl_dispatch_tile(svo_gl_renderer *r, int k);
 

@@ -165,7 +165,9 @@ static svo_status app_render(app *a, svo_error *err)
         return s;
     if (!a->use_gpu)
         return svo_cpu_render(&a->cpu, a->o->threads, &a->frame, err);
-    svo_gl_begin_frame(&a->gr, &a->cpu.scene);
+    s = svo_gl_begin_frame(&a->gr, &a->cpu.scene, err);
+    if (s != SVO_OK)
+        return s;
     int n = svo_gl_tile_count(&a->gr);
     for (int k = 0; k < n; k++)
         svo_gl_dispatch_tile(&a->gr, k);
@@ -487,7 +489,9 @@ static svo_status run_window(app *a, svo_error *err)
             tile = 0;
             frame_start = now_seconds();
             if (a->use_gpu) {
-                svo_gl_begin_frame(&a->gr, &a->cpu.scene);
+                s = svo_gl_begin_frame(&a->gr, &a->cpu.scene, err);
+                if (s != SVO_OK)
+                    return s;
                 tiles = svo_gl_tile_count(&a->gr);
             }
         }

@@ -110,35 +110,21 @@ SVO_INLINE float svo_opacity(SVO_CTX_PARAM float tau)
     return 1.0f - svo_expf(-tau);
 }
 
-/* Phong shading of the platform at p, seen along d, with the smoke's shadow. */
-SVO_INLINE svo_pixel svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d)
+/* Phong shading of the platform at p, seen along d, under transmittance t of the light. */
+SVO_INLINE svo_vec3 svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d, float t)
 {
-    svo_pixel r;
-    r.tau = 0.0f;
-    r.nodes = 0;
-    r.samples = 0;
     svo_vec3 n = svo_box_normal(p, svo_xyz(SVO_SCENE.platform_c), svo_xyz(SVO_SCENE.platform_h));
-    svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), p);
-    float dist = svo_length(to_light);
-    svo_vec3 l = svo_scale(to_light, 1.0f / dist);
+    svo_vec3 l = svo_normalize(svo_sub(svo_xyz(SVO_SCENE.light), p));
     float ndotl = svo_dot(n, l);
-    float transmittance = 1.0f;
-    if (ndotl > 0.0f && SVO_SCENE.image.z != 0) {
-        svo_march m = svo_integrate_segment(SVO_CTX p, l, 0.0f, dist, SVO_SCENE.params.z);
-        transmittance = 1.0f - svo_opacity(SVO_CTX m.tau);
-        r.nodes = m.nodes;
-        r.samples = m.samples;
-    }
     float diffuse = svo_maxf(ndotl, 0.0f);
     /* Reflection of l about n, against the direction back to the eye. */
     svo_vec3 refl = svo_sub(svo_scale(n, 2.0f * ndotl), l);
     float spec = ndotl > 0.0f ? svo_powf(svo_maxf(svo_dot(refl, svo_scale(d, -1.0f)), 0.0f), 32.0f)
                               : 0.0f;
-    float lit = 0.15f + 0.85f * diffuse * transmittance;
-    float specular = SVO_SCENE.albedo.w * spec * transmittance;
-    r.color = svo_v3(SVO_SCENE.albedo.x * lit + specular, SVO_SCENE.albedo.y * lit + specular,
-                     SVO_SCENE.albedo.z * lit + specular);
-    return r;
+    float lit = 0.15f + 0.85f * diffuse * t;
+    float specular = SVO_SCENE.albedo.w * spec * t;
+    return svo_v3(SVO_SCENE.albedo.x * lit + specular, SVO_SCENE.albedo.y * lit + specular,
+                  SVO_SCENE.albedo.z * lit + specular);
 }
 
 SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
@@ -150,49 +136,76 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
     px.nodes = 0;
     px.samples = 0;
     svo_vec3 behind = svo_xyz(SVO_SCENE.background);
-
+    float tau_stop = SVO_SCENE.params.z;
     /* --volume-only: the smoke over the background; no sphere tracing, no platform, no
      * shadow rays (the work of a plain volume renderer, for benchmarks against one). */
-    if (SVO_SCENE.platform_c.w != 0.0f) {
-        svo_span v = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
-        if (svo_span_maybe(v) != 0 && v.t1 > 0.0f) {
-            svo_march m = svo_integrate_segment(SVO_CTX o, d, 0.0f, SVO_BIG, SVO_SCENE.params.z);
-            px.tau = m.tau;
-            px.nodes = m.nodes;
-            px.samples = m.samples;
-        }
-        px.color = svo_mix3(behind, svo_xyz(SVO_SCENE.smoke), svo_opacity(SVO_CTX px.tau));
-        return px;
-    }
+    int volume_only = SVO_SCENE.platform_c.w != 0.0f ? 1 : 0;
 
     /* The sphere tracer finds the first surface; the volume's exact interval comes from the
      * slab test, which also covers rays grazing the box that the tracer gives up on. Whether
      * the platform is in front of the volume is decided by the platform's own slab test too:
      * the tracer's hit (sdf < EPSILON * t) comes EPSILON * t early, 10 units at t = 1e5. */
     svo_span s = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
-    svo_hit h = svo_sphere_trace(SVO_CTX o, d, 0.0f, 1);
-    svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
-    svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
-    svo_span ps = svo_box_span(o, d, svo_sub(pc, ph), svo_add(pc, ph));
-    int platform_first = (h.object == SVO_OBJECT_PLATFORM && ps.hit != 0 && ps.t0 < s.t0) ? 1 : 0;
-    int in_volume = (svo_span_maybe(s) != 0 && s.t1 > 0.0f && platform_first == 0) ? 1 : 0;
-    float tau_stop = SVO_SCENE.params.z;
-    if (in_volume != 0) {
-        svo_march m = svo_integrate_segment(SVO_CTX o, d, 0.0f, SVO_BIG, tau_stop);
-        px.tau = m.tau;
-        px.nodes = m.nodes;
-        px.samples = m.samples;
+    svo_hit h;
+    h.t = 0.0f;
+    h.object = SVO_OBJECT_NONE;
+    int platform_first = 0;
+    if (volume_only == 0) {
+        h = svo_sphere_trace(SVO_CTX o, d, 0.0f, 1);
+        svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
+        svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
+        svo_span ps = svo_box_span(o, d, svo_sub(pc, ph), svo_add(pc, ph));
+        platform_first = (h.object == SVO_OBJECT_PLATFORM && ps.hit != 0 && ps.t0 < s.t0) ? 1 : 0;
     }
-    if (px.tau <= tau_stop) {
-        if (h.object == SVO_OBJECT_BOX || (in_volume != 0 && h.object == SVO_OBJECT_NONE))
-            h = svo_sphere_trace(SVO_CTX o, d, in_volume != 0 ? s.t1 : h.t, 0);
-        if (h.object == SVO_OBJECT_PLATFORM) {
-            svo_pixel lit = svo_shade_platform(SVO_CTX svo_madd(o, d, h.t), d);
-            behind = lit.color;
-            px.nodes += lit.nodes;
-            px.samples += lit.samples;
+    int in_volume = (svo_span_maybe(s) != 0 && s.t1 > 0.0f && platform_first == 0) ? 1 : 0;
+
+    /* The primary ray's segment, then the shadow ray's, through one call of the
+     * integration: on a SIMD GPU each call site is a copy of the whole traversal, which
+     * every invocation pays for (the bound is the scene's, not a constant, so the compiler
+     * keeps one loop instead of two unrolled copies). */
+    svo_vec3 ro = o;
+    svo_vec3 rd = d;
+    float rmax = SVO_BIG;
+    int want = in_volume;
+    int lit_platform = 0;
+    svo_vec3 hit_p = o;
+    float transmittance = 1.0f;
+    int passes = 1 + SVO_SCENE.image.z;
+    for (int pass = 0; pass < passes && pass < 2; pass++) {
+        svo_march m;
+        m.tau = 0.0f;
+        m.nodes = 0;
+        m.samples = 0;
+        if (want != 0)
+            m = svo_integrate_segment(SVO_CTX ro, rd, 0.0f, rmax, tau_stop);
+        px.nodes += m.nodes;
+        px.samples += m.samples;
+        if (pass != 0) {
+            if (want != 0)
+                transmittance = 1.0f - svo_opacity(SVO_CTX m.tau);
+            break;
+        }
+        px.tau = m.tau;
+        want = 0;
+        if (volume_only == 0 && px.tau <= tau_stop) {
+            if (h.object == SVO_OBJECT_BOX || (in_volume != 0 && h.object == SVO_OBJECT_NONE))
+                h = svo_sphere_trace(SVO_CTX o, d, in_volume != 0 ? s.t1 : h.t, 0);
+            if (h.object == SVO_OBJECT_PLATFORM) {
+                lit_platform = 1;
+                hit_p = svo_madd(o, d, h.t);
+                svo_vec3 n = svo_box_normal(hit_p, svo_xyz(SVO_SCENE.platform_c),
+                                            svo_xyz(SVO_SCENE.platform_h));
+                svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), hit_p);
+                float dist = svo_length(to_light);
+                rd = svo_scale(to_light, 1.0f / dist);
+                ro = hit_p;
+                rmax = dist;
+                want = svo_dot(n, rd) > 0.0f ? 1 : 0;
+            }
         }
     }
+    if (lit_platform != 0)
+        behind = svo_shade_platform(SVO_CTX hit_p, d, transmittance);
     px.color = svo_mix3(behind, svo_xyz(SVO_SCENE.smoke), svo_opacity(SVO_CTX px.tau));
     return px;
 }

@@ -292,12 +292,23 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
 SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
                                           float tmax, float tau_stop)
 {
+#if defined(SVO_ONLY_TRAVERSAL)
+    /* A compiled variant (see SVO_ONLY_MODE below) holds its one traversal. */
+#if SVO_ONLY_TRAVERSAL == SVO_TRAVERSAL_HDDA
+    return svo_traverse_hdda(SVO_CTX o, d, tmin, tmax, tau_stop);
+#elif SVO_ONLY_TRAVERSAL == SVO_TRAVERSAL_LATTICE
+    return svo_traverse_lattice(SVO_CTX o, d, tmin, tmax, tau_stop);
+#else
+    return svo_traverse_revelles(SVO_CTX o, d, tmin, tmax, tau_stop);
+#endif
+#else
     /* One case per SVO_TRAVERSAL_*; Revelles is the fallback. */
     if (SVO_SCENE.mode.y == SVO_TRAVERSAL_HDDA)
         return svo_traverse_hdda(SVO_CTX o, d, tmin, tmax, tau_stop);
     if (SVO_SCENE.mode.y == SVO_TRAVERSAL_LATTICE)
         return svo_traverse_lattice(SVO_CTX o, d, tmin, tmax, tau_stop);
     return svo_traverse_revelles(SVO_CTX o, d, tmin, tmax, tau_stop);
+#endif
 }
 
 /* ---- The thesis's texture mode: fixed steps of SVO_SCENE.params.y from tmin, the last
@@ -332,13 +343,29 @@ SVO_INLINE svo_march svo_march_texture(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, flo
     return r;
 }
 
-/* Optical depth along o + t d, t in [tmin, tmax], by the scene's mode. */
+/* Optical depth along o + t d, t in [tmin, tmax], by the scene's mode.
+ *
+ * SVO_ONLY_MODE and SVO_ONLY_TRAVERSAL, when defined (svo-view compiles one program per
+ * mode and traversal: runtime/gl_render.c), fix the mode and traversal at compile time
+ * instead of reading them from the scene. On a SIMD GPU, llvmpipe included, code that a
+ * uniform branch skips still costs: every traversal compiled in keeps its locals and stack
+ * arrays in every invocation, and with all three in, a frame of nothing but background took
+ * 60 ms on llvmpipe at 512x384 where one traversal takes 15. The C build and the tests'
+ * own harnesses leave them undefined and switch on the scene. */
 SVO_INLINE svo_march svo_integrate(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin, float tmax,
                                    float tau_stop)
 {
+#if defined(SVO_ONLY_MODE)
+#if SVO_ONLY_MODE == SVO_MODE_TEXTURE
+    return svo_march_texture(SVO_CTX o, d, tmin, tmax, tau_stop);
+#else
+    return svo_integrate_octree(SVO_CTX o, d, tmin, tmax, tau_stop);
+#endif
+#else
     if (SVO_SCENE.mode.x == SVO_MODE_TEXTURE)
         return svo_march_texture(SVO_CTX o, d, tmin, tmax, tau_stop);
     return svo_integrate_octree(SVO_CTX o, d, tmin, tmax, tau_stop);
+#endif
 }
 
 /* Optical depth along o + t d over the part of [tmin, tmax] inside the data box, with the

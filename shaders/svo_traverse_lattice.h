@@ -18,7 +18,10 @@
  * on a push only when that list is not empty; a bit mask of such levels lets a pop go
  * straight to the deepest one, in the same iteration that visits its next child.
  *
- * A ray parallel to an axis (|d| < SVO_TINY_DIR) is handed to Revelles. */
+ * Parallel axes (|d| < SVO_TINY_DIR) keep Revelles's rule: never mirrored, t-values -BIG
+ * and BIG, and the mid-plane's side taken from the bits of the origin's voxel column.
+ * (Handing such rays to Revelles instead would compile Revelles into this traversal's
+ * program: measured on llvmpipe, that costs every pixel more than the selects here.) */
 #ifndef SVO_TRAVERSE_LATTICE_H
 #define SVO_TRAVERSE_LATTICE_H
 
@@ -27,28 +30,45 @@
  * one), and the ray meets it at t = (base + step k - o) * inv. The plane is placed first and
  * the origin subtracted after, so t carries the rounding of one position (a few 1e-8 of the
  * box) divided by |d|, as the slab test does; A + B k with A = (base - o) / d would lose
- * the rounding of A, |A| being as large as the box's t-span. */
+ * the rounding of A, |A| being as large as the box's t-span. parallel: |d| < SVO_TINY_DIR,
+ * column: then the origin's voxel column (svo_parallel_cell). */
 SVO_STRUCT_BEGIN(svo_lattice_axis)
     float base;
     float step;
     float o;
     float inv;
+    int parallel;
+    int column;
 SVO_STRUCT_END(svo_lattice_axis)
 
-SVO_INLINE svo_lattice_axis svo_lattice_setup(float o, float d, float lo, float hi, float cell)
+SVO_INLINE svo_lattice_axis svo_lattice_setup(float o, float d, float lo, float hi, float cell,
+                                              int column)
 {
     svo_lattice_axis ax;
+    ax.parallel = svo_dir_parallel(d);
+    ax.column = column;
     ax.o = o;
-    ax.inv = 1.0f / d;
-    ax.base = d < 0.0f ? hi : lo;
-    ax.step = d < 0.0f ? -cell : cell;
+    ax.inv = ax.parallel != 0 ? 0.0f : 1.0f / d;
+    ax.base = (ax.parallel == 0 && d < 0.0f) ? hi : lo;
+    ax.step = (ax.parallel == 0 && d < 0.0f) ? -cell : cell;
     return ax;
 }
 
-/* t of mirrored lattice plane k. */
-SVO_INLINE float svo_lattice_t(svo_lattice_axis ax, int k)
+/* t of mirrored lattice plane k; big (-SVO_BIG for an entry, SVO_BIG for an exit) on a
+ * parallel axis. */
+SVO_INLINE float svo_lattice_t(svo_lattice_axis ax, int k, float big)
 {
-    return (ax.base + ax.step * svo_itof(k) - ax.o) * ax.inv;
+    return ax.parallel != 0 ? big : (ax.base + ax.step * svo_itof(k) - ax.o) * ax.inv;
+}
+
+/* t of the mid-plane of a node with corner k and half edge hs. On a parallel axis the
+ * origin's column lies in the upper half (crossed "before" entry: -BIG) or the lower one
+ * (never crossed: BIG), Revelles's rule. */
+SVO_INLINE float svo_lattice_mid(svo_lattice_axis ax, int k, int hs)
+{
+    if (ax.parallel != 0)
+        return (ax.column & hs) != 0 ? -SVO_BIG : SVO_BIG;
+    return svo_lattice_t(ax, k + hs, 0.0f);
 }
 
 /* First child (mirrored octant) of a node entered at t0: the mid-planes already crossed. */
@@ -126,12 +146,16 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
     float leaf_scale = SVO_SCENE.cell.w;
     int n = 1 << depth;
 
-    /* A ray parallel to an axis (|d| < SVO_TINY_DIR: rare, as the centre column of an
-     * odd-sized image) goes through Revelles, whose side rules cover it; this loop then
-     * needs no case for it, which every iteration of every other ray would pay for. */
-    if (svo_dir_parallel(d.x) != 0 || svo_dir_parallel(d.y) != 0 || svo_dir_parallel(d.z) != 0)
-        return svo_traverse_revelles(SVO_CTX o, d, tmin, tmax, tau_stop);
-    int a = (d.x < 0.0f ? 4 : 0) | (d.y < 0.0f ? 2 : 0) | (d.z < 0.0f ? 1 : 0);
+    int px = svo_dir_parallel(d.x);
+    int py = svo_dir_parallel(d.y);
+    int pz = svo_dir_parallel(d.z);
+    int a = 0;
+    if (px == 0 && d.x < 0.0f) a |= 4;
+    if (py == 0 && d.y < 0.0f) a |= 2;
+    if (pz == 0 && d.z < 0.0f) a |= 1;
+    int colx = px != 0 ? svo_parallel_cell(o.x, d.x, lo.x, SVO_SCENE.cell.x, depth) : 0;
+    int coly = py != 0 ? svo_parallel_cell(o.y, d.y, lo.y, SVO_SCENE.cell.y, depth) : 0;
+    int colz = pz != 0 ? svo_parallel_cell(o.z, d.z, lo.z, SVO_SCENE.cell.z, depth) : 0;
 
     float e0 = svo_max3(svo_slab_enter(o.x, d.x, lo.x, hi.x), svo_slab_enter(o.y, d.y, lo.y, hi.y),
                         svo_slab_enter(o.z, d.z, lo.z, hi.z));
@@ -140,14 +164,14 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
     if (!(e0 < e1) || e1 <= tmin || e0 >= tmax || node_count < 8)
         return r;
 
-    svo_lattice_axis lx = svo_lattice_setup(o.x, d.x, lo.x, hi.x, SVO_SCENE.cell.x);
-    svo_lattice_axis ly = svo_lattice_setup(o.y, d.y, lo.y, hi.y, SVO_SCENE.cell.y);
-    svo_lattice_axis lz = svo_lattice_setup(o.z, d.z, lo.z, hi.z, SVO_SCENE.cell.z);
+    svo_lattice_axis lx = svo_lattice_setup(o.x, d.x, lo.x, hi.x, SVO_SCENE.cell.x, colx);
+    svo_lattice_axis ly = svo_lattice_setup(o.y, d.y, lo.y, hi.y, SVO_SCENE.cell.y, coly);
+    svo_lattice_axis lz = svo_lattice_setup(o.z, d.z, lo.z, hi.z, SVO_SCENE.cell.z, colz);
 
     /* The current node: its level, children's group, mirrored corner and edge (voxels),
-     * and the list of its children still to visit. An ancestor with children left has
-     * them in slist and its bit in pending; a pop goes straight to the deepest such
-     * ancestor, in the same iteration as its next child. */
+     * and the list of its children still to visit. A parallel axis's corner is unmirrored.
+     * An ancestor with children left has them in slist and its bit in pending; a pop goes
+     * straight to the deepest such ancestor, in the same iteration as its next child. */
     int sbase[SVO_STACK_DEPTH];
     int slist[SVO_STACK_DEPTH];
     int pending = 0;
@@ -157,8 +181,8 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
     int ky = 0;
     int kz = 0;
     int size = n;
-    int list = svo_lattice_list(e0, e1, svo_lattice_t(lx, n >> 1), svo_lattice_t(ly, n >> 1),
-                                svo_lattice_t(lz, n >> 1), a, SVO_MASK(0));
+    int list = svo_lattice_list(e0, e1, svo_lattice_mid(lx, 0, n >> 1), svo_lattice_mid(ly, 0, n >> 1),
+                                svo_lattice_mid(lz, 0, n >> 1), a, SVO_MASK(0));
 
     for (int visit = 0; visit < SVO_MAX_VISITS; visit++) {
         if (list == 0) {
@@ -179,9 +203,10 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
         int qx = kx + ((c & 4) != 0 ? hs : 0);
         int qy = ky + ((c & 2) != 0 ? hs : 0);
         int qz = kz + ((c & 1) != 0 ? hs : 0);
-        float ce0 = svo_max3(svo_lattice_t(lx, qx), svo_lattice_t(ly, qy), svo_lattice_t(lz, qz));
-        float ce1 = svo_min3(svo_lattice_t(lx, qx + hs), svo_lattice_t(ly, qy + hs),
-                             svo_lattice_t(lz, qz + hs));
+        float ce0 = svo_max3(svo_lattice_t(lx, qx, -SVO_BIG), svo_lattice_t(ly, qy, -SVO_BIG),
+                             svo_lattice_t(lz, qz, -SVO_BIG));
+        float ce1 = svo_min3(svo_lattice_t(lx, qx + hs, SVO_BIG), svo_lattice_t(ly, qy + hs, SVO_BIG),
+                             svo_lattice_t(lz, qz + hs, SVO_BIG));
         if (ce0 >= tmax)
             break; /* children come in ray order: everything after this one is further */
         if (ce1 <= tmin)
@@ -202,9 +227,9 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
             /* Both tests always hold in a validated tree (see Revelles). A child whose
              * crossed children are all empty is not entered at all. */
             int h2 = hs >> 1;
-            int cl = svo_lattice_list(ce0, ce1, svo_lattice_t(lx, qx + h2),
-                                      svo_lattice_t(ly, qy + h2), svo_lattice_t(lz, qz + h2), a,
-                                      SVO_MASK(v >> 3));
+            int cl = svo_lattice_list(ce0, ce1, svo_lattice_mid(lx, qx, h2),
+                                      svo_lattice_mid(ly, qy, h2), svo_lattice_mid(lz, qz, h2),
+                                      a, SVO_MASK(v >> 3));
             if (cl != 0) {
                 if (list != 0) {
                     sbase[level] = base;

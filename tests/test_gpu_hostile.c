@@ -242,7 +242,10 @@ static int run(int gl)
             CHECKF(s == SVO_OK, "%s: upload: %s", cases[k].name, err.message);
             if (s != SVO_OK)
                 continue;
-            svo_gl_begin_frame(&gr, &ctx.scene);
+            s = svo_gl_begin_frame(&gr, &ctx.scene, &err);
+            CHECKF(s == SVO_OK, "%s: program: %s", cases[k].name, err.message);
+            if (s != SVO_OK)
+                continue;
             for (int t = 0; t < svo_gl_tile_count(&gr); t++)
                 svo_gl_dispatch_tile(&gr, t);
             s = svo_gl_read_frame(&gr, &f, &err);
