@@ -107,7 +107,8 @@ SVO_INLINE float svo_opacity(SVO_CTX_PARAM float tau)
 {
     if (SVO_SCENE.mode.z == SVO_COMPOSITE_THESIS)
         return svo_minf(1.0f, tau);
-    return 1.0f - svo_expf(-tau);
+    /* Most pixels see no smoke: 0 without the exp (1 - exp(-0) is 0 too). */
+    return tau > 0.0f ? 1.0f - svo_expf(-tau) : 0.0f;
 }
 
 /* Phong shading of the platform at p, seen along d, under transmittance t of the light. */

@@ -862,6 +862,32 @@ static int cmd_octree(void)
                    "%.0f%% of the tolerance\n",
                    f.name, cam_names[cam], worst, worst_abs, 100.0 * worst_use);
         }
+        /* svo-view compiles one program per traversal: every other traversal's program,
+         * on this fixture, from outside and from inside, against the same reference. */
+        for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
+            if (t == SVO_TRAVERSAL_LATTICE)
+                continue; /* the default: the runs above */
+            for (int cam = CAM_OUTSIDE; cam <= CAM_INSIDE; cam++) {
+                double v = 8.0, sigma = 2.0 / (f.max_density * v);
+                ref_scene r;
+                ref_place(&r, &f, v, sigma);
+                ref_camera c;
+                make_camera(&c, &r, cam, v);
+                char tag[64], extra[96];
+                snprintf(tag, sizeof tag, "oct_%s_%d_t%d", f.name, cam, t);
+                snprintf(extra, sizeof extra, "--gpu --mode octree --traversal %s",
+                         svo_view_traversal_name(t));
+                float *img = run_tau(&f, v, &c, sigma, extra, tag);
+                if (!img)
+                    continue;
+                tau_cmp cmp;
+                compare_tau(img, &r, &c, 1e-4, image_floor(&r, &f), &cmp);
+                CHECKF(cmp.bad == 0, "gpu %s %s %s: %d pixels off, first (%d,%d) %.9g vs %.9g",
+                       svo_view_traversal_name(t), f.name, cam_names[cam], cmp.bad, cmp.first_i,
+                       cmp.first_j, cmp.first_a, cmp.first_r);
+                free(img);
+            }
+        }
         free_fixture(&f);
     }
     return svo_test_finish("test_view octree");
