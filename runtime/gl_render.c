@@ -109,7 +109,7 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
         r->max_3d_texture = atoi(lim);
     /* The default variant now, so a GL that cannot build the shader is found at start
      * (svo-view then falls back to --cpu); the others when a frame first needs them. */
-    svo_status s = build_program(r, variant_of(SVO_MODE_OCTREE, SVO_TRAVERSAL_LATTICE), err);
+    svo_status s = build_program(r, variant_of(SVO_MODE_OCTREE, SVO_TRAVERSAL_DEFAULT), err);
     if (s != SVO_OK)
         return s;
 

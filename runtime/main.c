@@ -156,10 +156,12 @@ int main(int argc, char **argv)
             else return svo_tool_usage_error(tool, "--mode: '%s' is not allowed (allowed: octree, texture)", optarg);
             break;
         case OPT_TRAVERSAL:
-            if (strcmp(optarg, "revelles") == 0) o.traversal = SVO_TRAVERSAL_REVELLES;
-            else if (strcmp(optarg, "hdda") == 0) o.traversal = SVO_TRAVERSAL_HDDA;
-            else if (strcmp(optarg, "lattice") == 0) o.traversal = SVO_TRAVERSAL_LATTICE;
-            else return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles, hdda, lattice)", optarg);
+            o.traversal = -1;
+            for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++)
+                if (strcmp(optarg, svo_view_traversal_name(t)) == 0)
+                    o.traversal = t;
+            if (o.traversal < 0)
+                return svo_tool_usage_error(tool, "--traversal: '%s' is not allowed (allowed: revelles, hdda, lattice)", optarg);
             break;
         case OPT_COMPOSITE:
             if (strcmp(optarg, "beer") == 0) o.composite = SVO_COMPOSITE_BEER;

@@ -42,7 +42,7 @@ void svo_view_options_defaults(svo_view_options *o)
 {
     memset(o, 0, sizeof *o);
     o->mode = SVO_MODE_OCTREE;
-    o->traversal = SVO_TRAVERSAL_LATTICE;
+    o->traversal = SVO_TRAVERSAL_DEFAULT;
     o->composite = SVO_COMPOSITE_BEER;
 }
 

@@ -25,6 +25,7 @@
 #define SVO_TRAVERSAL_HDDA 1
 #define SVO_TRAVERSAL_LATTICE 2
 #define SVO_TRAVERSAL_COUNT 3
+#define SVO_TRAVERSAL_DEFAULT SVO_TRAVERSAL_LATTICE /* the fastest (tools/dev bench traversal) */
 #define SVO_COMPOSITE_BEER 0
 #define SVO_COMPOSITE_THESIS 1
 

@@ -156,6 +156,15 @@ SVO_INLINE int svo_revelles_next(int c, float t1x, float t1y, float t1z)
     return (c & 1) != 0 ? 8 : (c | 1);
 }
 
+/* The octant bits a ray is mirrored by (x = 4, y = 2, z = 1): the axes it falls along.
+ * Parallel axes are never mirrored (their octant comes from svo_parallel_column). */
+SVO_INLINE int svo_mirror_bits(svo_vec3 d)
+{
+    return ((svo_dir_parallel(d.x) == 0 && d.x < 0.0f) ? 4 : 0) |
+           ((svo_dir_parallel(d.y) == 0 && d.y < 0.0f) ? 2 : 0) |
+           ((svo_dir_parallel(d.z) == 0 && d.z < 0.0f) ? 1 : 0);
+}
+
 SVO_INLINE int svo_parallel_cell(float o, float d, float lo, float cell, int depth)
 {
     /* Clamped as a float: a far origin (or NaN) must not reach the int conversion. The
@@ -166,6 +175,12 @@ SVO_INLINE int svo_parallel_cell(float o, float d, float lo, float cell, int dep
         f = f - 1.0f;
     int last = (1 << depth) - 1;
     return f >= 0.0f ? (f < svo_itof(last) ? svo_ftoi(f) : last) : 0;
+}
+
+/* The origin's voxel column along a parallel axis (svo_parallel_cell), 0 along any other. */
+SVO_INLINE int svo_parallel_column(float o, float d, float lo, float cell, int depth)
+{
+    return svo_dir_parallel(d) != 0 ? svo_parallel_cell(o, d, lo, cell, depth) : 0;
 }
 
 /* A tree depth clamped to 1..SVO_STACK_DEPTH, so no header value can overrun a traversal's
@@ -195,14 +210,10 @@ SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
     int px = svo_dir_parallel(d.x);
     int py = svo_dir_parallel(d.y);
     int pz = svo_dir_parallel(d.z);
-    /* Parallel axes are never mirrored (their octant comes from parallel_cell). */
-    int a = 0;
-    if (px == 0 && d.x < 0.0f) a |= 4;
-    if (py == 0 && d.y < 0.0f) a |= 2;
-    if (pz == 0 && d.z < 0.0f) a |= 1;
-    int cx = px != 0 ? svo_parallel_cell(o.x, d.x, lo.x, SVO_SCENE.cell.x, depth) : 0;
-    int cy = py != 0 ? svo_parallel_cell(o.y, d.y, lo.y, SVO_SCENE.cell.y, depth) : 0;
-    int cz = pz != 0 ? svo_parallel_cell(o.z, d.z, lo.z, SVO_SCENE.cell.z, depth) : 0;
+    int a = svo_mirror_bits(d);
+    int cx = svo_parallel_column(o.x, d.x, lo.x, SVO_SCENE.cell.x, depth);
+    int cy = svo_parallel_column(o.y, d.y, lo.y, SVO_SCENE.cell.y, depth);
+    int cz = svo_parallel_column(o.z, d.z, lo.z, SVO_SCENE.cell.z, depth);
 
     float t0x = svo_slab_enter(o.x, d.x, lo.x, hi.x);
     float t0y = svo_slab_enter(o.y, d.y, lo.y, hi.y);

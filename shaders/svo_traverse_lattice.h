@@ -32,7 +32,7 @@
  * the origin subtracted after, so t carries the rounding of one position (a few 1e-8 of the
  * box) divided by |d|, as the slab test does; A + B k with A = (base - o) / d would lose
  * the rounding of A, |A| being as large as the box's t-span. parallel: |d| < SVO_TINY_DIR,
- * column: then the origin's voxel column (svo_parallel_cell). */
+ * column: then the origin's voxel column (svo_parallel_column). */
 SVO_STRUCT_BEGIN(svo_lattice_axis)
     float base;
     float step;
@@ -43,11 +43,11 @@ SVO_STRUCT_BEGIN(svo_lattice_axis)
 SVO_STRUCT_END(svo_lattice_axis)
 
 SVO_INLINE svo_lattice_axis svo_lattice_setup(float o, float d, float lo, float hi, float cell,
-                                              int column)
+                                              int depth)
 {
     svo_lattice_axis ax;
     ax.parallel = svo_dir_parallel(d);
-    ax.column = column;
+    ax.column = svo_parallel_column(o, d, lo, cell, depth);
     ax.o = o;
     ax.inv = ax.parallel != 0 ? 0.0f : 1.0f / d;
     ax.base = (ax.parallel == 0 && d < 0.0f) ? hi : lo;
@@ -147,16 +147,7 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
     float leaf_scale = SVO_SCENE.cell.w;
     int n = 1 << depth;
 
-    int px = svo_dir_parallel(d.x);
-    int py = svo_dir_parallel(d.y);
-    int pz = svo_dir_parallel(d.z);
-    int a = 0;
-    if (px == 0 && d.x < 0.0f) a |= 4;
-    if (py == 0 && d.y < 0.0f) a |= 2;
-    if (pz == 0 && d.z < 0.0f) a |= 1;
-    int colx = px != 0 ? svo_parallel_cell(o.x, d.x, lo.x, SVO_SCENE.cell.x, depth) : 0;
-    int coly = py != 0 ? svo_parallel_cell(o.y, d.y, lo.y, SVO_SCENE.cell.y, depth) : 0;
-    int colz = pz != 0 ? svo_parallel_cell(o.z, d.z, lo.z, SVO_SCENE.cell.z, depth) : 0;
+    int a = svo_mirror_bits(d);
 
     float e0 = svo_max3(svo_slab_enter(o.x, d.x, lo.x, hi.x), svo_slab_enter(o.y, d.y, lo.y, hi.y),
                         svo_slab_enter(o.z, d.z, lo.z, hi.z));
@@ -165,9 +156,9 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
     if (!(e0 < e1) || e1 <= tmin || e0 >= tmax || node_count < 8)
         return r;
 
-    svo_lattice_axis lx = svo_lattice_setup(o.x, d.x, lo.x, hi.x, SVO_SCENE.cell.x, colx);
-    svo_lattice_axis ly = svo_lattice_setup(o.y, d.y, lo.y, hi.y, SVO_SCENE.cell.y, coly);
-    svo_lattice_axis lz = svo_lattice_setup(o.z, d.z, lo.z, hi.z, SVO_SCENE.cell.z, colz);
+    svo_lattice_axis lx = svo_lattice_setup(o.x, d.x, lo.x, hi.x, SVO_SCENE.cell.x, depth);
+    svo_lattice_axis ly = svo_lattice_setup(o.y, d.y, lo.y, hi.y, SVO_SCENE.cell.y, depth);
+    svo_lattice_axis lz = svo_lattice_setup(o.z, d.z, lo.z, hi.z, SVO_SCENE.cell.z, depth);
 
     /* The current node: its level, children's group, mirrored corner and edge (voxels),
      * and the list of its children still to visit. A parallel axis's corner is unmirrored.

@@ -822,6 +822,31 @@ static int gl_available(void)
     return 1;
 }
 
+/* One GPU octree image of f at volume size v from camera cam against the reference, with
+ * traversal t (-1: svo-view's default, no --traversal); 0 when svo-view did not run. */
+static int gpu_octree_case(const fixture *f, double v, int cam, int t, const char *tag,
+                           tau_cmp *cmp)
+{
+    double sigma = 2.0 / (f->max_density * v);
+    ref_scene r;
+    ref_place(&r, f, v, sigma);
+    ref_camera c;
+    make_camera(&c, &r, cam, v);
+    char extra[96] = "--gpu --mode octree";
+    if (t >= 0)
+        snprintf(extra, sizeof extra, "--gpu --mode octree --traversal %s",
+                 svo_view_traversal_name(t));
+    float *img = run_tau(f, v, &c, sigma, extra, tag);
+    if (!img)
+        return 0;
+    compare_tau(img, &r, &c, 1e-4, image_floor(&r, f), cmp);
+    CHECKF(cmp->bad == 0, "gpu %s %s V=%g %s: %d pixels off, first (%d,%d) %.9g vs %.9g",
+           t >= 0 ? svo_view_traversal_name(t) : "default", f->name, v, cam_names[cam], cmp->bad,
+           cmp->first_i, cmp->first_j, cmp->first_a, cmp->first_r);
+    free(img);
+    return 1;
+}
+
 static int cmd_octree(void)
 {
     if (!gl_available())
@@ -837,26 +862,15 @@ static int cmd_octree(void)
             for (int s = 0; s < 4; s++) {
                 if ((s + cam) % 2 != 0 && !(cam == CAM_OUTSIDE))
                     continue;
-                double v = sizes[s], sigma = 2.0 / (f.max_density * v);
-                ref_scene r;
-                ref_place(&r, &f, v, sigma);
-                ref_camera c;
-                make_camera(&c, &r, cam, v);
                 char tag[64];
                 snprintf(tag, sizeof tag, "oct_%s_%d_%d", f.name, cam, s);
-                float *img = run_tau(&f, v, &c, sigma, "--gpu --mode octree", tag);
-                if (!img)
-                    continue;
                 tau_cmp cmp;
-                compare_tau(img, &r, &c, 1e-4, image_floor(&r, &f), &cmp);
-                CHECKF(cmp.bad == 0, "gpu %s V=%g %s: %d pixels off, first (%d,%d) %.9g vs %.9g",
-                       f.name, v, cam_names[cam], cmp.bad, cmp.first_i, cmp.first_j,
-                       cmp.first_a, cmp.first_r);
+                if (!gpu_octree_case(&f, sizes[s], cam, -1, tag, &cmp))
+                    continue;
                 CHECKF(cmp.nonzero > 0, "%s %s: volume not in view", f.name, cam_names[cam]);
                 worst = fmax(worst, cmp.max_rel_1pct);
                 worst_abs = fmax(worst_abs, cmp.max_abs);
                 worst_use = fmax(worst_use, cmp.max_use);
-                free(img);
             }
             printf("octree gpu %-9s %-9s max rel err %.3g (tau > 1%% of max), max abs %.3g, "
                    "%.0f%% of the tolerance\n",
@@ -865,27 +879,13 @@ static int cmd_octree(void)
         /* svo-view compiles one program per traversal: every other traversal's program,
          * on this fixture, from outside and from inside, against the same reference. */
         for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
-            if (t == SVO_TRAVERSAL_LATTICE)
-                continue; /* the default: the runs above */
+            if (t == SVO_TRAVERSAL_DEFAULT)
+                continue; /* the runs above */
             for (int cam = CAM_OUTSIDE; cam <= CAM_INSIDE; cam++) {
-                double v = 8.0, sigma = 2.0 / (f.max_density * v);
-                ref_scene r;
-                ref_place(&r, &f, v, sigma);
-                ref_camera c;
-                make_camera(&c, &r, cam, v);
-                char tag[64], extra[96];
+                char tag[64];
                 snprintf(tag, sizeof tag, "oct_%s_%d_t%d", f.name, cam, t);
-                snprintf(extra, sizeof extra, "--gpu --mode octree --traversal %s",
-                         svo_view_traversal_name(t));
-                float *img = run_tau(&f, v, &c, sigma, extra, tag);
-                if (!img)
-                    continue;
                 tau_cmp cmp;
-                compare_tau(img, &r, &c, 1e-4, image_floor(&r, &f), &cmp);
-                CHECKF(cmp.bad == 0, "gpu %s %s %s: %d pixels off, first (%d,%d) %.9g vs %.9g",
-                       svo_view_traversal_name(t), f.name, cam_names[cam], cmp.bad, cmp.first_i,
-                       cmp.first_j, cmp.first_a, cmp.first_r);
-                free(img);
+                gpu_octree_case(&f, 8.0, cam, t, tag, &cmp);
             }
         }
         free_fixture(&f);
