@@ -9,6 +9,7 @@
 #include "svo_shared.h"
 #include "tool_util.h"
 #include "view_app.h"
+#include "view_scene.h"
 
 static const char *const tool = "svo-view";
 
@@ -48,7 +49,8 @@ static void usage(FILE *f)
 "  --volume-size V          the box's longest edge in scene units (default 8)\n"
 "  --world-units            keep the file's own world box (scene = world)\n"
 "  --eye X,Y,Z              camera position (default: a three-quarter view)\n"
-"  --target X,Y,Z           look-at point (default: the box's centre); up is +y\n"
+"  --target X,Y,Z           look-at point (default: the box's centre); the camera's up\n"
+"                           is the scene's +y\n"
 "  --fov DEG                vertical field of view, 0.001..179 (default 45)\n"
 "  --light X,Y,Z            point light position\n"
 "\n"
@@ -64,7 +66,8 @@ static void usage(FILE *f)
 "  --help                   this text\n"
 "\n"
 "Window keys: drag orbit, wheel zoom, arrows/PageUp/PageDown light, M mode, T traversal,\n"
-"F filter, C composite, H shadows, -/= step, ,/. sigma, R reset, P screenshot, Q quit.\n"
+"F filter, C composite, H shadows, -/= step, ,/. sigma, U up axis, R reset,\n"
+"P screenshot, Q quit.\n"
 "Exit status: 0 ok, 1 a file or rendering failure, 2 a bad option.\n");
 }
 
@@ -90,7 +93,7 @@ static void print_note(const char *message, void *user)
 }
 
 enum {
-    OPT_HEADLESS = 256, OPT_CPU, OPT_GPU, OPT_SIZE, OPT_VOLUME_SIZE, OPT_WORLD_UNITS, OPT_MODE,
+    OPT_HEADLESS = 256, OPT_CPU, OPT_GPU, OPT_SIZE, OPT_VOLUME_SIZE, OPT_WORLD_UNITS, OPT_UP, OPT_MODE,
     OPT_TRAVERSAL, OPT_COMPOSITE, OPT_SIGMA, OPT_STEP, OPT_FILTER, OPT_HALF, OPT_EYE,
     OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_VOLUME_ONLY, OPT_NO_RAY_STOP, OPT_TILE,
     OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_HELP
@@ -105,6 +108,7 @@ int main(int argc, char **argv)
         {"size", required_argument, 0, OPT_SIZE},
         {"volume-size", required_argument, 0, OPT_VOLUME_SIZE},
         {"world-units", no_argument, 0, OPT_WORLD_UNITS},
+        {"up", required_argument, 0, OPT_UP},
         {"mode", required_argument, 0, OPT_MODE},
         {"traversal", required_argument, 0, OPT_TRAVERSAL},
         {"composite", required_argument, 0, OPT_COMPOSITE},
@@ -150,6 +154,12 @@ int main(int argc, char **argv)
             volume_size_set = 1;
             break;
         case OPT_WORLD_UNITS: o.world_units = 1; break;
+        case OPT_UP:
+            o.up = svo_view_up_parse(optarg);
+            if (o.up < 0)
+                return svo_tool_usage_error(tool, "--up: '%s' is not allowed (allowed: +x, -x, +y, -y, +z, -z)",
+                                            optarg);
+            break;
         case OPT_MODE:
             if (strcmp(optarg, "octree") == 0) o.mode = SVO_MODE_OCTREE;
             else if (strcmp(optarg, "texture") == 0) o.mode = SVO_MODE_TEXTURE;

@@ -60,6 +60,7 @@ typedef struct app {
     uint8_t *masks; /* the --cpu path's occupancy bytes (svo_view_node_masks) */
     svo_cpu_ctx cpu;
     svo_view_frame frame;
+    int up; /* the placement's svo_view_up (the U key cycles it) */
 } app;
 
 static double now_seconds(void)
@@ -93,7 +94,9 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     svo_status s = svo_packed_read(o->path, NULL, &a->packed, NULL, err);
     if (s != SVO_OK)
         return s;
-    s = svo_view_place(&a->packed, o->volume_size, o->world_units, &a->pl, err);
+    a->up = o->up;
+    svo_view_place_options po = {o->volume_size, o->world_units, o->up};
+    s = svo_view_place(&a->packed, &po, &a->pl, err);
     if (s != SVO_OK)
         return s;
     svo_view_state_defaults(&a->st, &a->pl, &a->packed, width, height);
@@ -331,7 +334,7 @@ static void on_resize(GLFWwindow *w, int width, int height)
 static const char keys_help[] =
     "svo-view keys: drag orbit, wheel zoom, arrows/PageUp/PageDown move the light, "
     "M mode, T traversal, F filter, C composite, H shadows, -/= step, ,/. sigma, "
-    "R reset view, P screenshot, Q/Esc quit";
+    "U up axis, R reset view, P screenshot, Q/Esc quit";
 
 static void save_shot(app *a, int *count)
 {
@@ -354,7 +357,31 @@ static void save_shot(app *a, int *count)
 }
 
 /* Handles one key; returns 1 when the picture changes. */
-static int handle_key(app *a, GLFWwindow *w, int key, const svo_view_state *initial, int *shot)
+/* Turns the volume to the next up axis; the camera and light go to that placement's
+ * defaults (the old positions were chosen around the old box). */
+static int cycle_up(app *a, svo_view_state *initial)
+{
+    int up = (a->up + 1) % SVO_VIEW_UP_COUNT;
+    svo_view_place_options po = {a->o->volume_size, a->o->world_units, up};
+    svo_view_placement pl;
+    svo_error err = {0};
+    if (svo_view_place(&a->packed, &po, &pl, &err) != SVO_OK) {
+        note(a, "--up %s: %s", svo_view_up_name(up), err.message);
+        return 0;
+    }
+    svo_view_state d;
+    svo_view_state_defaults(&d, &pl, &a->packed, a->st.width, a->st.height);
+    a->pl = pl;
+    a->up = up;
+    memcpy(a->st.eye, d.eye, sizeof d.eye);
+    memcpy(a->st.target, d.target, sizeof d.target);
+    memcpy(a->st.light, d.light, sizeof d.light);
+    *initial = a->st;
+    note(a, "up %s", svo_view_up_name(up));
+    return 1;
+}
+
+static int handle_key(app *a, GLFWwindow *w, int key, svo_view_state *initial, int *shot)
 {
     svo_view_state *st = &a->st;
     double v = a->pl.extent;
@@ -403,6 +430,7 @@ static int handle_key(app *a, GLFWwindow *w, int key, const svo_view_state *init
         memcpy(st->target, initial->target, sizeof st->target);
         return 1;
     case GLFW_KEY_P: *shot = 1; return 0;
+    case GLFW_KEY_U: return cycle_up(a, initial);
     default: return 0;
     }
 }
@@ -443,7 +471,7 @@ static svo_status run_window(app *a, svo_error *err)
     glfwSetScrollCallback(win, on_scroll);
     glfwSetFramebufferSizeCallback(win, on_resize);
 
-    const svo_view_state initial = a->st;
+    svo_view_state initial = a->st;
     int tile = 0, tiles = 0, frame_open = 0, shot = 0, shots = 0;
     double frame_start = 0.0, last_ms = 0.0, title_time = 0.0;
     while (!glfwWindowShouldClose(win)) {

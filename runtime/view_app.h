@@ -27,6 +27,7 @@ typedef struct svo_view_options {
     int width, height;    /* 0: 1024x768 in a window, 640x480 headless */
     double volume_size;   /* 0: 8 */
     int world_units;
+    int up;               /* svo_view_up (view_scene.h): the volume's axis that points up; 0: +y */
     int mode;             /* SVO_MODE_* */
     int traversal;        /* SVO_TRAVERSAL_* */
     int composite;        /* SVO_COMPOSITE_* */

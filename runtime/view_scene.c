@@ -9,44 +9,115 @@ static int finite3(const double v[3])
     return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
-svo_status svo_view_place(const svo_packed *p, double volume_size, int world_units,
+/* Rows of R, the up rotation (scene = R world), per svo_view_up: each a proper rotation
+ * taking the named axis onto +y. */
+static const double up_rotation[SVO_VIEW_UP_COUNT][9] = {
+    {1, 0, 0, 0, 1, 0, 0, 0, 1},  /* +y */
+    {1, 0, 0, 0, 0, 1, 0, -1, 0}, /* +z: (x, z, -y) */
+    {0, -1, 0, 1, 0, 0, 0, 0, 1}, /* +x: (-y, x, z) */
+    {1, 0, 0, 0, -1, 0, 0, 0, -1}, /* -y: (x, -y, -z) */
+    {1, 0, 0, 0, 0, -1, 0, 1, 0}, /* -z: (x, -z, y) */
+    {0, 1, 0, -1, 0, 0, 0, 0, 1}, /* -x: (y, -x, z) */
+};
+static const char *const up_names[SVO_VIEW_UP_COUNT] = {"+y", "+z", "+x", "-y", "-z", "-x"};
+
+const char *svo_view_up_name(int up)
+{
+    return up >= 0 && up < SVO_VIEW_UP_COUNT ? up_names[up] : NULL;
+}
+
+int svo_view_up_parse(const char *name)
+{
+    for (int u = 0; name && u < SVO_VIEW_UP_COUNT; u++)
+        if (strcmp(name, up_names[u]) == 0)
+            return u;
+    return -1;
+}
+
+/* Inverse of the affine map [m | m(9..11)] given as rows of 3x4; 0 when singular. */
+static int invert_affine(const double m[12], double out[12])
+{
+    double a = m[0], b = m[1], c = m[2], d = m[4], e = m[5], f = m[6], g = m[8], h = m[9],
+           i = m[10];
+    double co[9] = {e * i - f * h, c * h - b * i, b * f - c * e,
+                    f * g - d * i, a * i - c * g, c * d - a * f,
+                    d * h - e * g, b * g - a * h, a * e - b * d};
+    double det = a * co[0] + b * co[3] + c * co[6];
+    if (!(fabs(det) > 0.0) || !isfinite(det))
+        return 0;
+    for (int r = 0; r < 3; r++) {
+        for (int k = 0; k < 3; k++)
+            out[4 * r + k] = co[3 * r + k] / det;
+        out[4 * r + 3] = -(out[4 * r] * m[3] + out[4 * r + 1] * m[7] + out[4 * r + 2] * m[11]);
+    }
+    return 1;
+}
+
+svo_status svo_view_place(const svo_packed *p, const svo_view_place_options *opt,
                           svo_view_placement *out, svo_error *err)
 {
     if (!p || !out)
         return svo_error_set(err, SVO_ERR_ARG, "svo_view_place: NULL argument");
-    double e[3];
-    for (int a = 0; a < 3; a++) {
-        e[a] = p->world_max[a] - p->world_min[a];
-        if (!(e[a] > 0.0) || !isfinite(e[a]) || p->dims[a] < 1)
-            return svo_error_set(err, SVO_ERR_FORMAT, "world box axis %d is empty or not finite",
-                                 a);
-    }
-    double longest = fmax(e[0], fmax(e[1], e[2]));
-    if (volume_size <= 0.0)
-        volume_size = SVO_VIEW_DEFAULT_VOLUME_SIZE;
+    svo_view_place_options o = {0};
+    if (opt)
+        o = *opt;
+    if (o.up < 0 || o.up >= SVO_VIEW_UP_COUNT)
+        return svo_error_set(err, SVO_ERR_ARG, "up axis %d is not one of +-x, +-y, +-z", o.up);
+    double volume_size = o.volume_size > 0.0 ? o.volume_size : SVO_VIEW_DEFAULT_VOLUME_SIZE;
     if (!isfinite(volume_size))
         return svo_error_set(err, SVO_ERR_ARG, "volume size is not finite");
 
-    memset(out, 0, sizeof *out);
-    if (world_units) {
-        out->scale = 1.0;
-        out->extent = longest;
-    } else {
-        out->scale = volume_size / longest;
-        out->extent = volume_size;
-        double v = volume_size;
+    /* The turned world map R A, R t; the box as svo_packed_update_world_box makes it, so an
+     * unturned volume's box is the file's world box to the bit. */
+    const double *r = up_rotation[o.up], *g = p->index_to_world;
+    double w[12], bmin[3], bmax[3], e[3];
+    for (int row = 0; row < 3; row++) {
+        for (int k = 0; k < 4; k++)
+            w[4 * row + k] = r[3 * row] * g[k] + r[3 * row + 1] * g[4 + k] + r[3 * row + 2] * g[8 + k];
+        bmin[row] = bmax[row] = w[4 * row + 3];
+        for (int a = 0; a < 3; a++) {
+            if (p->dims[a] < 1)
+                return svo_error_set(err, SVO_ERR_FORMAT, "data axis %d is empty", a);
+            double c0 = ((double)p->index_min[a] - 0.5) * w[4 * row + a];
+            double c1 = ((double)p->index_min[a] + (double)p->dims[a] - 0.5) * w[4 * row + a];
+            bmin[row] += c0 < c1 ? c0 : c1;
+            bmax[row] += c0 < c1 ? c1 : c0;
+        }
+        e[row] = bmax[row] - bmin[row];
+        if (!(e[row] > 0.0) || !isfinite(e[row]))
+            return svo_error_set(err, SVO_ERR_FORMAT, "world box axis %d is empty or not finite",
+                                 row);
+        /* Lattice point u is index index_min + u - 1/2. */
         for (int a = 0; a < 3; a++)
-            out->offset[a] = -out->scale * 0.5 * (p->world_min[a] + p->world_max[a]);
-        out->offset[1] += v / 8.0 + out->scale * e[1] / 2.0;
+            w[4 * row + 3] += w[4 * row + a] * ((double)p->index_min[a] - 0.5);
     }
+    double longest = fmax(e[0], fmax(e[1], e[2]));
+
+    memset(out, 0, sizeof *out);
+    double scale = 1.0, offset[3] = {0.0, 0.0, 0.0};
+    out->extent = longest;
+    if (!o.world_units) {
+        scale = volume_size / longest;
+        out->extent = volume_size;
+        for (int a = 0; a < 3; a++)
+            offset[a] = -scale * 0.5 * (bmin[a] + bmax[a]);
+        offset[1] += volume_size / 8.0 + scale * e[1] / 2.0;
+    }
+    for (int row = 0; row < 3; row++) {
+        for (int k = 0; k < 4; k++)
+            out->to_scene[4 * row + k] = scale * w[4 * row + k];
+        out->to_scene[4 * row + 3] += offset[row];
+        out->box_min[row] = scale * bmin[row] + offset[row];
+        out->box_max[row] = scale * bmax[row] + offset[row];
+        out->centre[row] = 0.5 * (out->box_min[row] + out->box_max[row]);
+    }
+    for (int a = 0; a < 3; a++)
+        out->cell[a] = sqrt(out->to_scene[a] * out->to_scene[a] +
+                            out->to_scene[4 + a] * out->to_scene[4 + a] +
+                            out->to_scene[8 + a] * out->to_scene[8 + a]);
+    if (!invert_affine(out->to_scene, out->to_lattice))
+        return svo_error_set(err, SVO_ERR_FORMAT, "the volume's transform is singular");
     double v = out->extent;
-    for (int a = 0; a < 3; a++) {
-        out->box_min[a] = out->scale * p->world_min[a] + out->offset[a];
-        out->box_max[a] = out->scale * p->world_max[a] + out->offset[a];
-        out->cell[a] = (out->box_max[a] - out->box_min[a]) / p->dims[a];
-        out->root_max[a] = out->box_min[a] + out->cell[a] * (double)(1u << p->depth);
-        out->centre[a] = 0.5 * (out->box_min[a] + out->box_max[a]);
-    }
     out->platform_h[0] = v;
     out->platform_h[1] = v / 32.0;
     out->platform_h[2] = v;
@@ -54,7 +125,10 @@ svo_status svo_view_place(const svo_packed *p, double volume_size, int world_uni
     out->platform_c[2] = out->centre[2];
     /* The platform's top face is V/8 below the box (y = 0 in the default placement). */
     out->platform_c[1] = out->box_min[1] - v / 8.0 - v / 32.0;
-    if (!finite3(out->box_min) || !finite3(out->root_max))
+    for (int k = 0; k < 12; k++)
+        if (!isfinite(out->to_scene[k]) || !isfinite(out->to_lattice[k]))
+            return svo_error_set(err, SVO_ERR_FORMAT, "the volume's placement does not fit in doubles");
+    if (!finite3(out->box_min) || !finite3(out->box_max))
         return svo_error_set(err, SVO_ERR_FORMAT, "world box does not fit in doubles");
     return SVO_OK;
 }
@@ -199,17 +273,34 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     memset(out, 0, sizeof *out);
     /* Far enough to reach the platform's far corner from anywhere near the scene. */
     double far_t = dist + 20.0 * pl->extent;
-    out->eye = v4a(st->eye, 1.0);
     out->cam_right = v4a(right, th * aspect);
     out->cam_up = v4a(up, th);
     out->cam_fwd = v4a(fwd, far_t);
-    out->data_min = v4a(pl->box_min, 0.0);
-    out->data_max = v4a(pl->box_max, 0.0);
-    out->root_max = v4a(pl->root_max, 0.0);
-    out->cell = v4a(pl->cell, finite_float(st->sigma_scale * p->value_scale));
-    out->platform_c = v4a(pl->platform_c, st->volume_only ? 1.0 : 0.0);
+
+    /* The eye in lattice space, in double, and the anchor: its voxel, clamped to the root
+     * so that the box's corners relative to it are small integers, exact in float. */
+    double n = ldexp(1.0, (int)p->depth), eye_lat[3], anchor[3];
+    const double *m = pl->to_lattice;
+    for (int a = 0; a < 3; a++) {
+        eye_lat[a] = m[4 * a] * st->eye[0] + m[4 * a + 1] * st->eye[1] + m[4 * a + 2] * st->eye[2] +
+                     m[4 * a + 3];
+        anchor[a] = fmin(fmax(floor(eye_lat[a]), 0.0), n);
+    }
+    out->lat_x = v4(m[0], m[1], m[2], eye_lat[0] - anchor[0]);
+    out->lat_y = v4(m[4], m[5], m[6], eye_lat[1] - anchor[1]);
+    out->lat_z = v4(m[8], m[9], m[10], eye_lat[2] - anchor[2]);
+    out->data_min = v4(-anchor[0], -anchor[1], -anchor[2], 0.0);
+    out->data_max = v4(p->dims[0] - anchor[0], p->dims[1] - anchor[1], p->dims[2] - anchor[2], 0.0);
+    out->root_max = v4(n - anchor[0], n - anchor[1], n - anchor[2], 0.0);
+    out->cell = v4(1.0, 1.0, 1.0, finite_float(st->sigma_scale * p->value_scale));
+    double pc[3], lt[3];
+    for (int a = 0; a < 3; a++) {
+        pc[a] = pl->platform_c[a] - st->eye[a];
+        lt[a] = st->light[a] - st->eye[a];
+    }
+    out->platform_c = v4a(pc, st->volume_only ? 1.0 : 0.0);
     out->platform_h = v4a(pl->platform_h, 0.0);
-    out->light = v4a(st->light, 0.0);
+    out->light = v4a(lt, 0.0);
     out->params = v4(finite_float(st->sigma_scale), st->step,
                      st->no_ray_stop ? SVO_VIEW_NO_RAY_STOP : svo_view_tau_stop(st->composite),
                      SVO_VIEW_EPSILON);

@@ -8,14 +8,17 @@
  *   svo_view_scene_fill(&pl, &st, &packed, &sc, &err); // what the shader and --cpu read
  *
  * Scene placement (documented in the README, tested against an independent reference):
- * with E = world_max - world_min of the .svo, V = --volume-size and s = V / max(E), a
- * world point w lands at  scene = s * (w - centre(world box)) + (0, V/8 + s*E.y/2, 0):
- * the box keeps the data's aspect, its longest edge is V, it is centred on the y axis and
- * its bottom floats V/8 above the platform, whose top face is y = 0 (centre (0, -V/32, 0),
- * half extents (V, V/32, V)). With --world-units, s = 1 and the offset is 0 (scene = world),
- * V is max(E), and the platform sits V/8 below the box, centred under it.
- * Voxel (i, j, k) of the data covers box_min + (i, j, k) * cell .. + cell, cell = size / dims:
- * only the file's axis-aligned world box is used (a rotation in index_to_world is not).
+ * lattice point u (voxel (i, j, k) of the data is the cube [i, i+1) x [j, j+1) x [k, k+1))
+ * is index c = index_min + u - 1/2, world w = A c + t by the file's index_to_world, and
+ * turned by the up rotation R (the volume's --up axis onto scene +y). With B the
+ * axis-aligned box around R w over the data's corners, E = B.max - B.min, V = --volume-size
+ * and s = V / max(E):  scene = s * (R w - centre(B)) + (0, V/8 + s*E.y/2, 0): the box
+ * around the volume has its longest edge V, is centred on the y axis and floats V/8 above
+ * the platform, whose top face is y = 0 (centre (0, -V/32, 0), half extents (V, V/32, V)).
+ * With --world-units, scene = R w (V is max(E)) and the platform sits V/8 below B, centred
+ * under it. The composed map scene = M u + b and its inverse are kept in double; the
+ * shader gets the inverse's linear part and the eye's lattice position relative to an
+ * integer anchor (svo_view_scene_fill).
  */
 #ifndef SVO_VIEW_SCENE_H
 #define SVO_VIEW_SCENE_H
@@ -27,13 +30,25 @@
 extern "C" {
 #endif
 
+/* The volume's axis that points up in the scene (--up); 0 is +y. */
+typedef enum svo_view_up {
+    SVO_VIEW_UP_PY = 0, SVO_VIEW_UP_PZ, SVO_VIEW_UP_PX, SVO_VIEW_UP_NY, SVO_VIEW_UP_NZ,
+    SVO_VIEW_UP_NX, SVO_VIEW_UP_COUNT
+} svo_view_up;
+
+/* Zero means defaults. */
+typedef struct svo_view_place_options {
+    double volume_size;    /* V; 0: 8 */
+    int world_units;       /* 1: scene = R world */
+    int up;                /* svo_view_up */
+} svo_view_place_options;
+
 typedef struct svo_view_placement {
-    double scale;          /* scene = scale * world + offset */
-    double offset[3];
-    double box_min[3];     /* the volume's box (the data's cells) in scene units */
+    double to_scene[12];   /* rows of [M | b]: scene = M u + b for lattice point u */
+    double to_lattice[12]; /* rows of the inverse: u = M^-1 (scene - b) */
+    double box_min[3];     /* B in scene units: the box around the volume (its data's cells) */
     double box_max[3];
-    double root_max[3];    /* far corner of the octree root (2^depth voxels from box_min) */
-    double cell[3];        /* voxel edge per axis */
+    double cell[3];        /* voxel edge along index axis a, in scene units (|M e_a|) */
     double centre[3];      /* of the box */
     double extent;         /* V: the box's longest edge */
     double platform_c[3];
@@ -62,8 +77,15 @@ typedef struct svo_view_state {
 /* The thesis's hit test: a surface is hit when sdf < EPSILON * t. */
 #define SVO_VIEW_EPSILON 1e-4
 
-svo_status svo_view_place(const svo_packed *p, double volume_size, int world_units,
+/* Fails (SVO_ERR_FORMAT) when the file's transform is singular or the placement does not
+ * fit in doubles, (SVO_ERR_ARG) on a bad option. opt may be NULL. */
+svo_status svo_view_place(const svo_packed *p, const svo_view_place_options *opt,
                           svo_view_placement *out, svo_error *err);
+
+/* "+y", "+z", ... for an svo_view_up; NULL for another value. svo_view_up_parse: -1 for
+ * an unknown name. */
+const char *svo_view_up_name(int up);
+int svo_view_up_parse(const char *name);
 
 /* Mean and maximum density over the non-empty voxels of a valid tree (0 when empty). */
 void svo_view_density_stats(const svo_packed *p, double *mean, double *max);

@@ -3,12 +3,15 @@
  *   svo_pixel px = svo_render_pixel(SVO_CTX i, j);  // j = 0 is the top row
  *   // px.color (rgb, 0..1), px.tau (primary ray's optical depth), px.nodes, px.samples
  *
- * The scene: the volume's box above a platform (a flattened box), both signed distance
- * functions, sphere traced with the thesis's hit test sdf < EPSILON * t; a plain background
- * where rays miss. The smoke is unlit (a constant colour) and composited over what lies
- * behind it; the platform gets Phong shading from the point light, attenuated by the
- * smoke's transmittance along the shadow ray, integrated the same way as the primary ray.
- * With platform_c.w != 0 (svo-view --volume-only) a pixel is the smoke over the background.
+ * The scene: the volume, placed by its full lattice-to-scene map (any rotation, scale or
+ * shear), above a platform (a flattened box, a signed distance function sphere traced with
+ * the thesis's hit test sdf < EPSILON * t); a plain background where rays miss. Rays are
+ * made in eye-relative scene space and integrated in the volume's lattice space (see
+ * svo_scene in svo_shared.h). The smoke is unlit (a constant colour) and composited over
+ * what lies behind it; the platform gets Phong shading from the point light, attenuated by
+ * the smoke's transmittance along the shadow ray, integrated the same way as the primary
+ * ray. With platform_c.w != 0 (svo-view --volume-only) a pixel is the smoke over the
+ * background.
  */
 #ifndef SVO_SCENE_H
 #define SVO_SCENE_H
@@ -18,8 +21,7 @@
 /* Sphere tracing gives up after this many steps (a miss). */
 #define SVO_TRACE_STEPS 256
 #define SVO_OBJECT_NONE 0
-#define SVO_OBJECT_BOX 1
-#define SVO_OBJECT_PLATFORM 2
+#define SVO_OBJECT_PLATFORM 1
 
 SVO_STRUCT_BEGIN(svo_pixel)
     svo_vec3 color;
@@ -71,13 +73,10 @@ SVO_INLINE svo_vec3 svo_box_normal(svo_vec3 p, svo_vec3 c, svo_vec3 h)
     return svo_v3(0.0f, 0.0f, p.z < c.z ? -1.0f : 1.0f);
 }
 
-/* Sphere traces the platform, and the volume's box when with_box is 1, from t. */
-SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float t, int with_box)
+/* Sphere traces the platform from t (the volume is found by its own slab test, in lattice
+ * space, where it is a box whatever its orientation in the scene). */
+SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float t)
 {
-    svo_vec3 bmin = svo_xyz(SVO_SCENE.data_min);
-    svo_vec3 bmax = svo_xyz(SVO_SCENE.data_max);
-    svo_vec3 bc = svo_scale(svo_add(bmin, bmax), 0.5f);
-    svo_vec3 bh = svo_scale(svo_sub(bmax, bmin), 0.5f);
     svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
     svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
     float eps = SVO_SCENE.params.w;
@@ -86,12 +85,9 @@ SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float 
     h.t = t;
     h.object = SVO_OBJECT_NONE;
     for (int i = 0; i < SVO_TRACE_STEPS; i++) {
-        svo_vec3 p = svo_madd(o, d, h.t);
-        float dp = svo_sdf_box(p, pc, ph);
-        float db = with_box != 0 ? svo_sdf_box(p, bc, bh) : SVO_BIG;
-        float dist = svo_minf(dp, db);
+        float dist = svo_sdf_box(svo_madd(o, d, h.t), pc, ph);
         if (dist < eps * h.t) {
-            h.object = db < dp ? SVO_OBJECT_BOX : SVO_OBJECT_PLATFORM;
+            h.object = SVO_OBJECT_PLATFORM;
             return h;
         }
         h.t += dist;
@@ -100,6 +96,21 @@ SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float 
     }
     h.object = SVO_OBJECT_NONE;
     return h;
+}
+
+/* A scene direction in lattice space: not renormalized, so t stays the scene distance. */
+SVO_INLINE svo_vec3 svo_to_lattice(SVO_CTX_PARAM svo_vec3 v)
+{
+    return svo_v3(svo_dot(svo_xyz(SVO_SCENE.lat_x), v), svo_dot(svo_xyz(SVO_SCENE.lat_y), v),
+                  svo_dot(svo_xyz(SVO_SCENE.lat_z), v));
+}
+
+/* The lattice position of the eye-relative scene point p: the eye's own (relative to the
+ * anchor, exact to a float's fraction of a voxel) plus the mapped offset. */
+SVO_INLINE svo_vec3 svo_lattice_point(SVO_CTX_PARAM svo_vec3 p)
+{
+    svo_vec3 eye = svo_v3(SVO_SCENE.lat_x.w, SVO_SCENE.lat_y.w, SVO_SCENE.lat_z.w);
+    return svo_add(eye, svo_to_lattice(SVO_CTX p));
 }
 
 /* Opacity of optical depth tau: Beer-Lambert 1 - exp(-tau), or the thesis's min(1, tau). */
@@ -130,7 +141,7 @@ SVO_INLINE svo_vec3 svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d, flo
 
 SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
 {
-    svo_vec3 o = svo_xyz(SVO_SCENE.eye);
+    svo_vec3 o = svo_v3(0.0f, 0.0f, 0.0f); /* the eye */
     svo_vec3 d = svo_camera_ray(SVO_CTX i, j);
     svo_pixel px;
     px.tau = 0.0f;
@@ -142,17 +153,19 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
      * shadow rays (the work of a plain volume renderer, for benchmarks against one). */
     int volume_only = SVO_SCENE.platform_c.w != 0.0f ? 1 : 0;
 
-    /* The sphere tracer finds the first surface; the volume's exact interval comes from the
-     * slab test, which also covers rays grazing the box that the tracer gives up on. Whether
-     * the platform is in front of the volume is decided by the platform's own slab test too:
-     * the tracer's hit (sdf < EPSILON * t) comes EPSILON * t early, 10 units at t = 1e5. */
-    svo_span s = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
+    /* The volume's interval comes from the slab test in lattice space; the platform's hit
+     * from the sphere tracer, and whether it lies in front of the volume from the
+     * platform's own slab test (the tracer's hit comes EPSILON * t early, 10 units at
+     * t = 1e5). */
+    svo_vec3 lo = svo_lattice_point(SVO_CTX o);
+    svo_vec3 ld = svo_to_lattice(SVO_CTX d);
+    svo_span s = svo_box_span(lo, ld, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
     svo_hit h;
     h.t = 0.0f;
     h.object = SVO_OBJECT_NONE;
     int platform_first = 0;
     if (volume_only == 0) {
-        h = svo_sphere_trace(SVO_CTX o, d, 0.0f, 1);
+        h = svo_sphere_trace(SVO_CTX o, d, 0.0f);
         svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
         svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
         svo_span ps = svo_box_span(o, d, svo_sub(pc, ph), svo_add(pc, ph));
@@ -164,8 +177,8 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
      * integration: on a SIMD GPU each call site is a copy of the whole traversal, which
      * every invocation pays for (the bound is the scene's, not a constant, so the compiler
      * keeps one loop instead of two unrolled copies). */
-    svo_vec3 ro = o;
-    svo_vec3 rd = d;
+    svo_vec3 ro = lo;
+    svo_vec3 rd = ld;
     float rmax = SVO_BIG;
     int want = in_volume;
     int lit_platform = 0;
@@ -188,21 +201,18 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
         }
         px.tau = m.tau;
         want = 0;
-        if (volume_only == 0 && px.tau <= tau_stop) {
-            if (h.object == SVO_OBJECT_BOX || (in_volume != 0 && h.object == SVO_OBJECT_NONE))
-                h = svo_sphere_trace(SVO_CTX o, d, in_volume != 0 ? s.t1 : h.t, 0);
-            if (h.object == SVO_OBJECT_PLATFORM) {
-                lit_platform = 1;
-                hit_p = svo_madd(o, d, h.t);
-                svo_vec3 n = svo_box_normal(hit_p, svo_xyz(SVO_SCENE.platform_c),
-                                            svo_xyz(SVO_SCENE.platform_h));
-                svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), hit_p);
-                float dist = svo_length(to_light);
-                rd = svo_scale(to_light, 1.0f / dist);
-                ro = hit_p;
-                rmax = dist;
-                want = svo_dot(n, rd) > 0.0f ? 1 : 0;
-            }
+        if (volume_only == 0 && px.tau <= tau_stop && h.object == SVO_OBJECT_PLATFORM) {
+            lit_platform = 1;
+            hit_p = svo_madd(o, d, h.t);
+            svo_vec3 n = svo_box_normal(hit_p, svo_xyz(SVO_SCENE.platform_c),
+                                        svo_xyz(SVO_SCENE.platform_h));
+            svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), hit_p);
+            float dist = svo_length(to_light);
+            svo_vec3 l = svo_scale(to_light, 1.0f / dist);
+            ro = svo_lattice_point(SVO_CTX hit_p);
+            rd = svo_to_lattice(SVO_CTX l);
+            rmax = dist;
+            want = svo_dot(n, l) > 0.0f ? 1 : 0;
         }
     }
     if (lit_platform != 0)

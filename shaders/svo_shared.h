@@ -149,21 +149,33 @@ SVO_INLINE float svo_fmaf(float a, float b, float c) { return fmaf(a, b, c); }
 #endif
 
 /* Everything a frame needs, as one std140 uniform block in GLSL (all members are vec4 or
- * ivec4, so the C struct has the same layout with no padding rules to mirror). Positions
- * are scene coordinates (see runtime/view_scene.h). */
+ * ivec4, so the C struct has the same layout with no padding rules to mirror).
+ *
+ * Two spaces. Scene positions (the platform, the light, the camera's rays) are relative
+ * to the eye, which is the origin: a float then resolves what lies near the camera, however
+ * far both are from the scene's origin. The volume is traversed in its lattice space: the
+ * voxel (i, j, k) of the data is the unit cube [i, i+1) x [j, j+1) x [k, k+1), shifted by
+ * an integer anchor near the eye (computed on the host in double) so that data_min,
+ * data_max and root_max are small exact integers and a ray's origin keeps its fraction of
+ * a voxel. A scene direction d maps to lat_x/y/z.xyz . d (not renormalized), so the ray
+ * parameter t is the scene distance in both spaces and a leaf's t-span is its scene chord.
+ * See runtime/view_scene.h for how the host fills it. */
 SVO_STRUCT_BEGIN(svo_scene)
-    svo_vec4 eye;        /* xyz: camera position */
+    svo_vec4 lat_x;      /* xyz: row 0 of the scene-to-lattice linear map; w: the eye's */
+    svo_vec4 lat_y;      /*      lattice x (y, z) relative to the anchor */
+    svo_vec4 lat_z;
     svo_vec4 cam_right;  /* xyz: unit right vector; w: tan(fov_y / 2) * width / height */
     svo_vec4 cam_up;     /* xyz: unit up vector;    w: tan(fov_y / 2) */
     svo_vec4 cam_fwd;    /* xyz: unit view direction; w: far distance of sphere tracing */
-    svo_vec4 data_min;   /* xyz: scene box of the data's cells (the volume's box) */
+    svo_vec4 data_min;   /* xyz: lattice box of the data's cells, relative to the anchor */
     svo_vec4 data_max;
     svo_vec4 root_max;   /* xyz: far corner of the octree's root (its near corner is data_min) */
-    svo_vec4 cell;       /* xyz: one voxel's edge per axis; w: sigma_scale * value_scale */
-    svo_vec4 platform_c; /* xyz: the platform's centre; w: 1 for the volume alone over the
-                            background (--volume-only: no platform, no sphere tracing) */
+    svo_vec4 cell;       /* xyz: one voxel's edge per axis (1 in lattice space; the tests'
+                            own scenes use others); w: sigma_scale * value_scale */
+    svo_vec4 platform_c; /* xyz: the platform's centre (eye-relative); w: 1 for the volume
+                            alone over the background (--volume-only: no platform) */
     svo_vec4 platform_h; /* xyz: the platform's half extents */
-    svo_vec4 light;      /* xyz: point light position */
+    svo_vec4 light;      /* xyz: point light position (eye-relative) */
     svo_vec4 params;     /* x: sigma_scale, y: texture step, z: tau at which rays stop,
                             w: hit threshold EPSILON (a hit is sdf < EPSILON * t) */
     svo_vec4 background; /* rgb */

@@ -168,11 +168,16 @@ SVO_INLINE int svo_mirror_bits(svo_vec3 d)
 SVO_INLINE int svo_parallel_cell(float o, float d, float lo, float cell, int depth)
 {
     /* Clamped as a float: a far origin (or NaN) must not reach the int conversion. The
-     * side rule of svo_parallel_inside: exactly on a plane, (lo, hi] takes the cell below. */
-    float u = (o - lo) / cell;
+     * side rule of svo_parallel_inside: exactly on a plane, (lo, hi] takes the cell below.
+     * On svo-view's lattice (cell 1, lo an integer) the origin's own floor is taken, as
+     * o - lo would round a fraction within a float ulp of the next plane up to it. */
+    int lattice = (cell == 1.0f && svo_floorf(lo) == lo) ? 1 : 0;
+    float u = lattice != 0 ? o : (o - lo) / cell;
     float f = svo_floorf(u);
     if (d <= -SVO_NEG_SIDE && f == u)
         f = f - 1.0f;
+    if (lattice != 0)
+        f = svo_maxf(-1.0f, svo_minf(svo_itof(1 << depth), f - lo));
     int last = (1 << depth) - 1;
     return f >= 0.0f ? (f < svo_itof(last) ? svo_ftoi(f) : last) : 0;
 }

@@ -150,7 +150,7 @@ static int fill_scene(const svo_packed *valid, const hostile *h, svo_packed *fak
 {
     svo_error err = {0};
     svo_view_placement pl;
-    CHECK(svo_view_place(valid, 8.0, 0, &pl, &err) == SVO_OK);
+    CHECK(svo_view_place(valid, &(svo_view_place_options){8.0, 0, 0}, &pl, &err) == SVO_OK);
     svo_view_state st;
     svo_view_state_defaults(&st, &pl, valid, W, H);
     *fake = *valid;

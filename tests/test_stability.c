@@ -980,7 +980,7 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
     tcase c = *c0;
     svo_view_placement pl;
     svo_error err = {0};
-    CHECK(svo_view_place(&c0->tree, cam->volume_size, 0, &pl, &err) == SVO_OK);
+    CHECK(svo_view_place(&c0->tree, &(svo_view_place_options){cam->volume_size, 0, 0}, &pl, &err) == SVO_OK);
     for (int a = 0; a < 3; a++)
         c.lo[a] = pl.box_min[a];
     c.cell = pl.cell[0];
@@ -1114,7 +1114,7 @@ static void frames(const char *device)
         double v = kind == T_SMALL ? 1e-3 : (kind == T_LARGE ? 1e4 : 8.0);
         svo_view_placement pl;
         svo_error err = {0};
-        CHECK(svo_view_place(&c->tree, v, 0, &pl, &err) == SVO_OK);
+        CHECK(svo_view_place(&c->tree, &(svo_view_place_options){v, 0, 0}, &pl, &err) == SVO_OK);
         double ctr[3];
         for (int a = 0; a < 3; a++)
             ctr[a] = pl.centre[a];

@@ -502,7 +502,7 @@ static void setup_ctx(svo_cpu_ctx *ctx, const fixture *f, double v, double sigma
 {
     memset(ctx, 0, sizeof *ctx);
     svo_error err = {0};
-    CHECK(svo_view_place(&f->tree, v, 0, pl, &err) == SVO_OK);
+    CHECK(svo_view_place(&f->tree, &(svo_view_place_options){v, 0, 0}, pl, &err) == SVO_OK);
     svo_view_state st;
     svo_view_state_defaults(&st, pl, &f->tree, 63, 47);
     st.sigma_scale = sigma;
@@ -519,6 +519,15 @@ static double test_rays(const fixture *f, double v, int traversal)
     ctx->scene.mode.y = traversal;
     ref_scene r;
     ref_place(&r, f, v, sigma);
+    /* The rays here are scene rays, so the traversal gets the box in scene units (svo-view
+     * hands it the lattice; the frame tests below cover that). */
+    for (int a = 0; a < 3; a++) {
+        (&ctx->scene.data_min.x)[a] = (float)r.box_min[a];
+        (&ctx->scene.data_max.x)[a] = (float)r.box_max[a];
+        (&ctx->scene.root_max.x)[a] = (float)(r.box_min[a] + ldexp(r.cell[a], (int)f->tree.depth));
+        (&ctx->scene.cell.x)[a] = (float)r.cell[a];
+    }
+    ctx->scene.cell.w = (float)(sigma * f->tree.value_scale);
     double worst = 0.0;
     int bad = 0;
     for (int k = 0; k < 3000; k++) {
@@ -678,7 +687,7 @@ static double cpu_case(const fixture *f, double v, int cam)
     make_camera(&c, &r, cam, v);
     svo_view_placement pl;
     svo_error err = {0};
-    CHECK(svo_view_place(&f->tree, v, 0, &pl, &err) == SVO_OK);
+    CHECK(svo_view_place(&f->tree, &(svo_view_place_options){v, 0, 0}, &pl, &err) == SVO_OK);
     svo_view_state st;
     svo_view_state_defaults(&st, &pl, &f->tree, c.w, c.h);
     memcpy(st.eye, c.eye, sizeof c.eye);
@@ -771,7 +780,7 @@ static int cmd_units(void)
     fixture f;
     if (make_fixture(&f, FX_NPOT)) {
         svo_view_placement pl;
-        CHECK(svo_view_place(&f.tree, 8.0, 0, &pl, &err) == SVO_OK);
+        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8.0, 0, 0}, &pl, &err) == SVO_OK);
         ref_scene r;
         ref_place(&r, &f, 8.0, 1.0);
         for (int a = 0; a < 3; a++) {
@@ -783,7 +792,7 @@ static int cmd_units(void)
         CHECK(fabs((pl.box_max[0] - pl.box_min[0]) - 8.0 * e[0] / e[2]) < 1e-12);
         CHECK(fabs(pl.box_min[1] - 1.0) < 1e-12);                   /* V/8 above y = 0 */
         CHECK(fabs(pl.platform_c[1] + pl.platform_h[1]) < 1e-12);   /* top face at y = 0 */
-        CHECK(svo_view_place(&f.tree, 8.0, 1, &pl, &err) == SVO_OK);
+        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8.0, 1, 0}, &pl, &err) == SVO_OK);
         for (int a = 0; a < 3; a++)
             CHECK(pl.box_min[a] == f.tree.world_min[a] && pl.box_max[a] == f.tree.world_max[a]);
         double mean, mx;

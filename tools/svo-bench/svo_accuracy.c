@@ -213,7 +213,7 @@ static int cmd_ref(int argc, char **argv)
     svo_error err = {0};
     svo_view_placement pl;
     if (svo_packed_read(in, NULL, &p, NULL, &err) != SVO_OK ||
-        svo_view_place(&p, v, 0, &pl, &err) != SVO_OK) {
+        svo_view_place(&p, &(svo_view_place_options){v, 0, 0}, &pl, &err) != SVO_OK) {
         fprintf(stderr, "svo-accuracy: %s\n", err.message);
         return 1;
     }
