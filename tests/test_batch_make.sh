@@ -55,19 +55,22 @@ cat >"$work/m.manifest" <<'EOF'
 # four small assets
 a: gen --res 32 --seed 1 --threshold 180
 b: gen --res 32 --seed 2 --threshold 180 | pack --tolerance 2
-c: gen --dims 48,32,40 --seed 3 --threshold 200 | pack --max-depth 4 | view --size 64x48
+c: gen --dims 48,32,40 --seed 3 --threshold 200 | pack --max-depth 4 | view --size 64x48 --up +z
 
 d: gen --res 40 --seed 4 --threshold 170 --offset 100,0,0
 EOF
 ref a --res 32 --seed 1 --threshold 180
 ref b --res 32 --seed 2 --threshold 180 -- --tolerance 2
-ref c --dims 48,32,40 --seed 3 --threshold 200 -- --max-depth 4 -- --size 64x48
+ref c --dims 48,32,40 --seed 3 --threshold 200 -- --max-depth 4 -- --size 64x48 --up +z
 ref d --res 40 --seed 4 --threshold 170 --offset 100,0,0
 
 # 1. A parallel run builds all four, each the same bytes as by hand.
 batch -j2
 check "make -j2 exits 0 (rc $rc)" [ $rc -eq 0 ]
 for n in a b c d; do check "$n: .svol .svo .png are the tools' bytes" same $n; done
+# The view stage's --up reaches svo-view: c's thumbnail is not the unturned one.
+"$bin/svo-view" --headless --cpu --size 64x48 --screenshot "$work/ref/c-y.png" "$work/ref/c.svo" >/dev/null 2>&1
+check "c: view --up +z turns the thumbnail" sh -c '! cmp -s "$1" "$2"' _ "$out/c.png" "$work/ref/c-y.png"
 for n in a b c d; do
     g="$work/ref/$n.gen.json" p="$work/ref/$n.pack.json"
     vox=$(jget voxels "$p") sk=$(jget skipped "$p")
@@ -191,6 +194,10 @@ if [ -f "$vdbdir/smoke_000002.vdb" ] && [ -f "$vdbdir/densityAndHeat.vdb" ] && [
         "$bin/svo-pack" "$vdbdir/$f.vdb" -o "$work/ref/$n.svo" "$@" --quiet
         check "vdb-folder example: $n.svo = svo-pack $f.vdb $*" cmp -s "$work/vdb/$n.svo" "$work/ref/$n.svo"
     done
+    # Blender's z-up smoke: the manifest's "view --up +z" gives the upright thumbnail.
+    "$bin/svo-view" --headless --cpu --size 160x120 --up +z --screenshot "$work/ref/smoke2.png" \
+        "$work/ref/smoke2.svo" >/dev/null 2>&1
+    check "vdb-folder example: smoke2.png is svo-view --up +z's" cmp -s "$work/vdb/smoke2.png" "$work/ref/smoke2.png"
 else
     echo "skip the vdb-folder example: $vdbdir absent"
 fi
