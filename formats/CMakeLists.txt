@@ -2,6 +2,7 @@ add_library(svo_formats STATIC
   svo_error.c
   svo_atomic.c
   svo_io.c
+  svo_transform.c
   svo_volume.c
   svo_volume_file.c
   svo_packed.c

@@ -6,6 +6,7 @@
 
 #include "svo_io.h"
 #include "svo_packed.h"
+#include "svo_transform.h"
 
 static const unsigned char SVOP_MAGIC[8] = {'S', 'V', 'O', 'P', '\r', '\n', 0x1a, '\n'};
 enum { MAX_HEADER = 4096, CHUNK_INTS = 1 << 18 };
@@ -208,11 +209,11 @@ static svo_status parse_header(const char *path, const unsigned char *h, uint32_
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %d: transform entry is not finite",
                                  path, 48 + 8 * i);
     }
-    const double *m = p->index_to_world;
-    double det = m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8]) +
-                 m[2] * (m[4] * m[9] - m[5] * m[8]);
-    if (!(fabs(det) > 0.0))
-        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 48: transform is singular", path);
+    /* Near-singular is refused too (a relative test): world -> index would divide by almost
+     * nothing. */
+    svo_error why;
+    if (svo_transform_check(p->index_to_world, &why) != SVO_OK)
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 48: %s", path, why.message);
     p->value_scale = svo_get_f64(h + 192);
     int e2;
     if (!(p->value_scale > 0.0) || !isfinite(p->value_scale) || frexp(p->value_scale, &e2) != 0.5)

@@ -5,6 +5,7 @@
 
 #include "svo_io.h"
 #include "svo_packed.h"
+#include "svo_transform.h"
 #include "svo_volume.h"
 
 static const unsigned char SVOL_MAGIC[8] = {'S', 'V', 'O', 'L', '\r', '\n', 0x1a, '\n'};
@@ -188,11 +189,11 @@ static svo_status parse_header(const char *path, const unsigned char *h, uint32_
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %d: transform entry is not finite",
                                  path, 40 + 8 * i);
     }
-    const double *m = v->index_to_world;
-    double det = m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8]) +
-                 m[2] * (m[4] * m[9] - m[5] * m[8]);
-    if (!(fabs(det) > 0.0))
-        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 40: transform is singular", path);
+    /* Near-singular is refused too (a relative test): world -> index would divide by almost
+     * nothing. */
+    svo_error why;
+    if (svo_transform_check(v->index_to_world, &why) != SVO_OK)
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 40: %s", path, why.message);
     *brick_count = svo_get_u64(h + 136);
     *active = svo_get_u64(h + 144);
     *vmin = svo_get_f32(h + 152);

@@ -90,6 +90,64 @@ checks=$((checks + 1))
 a=$(stat -c %s "$out") b=$(stat -c %s "$tmp/lod.svo")
 [ "$b" -lt "$a" ] || fail "--max-depth 3 did not shrink the file ($b vs $a bytes)"
 
+# svo-info takes the transform apart: svo-gen's diagonal A is a scaling without rotation.
+checks=$((checks + 1))
+"$bindir/svo-gen" --dims 20,12,8 --voxel-size 0.01,0.02,0.01 -q -o "$tmp/p.svol" &&
+    "$bindir/svo-pack" "$tmp/p.svol" -o "$tmp/p.svo" --quiet || fail "placement fixtures"
+for f in p.svol p.svo; do
+    "$bindir/svo-info" "$tmp/$f" >"$tmp/info" 2>&1 || fail "svo-info $f: $(cat "$tmp/info")"
+    for line in "  voxel size      0.01 x 0.02 x 0.01" "  rotation        none" \
+        "  translation     0.005, 0.01, 0.005"; do
+        checks=$((checks + 1))
+        grep -qxF "$line" "$tmp/info" || fail "svo-info $f lacks '$line': $(cat "$tmp/info")"
+    done
+    checks=$((checks + 1))
+    grep -q "linear part" "$tmp/info" && fail "svo-info $f: a diagonal A is a scaled rotation"
+    "$bindir/svo-info" --json "$tmp/$f" >"$tmp/info.json"
+    for key in '"voxel_size": \[0.01, 0.02, 0.01\]' '"rotation": {"axis": \[1, 0, 0\], "degrees": 0}' \
+        '"translation": \[0.005' '"scaled_rotation": true' '"index_to_world": \['; do
+        checks=$((checks + 1))
+        grep -q "$key" "$tmp/info.json" || fail "svo-info --json $f lacks $key"
+    done
+    checks=$((checks + 1))
+    grep -q '"linear_note"' "$tmp/info.json" && fail "svo-info --json $f: linear_note for a scaled rotation"
+done
+# Rotated, sheared and near-singular headers (bytes 40..135 of a .svol, CRC at 188).
+if command -v python3 >/dev/null 2>&1; then
+    # set_xform IN OUT 12 numbers: a copy of IN with that transform and its header CRC fixed.
+    set_xform() {
+        python3 - "$@" <<'EOF'
+import struct, sys, zlib
+src, dst, m = sys.argv[1], sys.argv[2], [float(x) for x in sys.argv[3:15]]
+b = bytearray(open(src, 'rb').read())
+b[40:136] = struct.pack('<12d', *m)
+b[188:192] = struct.pack('<I', zlib.crc32(bytes(b[:188])) & 0xffffffff)
+open(dst, 'wb').write(b)
+EOF
+    }
+    set_xform "$tmp/p.svol" "$tmp/rot.svol" 0 -0.5 0 1000  0.5 0 0 -250  0 0 0.5 77
+    "$bindir/svo-info" "$tmp/rot.svol" >"$tmp/info" 2>&1 || fail "svo-info rot.svol: $(cat "$tmp/info")"
+    for line in "  voxel size      0.5 x 0.5 x 0.5" "  rotation        90 deg about (0, 0, 1)" \
+        "  translation     1000, -250, 77"; do
+        checks=$((checks + 1))
+        grep -qxF "$line" "$tmp/info" || fail "svo-info rot.svol lacks '$line': $(cat "$tmp/info")"
+    done
+    set_xform "$tmp/p.svol" "$tmp/shear.svol" 1 0.2 0 0  0 1 0 0  0 0 1 0
+    "$bindir/svo-info" "$tmp/shear.svol" >"$tmp/info" 2>&1 || fail "svo-info shear.svol: $(cat "$tmp/info")"
+    for line in "  rotation        undefined (see linear part)" \
+        "  linear part     not a scaled rotation: sheared (columns 0,1 at 78.7 deg)"; do
+        checks=$((checks + 1))
+        grep -qxF "$line" "$tmp/info" || fail "svo-info shear.svol lacks '$line': $(cat "$tmp/info")"
+    done
+    "$bindir/svo-info" --json "$tmp/shear.svol" >"$tmp/info.json"
+    for key in '"rotation": null' '"scaled_rotation": false' '"linear_note": "sheared (columns 0,1 at 78.7 deg)"'; do
+        checks=$((checks + 1))
+        grep -qF "$key" "$tmp/info.json" || fail "svo-info --json shear.svol lacks $key"
+    done
+    set_xform "$tmp/p.svol" "$tmp/flat.svol" 0.01 0 0.01 0  0 0.01 0 0  0 0 1e-15 0
+    expect 1 "flat.svol: byte 40: transform is singular (" svo-info "$tmp/flat.svol"
+fi
+
 # The reference pack (the bench's baseline): svo-pack's bytes, and the tools' manners.
 if [ -x "$bindir/svo-pack-reference" ]; then
     for th in 0 260; do

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "svo_packed.h"
+#include "svo_transform.h"
 #include "svo_volume.h"
 #include "tool_util.h"
 #ifdef SVO_HAVE_VDB
@@ -39,6 +40,51 @@ static enum kind sniff(const char *path)
     return KIND_UNKNOWN;
 }
 
+/* What the index->world matrix says in words: voxel size, rotation, translation, and why
+ * the linear part is not a scaled rotation when it is not. */
+static void print_decomposition(int json, const double m[12])
+{
+    svo_transform_parts tp;
+    svo_error err = {0};
+    char note[160];
+    /* The readers refuse a transform that cannot be decomposed; say so rather than trust it. */
+    if (svo_transform_decompose(m, &tp, &err) != SVO_OK) {
+        if (json) {
+            printf(", \"scaled_rotation\": false, \"linear_note\": ");
+            svo_tool_json_string(stdout, err.message);
+        } else {
+            printf("  linear part     %s\n", err.message);
+        }
+        return;
+    }
+    svo_transform_note(&tp, note, sizeof note);
+    const double *vs = tp.voxel_size, *ax = tp.axis, *t = tp.translation;
+    if (json) {
+        printf(", \"voxel_size\": [%.17g, %.17g, %.17g], \"rotation\": ", vs[0], vs[1], vs[2]);
+        if (tp.scaled_rotation)
+            printf("{\"axis\": [%.17g, %.17g, %.17g], \"degrees\": %.17g}", ax[0], ax[1], ax[2], tp.degrees);
+        else
+            printf("null");
+        printf(", \"translation\": [%.17g, %.17g, %.17g], \"scaled_rotation\": %s", t[0], t[1], t[2],
+               tp.scaled_rotation ? "true" : "false");
+        if (!tp.scaled_rotation) {
+            printf(", \"linear_note\": ");
+            svo_tool_json_string(stdout, note);
+        }
+        return;
+    }
+    printf("  voxel size      %g x %g x %g\n", vs[0], vs[1], vs[2]);
+    if (!tp.scaled_rotation)
+        printf("  rotation        undefined (see linear part)\n");
+    else if (tp.degrees == 0.0)
+        printf("  rotation        none\n");
+    else
+        printf("  rotation        %g deg about (%g, %g, %g)\n", tp.degrees, ax[0], ax[1], ax[2]);
+    printf("  translation     %g, %g, %g\n", t[0], t[1], t[2]);
+    if (!tp.scaled_rotation)
+        printf("  linear part     not a scaled rotation: %s\n", note);
+}
+
 static void print_placement(int json, const int32_t dims[3], const int32_t imin[3], const double m[12])
 {
     if (json) {
@@ -53,6 +99,7 @@ static void print_placement(int json, const int32_t dims[3], const int32_t imin[
         printf("  index->world    [%g %g %g | %g] [%g %g %g | %g] [%g %g %g | %g]\n", m[0], m[1], m[2],
                m[3], m[4], m[5], m[6], m[7], m[8], m[9], m[10], m[11]);
     }
+    print_decomposition(json, m);
 }
 
 static void print_file_info(int json, const svo_file_info *fi)
@@ -75,23 +122,20 @@ static int info_svol(const char *path, int json, svo_error *err)
         return 0;
     svo_volume_stats s;
     svo_volume_stats_compute(&v, &s);
-    double vs[3];
-    svo_volume_voxel_size(&v, vs);
     if (json) {
         printf("{\"file\": ");
         svo_tool_json_string(stdout, path);
         printf(", \"type\": \"svol\", \"valid\": true");
         print_file_info(1, &fi);
         print_placement(1, v.dims, v.index_min, v.index_to_world);
-        printf(", \"voxel_size\": [%.17g, %.17g, %.17g], \"bricks\": %zu, \"voxels\": %llu, \"active\": %llu, "
+        printf(", \"bricks\": %zu, \"voxels\": %llu, \"active\": %llu, "
                "\"min\": %.9g, \"max\": %.9g, \"mean\": %.9g}",
-               vs[0], vs[1], vs[2], v.brick_count, (unsigned long long)s.voxels,
+               v.brick_count, (unsigned long long)s.voxels,
                (unsigned long long)s.active_voxels, (double)s.min, (double)s.max, s.mean);
     } else {
         printf("%s: volume (.svol), valid\n", path);
         print_file_info(0, &fi);
         print_placement(0, v.dims, v.index_min, v.index_to_world);
-        printf("  voxel size      %g x %g x %g\n", vs[0], vs[1], vs[2]);
         printf("  bricks          %zu of 8^3\n", v.brick_count);
         printf("  voxels          %llu, active %llu (%.2f%%), empty %.2f%%\n", (unsigned long long)s.voxels,
                (unsigned long long)s.active_voxels,
@@ -195,9 +239,10 @@ int main(int argc, char **argv)
         case 'h':
             printf("usage: svo-info [--json] FILE...\n"
                    "Prints the header and statistics of .svol volumes and .svo packed octrees after\n"
-                   "validating them fully, and lists the grids of OpenVDB .vdb files (name, type,\n"
-                   "class, active voxels, bounds, voxel size). Exit status 0 when every file is\n"
-                   "valid, 1 otherwise.\n");
+                   "validating them fully (the index-to-world transform also as voxel size,\n"
+                   "rotation and translation, or why it is not a scaled rotation), and lists the\n"
+                   "grids of OpenVDB .vdb files (name, type, class, active voxels, bounds, voxel\n"
+                   "size). Exit status 0 when every file is valid, 1 otherwise.\n");
             return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
         }
