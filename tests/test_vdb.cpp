@@ -705,6 +705,30 @@ void test_bad_files()
     }
     CHECK(failed >= 6);
 
+    /* A near-singular transform (two index axes 1e-13 apart in angle) is refused at import,
+     * by the rule the .svo and .svol readers apply, naming the file and the grid. */
+    openvdb::math::Mat4d flat = openvdb::math::Mat4d::identity();
+    flat(1, 0) = 1.0;   /* index y steps to world (1, 1e-13, 0): row vectors in OpenVDB */
+    flat(1, 1) = 1e-13;
+    openvdb::FloatGrid::Ptr fg = float_grid("density");
+    fg->tree().setValue(Coord(1, 2, 3), 0.5f);
+    bool made = true;
+    try {
+        fg->setTransform(openvdb::math::Transform::createLinearTransform(flat));
+    } catch (const std::exception &) {
+        made = false; /* OpenVDB refusing it itself is as good */
+        printf("  (OpenVDB refuses the near-singular transform itself)\n");
+    }
+    if (made) {
+        std::string fpath = svo_test_path("flat.vdb");
+        write_grids(fpath, {fg});
+        r = run_import(fpath);
+        CHECKF(r.status == SVO_ERR_FORMAT && contains(r.err.message, fpath.c_str()) &&
+                   contains(r.err.message, "singular"),
+               "%s", r.err.message);
+        if (r.status == SVO_OK) svo_volume_free(&r.vol);
+    }
+
     CHECK(svo_vdb_has_extension("a/b.VDB") == 1 && svo_vdb_has_extension("x.svol") == 0 &&
           svo_vdb_has_extension("vdb") == 0);
     CHECK(contains(svo_vdb_library_version(), OPENVDB_LIBRARY_VERSION_STRING));

@@ -10,3 +10,19 @@ if(TARGET svo_vdb)
   set_tests_properties(test_import_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS vdb
     ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endif()
+# Issue 12's placement contract: grids built with the OpenVDB API (rotated, anisotropic,
+# sheared, tiles, far from the origin, depth 16, --up), packed and rendered by the tools,
+# every pixel's tau against a double reference. The GL one fails without headless GL 4.3
+# unless SVO_TEST_ALLOW_NO_GL=1, which turns that into a skip (exit 77).
+if(TARGET svo_vdb AND TARGET svo-view)
+  add_executable(test_placement test_placement.cpp)
+  target_link_libraries(test_placement PRIVATE svo_vdb_openvdb svo_testutil m)
+  add_dependencies(test_placement svo-pack svo-info svo-view)
+  foreach(backend cpu gl)
+    add_test(NAME test_placement_${backend} COMMAND test_placement ${backend}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(test_placement_${backend} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
+      LABELS placement
+      ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  endforeach()
+endif()

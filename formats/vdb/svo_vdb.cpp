@@ -13,6 +13,7 @@
 #include "svo_vdb.h"
 
 #include "svo_atomic.h"
+#include "svo_transform.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
@@ -374,6 +375,16 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
              format("%s: grid '%s' has a non-linear transform (%s); only linear (affine) "
                     "transforms are supported",
                     path, gname, xf.mapType().c_str()));
+    /* OpenVDB multiplies row vectors: world = [c 1] * m, so A(i,j) = m(j,i), t(i) = m(3,i). */
+    const openvdb::math::Mat4d m = xf.baseMap()->getAffineMap()->getMat4();
+    double index_to_world[12];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) index_to_world[i * 4 + j] = m(j, i);
+        index_to_world[i * 4 + 3] = m(3, i);
+    }
+    svo_error te = {};
+    if (svo_transform_check(index_to_world, &te) != SVO_OK)
+        fail(SVO_ERR_FORMAT, format("%s: grid '%s': %s", path, gname, te.message));
 
     TreeT &tree = grid.tree();
     ValueT background = tree.background();
@@ -534,12 +545,7 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
     if (svo_volume_init(vol, dims, &e) != SVO_OK)
         fail(e.status, format("%s: grid '%s': %s", path, gname, e.message));
     for (int a = 0; a < 3; a++) vol->index_min[a] = index_min[a];
-    const openvdb::math::Mat4d m = xf.baseMap()->getAffineMap()->getMat4();
-    /* OpenVDB multiplies row vectors: world = [c 1] * m, so A(i,j) = m(j,i), t(i) = m(3,i). */
-    for (int i = 0; i < 3; i++) {
-        for (int j = 0; j < 3; j++) vol->index_to_world[i * 4 + j] = m(j, i);
-        vol->index_to_world[i * 4 + 3] = m(3, i);
-    }
+    for (int i = 0; i < 12; i++) vol->index_to_world[i] = index_to_world[i];
     store.emit(vol);
     if (cx.opt.progress) cx.opt.progress(1.0, cx.opt.user);
 }
