@@ -795,6 +795,53 @@ static int cmd_units(void)
         CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8.0, 1, 0}, &pl, &err) == SVO_OK);
         for (int a = 0; a < 3; a++)
             CHECK(pl.box_min[a] == f.tree.world_min[a] && pl.box_max[a] == f.tree.world_max[a]);
+        /* --up: world axis `from` (sign sg) goes to scene +y, the turn is proper, and the
+         * two maps are inverse; each checked on the lattice corners against the file's own
+         * transform, written out here per axis. */
+        static const struct { const char *name; int from, sg; } ups[] = {
+            {"+y", 1, 1}, {"+z", 2, 1}, {"+x", 0, 1}, {"-y", 1, -1}, {"-z", 2, -1}, {"-x", 0, -1}};
+        for (int u = 0; u < 6; u++) {
+            int id = svo_view_up_parse(ups[u].name);
+            CHECKF(id >= 0 && strcmp(svo_view_up_name(id), ups[u].name) == 0, "up %s", ups[u].name);
+            CHECK(svo_view_place(&f.tree, &(svo_view_place_options){0, 1, id}, &pl, &err) == SVO_OK);
+            for (int corner = 0; corner < 8; corner++) {
+                double lu[3], w[3], sc[3], back[3];
+                for (int a = 0; a < 3; a++)
+                    lu[a] = ((corner >> a) & 1) ? f.tree.dims[a] : 0.0;
+                for (int r = 0; r < 3; r++) {
+                    w[r] = f.tree.index_to_world[4 * r + 3];
+                    for (int a = 0; a < 3; a++)
+                        w[r] += f.tree.index_to_world[4 * r + a] * (f.tree.index_min[a] + lu[a] - 0.5);
+                }
+                for (int r = 0; r < 3; r++) {
+                    sc[r] = pl.to_scene[4 * r + 3];
+                    for (int a = 0; a < 3; a++)
+                        sc[r] += pl.to_scene[4 * r + a] * lu[a];
+                }
+                for (int r = 0; r < 3; r++) {
+                    back[r] = pl.to_lattice[4 * r + 3];
+                    for (int a = 0; a < 3; a++)
+                        back[r] += pl.to_lattice[4 * r + a] * sc[a];
+                    CHECKF(fabs(back[r] - lu[r]) < 1e-9, "up %s corner %d: lattice %g back as %g",
+                           ups[u].name, corner, lu[r], back[r]);
+                }
+                CHECKF(fabs(sc[1] - ups[u].sg * w[ups[u].from]) < 1e-9, "up %s: scene y %g, world %g",
+                       ups[u].name, sc[1], w[ups[u].from]);
+                double dot = 0.0; /* the other two world axes stay in the horizontal plane */
+                for (int r = 0; r < 3; r++)
+                    dot += w[r] * w[r] - sc[r] * sc[r];
+                CHECKF(fabs(dot) < 1e-9 * (1.0 + fabs(w[0]) + fabs(w[1]) + fabs(w[2])),
+                       "up %s is not a rotation (|w|^2 - |scene|^2 = %g)", ups[u].name, dot);
+            }
+            /* Proper: the turned map keeps the file's orientation (det R = +1). */
+            const double *m = pl.to_scene, *g = f.tree.index_to_world;
+            double dm = m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8]) +
+                        m[2] * (m[4] * m[9] - m[5] * m[8]);
+            double dg = g[0] * (g[5] * g[10] - g[6] * g[9]) - g[1] * (g[4] * g[10] - g[6] * g[8]) +
+                        g[2] * (g[4] * g[9] - g[5] * g[8]);
+            CHECKF(fabs(dm - dg) < 1e-12 * fabs(dg), "up %s: det %g, the file's %g", ups[u].name, dm, dg);
+        }
+        CHECK(svo_view_up_parse("z") == -1 && svo_view_up_name(6) == NULL);
         double mean, mx;
         svo_view_density_stats(&f.tree, &mean, &mx);
         CHECKF(fabs(mx - f.max_density) < 1e-6 * mx, "max %g vs %g", mx, f.max_density);
