@@ -129,7 +129,7 @@ if "$bin/svo-gen" --res 24 --seed 7 --threshold 150 -o "$work/in.vdb" --quiet 2>
     stamp
     rm "$work/in.vdb"
     batch -j2
-    check "input gone: fails, naming the file" [ $rc -ne 0 ] && grep -q "e: gen failed: .*in.vdb" "$work/log"
+    check "input gone: fails, naming the file" [ $rc -ne 0 ] && grep -q "e: import failed: .*in.vdb" "$work/log"
     check "input gone: e's stale outputs removed" [ ! -e "$out/e.svo" ] && [ ! -e "$out/e.svol" ] && [ ! -e "$out/e.png" ]
     sed -i '/^e: /d' "$work/m.manifest"
 else

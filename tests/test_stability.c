@@ -1021,13 +1021,15 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
     }
     /* The float camera ray is within delta of the double one: compare against the exact tau
      * of the double ray and of 24 rays displaced by up to delta across it (a grid: where
-     * tau peaks between its points, a far camera's pixel may fall outside; 1% may). */
+     * tau peaks between its points, a far camera's pixel may fall outside; 1% may). The
+     * box's own float resolution does not enter: svo-view traverses the lattice relative to
+     * the eye's voxel. The floor is the placement contract's, a millionth of a voxel's. */
     double reach = 0;
     for (int a = 0; a < 3; a++)
         reach = fmax(reach, fabs(cam->eye[a]) + fabs(cam->eye[a] - cam->target[a]));
-    double delta = 2e-7 * reach + ldexp(pl.extent, -21);
+    double delta = 2e-7 * reach;
     double rho = rho_max(&c);
-    double floor_abs = c.sigma * rho * c.cell * 1e-3;
+    double floor_abs = c.sigma * rho * c.cell * sqrt(3.0) * 1e-6;
     int bad = 0, opaque = 0, nonzero = 0, misses = 0;
     double worst = 0;
     for (int j = 0; j < h; j++)

@@ -144,9 +144,10 @@ thumbs_on() {
     esac
 }
 
-# fail NAME OUT STAGE: record and report the stage's error (last line of its log), remove
-# what this stage and the later ones had made from an older line (no stale output passes
-# for this one's); exit 1.
+# fail NAME OUT STAGE [LABEL]: record and report the stage's error (last line of its log),
+# named LABEL (default STAGE: the gen stage of an import line says "import"), remove what
+# this stage and the later ones had made from an older line (no stale output passes for
+# this one's); exit 1.
 fail() {
     case $3 in
     gen) rm -f "$2/$1.svol" "$2/$1.svo" "$2/$1.png" "$2/$1.json" "$2/.batch/$1.gen.json" "$2/.batch/$1.pack.json" ;;
@@ -156,8 +157,8 @@ fail() {
     msg=$(grep -v '^[[:space:]]*$' "$2/.batch/$1.$3.log" 2>/dev/null | tail -n 1)
     [ -n "$msg" ] || msg="exit status $rc"
     where=$(cat "$2/.batch/$1.where" 2>/dev/null || echo "?")
-    printf '%s\n' "$where: $1: $3 failed: $msg" | atomic_write "$2/.batch/$1.$3.err"
-    echo "batch: FAILED $where: $1: $3: $msg" >&2
+    printf '%s\n' "$where: $1: ${4:-$3} failed: $msg" | atomic_write "$2/.batch/$1.$3.err"
+    echo "batch: FAILED $where: $1: ${4:-$3}: $msg" >&2
     exit 1
 }
 
@@ -182,18 +183,19 @@ stage() { # stage gen|pack|thumb NAME OUT
     t0=$(now)
     case $st in
     gen)
-        echo "batch: gen   $name" >&2
         # shellcheck disable=SC2086  # the stamps hold validated plain words
         read -r _l <"$b.gen"; set -- $_l
+        label=$1
         if [ "$1" = import ]; then
             shift; src="--import $*"; threads=""
         else
             shift; src="$*"
         fi
+        printf 'batch: %-6s%s\n' "$label" "$name" >&2
         tmpf="$b.gen.json.tmp.$$"
         # shellcheck disable=SC2086
         "$bin/svo-gen" $src $threads -o "$out/$name.svol" --json --quiet >"$tmpf" 2>"$b.gen.log"
-        rc=$?; [ $rc -eq 0 ] || fail "$name" "$out" gen
+        rc=$?; [ $rc -eq 0 ] || fail "$name" "$out" gen "$label"
         [ ! -e "$b.gen.err" ] || rm -f "$b.gen.err"
         put "$b.gen.time" "$(elapsed "$t0")"
         mv -f "$tmpf" "$b.gen.json" # the make target, last
