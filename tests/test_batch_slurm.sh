@@ -12,7 +12,7 @@ skip() { echo "SKIP: $*"; exit 77; }
 for t in svo-gen svo-pack svo-view; do [ -x "$bin/$t" ] || skip "$bin/$t not built"; done
 [ "$(id -u)" -eq 0 ] || skip "a test Slurm cluster needs root (munged and slurmd as root)"
 for c in munged slurmctld slurmd sbatch sinfo scontrol; do
-    command -v $c >/dev/null || skip "$c not installed (tools/dev setup installs slurmctld slurmd slurm-client munge)"
+    command -v $c >/dev/null || skip "$c not installed (tools/dev setup slurm installs slurmctld slurmd slurm-client munge)"
 done
 command -v make >/dev/null || skip "no make"
 

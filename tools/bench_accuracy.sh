@@ -146,6 +146,6 @@ EOF
         echo "plot: $work/accuracy_$a.png"
     done
 else
-    echo "bench_accuracy.sh: gnuplot not found (tools/dev setup installs gnuplot-nox): CSV only" >&2
+    echo "bench_accuracy.sh: gnuplot not found (tools/dev setup bench installs gnuplot-nox): CSV only" >&2
 fi
 echo "csv: $csv"
