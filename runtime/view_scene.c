@@ -289,6 +289,15 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->lat_x = v4(m[0], m[1], m[2], eye_lat[0] - anchor[0]);
     out->lat_y = v4(m[4], m[5], m[6], eye_lat[1] - anchor[1]);
     out->lat_z = v4(m[8], m[9], m[10], eye_lat[2] - anchor[2]);
+    double lf[3], lr[3], lu[3];
+    for (int a = 0; a < 3; a++) {
+        lf[a] = m[4 * a] * fwd[0] + m[4 * a + 1] * fwd[1] + m[4 * a + 2] * fwd[2];
+        lr[a] = m[4 * a] * right[0] + m[4 * a + 1] * right[1] + m[4 * a + 2] * right[2];
+        lu[a] = m[4 * a] * up[0] + m[4 * a + 1] * up[1] + m[4 * a + 2] * up[2];
+    }
+    out->lat_fwd = v4a(lf, 0.0);
+    out->lat_right = v4a(lr, 0.0);
+    out->lat_up = v4a(lu, 0.0);
     out->data_min = v4(-anchor[0], -anchor[1], -anchor[2], 0.0);
     out->data_max = v4(p->dims[0] - anchor[0], p->dims[1] - anchor[1], p->dims[2] - anchor[2], 0.0);
     out->root_max = v4(n - anchor[0], n - anchor[1], n - anchor[2], 0.0);

@@ -39,16 +39,30 @@ SVO_STRUCT_END(svo_hit)
  * ((2(i + 0.5)/W - 1) tan(fov/2) W/H, (1 - 2(j + 0.5)/H) tan(fov/2)) on the image plane at
  * distance 1. Written as (2i + 1 - W)/W so the centre column and row of an odd-sized image
  * give exact zeros (axis-aligned rays) on every GPU. */
-SVO_INLINE svo_vec3 svo_camera_ray(SVO_CTX_PARAM int i, int j)
+SVO_STRUCT_BEGIN(svo_camera)
+    svo_vec3 d;   /* the unit scene direction */
+    svo_vec3 ld;  /* the same in lattice space (not unit: t is the scene distance) */
+SVO_STRUCT_END(svo_camera)
+
+SVO_INLINE svo_camera svo_camera_ray(SVO_CTX_PARAM int i, int j)
 {
     int w = SVO_SCENE.image.x;
     int h = SVO_SCENE.image.y;
     float sx = svo_itof(2 * i + 1 - w) / svo_itof(w) * SVO_SCENE.cam_right.w;
     float sy = svo_itof(h - 2 * j - 1) / svo_itof(h) * SVO_SCENE.cam_up.w;
+    /* fwd, right and up are orthonormal: |fwd + sx right + sy up|^2 = 1 + sx^2 + sy^2. A
+     * rounding of that length scales t, not the ray's path. */
+    float inv_len = 1.0f / svo_sqrtf(1.0f + sx * sx + sy * sy);
     svo_vec3 dir = svo_add(svo_xyz(SVO_SCENE.cam_fwd),
                            svo_add(svo_scale(svo_xyz(SVO_SCENE.cam_right), sx),
                                    svo_scale(svo_xyz(SVO_SCENE.cam_up), sy)));
-    return svo_normalize(dir);
+    svo_vec3 ldir = svo_add(svo_xyz(SVO_SCENE.lat_fwd),
+                            svo_add(svo_scale(svo_xyz(SVO_SCENE.lat_right), sx),
+                                    svo_scale(svo_xyz(SVO_SCENE.lat_up), sy)));
+    svo_camera c;
+    c.d = svo_scale(dir, inv_len);
+    c.ld = svo_scale(ldir, inv_len);
+    return c;
 }
 
 SVO_INLINE float svo_sdf_box(svo_vec3 p, svo_vec3 c, svo_vec3 h)
@@ -142,7 +156,8 @@ SVO_INLINE svo_vec3 svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d, flo
 SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
 {
     svo_vec3 o = svo_v3(0.0f, 0.0f, 0.0f); /* the eye */
-    svo_vec3 d = svo_camera_ray(SVO_CTX i, j);
+    svo_camera cam = svo_camera_ray(SVO_CTX i, j);
+    svo_vec3 d = cam.d;
     svo_pixel px;
     px.tau = 0.0f;
     px.nodes = 0;
@@ -158,7 +173,7 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
      * platform's own slab test (the tracer's hit comes EPSILON * t early, 10 units at
      * t = 1e5). */
     svo_vec3 lo = svo_lattice_point(SVO_CTX o);
-    svo_vec3 ld = svo_to_lattice(SVO_CTX d);
+    svo_vec3 ld = cam.ld;
     svo_span s = svo_box_span(lo, ld, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
     svo_hit h;
     h.t = 0.0f;

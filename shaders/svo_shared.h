@@ -167,6 +167,9 @@ SVO_STRUCT_BEGIN(svo_scene)
     svo_vec4 cam_right;  /* xyz: unit right vector; w: tan(fov_y / 2) * width / height */
     svo_vec4 cam_up;     /* xyz: unit up vector;    w: tan(fov_y / 2) */
     svo_vec4 cam_fwd;    /* xyz: unit view direction; w: far distance of sphere tracing */
+    svo_vec4 lat_fwd;    /* xyz: cam_fwd, cam_right and cam_up mapped to lattice space (in */
+    svo_vec4 lat_right;  /*      double on the host), so a pixel's lattice direction takes */
+    svo_vec4 lat_up;     /*      two roundings, not a normalize and a matrix product */
     svo_vec4 data_min;   /* xyz: lattice box of the data's cells, relative to the anchor */
     svo_vec4 data_max;
     svo_vec4 root_max;   /* xyz: far corner of the octree's root (its near corner is data_min) */
