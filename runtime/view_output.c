@@ -215,7 +215,7 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
         return svo_error_set(err, SVO_ERR_LIMIT, "%s: stats too long", path);
     }
     svo_atomic a;
-    svo_status st = svo_atomic_begin(&a, path, err);
+    svo_status st = svo_atomic_begin_text(&a, path, err); /* "-" on a terminal is fine */
     if (st == SVO_OK) {
         st = svo_atomic_write(&a, buf, o, err);
         if (st == SVO_OK)

@@ -5,7 +5,12 @@
  *   ...render into f.rgba (8-bit RGBA) and f.aux (tau, nodes, samples, 1 per pixel)...
  *   svo_view_write_png("shot.png", &f, &err);          // atomic (svo_atomic.h)
  *   svo_view_write_pfm("tau.pfm", &f, &err);
+ *   svo_view_write_stats("-", &stats, &f, &err);       // "-": standard output
  *   svo_view_frame_free(&f);
+ *
+ * Every output goes through svo_atomic.h: a regular file (or a symbolic link's target) is
+ * replaced atomically, a device, FIFO or "-" written directly, anything else refused. The
+ * PNG and PFM are binary and refused on a terminal; the stats JSON is text and is not.
  *
  * Rows are stored top row first (row j = 0 is the top of the image) in both buffers.
  * The PFM is the standard single-channel "Pf" file: header "Pf\nW H\n-1.0\n" (negative
