@@ -4,7 +4,10 @@
  *   test_placement cpu [BIN_DIR]     svo-view --headless --cpu
  *   test_placement gl  [BIN_DIR]     svo-view --headless --gpu (fails without GL 4.3 unless
  *                                    SVO_TEST_ALLOW_NO_GL=1, which makes it a skip: exit 77)
- *   test_placement cpu BIN_DIR e h2  only those cases (ids as printed: a b c d d2 ... j2)
+ *   test_placement cpu BIN_DIR e h2  only those cases (ids as printed: a b c ... s)
+ *   test_placement cpu --traversal hdda [BIN_DIR] [CASE...]
+ *                                    the same cases with svo-view --traversal NAME (also
+ *                                    SVO_PLACEMENT_TRAVERSAL=NAME; ctest runs the default)
  *
  * BIN_DIR holds svo-pack, svo-view and svo-info (default $SVO_BINARY_DIR/bin). Each case
  * builds a float grid "density" with the OpenVDB API, writes it to a .vdb in a temp dir
@@ -18,7 +21,9 @@
  * The scene map (issue 12): scene = S(R world), world = A c + t the grid's transform, R the
  * --up rotation. With --world-units S is the identity; otherwise, B the box around R world
  * of svo-pack's index box [index_min - 0.5, index_min + dims - 0.5], E its extent and
- * s = V / max(E): scene = s (R world - centre(B)) + (0, V/8 + s E.y/2, 0).
+ * s = V / max(E): scene = s (R world - centre(B)) + (0, V/8 + s E.y/2, 0). The platform
+ * (half extents (V, V/32, V), V = max(E) with --world-units) has its top face V/8 below
+ * the scene's B, centred under it.
  *
  * A pixel passes when |tau - ref| <= 1e-4 ref + 1e-6 sigma rho_max diag (diag: the longest
  * cell diagonal in scene units). The renderer's ray is float: its direction carries a
@@ -28,6 +33,11 @@
  * of the data; those pixels are counted apart. A negative control runs the same check
  * against the volume displaced by 0.1 voxel on each index axis: it must fail, or the test
  * could not.
+ *
+ * Case t renders texture mode (--filter nearest, --step S a tenth of the shortest cell
+ * edge): the bound grows by sigma rho_max S (voxel faces the ray crosses + 2), and its
+ * negative control moves the volume by 0.5 voxel. Case s renders the full scene and checks
+ * the screenshot's colour of the lit platform under the smoke's shadow (check_shadow).
  */
 extern "C" {
 #include "testutil.h"
@@ -35,6 +45,7 @@ extern "C" {
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
+#include <png.h>
 
 #include <stdlib.h>
 
@@ -210,11 +221,18 @@ struct Scene {
     double data_lo[3], data_hi[3];  /* svo-pack's index box of the data's cells */
     int64_t imin[3], dims[3];
     double diag = 0;           /* the longest cell diagonal, scene units */
+    double cell_min = 0;       /* the shortest cell edge |L e_a|, scene units */
+    V3 box_lo, box_hi;         /* B, the scene box around the data's cells */
+    V3 platform_c, platform_h; /* the platform: V/8 below B, centred under it, (V, V/32, V) */
     double rho_max = 0;
     V3 act_lo, act_hi;         /* scene box of the active cells (for framing) */
     std::vector<Block> blocks;
     size_t voxels = 0, tiles = 0;
 };
+
+/* What a case checks: every pixel's tau (--optical-depth, --volume-only), or the colour
+ * of the lit platform under the smoke's shadow (--screenshot, the full scene). */
+enum class Check { TAU, SHADOW };
 
 struct Case {
     std::string id, what;
@@ -224,7 +242,11 @@ struct Case {
     std::string up;            /* "" : no --up option (the default, +y) */
     V3 eye, target;
     double fov = 40;
-    /* Sets eye, target, fov once the scene map is known. */
+    Check check = Check::TAU;
+    bool texture = false;      /* --mode texture --filter nearest --step cell_min / 10 */
+    V3 light;                  /* SHADOW: --light */
+    double sigma = 0;          /* SHADOW: --sigma-scale (TAU: chosen to put the largest tau at 1.5) */
+    /* Sets eye, target, fov (and light) once the scene map is known. */
     std::function<void(Case &, const Scene &)> camera;
 };
 
@@ -252,20 +274,21 @@ Scene make_scene(const Case &cs)
     V3 rt = r * t;
     double s = 1.0;
     V3 off;
-    if (!cs.world_units) {
-        double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
-        for (int corner = 0; corner < 8; corner++) {
-            V3 c = v3(corner & 1 ? sc.data_hi[0] : sc.data_lo[0], corner & 2 ? sc.data_hi[1] : sc.data_lo[1],
-                      corner & 4 ? sc.data_hi[2] : sc.data_lo[2]);
-            V3 w = ra * c + rt;
-            for (int k = 0; k < 3; k++) {
-                blo[k] = std::min(blo[k], w[k]);
-                bhi[k] = std::max(bhi[k], w[k]);
-            }
+    V3 blo = v3(INFINITY, INFINITY, INFINITY), bhi = v3(-INFINITY, -INFINITY, -INFINITY);
+    for (int corner = 0; corner < 8; corner++) {
+        V3 c = v3(corner & 1 ? sc.data_hi[0] : sc.data_lo[0], corner & 2 ? sc.data_hi[1] : sc.data_lo[1],
+                  corner & 4 ? sc.data_hi[2] : sc.data_lo[2]);
+        V3 w = ra * c + rt;
+        for (int k = 0; k < 3; k++) {
+            blo[k] = std::min(blo[k], w[k]);
+            bhi[k] = std::max(bhi[k], w[k]);
         }
-        double e[3] = {bhi[0] - blo[0], bhi[1] - blo[1], bhi[2] - blo[2]};
-        s = cs.volume_size / std::max(e[0], std::max(e[1], e[2]));
-        V3 centre = v3(0.5 * (blo[0] + bhi[0]), 0.5 * (blo[1] + bhi[1]), 0.5 * (blo[2] + bhi[2]));
+    }
+    V3 e = bhi - blo;
+    double longest = std::max(e[0], std::max(e[1], e[2]));
+    if (!cs.world_units) {
+        s = cs.volume_size / longest;
+        V3 centre = (blo + bhi) * 0.5;
         off = v3(0, cs.volume_size / 8.0 + s * e[1] / 2.0, 0) - centre * s;
     }
     sc.L = ra * s;
@@ -274,6 +297,15 @@ Scene make_scene(const Case &cs)
     for (int sy = -1; sy <= 1; sy += 2)
         for (int sz = -1; sz <= 1; sz += 2)
             sc.diag = std::max(sc.diag, len(sc.L * v3(1, sy, sz)));
+    sc.cell_min = INFINITY;
+    for (int a = 0; a < 3; a++)
+        sc.cell_min = std::min(sc.cell_min, len(sc.L * v3(a == 0, a == 1, a == 2)));
+    sc.box_lo = blo * s + off;
+    sc.box_hi = bhi * s + off;
+    double v = cs.world_units ? longest : cs.volume_size;
+    sc.platform_h = v3(v, v / 32.0, v);
+    sc.platform_c = v3(0.5 * (sc.box_lo.x + sc.box_hi.x), sc.box_lo.y - v / 8.0 - v / 32.0,
+                       0.5 * (sc.box_lo.z + sc.box_hi.z));
 
     /* The active values, voxels grouped by leaf so that a ray tests a leaf's box first. */
     std::map<std::tuple<int, int, int>, size_t> leaf_of;
@@ -375,10 +407,10 @@ IRay index_ray(const Scene &sc, V3 eye, V3 dir, V3 shift)
     return r;
 }
 
-/* sum(value * scene length) of the scene ray eye + t dir (|dir| = 1) through the volume
- * shifted by shift (index units). *reach (when not NULL): the farthest t at which the ray
- * is within a voxel of a block of data, -1 when it is nowhere near any. */
-double ref_tau(const Scene &sc, V3 eye, V3 dir, V3 shift, double *reach)
+/* sum(value * scene length) of the scene ray eye + t dir (|dir| = 1), t in [0, tmax],
+ * through the volume shifted by shift (index units). *reach (when not NULL): the farthest t
+ * at which the ray is within a voxel of a block of data, -1 when it is nowhere near any. */
+double ref_tau(const Scene &sc, V3 eye, V3 dir, V3 shift, double *reach, double tmax = INFINITY)
 {
     IRay r = index_ray(sc, eye, dir, shift);
     const double *o = r.o, *d = r.d, *idx = r.idx;
@@ -388,8 +420,8 @@ double ref_tau(const Scene &sc, V3 eye, V3 dir, V3 shift, double *reach)
             continue;
         far = std::max(far, t1);
         if (blk.tile) {
-            if (slab(o, d, idx, blk.lo, blk.hi, &t0, &t1))
-                tau += blk.v[0] * (t1 - t0);
+            if (slab(o, d, idx, blk.lo, blk.hi, &t0, &t1) && t0 < tmax)
+                tau += blk.v[0] * (std::min(t1, tmax) - t0);
             continue;
         }
         for (size_t n = 0; n < blk.v.size(); n++) {
@@ -398,8 +430,8 @@ double ref_tau(const Scene &sc, V3 eye, V3 dir, V3 shift, double *reach)
                 lo[k] = (double)blk.c[3 * n + k] - 0.5;
                 hi[k] = (double)blk.c[3 * n + k] + 0.5;
             }
-            if (slab(o, d, idx, lo, hi, &t0, &t1))
-                tau += blk.v[n] * (t1 - t0);
+            if (slab(o, d, idx, lo, hi, &t0, &t1) && t0 < tmax)
+                tau += blk.v[n] * (std::min(t1, tmax) - t0);
         }
     }
     if (reach)
@@ -468,9 +500,11 @@ void reference_image(const Scene &sc, const Camera &cam, V3 shift, std::vector<d
 }
 
 /* Checks a frame of tau against sigma * ref_tau of the volume shifted by shift, given that
- * reference's image ref1 (sigma 1) and reaches. */
+ * reference's image ref1 (sigma 1) and reaches. extra (when not NULL): a further allowance
+ * per pixel, added to the bound (texture mode's sampling). */
 Verdict compare(const Scene &sc, const Camera &cam, const std::vector<float> &tau, double sigma,
-                V3 shift, const std::vector<double> &ref1, const std::vector<double> &reach)
+                V3 shift, const std::vector<double> &ref1, const std::vector<double> &reach,
+                const std::vector<double> *extra = nullptr)
 {
     Verdict vd;
     double floor_abs = 1e-6 * sigma * sc.rho_max * sc.diag;
@@ -485,7 +519,8 @@ Verdict compare(const Scene &sc, const Camera &cam, const std::vector<float> &ta
             vd.checked++;
             if (ref > 0 || t != 0)
                 vd.nonempty++;
-            double bound = 1e-4 * ref + floor_abs;
+            double more = extra ? (*extra)[p] : 0.0;
+            double bound = 1e-4 * ref + floor_abs + more;
             double err = std::isfinite(t) ? std::fabs(t - ref) : INFINITY;
             vd.worst_exact = std::max(vd.worst_exact, err / bound);
             if (ref > 1e-3 * max_ref && ref > 0) {
@@ -509,7 +544,7 @@ Verdict compare(const Scene &sc, const Camera &cam, const std::vector<float> &ta
                     lo = std::min(lo, r);
                     hi = std::max(hi, r);
                 }
-                double b2 = 1e-4 * hi + floor_abs;
+                double b2 = 1e-4 * hi + floor_abs + more;
                 double out = t < lo ? lo - t : (t > hi ? t - hi : 0.0);
                 excess = out / b2;
                 if (out <= b2)
@@ -537,6 +572,23 @@ Verdict compare(const Scene &sc, const Camera &cam, const std::vector<float> &ta
         vd.median_rel = rels[rels.size() / 2];
     }
     return vd;
+}
+
+/* The voxel faces inside the data box that the scene ray eye + t dir (t >= 0) crosses:
+ * lattice planes between the box's entry and exit, counted per index axis (the box's own
+ * faces may count too: the count is an allowance). */
+long faces_crossed(const Scene &sc, V3 eye, V3 dir)
+{
+    IRay r = index_ray(sc, eye, dir, V3());
+    double t0, t1;
+    if (!slab(r.o, r.d, r.idx, sc.data_lo, sc.data_hi, &t0, &t1))
+        return 0;
+    long n = 0;
+    for (int k = 0; k < 3; k++) {
+        double u0 = r.o[k] + t0 * r.d[k] - sc.data_lo[k], u1 = r.o[k] + t1 * r.d[k] - sc.data_lo[k];
+        n += std::labs((long)std::floor(u1) - (long)std::floor(u0));
+    }
+    return n;
 }
 
 /* ---- Files and tools ------------------------------------------------------------------ */
@@ -737,6 +789,40 @@ std::vector<Case> make_cases()
         c.world_units = true;
         c.camera = inside(v3(32768.37, 32771.61, 32760.23), v3(32790, 32800, 32780), 30);
     }
+    /* Far smoke seen from inside a depth-16 tree, where float t-values from the eye hurt
+     * most: a blob of radius 12 and four voxels beside it, dist voxels from the eye along
+     * view, filling most of a narrow view (16 voxels from the centre to the top row). The
+     * voxels at both ends of the 65536^3 box set the depth. */
+    auto far_smoke = [](V3 eye_index, V3 view, double dist) {
+        auto g = new_grid(ident(0.01), v3(0, 0, 0));
+        voxel(*g, 0, 0, 0, 1.0f);
+        voxel(*g, 65535, 65535, 65535, 1.0f);
+        V3 fwd = unit(view), right = unit(cross(fwd, v3(0, 1, 0))), up = cross(right, fwd);
+        V3 c = eye_index + fwd * dist;
+        blob(*g, c, 12.0);
+        const double beside[4][3] = {{17, 2, 0.4}, {-18, -6, 1.0}, {-5, 14, 0.7}, {9, -13, 0.9}};
+        for (const auto &b : beside) {
+            V3 q = c + right * b[0] + up * b[1];
+            voxel(*g, (int)std::lround(q.x), (int)std::lround(q.y), (int)std::lround(q.z), (float)b[2]);
+        }
+        return std::make_pair(g, c);
+    };
+    {
+        V3 eye = v3(20.3, 12.7, 8.1);
+        auto gc = far_smoke(eye, v3(0.62, 0.5, 0.6), 3000.0);
+        Case &c = add("h3", "depth 16, eye inside near the root's corner, smoke 3000 voxels away, narrow view",
+                      gc.first);
+        c.world_units = true;
+        c.camera = inside(eye, gc.second, 2.0 * std::atan(16.0 / 3000.0) * 180.0 / M_PI);
+    }
+    {
+        V3 eye = v3(32768.37, 32771.61, 32760.23);
+        auto gc = far_smoke(eye, v3(0.6, 0.57, 0.56), 30000.0);
+        Case &c = add("h4", "depth 16, eye at the tree's centre, smoke 30000 voxels away toward a far corner",
+                      gc.first);
+        c.world_units = true;
+        c.camera = inside(eye, gc.second, 2.0 * std::atan(16.0 / 30000.0) * 180.0 / M_PI);
+    }
     {
         auto g = new_grid(rotation(v3(-0.3, 1, 0.5), 50) * 0.05, v3(0.2, 0.1, -0.3));
         blob(*g, v3(0, 0, 0), 10.0);
@@ -765,19 +851,64 @@ std::vector<Case> make_cases()
         c.up = "-x";
         c.camera = framed(v3(0.7, 0.3, 0.65));
     }
+    {
+        M3 a = rotation(v3(2, -1, 1), 33) * rows(v3(0.05, 0, 0), v3(0, 0.035, 0), v3(0, 0, 0.06));
+        auto g = new_grid(a, v3(-0.2, 0.1, 0.4));
+        standard(*g);
+        Case &c = add("t", "texture mode, --filter nearest, --step a tenth of the shortest voxel edge; rotated 33 deg "
+                           "about (2,-1,1), voxels 0.05 x 0.035 x 0.06, --volume-size 8", g);
+        c.texture = true;
+        c.camera = framed(v3(0.5, 0.6, -0.7));
+    }
+    {
+        auto g = new_grid(rotation(v3(1, 0, 1), 40) * 0.1, v3(0.2, 0.5, -0.3));
+        blob(*g, v3(0, 0, 0), v3(10, 7, 9));
+        blob(*g, v3(9, 5, -4), 4.0);
+        voxel(*g, -12, 2, 3, 1.0f);
+        Case &c = add("s", "shadow rays: rotated 40 deg about (1,0,1), voxel 0.1, --volume-size 8, the full scene", g);
+        c.check = Check::SHADOW;
+        c.sigma = 1.0;
+        c.camera = [](Case &cam, const Scene &s) {
+            V3 ctr = (s.box_lo + s.box_hi) * 0.5;
+            double v = s.platform_h.x;
+            cam.light = ctr + v3(-1.2 * v, 2.0 * v, -0.3 * v);
+            cam.target = v3(ctr.x + 0.35 * v, s.platform_c.y + s.platform_h.y, ctr.z + 0.1 * v);
+            cam.eye = cam.target + v3(1.1 * v, 1.6 * v, 0.7 * v);
+            cam.fov = 40;
+        };
+    }
     return cases;
 }
 
 const int W = 96, H = 72;
 
-/* Runs one case; returns 1 when it passed. */
-int run_case(Case &cs, bool gl)
+std::string g_traversal;     /* --traversal NAME for svo-view; "" its default */
+
+/* svo-view's options common to both checks: device, image, camera, placement. */
+std::string view_command(const Case &cs, bool gl, double sigma)
 {
-    auto start = std::chrono::steady_clock::now();
-    Scene sc = make_scene(cs);
-    cs.camera(cs, sc);
-    std::string vdb = path_in(cs.id + ".vdb"), svo = path_in(cs.id + ".svo"),
-                pfm = path_in(cs.id + (gl ? "-gl" : "-cpu") + ".pfm");
+    char num[256];
+    snprintf(num, sizeof num, " --size %dx%d --fov %.17g --sigma-scale %.17g", W, H, cs.fov, sigma);
+    std::string cmd = "'" + g_bin + "/svo-view' --headless " + (gl ? "--gpu" : "--cpu") + " --no-ray-stop" + num +
+                      " --eye " + fmt3(cs.eye) + " --target " + fmt3(cs.target);
+    if (cs.world_units) {
+        cmd += " --world-units";
+    } else {
+        snprintf(num, sizeof num, " --volume-size %.17g", cs.volume_size);
+        cmd += num;
+    }
+    if (!cs.up.empty())
+        cmd += " --up " + cs.up;
+    if (!g_traversal.empty())
+        cmd += " --traversal " + g_traversal;
+    return cmd;
+}
+
+/* Writes the case's grid, packs it and checks svo-pack's index box and transform against
+ * OpenVDB's (and the reference's --up table); false when the case cannot go on. */
+bool prepare(Case &cs, const Scene &sc, const std::string &svo)
+{
+    std::string vdb = path_in(cs.id + ".vdb");
     {
         openvdb::GridPtrVec grids;
         grids.push_back(cs.grid);
@@ -793,7 +924,7 @@ int run_case(Case &cs, bool gl)
     int rc = svo_test_run(cmd.c_str(), &log);
     CHECKF(rc == 0, "case %s: svo-pack exit %d: %s", cs.id.c_str(), rc, log);
     if (rc != 0)
-        return 0;
+        return false;
 
     /* svo-pack's index box and transform are the reference's. */
     cmd = "'" + g_bin + "/svo-info' --json '" + svo + "'";
@@ -803,7 +934,7 @@ int run_case(Case &cs, bool gl)
                   json_numbers(log, "index_to_world", m, 12);
     CHECKF(parsed, "case %s: svo-info --json exit %d: %s", cs.id.c_str(), rc, log);
     if (!parsed)
-        return 0;
+        return false;
     openvdb::Mat4d vm = cs.grid->transform().baseMap()->getAffineMap()->getMat4();
     double mdiff = 0;
     for (int r = 0; r < 3; r++)
@@ -833,7 +964,16 @@ int run_case(Case &cs, bool gl)
             CHECKF(e.y > e.x && e.y > e.z, "case %s: the plume is not along scene y (extent %g, %g, %g)",
                    cs.id.c_str(), e.x, e.y, e.z);
     }
+    return true;
+}
 
+/* Every pixel's tau (--volume-only --optical-depth) against the reference; 1 when it passed.
+ * Texture mode (--filter nearest) adds per pixel sigma rho_max S (faces crossed + 2): a
+ * step of S whose midpoint sample sits on one side of a voxel face misses at most rho_max
+ * S; the box's two ends take one more each. */
+int check_tau(Case &cs, const Scene &sc, const std::string &svo, bool gl)
+{
+    std::string pfm = path_in(cs.id + (gl ? "-gl" : "-cpu") + ".pfm");
     /* The reference at sigma 1; sigma then puts the largest tau at 1.5. */
     Camera cam = make_camera(cs.eye, cs.target, cs.fov, W, H);
     std::vector<double> ref1, reach;
@@ -844,20 +984,23 @@ int run_case(Case &cs, bool gl)
         return 0;
     double sigma = 1.5 / max1;
 
-    char num[256];
-    snprintf(num, sizeof num, " --size %dx%d --fov %.17g --sigma-scale %.17g", W, H, cs.fov, sigma);
-    cmd = "'" + g_bin + "/svo-view' --headless " + (gl ? "--gpu" : "--cpu") + " --volume-only --no-ray-stop" + num +
-          " --eye " + fmt3(cs.eye) + " --target " + fmt3(cs.target);
-    if (cs.world_units) {
-        cmd += " --world-units";
-    } else {
-        snprintf(num, sizeof num, " --volume-size %.17g", cs.volume_size);
+    std::string cmd = view_command(cs, gl, sigma) + " --volume-only";
+    std::vector<double> extra;
+    double step = 0;
+    if (cs.texture) {
+        step = 0.1 * sc.cell_min;
+        char num[128];
+        snprintf(num, sizeof num, " --mode texture --filter nearest --step %.17g", step);
         cmd += num;
+        extra.resize(ref1.size());
+        for (int j = 0; j < H; j++)
+            for (int i = 0; i < W; i++)
+                extra[(size_t)j * W + i] =
+                    sigma * sc.rho_max * step * (double)(faces_crossed(sc, cam.eye, pixel_dir(cam, i, j)) + 2);
     }
-    if (!cs.up.empty())
-        cmd += " --up " + cs.up;
     cmd += " --optical-depth '" + pfm + "' '" + svo + "'";
-    rc = svo_test_run(cmd.c_str(), &log);
+    const char *log;
+    int rc = svo_test_run(cmd.c_str(), &log);
     CHECKF(rc == 0, "case %s: svo-view exit %d:\n  %s\n  %s", cs.id.c_str(), rc, cmd.c_str(), log);
     if (rc != 0) {
         printf("  FAIL: svo-view did not render (exit %d)\n", rc);
@@ -869,28 +1012,278 @@ int run_case(Case &cs, bool gl)
     if (tau.empty())
         return 0;
 
-    Verdict vd = compare(sc, cam, tau, sigma, V3(), ref1, reach);
-    V3 shift = v3(0.1, 0.1, 0.1);
+    const std::vector<double> *more = cs.texture ? &extra : nullptr;
+    Verdict vd = compare(sc, cam, tau, sigma, V3(), ref1, reach, more);
+    /* Texture mode's allowance is wide (a step per face crossed): a shift of 0.5 voxel. */
+    double ns = cs.texture ? 0.5 : 0.1;
+    V3 shift = v3(ns, ns, ns);
     std::vector<double> nref, nreach;
     reference_image(sc, cam, shift, &nref, &nreach);
-    Verdict neg = compare(sc, cam, tau, sigma, shift, nref, nreach);
-    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    Verdict neg = compare(sc, cam, tau, sigma, shift, nref, nreach, more);
+    if (cs.texture) {
+        double lo = INFINITY, hi = 0;
+        for (size_t p = 0; p < extra.size(); p++)
+            if (ref1[p] > 0) {
+                lo = std::min(lo, extra[p]);
+                hi = std::max(hi, extra[p]);
+            }
+        printf("  texture step %.6g (a tenth of the shortest cell edge %.6g); sampling allowance %.3g .. %.3g "
+               "on non-empty pixels\n", step, sc.cell_min, lo, hi);
+    }
     printf("  %s: %ld pixels, %ld non-empty, worst |err|/bound %.3g (exact ray alone %.3g), "
            "worst rel %.3g (median %.3g; ref > 1e-3 max), %ld needed displaced rays, %ld failed; sigma %.6g, "
-           "diag %.6g; %.1f s\n",
+           "diag %.6g",
            vd.bad ? "FAIL" : "ok", vd.checked, vd.nonempty, vd.worst, vd.worst_exact, vd.worst_rel,
-           vd.median_rel, vd.displaced, vd.bad, sigma, sc.diag, secs);
-    printf("    worst pixel i %d j %d: tau %.9g ref %.9g\n", vd.wi, vd.wj, vd.wtau, vd.wref);
+           vd.median_rel, vd.displaced, vd.bad, sigma, sc.diag);
+    printf("\n    worst pixel i %d j %d: tau %.9g ref %.9g\n", vd.wi, vd.wj, vd.wtau, vd.wref);
     for (int n = 0; n < std::min<long>(vd.bad, 5); n++)
         printf("    pixel i %d j %d: tau %.9g ref %.9g (err %.3g)\n", vd.fi[n], vd.fj[n], vd.ftau[n], vd.fref[n],
                vd.ftau[n] - vd.fref[n]);
-    printf("  negative control (volume shifted 0.1 voxel): %ld pixels outside the bound, worst %.3g: %s\n",
+    printf("  negative control (volume shifted %g voxel): %ld pixels outside the bound, worst %.3g: %s\n", ns,
            neg.bad, neg.worst, neg.bad > 0 ? "detected" : "NOT DETECTED");
     CHECKF(vd.bad == 0, "case %s: %ld of %ld pixels beyond the bound (worst %.3g x)", cs.id.c_str(), vd.bad,
            vd.checked, vd.worst);
-    CHECKF(neg.bad > 0, "case %s: a 0.1-voxel shift of the reference passes: the check cannot fail",
-           cs.id.c_str());
+    CHECKF(neg.bad > 0, "case %s: a %g-voxel shift of the reference passes: the check cannot fail",
+           cs.id.c_str(), ns);
     return vd.bad == 0;
+}
+
+/* Reads a PNG as 8-bit RGBA rows top to bottom; empty on failure. */
+std::vector<unsigned char> read_png(const std::string &path, int want_w, int want_h, std::string *why)
+{
+    std::vector<unsigned char> img;
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&im, path.c_str())) {
+        *why = path + ": " + im.message;
+        return img;
+    }
+    im.format = PNG_FORMAT_RGBA;
+    if ((int)im.width != want_w || (int)im.height != want_h) {
+        *why = path + ": not " + std::to_string(want_w) + "x" + std::to_string(want_h);
+        png_image_free(&im);
+        return img;
+    }
+    img.resize(PNG_IMAGE_SIZE(im));
+    if (!png_image_finish_read(&im, nullptr, img.data(), 0, nullptr)) {
+        *why = path + ": " + im.message;
+        img.clear();
+    }
+    png_image_free(&im);
+    return img;
+}
+
+/* Where the ray o + t d (t > 0) enters the box [lo, hi], and by which axis's face; false
+ * when it misses or starts inside. */
+bool box_entry(V3 o, V3 d, V3 lo, V3 hi, double *t, int *axis)
+{
+    double a = -INFINITY, b = INFINITY;
+    int ax = -1;
+    for (int k = 0; k < 3; k++) {
+        if (d[k] == 0.0) {
+            if (o[k] < lo[k] || o[k] > hi[k])
+                return false;
+            continue;
+        }
+        double ta = (lo[k] - o[k]) / d[k], tb = (hi[k] - o[k]) / d[k];
+        if (ta > tb)
+            std::swap(ta, tb);
+        if (ta > a) {
+            a = ta;
+            ax = k;
+        }
+        b = std::min(b, tb);
+    }
+    if (!(b > a) || !(a > 0.0))
+        return false;
+    *t = a;
+    *axis = ax;
+    return true;
+}
+
+const double ALBEDO[3] = {0.80, 0.72, 0.58};
+const double SPECULAR = 0.25;
+const double TRACE_EPSILON = 1e-4;   /* the thesis's hit test: sdf < EPSILON * t */
+
+/* The platform's top face at p, seen along d, lit from light through the reference volume
+ * shifted by shift: shaders/svo_scene.h's svo_shade_platform in double, as the 8-bit levels
+ * (unrounded) that the PNG holds rounded, round(255 clamp(c)). *transmittance: the shadow
+ * ray's exp(-sigma tau) over p -> light. */
+void platform_levels(const Scene &sc, V3 p, V3 d, V3 light, double sigma, V3 shift, double out[3],
+                     double *transmittance)
+{
+    V3 n = v3(0, 1, 0);
+    double dist = len(light - p);
+    V3 l = (light - p) * (1.0 / dist);
+    double ndotl = dot(n, l), diffuse = std::max(ndotl, 0.0);
+    V3 refl = n * (2.0 * ndotl) - l;
+    double spec = ndotl > 0 ? std::pow(std::max(dot(refl, d * -1.0), 0.0), 32.0) : 0.0;
+    double t = ndotl > 0 ? std::exp(-sigma * ref_tau(sc, p, l, shift, nullptr, dist)) : 1.0;
+    for (int c = 0; c < 3; c++) {
+        double v = ALBEDO[c] * (0.15 + 0.85 * diffuse * t) + SPECULAR * spec * t;
+        out[c] = 255.0 * std::min(1.0, std::max(0.0, v));
+    }
+    if (transmittance)
+        *transmittance = t;
+}
+
+/* The lit platform under the smoke's shadow (the full scene, --no-ray-stop, --screenshot):
+ * pixels whose primary ray misses the volume's box (grown by a voxel) and hits the
+ * platform's top face (exact slab test) away from its edges, each within 2 levels of 255
+ * per channel of the platform's shading with transmittance exp(-sigma tau) along
+ * p -> light by the reference. The sphere tracer stops up to EPSILON * t above the face,
+ * and where the shadow has a voxel's sharp edge that moves the shadow ray enough to show:
+ * a pixel that misses the exact point's colour is also compared with the range of colours
+ * over that stretch of its ray, and counted apart. A negative control moves the reference
+ * volume by 2 voxels. 1 when it passed. */
+int check_shadow(Case &cs, const Scene &sc, const std::string &svo, bool gl)
+{
+    std::string png = path_in(cs.id + (gl ? "-gl" : "-cpu") + ".png");
+    Camera cam = make_camera(cs.eye, cs.target, cs.fov, W, H);
+    double sigma = cs.sigma;
+    V3 plo = sc.platform_c - sc.platform_h, phi = sc.platform_c + sc.platform_h;
+    double margin = 0.02 * sc.platform_h.x;
+    double grown_lo[3], grown_hi[3];
+    for (int k = 0; k < 3; k++) {
+        grown_lo[k] = sc.data_lo[k] - 1.0;
+        grown_hi[k] = sc.data_hi[k] + 1.0;
+    }
+    std::vector<double> hit_t((size_t)W * H, -1.0), trans(hit_t.size(), 1.0);
+    long platform = 0, used = 0, dark = 0, bright = 0;
+    double tmin = 1, tmax = 0;
+    for (int j = 0; j < H; j++)
+        for (int i = 0; i < W; i++) {
+            V3 d = pixel_dir(cam, i, j);
+            double t, t0, t1;
+            int axis;
+            if (!box_entry(cam.eye, d, plo, phi, &t, &axis))
+                continue;
+            platform++;
+            IRay r = index_ray(sc, cam.eye, d, V3());
+            if (slab(r.o, r.d, r.idx, grown_lo, grown_hi, &t0, &t1))
+                continue;
+            V3 p = cam.eye + d * t;
+            if (axis != 1 || d.y >= 0 || std::fabs(p.x - sc.platform_c.x) > sc.platform_h.x - margin ||
+                std::fabs(p.z - sc.platform_c.z) > sc.platform_h.z - margin)
+                continue;
+            size_t k = (size_t)j * W + i;
+            hit_t[k] = t;
+            double lv[3], tr;
+            platform_levels(sc, p, d, cs.light, sigma, V3(), lv, &tr);
+            trans[k] = tr;
+            used++;
+            dark += tr < 0.5;
+            bright += tr > 0.95;
+            tmin = std::min(tmin, tr);
+            tmax = std::max(tmax, tr);
+        }
+    printf("  %ld pixels see the platform, %ld of them its top face past the volume's box and away from "
+           "the edges; shadow transmittance there %.3g .. %.3g, %ld below 0.5, %ld above 0.95\n",
+           platform, used, tmin, tmax, dark, bright);
+    CHECKF(used >= 500 && dark >= 50 && bright >= 50,
+           "case %s: a bad case: %ld platform pixels checked, %ld in deep shadow, %ld lit", cs.id.c_str(), used,
+           dark, bright);
+
+    std::string cmd = view_command(cs, gl, sigma) + " --light " + fmt3(cs.light) + " --screenshot '" + png +
+                      "' '" + svo + "'";
+    const char *log;
+    int rc = svo_test_run(cmd.c_str(), &log);
+    CHECKF(rc == 0, "case %s: svo-view exit %d:\n  %s\n  %s", cs.id.c_str(), rc, cmd.c_str(), log);
+    if (rc != 0) {
+        printf("  FAIL: svo-view did not render (exit %d)\n", rc);
+        return 0;
+    }
+    std::string why;
+    std::vector<unsigned char> img = read_png(png, W, H, &why);
+    CHECKF(!img.empty(), "case %s: %s", cs.id.c_str(), why.c_str());
+    if (img.empty())
+        return 0;
+
+    /* Levels out of 255 beyond the expected colour (the worst channel), at the exact hit
+     * point and against the range over the tracer's stretch (9 points). */
+    struct Tally {
+        long bad = 0, tolerance = 0;
+        double worst = 0, worst_exact = 0;
+        int wi = -1, wj = -1;
+    };
+    auto tally = [&](V3 shift) {
+        Tally ty;
+        for (int j = 0; j < H; j++)
+            for (int i = 0; i < W; i++) {
+                size_t k = (size_t)j * W + i;
+                if (hit_t[k] < 0)
+                    continue;
+                V3 d = pixel_dir(cam, i, j), p = cam.eye + d * hit_t[k];
+                const unsigned char *got = &img[4 * k];
+                double want[3], err = 0;
+                platform_levels(sc, p, d, cs.light, sigma, shift, want, nullptr);
+                for (int c = 0; c < 3; c++)
+                    err = std::max(err, std::fabs((double)got[c] - want[c]));
+                ty.worst_exact = std::max(ty.worst_exact, err);
+                if (err > 2.0) {
+                    double lo[3] = {want[0], want[1], want[2]}, hi[3] = {want[0], want[1], want[2]};
+                    double rise = TRACE_EPSILON * hit_t[k] / -d.y;   /* along the ray */
+                    for (int q = 1; q <= 8; q++) {
+                        double lv[3];
+                        platform_levels(sc, p - d * (rise * q / 8.0), d, cs.light, sigma, shift, lv, nullptr);
+                        for (int c = 0; c < 3; c++) {
+                            lo[c] = std::min(lo[c], lv[c]);
+                            hi[c] = std::max(hi[c], lv[c]);
+                        }
+                    }
+                    err = 0;
+                    for (int c = 0; c < 3; c++)
+                        err = std::max(err, std::max(lo[c] - got[c], got[c] - hi[c]));
+                    err = std::max(err, 0.0);
+                    ty.tolerance += err <= 2.0;
+                }
+                if (err > ty.worst || ty.wi < 0) {
+                    ty.worst = err;
+                    ty.wi = i;
+                    ty.wj = j;
+                }
+                ty.bad += err > 2.0;
+            }
+        return ty;
+    };
+    Tally ok = tally(V3());
+    double ns = 2.0;
+    Tally neg = tally(v3(ns, ns, ns));
+    printf("  %s: %ld platform pixels checked, worst %.3g levels of 255 (bound 2: |err|/bound %.3g; exact hit "
+           "point alone %.3g levels), %ld needed the tracer's stretch, %ld failed; sigma %.6g\n",
+           ok.bad ? "FAIL" : "ok", used, ok.worst, ok.worst / 2.0, ok.worst_exact, ok.tolerance, ok.bad, sigma);
+    if (ok.wi >= 0) {
+        size_t k = (size_t)ok.wj * W + ok.wi;
+        V3 d = pixel_dir(cam, ok.wi, ok.wj);
+        double want[3];
+        platform_levels(sc, cam.eye + d * hit_t[k], d, cs.light, sigma, V3(), want, nullptr);
+        printf("    worst pixel i %d j %d: rgb %d,%d,%d, exact hit point's %.2f,%.2f,%.2f (shadow transmittance "
+               "%.4g)\n", ok.wi, ok.wj, img[4 * k], img[4 * k + 1], img[4 * k + 2], want[0], want[1], want[2],
+               trans[k]);
+    }
+    printf("  negative control (volume shifted %g voxels): %ld pixels beyond 2 levels, worst %.3g: %s\n", ns,
+           neg.bad, neg.worst, neg.bad > 0 ? "detected" : "NOT DETECTED");
+    CHECKF(ok.bad == 0, "case %s: %ld of %ld platform pixels beyond 2 levels (worst %.3g)", cs.id.c_str(), ok.bad,
+           used, ok.worst);
+    CHECKF(neg.bad > 0, "case %s: a %g-voxel shift of the reference passes: the check cannot fail",
+           cs.id.c_str(), ns);
+    return ok.bad == 0;
+}
+
+/* Runs one case; returns 1 when it passed. */
+int run_case(Case &cs, bool gl)
+{
+    auto start = std::chrono::steady_clock::now();
+    Scene sc = make_scene(cs);
+    cs.camera(cs, sc);
+    std::string svo = path_in(cs.id + ".svo");
+    int ok = 0;
+    if (prepare(cs, sc, svo))
+        ok = cs.check == Check::SHADOW ? check_shadow(cs, sc, svo, gl) : check_tau(cs, sc, svo, gl);
+    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    printf("  %.1f s\n", secs);
+    return ok;
 }
 
 /* svo-view --gpu on a one-voxel file: 0 when no headless GL 4.3 context can be made. */
@@ -919,13 +1312,29 @@ bool gl_available()
 int main(int argc, char **argv)
 {
     bool gl = argc >= 2 && strcmp(argv[1], "gl") == 0;
+    const char *usage = "usage: test_placement cpu|gl [--traversal NAME] [BIN_DIR] [CASE...]\n";
     if (argc < 2 || (!gl && strcmp(argv[1], "cpu") != 0)) {
-        fprintf(stderr, "usage: test_placement cpu|gl [BIN_DIR] [CASE...]\n");
+        fputs(usage, stderr);
         return 2;
     }
+    const char *trav = getenv("SVO_PLACEMENT_TRAVERSAL");
+    if (trav)
+        g_traversal = trav;
+    std::vector<std::string> args;   /* BIN_DIR, then case ids */
+    for (int a = 2; a < argc; a++) {
+        if (strcmp(argv[a], "--traversal") == 0 && a + 1 < argc)
+            g_traversal = argv[++a];
+        else if (strncmp(argv[a], "--traversal=", 12) == 0)
+            g_traversal = argv[a] + 12;
+        else if (argv[a][0] == '-') {
+            fputs(usage, stderr);
+            return 2;
+        } else
+            args.push_back(argv[a]);
+    }
     const char *bin = getenv("SVO_BINARY_DIR");
-    if (argc >= 3)
-        g_bin = argv[2];
+    if (!args.empty())
+        g_bin = args[0];
     else if (bin && *bin)
         g_bin = std::string(bin) + "/bin";
     else {
@@ -943,7 +1352,10 @@ int main(int argc, char **argv)
     g_dir = buf.data();
     openvdb::initialize();
 
-    const char *name = gl ? "test_placement gl" : "test_placement cpu";
+    std::string label = std::string("test_placement ") + (gl ? "gl" : "cpu");
+    if (!g_traversal.empty())
+        label += " --traversal " + g_traversal;
+    const char *name = label.c_str();
     int rc;
     const char *keep = getenv("SVO_TEST_KEEP");
     if (gl && !gl_available()) {
@@ -954,9 +1366,9 @@ int main(int argc, char **argv)
         int passed = 0, run = 0;
         std::string failed;
         for (Case &c : cases) {
-            bool wanted = argc <= 3;
-            for (int a = 3; a < argc; a++)
-                wanted = wanted || c.id == argv[a];
+            bool wanted = args.size() <= 1;
+            for (size_t a = 1; a < args.size(); a++)
+                wanted = wanted || c.id == args[a];
             if (!wanted)
                 continue;
             run++;
