@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(svo VERSION 0.1.0 LANGUAGES C CXX)
+# The one place the version lives: every tool's --version and the files they write say it.
+add_compile_definitions(SVO_VERSION="${PROJECT_VERSION}")
 
 # C11 everywhere; C++ (17, what OpenVDB 10 needs) only inside the OpenVDB bridge.
 set(CMAKE_C_STANDARD 11)

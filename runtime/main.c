@@ -42,7 +42,7 @@ static void usage(FILE *f)
 "                           opacity 0.999 (exact optical depth everywhere; benchmarks)\n"
 "  --cpu                    render on the CPU (the same shader code compiled as C)\n"
 "  --gpu                    fail instead of falling back to --cpu when OpenGL is missing\n"
-"  --threads N              CPU threads (default: one per core)\n"
+"  --threads N              CPU threads, 0..256 (default 0: one per core)\n"
 "\n"
 "Scene (the volume's box, longest edge V, centred at (0, V/8 + height/2, 0) above a\n"
 "platform whose top is y = 0; see the README):\n"
@@ -55,7 +55,8 @@ static void usage(FILE *f)
 "  --light X,Y,Z            point light position\n"
 "\n"
 "Output:\n"
-"  --headless               no window: render and write the files below\n"
+"  --headless               no window: render and write the files below (at least one\n"
+"                           of --screenshot, --optical-depth, --stats is required)\n"
 "  --size WxH               image size (default 640x480 headless, 1024x768 window)\n"
 "  --frames N               frames to render (default 1; after 1 warm-up with --stats)\n"
 "  --screenshot FILE.png    the image (in a window: where the P key saves)\n"
@@ -63,12 +64,19 @@ static void usage(FILE *f)
 "                           rows bottom to top as the PFM standard has them)\n"
 "  --stats FILE.json        frame ms median/min/max, nodes visited and samples per pixel\n"
 "  --tile N                 GPU dispatch tile edge in pixels (default 128)\n"
-"  --help                   this text\n"
+"  -h, --help               this text\n"
+"  --version                the version\n"
+"Output names end in their format's extension, in any case (--screenshot o.jpg is\n"
+"refused); - (stdout; not a terminal for the binary ones), a device or a FIFO\n"
+"(/dev/..., an existing file that is not a regular one) is written as it is.\n"
 "\n"
 "Window keys: drag orbit, wheel zoom, arrows/PageUp/PageDown light, M mode, T traversal,\n"
 "F filter, C composite, H shadows, -/= step, ,/. sigma, U up axis, R reset,\n"
 "P screenshot, Q quit.\n"
-"Exit status: 0 ok, 1 a file or rendering failure, 2 a bad option.\n");
+"\n"
+"FILE must be a packed octree: pack a volume (.svol) or an OpenVDB file (.vdb) first\n"
+"with svo-pack IN -o FILE.svo.\n"
+"\n" SVO_TOOL_EXIT_HELP);
 }
 
 static int parse_size(const char *s, int *w, int *h)
@@ -96,7 +104,7 @@ enum {
     OPT_HEADLESS = 256, OPT_CPU, OPT_GPU, OPT_SIZE, OPT_VOLUME_SIZE, OPT_WORLD_UNITS, OPT_UP, OPT_MODE,
     OPT_TRAVERSAL, OPT_COMPOSITE, OPT_SIGMA, OPT_STEP, OPT_FILTER, OPT_HALF, OPT_EYE,
     OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_VOLUME_ONLY, OPT_NO_RAY_STOP, OPT_TILE,
-    OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_HELP
+    OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_HELP, OPT_VERSION
 };
 
 int main(int argc, char **argv)
@@ -130,6 +138,7 @@ int main(int argc, char **argv)
         {"optical-depth", required_argument, 0, OPT_OPTICAL_DEPTH},
         {"stats", required_argument, 0, OPT_STATS},
         {"help", no_argument, 0, OPT_HELP},
+        {"version", no_argument, 0, OPT_VERSION},
         {0, 0, 0, 0}};
     svo_view_options o;
     svo_view_options_defaults(&o);
@@ -138,7 +147,7 @@ int main(int argc, char **argv)
     long l;
     opterr = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (c) {
         case OPT_HEADLESS: o.headless = 1; break;
         case OPT_CPU: o.cpu = 1; break;
@@ -232,7 +241,9 @@ int main(int argc, char **argv)
         case OPT_SCREENSHOT: o.screenshot = optarg; break;
         case OPT_OPTICAL_DEPTH: o.optical_depth = optarg; break;
         case OPT_STATS: o.stats = optarg; break;
+        case 'h':
         case OPT_HELP: usage(stdout); return SVO_EXIT_OK;
+        case OPT_VERSION: svo_tool_print_version(tool, NULL); return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(tool, optopt, argv[optind - 1]);
         }
     }
@@ -270,13 +281,40 @@ int main(int argc, char **argv)
                 return svo_tool_usage_error(tool, "%s %s: the same file as %s (not allowed)",
                                             out_names[i], outs[i], out_names[j]);
     }
+    /* Each output's name says its format: nothing is written in another one. */
+    static const char *const out_exts[3] = {".png", ".pfm", ".json"};
+    for (int i = 0; i < 3; i++)
+        if (outs[i] && svo_tool_check_output(tool, out_names[i], outs[i], out_exts[i], 1))
+            return SVO_EXIT_USAGE;
+    if (o.headless && !o.screenshot && !o.optical_depth && !o.stats)
+        return svo_tool_usage_error(tool, "--headless needs an output: --screenshot FILE.png, "
+                                          "--optical-depth FILE.pfm or --stats FILE.json");
 
+    /* The input: the system's reason when it cannot be read, the command that makes a .svo
+     * of anything else the tools know; a file of no known kind gets the reader's message. */
     svo_error err = {0};
+    svo_tool_file_kind kind;
+    if (svo_tool_file_kind_of(o.path, &kind, &err) != SVO_OK) {
+        fprintf(stderr, "%s: %s\n", tool, err.message);
+        return SVO_EXIT_FAIL;
+    }
+    if (kind == SVO_TOOL_FILE_SVOL || kind == SVO_TOOL_FILE_VDB || kind == SVO_TOOL_FILE_NANOVDB) {
+        char svo[1024], vdb[1024], pack[2100], m[4096];
+        svo_tool_with_extension(o.path, ".svo", svo, sizeof svo);
+        svo_tool_with_extension(o.path, ".vdb", vdb, sizeof vdb);
+        snprintf(pack, sizeof pack, "svo-pack %s -o %s", kind == SVO_TOOL_FILE_NANOVDB ? vdb : o.path,
+                 svo);
+        if (kind == SVO_TOOL_FILE_NANOVDB)
+            svo_tool_nanovdb_message(o.path, pack, m, sizeof m);
+        else
+            snprintf(m, sizeof m, "%s: %s; pack it first: %s", o.path,
+                     kind == SVO_TOOL_FILE_SVOL ? "a volume (.svol)" : "an OpenVDB file", pack);
+        fprintf(stderr, "%s: %s\n", tool, m);
+        return SVO_EXIT_FAIL;
+    }
+
     if (svo_view_run(&o, &err) != SVO_OK) {
         fprintf(stderr, "%s: %s\n", tool, err.message);
-        if (strcmp(svo_tool_extension(o.path), ".svol") == 0)
-            fprintf(stderr, "%s: %s looks like a volume: pack it first (svo-pack %s -o X.svo)\n",
-                    tool, o.path, o.path);
         return SVO_EXIT_FAIL;
     }
     return SVO_EXIT_OK;

@@ -142,6 +142,27 @@ if [ -x "$bindir/svo-view" ]; then
     grep -q "bytes\|GiB" "$tmp/stderr" || fail "svo-view --size 16384x16384: no memory figure: $(cat "$tmp/stderr")"
     refuse --bogus $v --bogus "$svo"
     refuse --headless $v --headless=3 "$svo"
+    # Each output's name says its format (any case); --stats also takes - (stdout).
+    refuse "--screenshot: '$tmp/out/o.jpg' must end in .png" $v --headless --cpu --screenshot "$tmp/out/o.jpg" "$svo"
+    refuse "--optical-depth: '$tmp/out/o.png' must end in .pfm" $v --headless --cpu --optical-depth "$tmp/out/o.png" "$svo"
+    refuse "--stats: '$tmp/out/o.txt' must end in .json" $v --headless --cpu --stats "$tmp/out/o.txt" "$svo"
+    refuse "--screenshot: '$tmp/out/png' must end in .png" $v --headless --cpu --screenshot "$tmp/out/png" "$svo"
+    # Headless with nothing to write is refused, saying which options write.
+    refuse "--headless needs an output: --screenshot FILE.png, --optical-depth FILE.pfm or --stats FILE.json" \
+        $v --headless --cpu "$svo"
+    cp "$svo" "$tmp/PYRO.SVO"
+    checks=$((checks + 1))
+    "$bindir/$v" --headless --cpu --size 8x8 --screenshot "$tmp/O.PNG" --optical-depth "$tmp/D.Pfm" \
+        --stats "$tmp/S.JSON" "$tmp/PYRO.SVO" >/dev/null 2>"$tmp/stderr" &&
+        [ -s "$tmp/O.PNG" ] && [ -s "$tmp/D.Pfm" ] && [ -s "$tmp/S.JSON" ] ||
+        fail "svo-view with upper-case extensions: $(cat "$tmp/stderr")"
+    checks=$((checks + 1))
+    "$bindir/$v" --headless --cpu --size 8x8 --stats - "$svo" >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -q '"frames"' "$tmp/stdout" || fail "svo-view --stats -: $(cat "$tmp/stderr")"
+    checks=$((checks + 1))
+    "$bindir/$v" --headless --cpu --size 8x8 --screenshot - "$svo" >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(head -c 4 "$tmp/stdout" | tail -c 3)" = PNG ] || fail "svo-view --screenshot -: $(cat "$tmp/stderr")"
+    rm -f "$tmp/O.PNG" "$tmp/D.Pfm" "$tmp/S.JSON" ./-
 fi
 
 # Unknown options, bad combinations.
@@ -153,6 +174,19 @@ refuse -Z svo-gen -Z --res 8 -o "$gen_out"
 refuse -Z svo-pack -Z "$tmp/in.svol" -o "$pack_out"
 refuse "--res and --dims" svo-gen --res 8 --dims 8,8,8 -o "$gen_out"
 refuse "low 5" svo-gen --res 8 --low 5 --high 1 -o "$gen_out"
+# The ranges quoted are the real ones: --res 0 says the formats' axis limit.
+refuse "--res: 0 is out of range (allowed: 1..65536)" svo-gen --res 0 -o "$gen_out"
+refuse "--res: 'abc' is not an integer (allowed: 1..65536)" svo-gen --res abc -o "$gen_out"
+refuse "--dims: 0 is out of range (allowed: 1..65536)" svo-gen --dims 0,8,8 -o "$gen_out"
+refuse "--octaves: 0 is out of range (allowed: 1..32)" svo-gen --res 8 --octaves 0 -o "$gen_out"
+refuse "--threads: 0 is out of range (allowed: 1..1024)" svo-gen --res 8 --threads 0 -o "$gen_out"
+refuse "--seed: -1 is out of range (allowed: 0..2147483647)" svo-gen --res 8 --seed -1 -o "$gen_out"
+refuse "--max-depth: 17 is out of range (allowed: 1..16)" svo-pack "$tmp/in.svol" -o "$pack_out" --max-depth 17
+refuse "--max-depth 5: this volume's tree is 4 deep (allowed: 1..4)" svo-pack "$tmp/in.svol" -o "$pack_out" --max-depth 5
+# No arguments at all is a usage error for every tool.
+for t in svo-gen svo-pack svo-info svo-view; do
+    [ -x "$bindir/$t" ] && refuse "$t" $t
+done
 
 # Requests too large for memory: refused up front (the timeout in refuse() is 60 s; a
 # generator that started would take hours) with the bytes they would need.
@@ -165,19 +199,95 @@ for req in "--res 65536" "--dims 65536,65536,4096" "--dims 65536,65536,65536"; d
 done
 runner=""
 
-# --help everywhere: exit 0, the usage on stdout, nothing on stderr.
+# --help and -h everywhere: exit 0, the usage on stdout, nothing on stderr, and the exit
+# codes (the same three for every tool) documented.
 for t in svo-gen svo-pack svo-info svo-view; do
     [ -x "$bindir/$t" ] || continue
     for h in --help -h; do
-        [ "$t" = svo-view ] && [ "$h" = -h ] && continue
         checks=$((checks + 1))
         "$bindir/$t" $h >"$tmp/stdout" 2>"$tmp/stderr"
         rc=$?
         if [ $rc -ne 0 ] || [ -s "$tmp/stderr" ] || ! grep -q -i "usage" "$tmp/stdout"; then
             fail "$t $h: exit $rc, stdout $(wc -c <"$tmp/stdout") bytes, stderr: $(cat "$tmp/stderr")"
         fi
+        checks=$((checks + 1))
+        grep -q "^Exit status: 0 " "$tmp/stdout" && grep -q "1 a file" "$tmp/stdout" &&
+            grep -q "2 a usage error" "$tmp/stdout" || fail "$t $h: the exit codes are not documented"
     done
 done
+
+# --version everywhere: "TOOL X.Y.Z", the project's version from CMake, then OpenVDB's in
+# the tools that link the bridge (svo-gen, svo-pack, svo-info, when it is built).
+version=$(sed -n 's/^project(svo VERSION \([0-9.]*\).*/\1/p' "${SVO_SOURCE_DIR:?}/CMakeLists.txt")
+checks=$((checks + 1))
+[ -n "$version" ] || fail "no project(svo VERSION ...) in CMakeLists.txt"
+has_vdb=0
+"$bindir/svo-gen" --res 8 -q -o "$tmp/probe.vdb" 2>/dev/null && has_vdb=1
+for t in svo-gen svo-pack svo-info svo-view; do
+    [ -x "$bindir/$t" ] || continue
+    checks=$((checks + 1))
+    "$bindir/$t" --version >"$tmp/stdout" 2>"$tmp/stderr"
+    rc=$?
+    first=$(head -n 1 "$tmp/stdout")
+    if [ $rc -ne 0 ] || [ -s "$tmp/stderr" ] || [ "$first" != "$t $version" ]; then
+        fail "$t --version: exit $rc, '$first' (wanted '$t $version'): $(cat "$tmp/stderr")"
+    fi
+    if [ $has_vdb = 1 ] && [ $t != svo-view ]; then
+        checks=$((checks + 1))
+        sed -n 2p "$tmp/stdout" | grep -q '^OpenVDB [0-9][0-9.]* ' ||
+            fail "$t --version: no OpenVDB line: $(cat "$tmp/stdout")"
+    fi
+done
+
+# Messages about files: the system's reason for a missing file or a directory, never
+# "unknown magic"; a file of another kind gets the command that would work; exit 1.
+# expect_file WORD TOOL ARGS...: exit 1, one line on stderr containing WORD.
+expect_file() {
+    word=$1 tool=$2
+    shift 2
+    checks=$((checks + 1))
+    "$bindir/$tool" "$@" >/dev/null 2>"$tmp/stderr"
+    rc=$?
+    if [ $rc -ne 1 ]; then
+        fail "$tool $*: exit $rc, wanted 1: $(cat "$tmp/stderr")"
+    elif [ "$(wc -l <"$tmp/stderr")" -ne 1 ]; then
+        fail "$tool $*: $(wc -l <"$tmp/stderr") lines on stderr: $(cat "$tmp/stderr")"
+    elif ! grep -q -F -e "$word" "$tmp/stderr"; then
+        fail "$tool $*: message lacks '$word': $(cat "$tmp/stderr")"
+    fi
+}
+mkdir "$tmp/dir"
+# A NanoVDB file is known by its magic ("NanoVDB0", the uint64 NANOVDB_MAGIC_NUMBER), not
+# by its name.
+printf 'NanoVDB0\0\0\0\0\0\0\0\0' >"$tmp/teapot.nvdb"
+cp "$tmp/teapot.nvdb" "$tmp/teapot.bin"
+nano="a NanoVDB file, which these tools do not read; convert it to .vdb first (nanovdb_convert"
+for t in svo-info svo-pack svo-gen svo-view; do
+    [ -x "$bindir/$t" ] || continue
+    case $t in
+    svo-info | svo-view) pre="" post="" ;;
+    svo-pack) pre="" post="-o $tmp/out/a.svo" ;;
+    svo-gen) pre="--import" post="-o $tmp/out/a.svol" ;;
+    esac
+    # shellcheck disable=SC2086
+    {
+        expect_file "$t: $tmp/nosuch.svo: No such file or directory" $t $pre "$tmp/nosuch.svo" $post
+        expect_file "$t: $tmp/dir: Is a directory" $t $pre "$tmp/dir" $post
+        expect_file "$t: $tmp/teapot.nvdb: $nano $tmp/teapot.nvdb $tmp/teapot.vdb" $t $pre "$tmp/teapot.nvdb" $post
+        expect_file "$t: $tmp/teapot.bin: $nano" $t $pre "$tmp/teapot.bin" $post
+    }
+done
+expect_file "then: svo-pack $tmp/teapot.vdb -o $tmp/out/a.svo" svo-pack "$tmp/teapot.nvdb" -o "$tmp/out/a.svo"
+if [ -x "$bindir/svo-view" ]; then
+    expect_file "svo-view: $tmp/in.svol: a volume (.svol); pack it first: svo-pack $tmp/in.svol -o $tmp/in.svo" \
+        svo-view "$tmp/in.svol"
+    expect_file "then: svo-pack $tmp/teapot.vdb -o $tmp/teapot.svo" svo-view "$tmp/teapot.nvdb"
+    if [ $has_vdb = 1 ]; then
+        cp "$tmp/probe.vdb" "$tmp/X.VDB"
+        expect_file "svo-view: $tmp/X.VDB: an OpenVDB file; pack it first: svo-pack $tmp/X.VDB -o $tmp/X.svo" \
+            svo-view "$tmp/X.VDB"
+    fi
+fi
 
 echo "test_cli_hostile: $checks checks, $fails failed"
 if [ $fails -eq 0 ]; then rm -rf "$tmp"; exit 0; fi

@@ -30,8 +30,12 @@ out="$tmp/a.svol"
 expect_usage "--bogus" --bogus --res 8 -o "$out"
 expect_usage "--res" -o "$out" --res
 expect_usage "--res" --res abc -o "$out"
-expect_usage "--res" --res 0 -o "$out"
-expect_usage "--res" --res 65537 -o "$out"
+# The ranges quoted are the real ones (the formats' axis limit), not the parser's.
+expect_usage "--res: 0 is out of range (allowed: 1..65536)" --res 0 -o "$out"
+expect_usage "--res: -3 is out of range (allowed: 1..65536)" --res -3 -o "$out"
+expect_usage "--dims: 0 is out of range (allowed: 1..65536)" --dims 8,0,8 -o "$out"
+expect_usage "--res: 65537 x 65537 x 65537: at most 65536 voxels are allowed along an axis" --res 65537 -o "$out"
+expect_usage "--persistence: 0 is out of range (allowed: 1e-06..1e+06)" --res 8 --persistence 0 -o "$out"
 # Past the formats' axis limit: refused up front with the memory such a grid could need.
 expect_usage "bytes" --res 100000 -o "$out"
 expect_usage "--dims" --dims 8,8,70000 -o "$out"
@@ -55,6 +59,32 @@ expect_usage "unexpected" --res 8 -o "$out" extra
 checks=$((checks + 1))
 "$bin" --help >"$tmp/help" 2>&1 || fail "--help exited $?"
 grep -q -e "--threshold" "$tmp/help" || fail "--help does not list --threshold"
+for f in "--res N              N x N x N voxels, 1..65536" "--persistence P      amplitude ratio between octaves, 1e-6..1e6" \
+    "^Exit status: 0 ok, 1 a file or runtime error" "--version"; do
+    checks=$((checks + 1))
+    grep -q -e "$f" "$tmp/help" || fail "--help lacks '$f'"
+done
+checks=$((checks + 1))
+"$bin" --version >"$tmp/v" 2>"$tmp/err" && head -n 1 "$tmp/v" | grep -q '^svo-gen [0-9]*\.[0-9]*\.[0-9]*$' ||
+    fail "--version: $(cat "$tmp/v" "$tmp/err")"
+
+# Extensions in any case.
+checks=$((checks + 1))
+"$bin" --res 8 -q -o "$tmp/UP.SVOL" 2>"$tmp/err" && [ -s "$tmp/UP.SVOL" ] || fail "-o UP.SVOL: $(cat "$tmp/err")"
+checks=$((checks + 1))
+"$bin" --import "$tmp/UP.SVOL" -q -o "$tmp/Again.Svol" 2>"$tmp/err" && [ -s "$tmp/Again.Svol" ] ||
+    fail "--import UP.SVOL -o Again.Svol: $(cat "$tmp/err")"
+# Input files: the system's reason when missing or a directory (exit 1).
+checks=$((checks + 1))
+"$bin" --import "$tmp/nosuch.svol" -o "$tmp/x.svol" >/dev/null 2>"$tmp/err"
+rc=$?
+[ $rc -eq 1 ] && grep -q "^svo-gen: $tmp/nosuch.svol: No such file or directory$" "$tmp/err" ||
+    fail "--import of a missing file: exit $rc: $(cat "$tmp/err")"
+checks=$((checks + 1))
+"$bin" --import "$tmp" -o "$tmp/x.svol" >/dev/null 2>"$tmp/err"
+rc=$?
+[ $rc -eq 1 ] && grep -q "^svo-gen: $tmp: Is a directory$" "$tmp/err" ||
+    fail "--import of a directory: exit $rc: $(cat "$tmp/err")"
 
 # A good run, then the file through svo_volume_read (via the test helper when built).
 checks=$((checks + 1))

@@ -49,6 +49,11 @@ printf 'not a volume at all' >"$tmp/junk.vdb"
 expect 1 "junk.vdb" svo-gen --import "$tmp/junk.vdb" -o "$tmp/x.svol"
 checks=$((checks + 1))
 [ -e "$tmp/x.svol" ] && fail "a failed import left $tmp/x.svol"
+expect 1 "svo-gen: $tmp/nosuch.vdb: No such file or directory" svo-gen --import "$tmp/nosuch.vdb" -o "$tmp/x.svol"
+# A NanoVDB file (by its magic): not read; convert it, then import the .vdb.
+printf 'NanoVDB0\0\0\0\0\0\0\0\0' >"$tmp/t.nvdb"
+expect 1 "svo-gen: $tmp/t.nvdb: a NanoVDB file, which these tools do not read; convert it to .vdb first (nanovdb_convert $tmp/t.nvdb $tmp/t.vdb, from OpenVDB's NanoVDB tools), then: svo-gen --import $tmp/t.vdb -o $tmp/x.svol" \
+    svo-gen --import "$tmp/t.nvdb" -o "$tmp/x.svol"
 
 if ! command -v vdb_print >/dev/null 2>&1; then
     echo "test_import_cli: vdb_print (libopenvdb-tools) missing: the OpenVDB cross-checks are skipped"
@@ -107,6 +112,33 @@ cp "$tmp/n2.svol" "$tmp/keep.svol"
 "$bin/svo-gen" --import "$tmp/junk.vdb" -q -o "$tmp/n2.svol" 2>/dev/null && fail "junk import succeeded"
 cmp -s "$tmp/n2.svol" "$tmp/keep.svol" || fail "a failed import changed the existing output"
 
+# Who wrote it: svo-gen and the project's version, with OpenVDB's.
+version=$(sed -n 's/^project(svo VERSION \([0-9.]*\).*/\1/p' "$src/CMakeLists.txt")
+checks=$((checks + 1))
+vdb_print -m "$tmp/n.vdb" | grep -q "^creator: svo-gen $version (OpenVDB [0-9][0-9.]*)$" ||
+    fail "n.vdb's creator: $(vdb_print -m "$tmp/n.vdb" | grep creator)"
+# Extensions in any case: -o N.VDB is a .vdb, IN.VDB an input (by content anyway).
+checks=$((checks + 1))
+"$bin/svo-gen" --import "$tmp/n.svol" -q -o "$tmp/N.VDB" && vdb_print "$tmp/N.VDB" >/dev/null &&
+    "$bin/svo-pack" -q "$tmp/N.VDB" -o "$tmp/N.SVO" && [ -s "$tmp/N.SVO" ] || fail "upper-case .VDB/.SVO"
+# A grid the file lacks is the file's content, like a grid of the wrong kind: exit 1, with
+# the grids there are (svo-gen and svo-pack alike).
+expect 1 "svo-gen: $tmp/n.vdb: no grid named 'densty'; grids: 'density' (float)" \
+    svo-gen --import "$tmp/n.vdb" --grid densty -o "$tmp/x.svol"
+expect 1 "svo-pack: $tmp/n.vdb: no grid named 'densty'; grids: 'density' (float)" \
+    svo-pack "$tmp/n.vdb" --grid densty -o "$tmp/x.svo"
+# Options on an input they do not apply to stay usage errors.
+expect 2 ".vdb inputs only" svo-pack "$tmp/n.svol" --grid density -o "$tmp/x.svo"
+# A level set: the message names the option, not the API's field.
+if command -v vdb_tool >/dev/null 2>&1 && vdb_tool -sphere d=16 r=1 -write "$tmp/ls.vdb" >/dev/null 2>&1; then
+    expect 1 "grid 'sphere' is a level set (signed distances, not densities); convert it with --level-set-to-fog" \
+        svo-gen --import "$tmp/ls.vdb" -o "$tmp/x.svol"
+    checks=$((checks + 1))
+    grep -q "level_set_to_fog" "$tmp/err" && fail "the level-set message names the API field: $(cat "$tmp/err")"
+    checks=$((checks + 1))
+    "$bin/svo-gen" --import "$tmp/ls.vdb" --level-set-to-fog -q -o "$tmp/ls.svol" || fail "--level-set-to-fog failed"
+fi
+
 # --- real files from other tools -------------------------------------------------------------
 real="$src/../shared/testdata/vdb"
 if [ -d "$real" ]; then
@@ -127,11 +159,14 @@ if [ -d "$real" ]; then
         checks=$((checks + 1))
         [ "$(vdb_voxels "$tmp/s.vdb")" = "$want" ] || fail "s.vdb: voxel count changed"
         expect 1 "vec3s" svo-gen --import "$real/smoke_000001.vdb" --grid velocity -o "$tmp/x.svol"
+        expect 1 "no grid named 'densty'; grids: " svo-gen --import "$real/smoke_000001.vdb" --grid densty -o "$tmp/x.svol"
         expect 1 "no active voxels" svo-gen --import "$real/smoke_000001.vdb" -o "$tmp/x.svol"
     fi
     f="$real/grid0.vdb"
     if [ -f "$f" ]; then
-        expect 1 "--fix-nonfinite" svo-gen --import "$f" -o "$tmp/x.svol"
+        expect 1 "(use --fix-nonfinite to zero such voxels)" svo-gen --import "$f" -o "$tmp/x.svol"
+        checks=$((checks + 1))
+        grep -q "fix_nonfinite" "$tmp/err" && fail "the non-finite message names the API field: $(cat "$tmp/err")"
         checks=$((checks + 1))
         "$bin/svo-gen" --import "$f" --fix-nonfinite --json -o "$tmp/g.svol" >"$tmp/g.json" ||
             fail "grid0 --fix-nonfinite failed"

@@ -43,12 +43,54 @@ expect 2 ".svo" svo-pack "$in" -o "$tmp/a.txt"
 expect 2 "input" svo-pack -o "$out"
 expect 2 "overwrite" svo-pack "$in" -o "$in"
 expect 2 "-o" svo-pack "$in" -o
-expect 1 "missing.svol" svo-pack "$tmp/missing.svol" -o "$out"
+expect 1 "missing.svol: No such file or directory" svo-pack "$tmp/missing.svol" -o "$out"
+mkdir "$tmp/dir"
+expect 1 "svo-pack: $tmp/dir: Is a directory" svo-pack "$tmp/dir" -o "$out"
 printf 'not a volume at all' >"$tmp/junk.svol"
 expect 1 "bad magic" svo-pack "$tmp/junk.svol" -o "$out"
 expect 2 "--bogus" svo-info --bogus "$in"
-expect 2 "no file" svo-info
+# No FILE is a usage error (2), as svo-info --help says.
+expect 2 "no FILE given" svo-info
+checks=$((checks + 1))
+"$bindir/svo-info" --help | grep -q "2 a usage error (a bad option, or no FILE)" ||
+    fail "svo-info --help does not document exit 2 for no FILE"
 expect 1 "junk.svol" svo-info "$tmp/junk.svol"
+# Missing files and directories: the system's reason, not "unknown magic".
+expect 1 "svo-info: $tmp/nosuch.svo: No such file or directory" svo-info "$tmp/nosuch.svo"
+expect 1 "svo-info: $tmp/dir: Is a directory" svo-info "$tmp/dir"
+checks=$((checks + 1))
+"$bindir/svo-info" --json "$tmp/nosuch.svo" 2>/dev/null | grep -q '"error": ".*nosuch.svo: No such file or directory"' ||
+    fail "svo-info --json: a missing file's error"
+# NanoVDB files, known by their magic whatever their name: not read, and what to do.
+printf 'NanoVDB0\0\0\0\0\0\0\0\0' >"$tmp/teapot.nvdb"
+cp "$tmp/teapot.nvdb" "$tmp/teapot.dat"
+expect 1 "svo-pack: $tmp/teapot.nvdb: a NanoVDB file, which these tools do not read; convert it to .vdb first (nanovdb_convert $tmp/teapot.nvdb $tmp/teapot.vdb, from OpenVDB's NanoVDB tools), then: svo-pack $tmp/teapot.vdb -o $out" \
+    svo-pack "$tmp/teapot.nvdb" -o "$out"
+expect 1 "teapot.dat: a NanoVDB file" svo-pack "$tmp/teapot.dat" -o "$out"
+expect 1 "teapot.nvdb: a NanoVDB file" svo-info "$tmp/teapot.nvdb"
+# Extensions in any case: an upper-case output and inputs named in upper case.
+checks=$((checks + 1))
+cp "$in" "$tmp/X.SVOL"
+"$bindir/svo-pack" "$tmp/X.SVOL" -q -o "$tmp/PYRO.SVO" 2>"$tmp/err" && [ -s "$tmp/PYRO.SVO" ] ||
+    fail "svo-pack X.SVOL -o PYRO.SVO: $(cat "$tmp/err")"
+checks=$((checks + 1))
+"$bindir/svo-info" "$tmp/X.SVOL" "$tmp/PYRO.SVO" >/dev/null 2>"$tmp/err" || fail "svo-info X.SVOL PYRO.SVO: $(cat "$tmp/err")"
+# A name in upper case with bad content still reaches the reader its extension names.
+cp "$tmp/junk.svol" "$tmp/JUNK.SVOL"
+expect 1 "JUNK.SVOL: byte 0: not a .svol volume file (bad magic)" svo-info "$tmp/JUNK.SVOL"
+expect 2 "must end in .svo" svo-pack "$in" -o "$tmp/PYRO.SVOL"
+# An output that is not named for its format: - (stdout) is taken as it is.
+checks=$((checks + 1))
+"$bindir/svo-pack" "$in" -q -o - >"$tmp/stdout.svo" 2>"$tmp/err" && "$bindir/svo-info" "$tmp/stdout.svo" >/dev/null ||
+    fail "svo-pack -o -: $(cat "$tmp/err")"
+# --version: the project's version (and OpenVDB's when linked) on stdout, exit 0.
+for t in svo-pack svo-info; do
+    checks=$((checks + 1))
+    "$bindir/$t" --version >"$tmp/out" 2>"$tmp/err" && head -n 1 "$tmp/out" | grep -q "^$t [0-9]*\.[0-9]*\.[0-9]*$" ||
+        fail "$t --version: $(cat "$tmp/out" "$tmp/err")"
+done
+checks=$((checks + 1))
+"$bindir/svo-pack" --help | grep -q "^Exit status: 0 ok, 1 a file or runtime error" || fail "svo-pack --help: no exit status"
 
 # A failing run leaves an existing output byte for byte as it was, and no temp file.
 printf 'precious' >"$out"

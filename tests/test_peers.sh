@@ -37,7 +37,7 @@ gl=1
 "$bin/svo-gen" --dims 128,48,40 -q -o "$work/b128.svol"
 "$bin/svo-gen" --import "$work/b128.svol" -q -o "$work/b128.vdb"
 "$bin/svo-pack" "$work/b128.svol" -q -o "$work/b128.svo" >/dev/null
-if ! "$bin/svo-view" --headless --gpu --size 8x8 "$work/n64.svo" >"$work/gl.log" 2>&1; then
+if ! "$bin/svo-view" --headless --gpu --size 8x8 --stats "$work/gl.json" "$work/n64.svo" >"$work/gl.log" 2>&1; then
     if [ "${SVO_TEST_ALLOW_NO_GL:-0}" = 1 ]; then
         echo "test_peers: no headless OpenGL ($(tail -n 1 "$work/gl.log")): GLSL peer skipped"
         gl=0

@@ -1258,10 +1258,12 @@ static int cmd_depth(void)
     CHECK(svo_packed_read(bad, NULL, &back, NULL, &err) != SVO_OK);
     CHECKF(strstr(err.message, "17") && strstr(err.message, "16"), "reader: %s", err.message);
     const char *log;
-    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 8x8 '%s'", view_bin(), bad);
+    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 8x8 --stats '%s' '%s'", view_bin(),
+             svo_test_path("d17.json"), bad);
     int rc = svo_test_run(cmd, &log);
     CHECKF(rc == 1 && strstr(log, "depth 17"), "svo-view on depth 17: exit %d: %s", rc, log);
-    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 8x8 '%s'", view_bin(), path);
+    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 8x8 --stats '%s' '%s'", view_bin(),
+             svo_test_path("d16.json"), path);
     rc = svo_test_run(cmd, &log);
     CHECKF(rc == 0, "svo-view on depth 16: exit %d: %s", rc, log);
     const char *b = getenv("SVO_BINARY_DIR");

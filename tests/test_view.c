@@ -1305,8 +1305,8 @@ static int cmd_hostile(void)
         svo_packed_free(&p);
         for (int mode = 0; mode < 2; mode++) {
             char cmd[2048];
-            snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 16x12 --mode %s '%s'",
-                     view_bin(), mode ? "texture" : "octree", path);
+            snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 16x12 --mode %s --stats '%s' '%s'",
+                     view_bin(), mode ? "texture" : "octree", svo_test_path("h.json"), path);
             const char *log;
             int rc = svo_test_run(cmd, &log);
             CHECKF(rc == 1, "%s: exit %d (want 1): %s", cases[q].name, rc, log);
@@ -1318,7 +1318,8 @@ static int cmd_hostile(void)
     const char *missing[2] = {svo_test_path("nope.svo"), svo_test_tmpdir()};
     for (int q = 0; q < 2; q++) {
         char cmd[2048];
-        snprintf(cmd, sizeof cmd, "'%s' --headless --cpu '%s'", view_bin(), missing[q]);
+        snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --stats '%s' '%s'", view_bin(),
+                 svo_test_path("m.json"), missing[q]);
         const char *log;
         int rc = svo_test_run(cmd, &log);
         CHECKF(rc == 1 && strstr(log, missing[q]), "%s: exit %d: %s", missing[q], rc, log);
@@ -1350,8 +1351,9 @@ static int cmd_limits(void)
     };
     for (size_t q = 0; q < sizeof cases / sizeof cases[0]; q++) {
         char cmd[2048];
-        snprintf(cmd, sizeof cmd, "%s=%lld '%s' --headless --gpu --size 16x12 --mode %s '%s'",
-                 cases[q].env, cases[q].value, view_bin(), cases[q].mode, f.path);
+        snprintf(cmd, sizeof cmd, "%s=%lld '%s' --headless --gpu --size 16x12 --mode %s --stats '%s' '%s'",
+                 cases[q].env, cases[q].value, view_bin(), cases[q].mode, svo_test_path("l.json"),
+                 f.path);
         const char *log;
         int rc = svo_test_run(cmd, &log);
         CHECKF(rc == cases[q].rc && (!cases[q].word || strstr(log, cases[q].word)),

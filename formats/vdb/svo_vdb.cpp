@@ -33,6 +33,10 @@
 #include <unordered_map>
 #include <vector>
 
+#ifndef SVO_VERSION
+#define SVO_VERSION "unknown" /* the top-level CMakeLists.txt defines it */
+#endif
+
 namespace {
 
 /* Our own error, thrown inside and caught at the C boundary. */
@@ -363,7 +367,7 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
         if (!cx.opt.level_set_to_fog)
             fail(SVO_ERR_FORMAT,
                  format("%s: grid '%s' is a level set (signed distances, not densities); "
-                        "convert it with level_set_to_fog (--level-set-to-fog)",
+                        "convert it with --level-set-to-fog",
                         path, gname));
         openvdb::tools::sdfToFogVolume(grid);
         rep->level_set_converted = 1;
@@ -441,8 +445,8 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
 
     auto bad_voxel = [&](const openvdb::Coord &c, ValueT v, const char *what) {
         fail(SVO_ERR_FORMAT,
-             format("%s: grid '%s' %s [%d,%d,%d] is %g (use fix_nonfinite / "
-                    "--fix-nonfinite to zero such voxels)",
+             format("%s: grid '%s' %s [%d,%d,%d] is %g (use --fix-nonfinite to zero "
+                    "such voxels)",
                     path, gname, what, c.x(), c.y(), c.z(), (double)v));
     };
 
@@ -707,8 +711,9 @@ svo_status svo_vdb_export(const char *path, const svo_volume *vol,
         began = true;
         if (svo_atomic_close_stream(&out, &e) != SVO_OK) fail(e.status, e.message);
         openvdb::MetaMap file_meta;
-        file_meta.insertMeta("creator", openvdb::StringMetadata("svo " OPENVDB_LIBRARY_VERSION_STRING
-                                                                " bridge"));
+        /* svo-gen is the tool that writes .vdb files (-o OUT.vdb). */
+        file_meta.insertMeta("creator", openvdb::StringMetadata("svo-gen " SVO_VERSION " (OpenVDB "
+                                                                OPENVDB_LIBRARY_VERSION_STRING ")"));
         openvdb::GridPtrVec grids{grid};
         openvdb::io::File file(out.tmp_path);
         file.write(grids, file_meta);

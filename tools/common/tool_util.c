@@ -6,9 +6,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <time.h>
+
+#ifndef SVO_VERSION
+#define SVO_VERSION "unknown" /* the top-level CMakeLists.txt defines it */
+#endif
 
 int svo_tool_parse_long(const char *tool, const char *opt, const char *s, long lo, long hi,
                         long *out)
@@ -175,4 +180,98 @@ void svo_tool_json_string(FILE *f, const char *s)
             fputc(*p, f);
     }
     fputc('"', f);
+}
+
+int svo_tool_has_extension(const char *path, const char *ext)
+{
+    return strcasecmp(svo_tool_extension(path), ext) == 0;
+}
+
+const char *svo_tool_with_extension(const char *path, const char *ext, char *buf, size_t size)
+{
+    const char *old = svo_tool_extension(path);
+    int stem = (int)(strlen(path) - strlen(old));
+    snprintf(buf, size, "%.*s%s", stem, path, ext);
+    return buf;
+}
+
+int svo_tool_output_unnamed(const char *path, int allow_stdout)
+{
+    if (strcmp(path, "-") == 0)
+        return allow_stdout;
+    if (strncmp(path, "/dev/", 5) == 0)
+        return 1;
+    struct stat st;
+    return stat(path, &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode);
+}
+
+int svo_tool_check_output(const char *tool, const char *opt, const char *path, const char *ext,
+                          int allow_stdout)
+{
+    if (svo_tool_has_extension(path, ext) || svo_tool_output_unnamed(path, allow_stdout))
+        return SVO_EXIT_OK;
+    return svo_tool_usage_error(tool, "%s: '%s' must end in %s%s", opt, path, ext,
+                                allow_stdout ? " (or be -, stdout)" : "");
+}
+
+svo_status svo_tool_file_kind_of(const char *path, svo_tool_file_kind *kind, svo_error *err)
+{
+    /* fopen succeeds on a directory; reading it fails later with a less clear message. */
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return svo_error_set(err, SVO_ERR_IO, "%s: %s", path, strerror(errno));
+    if (S_ISDIR(st.st_mode))
+        return svo_error_set(err, SVO_ERR_IO, "%s: %s", path, strerror(EISDIR));
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return svo_error_set(err, SVO_ERR_IO, "%s: %s", path, strerror(errno));
+    unsigned char head[8] = {0};
+    size_t n = fread(head, 1, sizeof head, f);
+    int failed = ferror(f);
+    int e = errno;
+    fclose(f);
+    if (failed)
+        return svo_error_set(err, SVO_ERR_IO, "%s: %s", path, strerror(e));
+    /* Four bytes are enough to know what was meant; each reader checks the rest itself
+     * and says what is wrong. OpenVDB: the int64 0x56444220 (" BDV") little-endian. */
+    static const unsigned char vdb[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
+    if (n >= 4 && memcmp(head, "SVOL", 4) == 0)
+        *kind = SVO_TOOL_FILE_SVOL;
+    else if (n >= 4 && memcmp(head, "SVOP", 4) == 0)
+        *kind = SVO_TOOL_FILE_SVO;
+    else if (n == 8 && memcmp(head, vdb, 8) == 0)
+        *kind = SVO_TOOL_FILE_VDB;
+    else if (n >= 7 && memcmp(head, "NanoVDB", 7) == 0) /* "NanoVDB0", "NanoVDB1", "NanoVDB2" */
+        *kind = SVO_TOOL_FILE_NANOVDB;
+    else
+        *kind = SVO_TOOL_FILE_UNKNOWN;
+    return SVO_OK;
+}
+
+const char *svo_tool_nanovdb_message(const char *path, const char *then, char *buf, size_t size)
+{
+    char vdb[1024];
+    svo_tool_with_extension(path, ".vdb", vdb, sizeof vdb);
+    /* nanovdb_convert is OpenVDB's converter (both ways); Debian's libnanovdb-dev has
+     * only the headers, so the hint names the tool without promising a package. */
+    snprintf(buf, size,
+             "%s: a NanoVDB file, which these tools do not read; convert it to .vdb first "
+             "(nanovdb_convert %s %s, from OpenVDB's NanoVDB tools)%s%s",
+             path, path, vdb, then ? ", then: " : "", then ? then : "");
+    return buf;
+}
+
+svo_status svo_tool_nanovdb_error(const char *path, const char *then, svo_error *err)
+{
+    char m[2048];
+    return svo_error_set(err, SVO_ERR_FORMAT, "%s", svo_tool_nanovdb_message(path, then, m, sizeof m));
+}
+
+const char *svo_tool_version(void) { return SVO_VERSION; }
+
+void svo_tool_print_version(const char *tool, const char *openvdb)
+{
+    printf("%s %s\n", tool, SVO_VERSION);
+    if (openvdb)
+        printf("OpenVDB %s\n", openvdb);
 }

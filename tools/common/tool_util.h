@@ -5,6 +5,9 @@
  *
  * Parsers print one line to stderr naming the tool, the option and what is allowed,
  * ("svo-gen: --res: 'abc' is not an integer (allowed: 1..65536)") and return 0 on failure.
+ *
+ *   svo_tool_file_kind kind;                 // by magic, with the OS's reason on failure
+ *   if (svo_tool_file_kind_of(path, &kind, &err) != SVO_OK) ... // "x: Is a directory"
  */
 #ifndef SVO_TOOL_UTIL_H
 #define SVO_TOOL_UTIL_H
@@ -13,7 +16,20 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "svo_common.h"
+
+/* The same three exit codes for every tool; each --help ends with SVO_TOOL_EXIT_HELP. */
 enum { SVO_EXIT_OK = 0, SVO_EXIT_FAIL = 1, SVO_EXIT_USAGE = 2 };
+#define SVO_TOOL_EXIT_HELP                                                                    \
+    "Exit status: 0 ok, 1 a file or runtime error (missing, unreadable, invalid or\n"         \
+    "unwritable file), 2 a usage error (a bad option or argument).\n"
+
+/* The project's version ("0.1.0", CMake's project(VERSION)). */
+const char *svo_tool_version(void);
+
+/* --version: "TOOL 0.1.0" on stdout, then "OpenVDB 10.0.1 ..." when openvdb is not NULL
+ * (the tool links the OpenVDB bridge: svo_vdb_library_version()). */
+void svo_tool_print_version(const char *tool, const char *openvdb);
 
 int svo_tool_parse_long(const char *tool, const char *opt, const char *s, long lo, long hi,
                         long *out);
@@ -49,6 +65,44 @@ int svo_tool_same_file(const char *a, const char *b);
 
 /* File extension of path including the dot ("" when none). */
 const char *svo_tool_extension(const char *path);
+
+/* 1 when path's extension is ext (".svo"), in any case: "PYRO.SVO" is a .svo. */
+int svo_tool_has_extension(const char *path, const char *ext);
+
+/* path with its extension (if any) replaced by ext, in buf: "smoke.vdb" -> "smoke.svo". */
+const char *svo_tool_with_extension(const char *path, const char *ext, char *buf, size_t size);
+
+/* An output that is not named for its format: "-" (stdout, when allow_stdout), anything
+ * under /dev/, or an existing file that is not a regular one (a FIFO, a device). The
+ * extension checks let these through. */
+int svo_tool_output_unnamed(const char *path, int allow_stdout);
+
+/* The usage check of an output's name: SVO_EXIT_OK, or a usage error
+ * "TOOL: OPT: 'o.jpg' must end in .png" (SVO_EXIT_USAGE). */
+int svo_tool_check_output(const char *tool, const char *opt, const char *path, const char *ext,
+                          int allow_stdout);
+
+/* What a file holds, from its first bytes (never from its name). */
+typedef enum svo_tool_file_kind {
+    SVO_TOOL_FILE_UNKNOWN = 0,
+    SVO_TOOL_FILE_SVOL,      /* "SVOL": a volume */
+    SVO_TOOL_FILE_SVO,       /* "SVOP": a packed octree */
+    SVO_TOOL_FILE_VDB,       /* OpenVDB's magic */
+    SVO_TOOL_FILE_NANOVDB    /* "NanoVDB": a NanoVDB grid or file, which no tool reads */
+} svo_tool_file_kind;
+
+/* Reads path's magic into *kind. SVO_ERR_IO with the system's reason when it cannot be
+ * read as a file: "a.svo: No such file or directory", "dir: Is a directory". */
+svo_status svo_tool_file_kind_of(const char *path, svo_tool_file_kind *kind, svo_error *err);
+
+/* What to do about a NanoVDB file, in buf: "a.nvdb: a NanoVDB file, which these tools do
+ * not read; convert it to .vdb first (nanovdb_convert a.nvdb a.vdb, ...)", then ", then:
+ * THEN" when then (the command after the conversion) is not NULL. Returns buf. */
+const char *svo_tool_nanovdb_message(const char *path, const char *then, char *buf, size_t size);
+
+/* The same message as SVO_ERR_FORMAT in err (whose 256 bytes may cut a long one short:
+ * a tool's main prints svo_tool_nanovdb_message itself). */
+svo_status svo_tool_nanovdb_error(const char *path, const char *then, svo_error *err);
 
 /* Prints s as a JSON string literal (quoted, escaped). */
 void svo_tool_json_string(FILE *f, const char *s);

@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <strings.h>
 
 #include "svo_packed.h"
 #include "tool_util.h"
@@ -20,39 +21,43 @@ int svo_tool_volume_has_vdb(void)
 #endif
 }
 
+const char *svo_tool_volume_vdb_version(void)
+{
+#ifdef SVO_HAVE_VDB
+    return svo_vdb_library_version();
+#else
+    return NULL;
+#endif
+}
+
 svo_status svo_tool_input_kind_of(const char *path, svo_tool_input_kind *kind, svo_error *err)
 {
-    static const unsigned char svol[8] = {'S', 'V', 'O', 'L', '\r', '\n', 0x1a, '\n'};
-    static const unsigned char svop[8] = {'S', 'V', 'O', 'P', '\r', '\n', 0x1a, '\n'};
-    /* OpenVDB's magic number 0x56444220 ("VDB "), little-endian int32 at byte 0. */
-    static const unsigned char vdb[4] = {0x20, 0x42, 0x44, 0x56};
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return svo_error_set(err, SVO_ERR_IO, "%s: %s", path, strerror(errno));
-    unsigned char head[8] = {0};
-    size_t n = fread(head, 1, sizeof head, f);
-    fclose(f);
-    if (n == 8 && memcmp(head, svol, 8) == 0)
-        *kind = SVO_TOOL_INPUT_SVOL;
-    else if (n == 8 && memcmp(head, svop, 8) == 0)
-        *kind = SVO_TOOL_INPUT_SVO;
-    else if (n >= 4 && memcmp(head, vdb, 4) == 0) {
+    svo_tool_file_kind k;
+    svo_status st = svo_tool_file_kind_of(path, &k, err);
+    if (st != SVO_OK)
+        return st;
+    switch (k) {
+    case SVO_TOOL_FILE_SVOL: *kind = SVO_TOOL_INPUT_SVOL; break;
+    case SVO_TOOL_FILE_SVO: *kind = SVO_TOOL_INPUT_SVO; break;
+    case SVO_TOOL_FILE_VDB:
         if (!svo_tool_volume_has_vdb())
             return svo_error_set(err, SVO_ERR_FORMAT,
                                  "%s: an OpenVDB file, but this build has no OpenVDB bridge "
                                  "(configure with -DSVO_WITH_VDB=ON)",
                                  path);
         *kind = SVO_TOOL_INPUT_VDB;
-    } else {
+        break;
+    case SVO_TOOL_FILE_NANOVDB: return svo_tool_nanovdb_error(path, NULL, err);
+    default:
         /* No known magic: the reader the extension names says what is wrong ("bad magic",
          * a truncated header, OpenVDB's own reason), and .svol's reader does for the rest. */
-        const char *ext = svo_tool_extension(path);
-        if (strcmp(ext, ".svo") == 0)
+        if (svo_tool_has_extension(path, ".svo"))
             *kind = SVO_TOOL_INPUT_SVO;
-        else if (strcmp(ext, ".vdb") == 0 && svo_tool_volume_has_vdb())
+        else if (svo_tool_has_extension(path, ".vdb") && svo_tool_volume_has_vdb())
             *kind = SVO_TOOL_INPUT_VDB;
         else
             *kind = SVO_TOOL_INPUT_SVOL;
+        break;
     }
     return SVO_OK;
 }
@@ -73,7 +78,7 @@ svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *
         opt = &none;
     if (describe && describe_size)
         describe[0] = 0;
-    svo_tool_input_kind kind;
+    svo_tool_input_kind kind = SVO_TOOL_INPUT_SVOL;
     svo_status st = svo_tool_input_kind_of(path, &kind, err);
     if (st != SVO_OK)
         return st;
@@ -118,6 +123,12 @@ svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *
     vopt.user = opt->user;
     svo_vdb_import_report rep;
     st = svo_vdb_import(path, &vopt, out, &rep, err);
+    /* The bridge's SVO_ERR_ARG here is a --grid the file lacks ("no grid named 'densty';
+     * grids: ..."): the file's content, like a grid of the wrong type, not a bad option. */
+    if (st == SVO_ERR_ARG)
+        st = SVO_ERR_FORMAT;
+    if (err && st != SVO_OK)
+        err->status = st;
     if (st == SVO_OK && describe && describe_size > 4) {
         memcpy(describe, "vdb ", 4);
         svo_vdb_report_describe(&rep, describe + 4, describe_size - 4);
@@ -155,7 +166,7 @@ static int writer_index(const char *path)
 {
     const char *ext = svo_tool_extension(path);
     for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++)
-        if (strcmp(ext, writers[i].extension) == 0)
+        if (strcasecmp(ext, writers[i].extension) == 0)
             return (int)i;
     return -1;
 }

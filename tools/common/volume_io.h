@@ -11,7 +11,8 @@
  *
  * Inputs: .svol (by magic), .svo (a packed octree, decoded back into its voxels: what a
  * lossy svo-pack kept), and OpenVDB files (by OpenVDB's magic, when the bridge is built).
- * Outputs: .svol, and .vdb when the bridge is built. Every output is written atomically.
+ * Outputs: .svol, and .vdb when the bridge is built (extensions in any case). Every output
+ * is written atomically. A --grid the file lacks is SVO_ERR_FORMAT, as the file's content.
  */
 #ifndef SVO_TOOL_VOLUME_IO_H
 #define SVO_TOOL_VOLUME_IO_H
@@ -37,9 +38,14 @@ typedef struct svo_tool_input_options {
 /* 1 when this build reads and writes OpenVDB files. */
 int svo_tool_volume_has_vdb(void);
 
+/* The linked OpenVDB's version for --version ("10.0.1 (file format 224)"), NULL without
+ * the bridge. */
+const char *svo_tool_volume_vdb_version(void);
+
 /* The kind of an input file, from its first bytes; a file with none of the magics gets the
- * kind its extension names (.svol when none), whose reader then reports what is wrong.
- * SVO_ERR_IO when it cannot be opened. */
+ * kind its extension names in any case (.svol when none), whose reader then reports what
+ * is wrong. SVO_ERR_IO with the system's reason when it cannot be read (missing, a
+ * directory); SVO_ERR_FORMAT for a NanoVDB file, saying to convert it to .vdb. */
 svo_status svo_tool_input_kind_of(const char *path, svo_tool_input_kind *kind, svo_error *err);
 
 /* Reads any input into *out (which must hold no bricks). VDB options on a non-VDB input are

@@ -1,5 +1,6 @@
 /* svo-gen - writes a sparse volume of thresholded simplex-noise smoke (svo_gen.h), or
  * converts one (--import: .vdb, .svol, .svo) to .svol or .vdb. */
+#include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -16,7 +17,8 @@
 enum {
     OPT_RES = 256, OPT_DIMS, OPT_OCTAVES, OPT_PERSISTENCE, OPT_SCALE, OPT_LOW, OPT_HIGH,
     OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON,
-    OPT_KERNEL, OPT_NO_EARLY_EXIT, OPT_IMPORT, OPT_GRID, OPT_LEVEL_SET_TO_FOG, OPT_FIX_NONFINITE
+    OPT_KERNEL, OPT_NO_EARLY_EXIT, OPT_IMPORT, OPT_GRID, OPT_LEVEL_SET_TO_FOG, OPT_FIX_NONFINITE,
+    OPT_VERSION
 };
 
 static void usage(FILE *f)
@@ -30,19 +32,23 @@ static void usage(FILE *f)
             "is above the threshold, else it is empty. Defaults are the thesis's\n"
             "scaled_octave_noise_3d(8, 1, 0.0015, -70, 400, x, y, z).\n"
             "\n"
-            "  --res N              N x N x N voxels (1..65536; more is refused with the memory\n"
+            "  --res N              N x N x N voxels, 1..%d (more is refused with the memory\n"
             "                       it would need)\n"
-            "  --dims X,Y,Z         any dims, each 1..65536\n"
+            "  --dims X,Y,Z         any dims, each 1..%d\n"
             "  -o, --output PATH    output file, written atomically: .svol, or .vdb (OpenVDB\n"
-            "                       FloatGrid 'density', fog volume, empty voxels inactive)\n"
+            "                       FloatGrid 'density', fog volume, empty voxels inactive);\n"
+            "                       the extension in any case\n"
             "  --octaves N          octaves, 1..%d (default %d)\n"
-            "  --persistence P      amplitude ratio between octaves, > 0 (default %g)\n"
-            "  --scale S            frequency of the first octave, > 0 (default %g)\n"
-            "  --low L, --high H    range the noise is mapped to (default %g, %g)\n"
-            "  --threshold T        values <= T are empty; T >= 0 (default %g)\n"
-            "  --offset X,Y,Z       noise-space offset of voxel (0,0,0) (default 0,0,0)\n"
-            "  --seed S             0: Ken Perlin's permutation; other: shuffled (default 0)\n"
-            "  --voxel-size V|X,Y,Z world size of a voxel (default 1)\n"
+            "  --persistence P      amplitude ratio between octaves, 1e-6..1e6 (default %g)\n"
+            "  --scale S            frequency of the first octave, 1e-12..1e6 (default %g)\n"
+            "  --low L, --high H    range the noise is mapped to, each -1e30..1e30, L < H\n"
+            "                       (default %g, %g)\n"
+            "  --threshold T        values <= T are empty; 0..1e30 (default %g)\n"
+            "  --offset X,Y,Z       noise-space offset of voxel (0,0,0), each -1e9..1e9\n"
+            "                       (default 0,0,0)\n"
+            "  --seed S             0: Ken Perlin's permutation; 1..2147483647: shuffled\n"
+            "                       (default 0)\n"
+            "  --voxel-size V|X,Y,Z world size of a voxel, 1e-30..1e30 (default 1)\n"
             "  --threads N          worker threads, 1..1024 (default: online CPUs)\n"
             "  --reference          use the double-precision reference noise (slower)\n"
             "  --kernel K           auto, avx512, avx2 or scalar (default auto: the best this\n"
@@ -51,6 +57,7 @@ static void usage(FILE *f)
             "  --json               print the report as one JSON object on stdout\n"
             "  -q, --quiet          no progress bar, no text report\n"
             "  -h, --help           this help\n"
+            "  --version            the version (and OpenVDB's, when linked)\n"
             "\n"
             "Import (instead of noise; the volume keeps its placement and transform):\n"
             "  --import PATH        an OpenVDB file, a .svol, or a packed .svo (decoded: what a\n"
@@ -63,8 +70,9 @@ static void usage(FILE *f)
             "  " TOOL " --res 256 -o smoke.svol\n"
             "  " TOOL " --dims 512,256,128 --seed 7 --threshold 150 --voxel-size 0.01 -o s.svol\n"
             "  " TOOL " --import smoke.vdb --grid density -o smoke.svol\n"
-            "  " TOOL " --import smoke.svo -o kept.vdb\n",
-            SVO_NOISE_MAX_OCTAVES, SVO_GEN_DEFAULT_OCTAVES, SVO_GEN_DEFAULT_PERSISTENCE,
+            "  " TOOL " --import smoke.svo -o kept.vdb\n"
+            "\n" SVO_TOOL_EXIT_HELP,
+            SVO_MAX_DIM, SVO_MAX_DIM, SVO_NOISE_MAX_OCTAVES, SVO_GEN_DEFAULT_OCTAVES, SVO_GEN_DEFAULT_PERSISTENCE,
             SVO_GEN_DEFAULT_SCALE, SVO_GEN_DEFAULT_LOW, SVO_GEN_DEFAULT_HIGH,
             SVO_GEN_DEFAULT_THRESHOLD);
 }
@@ -146,17 +154,51 @@ static int too_big(const char *opt, long x, long y, long z)
                                 opt, x, y, z, SVO_MAX_DIM, bytes, bytes / 1073741824.0);
 }
 
+/* n lengths "X[,Y,Z]" that are all integers >= 1 with one past the axis limit: these get
+ * too_big's message (what such a grid would need); any other bad value gets the parser's,
+ * which quotes the range 1..SVO_MAX_DIM. */
+static int past_axis_limit(const char *s, int n, long v[3])
+{
+    int over = 0;
+    for (int a = 0; a < n; a++) {
+        char *end = NULL;
+        errno = 0;
+        v[a] = strtol(s, &end, 10);
+        if (end == s || errno == ERANGE || v[a] < 1)
+            return 0;
+        over |= v[a] > SVO_MAX_DIM;
+        if (*end != (a + 1 < n ? ',' : 0))
+            return 0;
+        s = end + 1;
+    }
+    return over;
+}
+
 /* --import: any volume file in, .svol or .vdb out; nothing is generated. */
 static int convert(const char *in_path, svo_tool_input_options *in, const char *out, int json,
                    int quiet)
 {
     if (svo_tool_same_file(in_path, out))
         return svo_tool_usage_error(TOOL, "-o %s: the output would overwrite the input", out);
+    /* A missing file gets the system's reason; a NanoVDB file the commands that would work
+     * (printed here: they can be longer than an svo_error holds). */
+    svo_error err = {0};
+    svo_tool_file_kind kind;
+    if (svo_tool_file_kind_of(in_path, &kind, &err) != SVO_OK) {
+        fprintf(stderr, TOOL ": %s\n", err.message);
+        return SVO_EXIT_FAIL;
+    }
+    if (kind == SVO_TOOL_FILE_NANOVDB) {
+        char vdb[1024], then[2200], m[4096];
+        svo_tool_with_extension(in_path, ".vdb", vdb, sizeof vdb);
+        snprintf(then, sizeof then, TOOL " --import %s -o %s", vdb, out);
+        fprintf(stderr, TOOL ": %s\n", svo_tool_nanovdb_message(in_path, then, m, sizeof m));
+        return SVO_EXIT_FAIL;
+    }
     svo_tool_progress bar;
     svo_tool_progress_init(&bar, "import", quiet || json);
     in->progress = svo_tool_progress_cb;
     in->user = &bar;
-    svo_error err = {0};
     svo_volume vol = {0};
     char line[512];
     double t0 = svo_tool_now();
@@ -241,6 +283,7 @@ int main(int argc, char **argv)
         {"fix-nonfinite", no_argument, NULL, OPT_FIX_NONFINITE},
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
+        {"version", no_argument, NULL, OPT_VERSION},
         {NULL, 0, NULL, 0}};
 
     svo_gen_options opt = {0};
@@ -268,18 +311,18 @@ int main(int argc, char **argv)
         li = -1;
         switch (c) {
         case OPT_RES:
-            if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, 1L << 30, &l))
+            if (past_axis_limit(optarg, 1, l3))
+                return too_big("--res", l3[0], l3[0], l3[0]);
+            if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, SVO_MAX_DIM, &l))
                 return SVO_EXIT_USAGE;
-            if (l > SVO_MAX_DIM)
-                return too_big("--res", l, l, l);
             opt.dims[0] = opt.dims[1] = opt.dims[2] = (int32_t)l;
             have_res = 1;
             break;
         case OPT_DIMS:
-            if (!svo_tool_parse_long3(TOOL, "--dims", optarg, 1, 1L << 30, 0, l3))
-                return SVO_EXIT_USAGE;
-            if (l3[0] > SVO_MAX_DIM || l3[1] > SVO_MAX_DIM || l3[2] > SVO_MAX_DIM)
+            if (past_axis_limit(optarg, 3, l3))
                 return too_big("--dims", l3[0], l3[1], l3[2]);
+            if (!svo_tool_parse_long3(TOOL, "--dims", optarg, 1, SVO_MAX_DIM, 0, l3))
+                return SVO_EXIT_USAGE;
             for (int a = 0; a < 3; a++)
                 opt.dims[a] = (int32_t)l3[a];
             have_dims = 1;
@@ -378,6 +421,9 @@ int main(int argc, char **argv)
             break;
         case 'h':
             usage(stdout);
+            return SVO_EXIT_OK;
+        case OPT_VERSION:
+            svo_tool_print_version(TOOL, svo_tool_volume_vdb_version());
             return SVO_EXIT_OK;
         case ':':
             if (optopt > 0 && optopt < 256)

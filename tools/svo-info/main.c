@@ -13,31 +13,19 @@
 
 static const char *TOOL = "svo-info";
 
-enum kind { KIND_UNKNOWN, KIND_SVOL, KIND_SVO, KIND_VDB };
-
-static enum kind sniff(const char *path)
+/* The reader for path: by content, else by name (in any case) so that the reader's own
+ * message says what is wrong; 0 with the system's reason in err when it cannot be read. */
+static int sniff(const char *path, svo_tool_file_kind *kind, svo_error *err)
 {
-    unsigned char m[4] = {0};
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return KIND_UNKNOWN;
-    size_t n = fread(m, 1, 4, f);
-    fclose(f);
-    if (n == 4 && memcmp(m, "SVOL", 4) == 0)
-        return KIND_SVOL;
-    if (n == 4 && memcmp(m, "SVOP", 4) == 0)
-        return KIND_SVO;
-#ifdef SVO_HAVE_VDB
-    if (svo_vdb_is_vdb(path))
-        return KIND_VDB;
-#endif
-    /* Unknown content: fall back on the name so the reader's own message explains. */
-    const char *ext = svo_tool_extension(path);
-    if (strcmp(ext, ".svol") == 0)
-        return KIND_SVOL;
-    if (strcmp(ext, ".svo") == 0)
-        return KIND_SVO;
-    return KIND_UNKNOWN;
+    if (svo_tool_file_kind_of(path, kind, err) != SVO_OK)
+        return 0;
+    if (*kind == SVO_TOOL_FILE_UNKNOWN) {
+        if (svo_tool_has_extension(path, ".svol"))
+            *kind = SVO_TOOL_FILE_SVOL;
+        else if (svo_tool_has_extension(path, ".svo"))
+            *kind = SVO_TOOL_FILE_SVO;
+    }
+    return 1;
 }
 
 /* What the index->world matrix says in words: voxel size, rotation, translation, and why
@@ -227,28 +215,47 @@ static int info_vdb(const char *path, int json, svo_error *err)
 }
 #endif
 
+static void usage(void)
+{
+    printf("usage: svo-info [--json] FILE...\n"
+           "Prints the header and statistics of .svol volumes and .svo packed octrees after\n"
+           "validating them fully (the index-to-world transform also as voxel size,\n"
+           "rotation and translation, or why it is not a scaled rotation), and lists the\n"
+           "grids of OpenVDB .vdb files (name, type, class, active voxels, bounds, voxel\n"
+           "size). Files are told apart by their content, not their names.\n"
+           "\n"
+           "      --json       one JSON array, an object per file\n"
+           "  -h, --help       this text\n"
+           "      --version    the version (and OpenVDB's, when linked)\n"
+           "\n"
+           "Exit status: 0 every file is valid, 1 a file is missing, unreadable or invalid\n"
+           "(the others are still reported), 2 a usage error (a bad option, or no FILE).\n");
+}
+
 int main(int argc, char **argv)
 {
-    static const struct option longopts[] = {
-        {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    static const struct option longopts[] = {{"json", no_argument, 0, 'j'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {"version", no_argument, 0, 'V'},
+                                             {0, 0, 0, 0}};
     int json = 0;
     opterr = 0;
     for (int c; (c = getopt_long(argc, argv, ":h", longopts, NULL)) != -1;) {
         switch (c) {
         case 'j': json = 1; break;
-        case 'h':
-            printf("usage: svo-info [--json] FILE...\n"
-                   "Prints the header and statistics of .svol volumes and .svo packed octrees after\n"
-                   "validating them fully (the index-to-world transform also as voxel size,\n"
-                   "rotation and translation, or why it is not a scaled rotation), and lists the\n"
-                   "grids of OpenVDB .vdb files (name, type, class, active voxels, bounds, voxel\n"
-                   "size). Exit status 0 when every file is valid, 1 otherwise.\n");
+        case 'h': usage(); return SVO_EXIT_OK;
+        case 'V':
+#ifdef SVO_HAVE_VDB
+            svo_tool_print_version(TOOL, svo_vdb_library_version());
+#else
+            svo_tool_print_version(TOOL, NULL);
+#endif
             return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
         }
     }
     if (optind >= argc)
-        return svo_tool_usage_error(TOOL, "no file given");
+        return svo_tool_usage_error(TOOL, "no FILE given (at least one is required)");
     int bad = 0;
     if (json)
         printf("[");
@@ -257,21 +264,36 @@ int main(int argc, char **argv)
         svo_error err = {0};
         if (json && i > optind)
             printf(",\n ");
-        int ok;
-        switch (sniff(path)) {
-        case KIND_SVOL: ok = info_svol(path, json, &err); break;
-        case KIND_SVO: ok = info_svo(path, json, &err); break;
+        int ok = 0;
+        svo_tool_file_kind kind = SVO_TOOL_FILE_UNKNOWN;
+        /* The NanoVDB advice is printed from here: it can be longer than err holds. */
+        char nano[4096] = "";
+        if (!sniff(path, &kind, &err))
+            kind = SVO_TOOL_FILE_UNKNOWN;
+        else if (kind == SVO_TOOL_FILE_SVOL)
+            ok = info_svol(path, json, &err);
+        else if (kind == SVO_TOOL_FILE_SVO)
+            ok = info_svo(path, json, &err);
+        else if (kind == SVO_TOOL_FILE_VDB) {
 #ifdef SVO_HAVE_VDB
-        case KIND_VDB: ok = info_vdb(path, json, &err); break;
+            ok = info_vdb(path, json, &err);
+#else
+            svo_error_set(&err, SVO_ERR_FORMAT,
+                          "%s: an OpenVDB file, but this build has no OpenVDB bridge "
+                          "(configure with -DSVO_WITH_VDB=ON)", path);
 #endif
-        default:
-            ok = 0;
+        } else if (kind == SVO_TOOL_FILE_NANOVDB) {
+            char vdb[1024], then[1100];
+            svo_tool_with_extension(path, ".vdb", vdb, sizeof vdb);
+            snprintf(then, sizeof then, "svo-info %s", vdb);
+            svo_tool_nanovdb_message(path, then, nano, sizeof nano);
+            svo_error_set(&err, SVO_ERR_FORMAT, "%s", nano);
+        } else {
             svo_error_set(&err, SVO_ERR_FORMAT, "%s: not a .svol, .svo or .vdb file (unknown magic)", path);
-            break;
         }
         if (!ok) {
             bad++;
-            fprintf(stderr, "%s: %s\n", TOOL, err.message);
+            fprintf(stderr, "%s: %s\n", TOOL, nano[0] ? nano : err.message);
             if (json) {
                 printf("{\"file\": ");
                 svo_tool_json_string(stdout, path);

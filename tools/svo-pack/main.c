@@ -17,20 +17,27 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: svo-pack IN.svol|IN.vdb|IN.svo -o OUT.svo [options]\n"
             "Builds the sparse voxel octree of a volume and writes the packed int array.\n"
+            "The input's kind is read from its content, not its name (NanoVDB files are not\n"
+            "read: convert them to .vdb with nanovdb_convert first).\n"
             "A .vdb input (OpenVDB) is imported as svo-gen --import does:\n"
             "      --grid NAME       the grid to read (default: density, else the first float grid)\n"
             "      --level-set-to-fog  convert a level set with OpenVDB's sdfToFogVolume\n"
             "      --fix-nonfinite   zero NaN/Inf voxels (counted) instead of refusing the file\n"
-            "  -o, --output FILE     the .svo to write (atomically; never an input)\n"
-            "      --threshold T     density <= T becomes empty (default 0)\n"
-            "      --tolerance E     merge 8 sibling leaves spanning <= E into their mean\n"
-            "                        (default 0: only identical values, lossless)\n"
-            "      --max-depth D     coarser level of detail: leaves no deeper than D,\n"
-            "                        averaging the voxels below (default: full depth)\n"
+            "  -o, --output FILE     the .svo to write (atomically; never an input; .svo in\n"
+            "                        any case), or - (stdout), a device or a FIFO\n"
+            "      --threshold T     density <= T becomes empty, 0..3.4e38 (default 0)\n"
+            "      --tolerance E     merge 8 sibling leaves spanning <= E into their mean,\n"
+            "                        0..3.4e38 (default 0: only identical values, lossless)\n"
+            "      --max-depth D     coarser level of detail: leaves no deeper than D, 1..the\n"
+            "                        volume's depth (at most %d), averaging the voxels below\n"
+            "                        (default: full depth)\n"
             "      --raw             store the array uncompressed (default: zlib)\n"
             "      --json            print the report as one JSON object\n"
             "  -q, --quiet           no progress bar, no report\n"
-            "  -h, --help            this text\n");
+            "  -h, --help            this text\n"
+            "      --version         the version (and OpenVDB's, when linked)\n"
+            "\n" SVO_TOOL_EXIT_HELP,
+            SVO_MAX_DEPTH);
 }
 
 /* The pack bar, then the write bar from the write's first report on; the input's bricks
@@ -83,7 +90,8 @@ int main(int argc, char **argv)
         {"raw", no_argument, 0, 'r'}, {"json", no_argument, 0, 'j'},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
         {"grid", required_argument, 0, 'g'}, {"level-set-to-fog", no_argument, 0, 'L'},
-        {"fix-nonfinite", no_argument, 0, 'F'}, {0, 0, 0, 0}};
+        {"fix-nonfinite", no_argument, 0, 'F'}, {"version", no_argument, 0, 'V'},
+        {0, 0, 0, 0}};
     const char *grid = NULL;
     int level_set_to_fog = 0, fix_nonfinite = 0;
     const char *out_path = NULL;
@@ -118,6 +126,7 @@ int main(int argc, char **argv)
         case 'L': level_set_to_fog = 1; break;
         case 'F': fix_nonfinite = 1; break;
         case 'h': usage(stdout); return SVO_EXIT_OK;
+        case 'V': svo_tool_print_version(TOOL, svo_tool_volume_vdb_version()); return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
         }
     }
@@ -128,8 +137,26 @@ int main(int argc, char **argv)
         return svo_tool_usage_error(TOOL, "-o OUT.svo is required");
     if (svo_tool_same_file(in_path, out_path))
         return svo_tool_usage_error(TOOL, "-o %s: the output would overwrite the input", out_path);
-    if (strcmp(svo_tool_extension(out_path), ".svo") != 0)
-        return svo_tool_usage_error(TOOL, "-o %s: the output must end in .svo", out_path);
+    if (!svo_tool_has_extension(out_path, ".svo") && !svo_tool_output_unnamed(out_path, 1))
+        return svo_tool_usage_error(TOOL, "-o %s: the output must end in .svo (or be -, stdout)",
+                                    out_path);
+    /* A missing input gets the system's reason; a NanoVDB file the commands that would work
+     * (printed here: they can be longer than an svo_error holds). */
+    {
+        svo_error err = {0};
+        svo_tool_file_kind kind;
+        if (svo_tool_file_kind_of(in_path, &kind, &err) != SVO_OK) {
+            fprintf(stderr, "%s: %s\n", TOOL, err.message);
+            return SVO_EXIT_FAIL;
+        }
+        if (kind == SVO_TOOL_FILE_NANOVDB) {
+            char vdb[1024], then[2200], m[4096];
+            svo_tool_with_extension(in_path, ".vdb", vdb, sizeof vdb);
+            snprintf(then, sizeof then, "svo-pack %s -o %s", vdb, out_path);
+            fprintf(stderr, "%s: %s\n", TOOL, svo_tool_nanovdb_message(in_path, then, m, sizeof m));
+            return SVO_EXIT_FAIL;
+        }
+    }
 
     svo_tool_progress bar;
     svo_error err = {0};
