@@ -111,6 +111,20 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
 svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_volume *out,
                            svo_file_info *info, svo_error *err);
 
+/* The same, from a .svol image in memory (size bytes at data, as a file would hold them);
+ * name stands for the file in messages. For what a sandboxed reader sends back. */
+svo_status svo_volume_read_memory(const void *data, size_t size, const char *name,
+                                  const svo_read_options *opt, svo_volume *out, svo_file_info *info,
+                                  svo_error *err);
+
+/* Writes v to fd in order, without seeking (a pipe): the records of a .svol file with a raw
+ * payload, then its 192-byte header, which comes last because only then is it known. The
+ * receiver moves those last 192 bytes in front to get the .svol image. name stands for the
+ * output in messages; threads: encoding threads, 0: online CPUs (at most 8; counting them
+ * may read /sys). No temp file, rename or fsync: for a sandboxed reader's result. */
+svo_status svo_volume_write_stream(int fd, const char *name, const svo_volume *v, int threads,
+                                   svo_error *err);
+
 /* A .svol file's bricks as the file stores them (FORMAT.md's records: occupancy mask and
  * active values), checked exactly as svo_volume_read checks them but never expanded to
  * whole bricks: for sparse smoke about a sixth of the memory. svo-pack builds from it.

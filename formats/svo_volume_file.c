@@ -1,7 +1,9 @@
 /* .svol reading and writing; the layout is in formats/FORMAT.md. */
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "svo_io.h"
 #include "svo_packed.h"
@@ -44,10 +46,12 @@ typedef struct encode_part {
     size_t lo, hi, len;
     uint64_t active;
     float mn, mx;
+    uint32_t crc;             /* of buf[0, len), when the job asks for it */
 } encode_part;
 
 typedef struct encode_job {
     const svo_volume *v;
+    int crc;                  /* 1: each part also takes its CRC-32 (raw output to a descriptor) */
     encode_part part[SVO_IO_MAX_THREADS];
 } encode_job;
 
@@ -69,6 +73,46 @@ static void encode_range(void *ctx, int t)
         p->active += (n - RECORD_FIXED) / 4;
         p->len += n;
     }
+    if (j->crc)
+        p->crc = (uint32_t)crc32(0L, p->buf, (uInt)p->len);
+}
+
+/* Encodes the next threads x ENCODE_BRICKS bricks from brick b, one range per thread. */
+static void encode_next(encode_job *job, int threads, size_t b)
+{
+    size_t n = job->v->brick_count;
+    for (int t = 0; t < threads; t++) {
+        size_t lo = b + (size_t)t * ENCODE_BRICKS;
+        job->part[t].lo = lo < n ? lo : n;
+        job->part[t].hi = lo + ENCODE_BRICKS < n ? lo + ENCODE_BRICKS : n;
+    }
+    svo_io_parallel(threads, encode_range, job);
+}
+
+/* The 192-byte header (FORMAT.md), its CRC included. */
+static void fill_header(unsigned char *h, const svo_volume *v, uint64_t active, float vmin, float vmax,
+                        uint32_t encoding, uint64_t payload, uint64_t decoded, uint32_t crc)
+{
+    memcpy(h, SVOL_MAGIC, 8);
+    svo_put_u16(h + 8, SVO_VOLUME_VERSION_MAJOR);
+    svo_put_u16(h + 10, SVO_VOLUME_VERSION_MINOR);
+    svo_put_u32(h + 12, SVO_VOLUME_HEADER_SIZE);
+    for (int a = 0; a < 3; a++) {
+        svo_put_i32(h + 16 + 4 * a, v->dims[a]);
+        svo_put_i32(h + 28 + 4 * a, v->index_min[a]);
+    }
+    for (int i = 0; i < 12; i++)
+        svo_put_f64(h + 40 + 8 * i, v->index_to_world[i]);
+    svo_put_u64(h + 136, v->brick_count);
+    svo_put_u64(h + 144, active);
+    svo_put_f32(h + 152, vmin);
+    svo_put_f32(h + 156, vmax);
+    svo_put_u32(h + 160, SVO_BRICK);
+    svo_put_u32(h + 164, encoding);
+    svo_put_u64(h + 168, payload);
+    svo_put_u64(h + 176, decoded);
+    svo_put_u32(h + 184, crc);
+    svo_put_u32(h + 188, (uint32_t)crc32(0L, h, 188));
 }
 
 svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_write_options *opt,
@@ -103,12 +147,7 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
     if (job)
         job->v = v;
     for (size_t b = 0; st == SVO_OK && b < v->brick_count;) {
-        for (int t = 0; t < threads; t++) {
-            size_t lo = b + (size_t)t * ENCODE_BRICKS;
-            job->part[t].lo = lo < v->brick_count ? lo : v->brick_count;
-            job->part[t].hi = lo + ENCODE_BRICKS < v->brick_count ? lo + ENCODE_BRICKS : v->brick_count;
-        }
-        svo_io_parallel(threads, encode_range, job);
+        encode_next(job, threads, b);
         for (int t = 0; st == SVO_OK && t < threads; t++) {
             decoded += job->part[t].len;
             st = svo_payload_writer_write(&pw, job->part[t].buf, job->part[t].len, err);
@@ -131,26 +170,7 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
     if (st == SVO_OK)
         st = svo_payload_writer_end(&pw, err);
     if (st == SVO_OK) {
-        memcpy(h, SVOL_MAGIC, 8);
-        svo_put_u16(h + 8, SVO_VOLUME_VERSION_MAJOR);
-        svo_put_u16(h + 10, SVO_VOLUME_VERSION_MINOR);
-        svo_put_u32(h + 12, SVO_VOLUME_HEADER_SIZE);
-        for (int a = 0; a < 3; a++) {
-            svo_put_i32(h + 16 + 4 * a, v->dims[a]);
-            svo_put_i32(h + 28 + 4 * a, v->index_min[a]);
-        }
-        for (int i = 0; i < 12; i++)
-            svo_put_f64(h + 40 + 8 * i, v->index_to_world[i]);
-        svo_put_u64(h + 136, v->brick_count);
-        svo_put_u64(h + 144, active);
-        svo_put_f32(h + 152, vmin);
-        svo_put_f32(h + 156, vmax);
-        svo_put_u32(h + 160, SVO_BRICK);
-        svo_put_u32(h + 164, pw.encoding);
-        svo_put_u64(h + 168, pw.payload_size);
-        svo_put_u64(h + 176, decoded);
-        svo_put_u32(h + 184, pw.crc);
-        svo_put_u32(h + 188, (uint32_t)crc32(0L, h, 188));
+        fill_header(h, v, active, vmin, vmax, pw.encoding, pw.payload_size, decoded, pw.crc);
         st = svo_atomic_write_at(&out, 0, h, sizeof h, err);
     }
     svo_payload_writer_free(&pw);
@@ -160,6 +180,78 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
         svo_atomic_abort(&out);
     if (opt->progress && st == SVO_OK)
         opt->progress(1.0, opt->user);
+    return st;
+}
+
+/* All of data, through short writes and EINTR. */
+static svo_status put_all(int fd, const char *name, const void *data, size_t n, svo_error *err)
+{
+    const unsigned char *p = data;
+    while (n > 0) {
+        ssize_t w = write(fd, p, n);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0)
+            return svo_error_set(err, SVO_ERR_IO, "%s: write failed: %s", name,
+                                 w < 0 ? strerror(errno) : "no progress");
+        p += w;
+        n -= (size_t)w;
+    }
+    return SVO_OK;
+}
+
+svo_status svo_volume_write_stream(int fd, const char *name, const svo_volume *v, int threads,
+                                   svo_error *err)
+{
+    if (!name)
+        name = "(stream)";
+    if (threads <= 0 || threads > SVO_IO_MAX_THREADS)
+        threads = svo_io_threads();
+    if (v->brick_count < 2 * ENCODE_BRICKS)
+        threads = 1;
+    encode_job *job = calloc(1, sizeof *job);
+    svo_status st = SVO_OK;
+    if (!job)
+        return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", name);
+    job->v = v;
+    job->crc = 1;
+    for (int t = 0; st == SVO_OK && t < threads; t++) {
+        /* A small volume's records need less room than a whole part. */
+        size_t bricks = v->brick_count < ENCODE_BRICKS ? (v->brick_count ? v->brick_count : 1) : ENCODE_BRICKS;
+        job->part[t].buf = malloc(bricks * RECORD_MAX);
+        svo_advise_huge(job->part[t].buf, bricks * RECORD_MAX);
+        job->part[t].mn = INFINITY;
+        if (!job->part[t].buf)
+            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", name);
+    }
+    uint64_t payload = 0;
+    uint32_t crc = (uint32_t)crc32(0L, Z_NULL, 0);
+    for (size_t b = 0; st == SVO_OK && b < v->brick_count;) {
+        encode_next(job, threads, b);
+        for (int t = 0; st == SVO_OK && t < threads; t++) {
+            encode_part *p = &job->part[t];
+            crc = (uint32_t)crc32_combine(crc, p->crc, (z_off_t)p->len);
+            st = put_all(fd, name, p->buf, p->len, err);
+            payload += p->len;
+        }
+        b = job->part[threads - 1].hi;
+    }
+    uint64_t active = 0;
+    float vmin = INFINITY, vmax = 0.0f;
+    for (int t = 0; t < threads; t++) {
+        active += job->part[t].active;
+        vmin = job->part[t].mn < vmin ? job->part[t].mn : vmin;
+        vmax = job->part[t].mx > vmax ? job->part[t].mx : vmax;
+        free(job->part[t].buf);
+    }
+    free(job);
+    if (!active)
+        vmin = vmax = 0.0f;
+    if (st == SVO_OK) {
+        unsigned char h[SVO_VOLUME_HEADER_SIZE] = {0};
+        fill_header(h, v, active, vmin, vmax, SVO_ENCODING_RAW, payload, payload, crc);
+        st = put_all(fd, name, h, sizeof h, err);
+    }
     return st;
 }
 
@@ -318,17 +410,67 @@ static void values_range(void *ctx, int t)
     }
 }
 
+/* A reader over bytes in memory (fmemopen: the checks see a file of that size). */
+static svo_status reader_from_memory(svo_reader *r, const void *data, size_t size, const char *name,
+                                     svo_error *err)
+{
+    memset(r, 0, sizeof *r);
+    r->path = name;
+    static unsigned char none[1];
+    r->f = fmemopen(size ? (void *)data : none, size ? size : 1, "rb");
+    if (!r->f)
+        return svo_error_set(err, SVO_ERR_NOMEM, "%s: %s", name, strerror(errno));
+    r->size = size;
+    return SVO_OK;
+}
+
+/* CRC-32 of n bytes, in pieces on threads, combined. */
+typedef struct crc_job {
+    const unsigned char *p;
+    size_t n;
+    int parts;
+    uint32_t crc[SVO_IO_MAX_THREADS];
+} crc_job;
+
+static void crc_range(void *ctx, int t)
+{
+    crc_job *j = ctx;
+    size_t lo = j->n * (size_t)t / (size_t)j->parts, hi = j->n * (size_t)(t + 1) / (size_t)j->parts;
+    uint32_t c = (uint32_t)crc32(0L, Z_NULL, 0);
+    for (size_t at = lo; at < hi;) {
+        size_t k = hi - at < (1u << 30) ? hi - at : (1u << 30);
+        c = (uint32_t)crc32(c, j->p + at, (uInt)k);
+        at += k;
+    }
+    j->crc[t] = c;
+}
+
+static uint32_t parallel_crc(const unsigned char *p, size_t n)
+{
+    crc_job j;
+    j.p = p;
+    j.n = n;
+    j.parts = n >= (16u << 20) ? svo_io_threads() : 1;
+    svo_io_parallel(j.parts, crc_range, &j);
+    uint32_t c = j.crc[0];
+    for (int t = 1; t < j.parts; t++) {
+        size_t len = n * (size_t)(t + 1) / (size_t)j.parts - n * (size_t)t / (size_t)j.parts;
+        c = (uint32_t)crc32_combine(c, j.crc[t], (z_off_t)len);
+    }
+    return c;
+}
+
 /* Reads and checks a .svol file; with expand, into whole bricks (*out's volume), else
  * keeping the decoded records (out->data, out->offsets; out->vol.brick_values NULL). */
-static svo_status read_svol(const char *path, const svo_read_options *opt, int expand,
-                            svo_volume_records *out, svo_file_info *info, svo_error *err)
+static svo_status read_svol(const char *path, const void *data, size_t size, const svo_read_options *opt,
+                            int expand, svo_volume_records *out, svo_file_info *info, svo_error *err)
 {
     svo_read_options defaults = {0};
     if (!opt)
         opt = &defaults;
     memset(out, 0, sizeof *out);
     svo_reader r;
-    svo_status st = svo_reader_open(&r, path, err);
+    svo_status st = data ? reader_from_memory(&r, data, size, path, err) : svo_reader_open(&r, path, err);
     if (st != SVO_OK)
         return st;
     unsigned char fixed[16] = {0}; /* read below even when the file is shorter */
@@ -362,14 +504,21 @@ static svo_status read_svol(const char *path, const svo_read_options *opt, int e
     if (st == SVO_OK)
         st = parse_header(path, h, header_size, r.size, &v, &bricks, &active, &vmin, &vmax,
                           &encoding, &payload, &decoded, &crc, err);
-    if (st == SVO_OK && !(pr = malloc(sizeof *pr)))
-        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    if (st == SVO_OK)
-        st = svo_payload_reader_begin(pr, &r, encoding, payload, decoded, err);
     /* 1. The whole decoded payload into memory (about 1/6 of the bricks it describes), in
      *    pieces, grown as bytes actually arrive: a forged size allocates no more than the
-     *    data holds. */
-    size_t have = 0, cap = 0;
+     *    data holds. A raw payload already in memory is checked where it is (its size is
+     *    the image's, as parse_header checked): no copy, its CRC-32 taken on threads. */
+    const int borrowed = st == SVO_OK && data && expand && encoding == SVO_ENCODING_RAW;
+    uint32_t borrowed_crc = 0;
+    if (borrowed) {
+        buf = (unsigned char *)data + header_size;
+        borrowed_crc = parallel_crc(buf, (size_t)decoded);
+    }
+    if (st == SVO_OK && !borrowed && !(pr = malloc(sizeof *pr)))
+        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+    if (st == SVO_OK && !borrowed)
+        st = svo_payload_reader_begin(pr, &r, encoding, payload, decoded, err);
+    size_t have = borrowed ? (size_t)decoded : 0, cap = 0;
     /* The first allocation: all of it where the file's bytes make that plausible (zlib's
      * 1032:1 would allow a forged size 1000 times the file). */
     uint64_t first = encoding == SVO_ENCODING_RAW ? decoded : 16 * payload + (1u << 20);
@@ -505,8 +654,8 @@ static svo_status read_svol(const char *path, const svo_read_options *opt, int e
     }
     if (!seen_active)
         seen_min = 0.0f;
-    uint32_t got_crc = 0;
-    if (st == SVO_OK)
+    uint32_t got_crc = borrowed_crc;
+    if (st == SVO_OK && !borrowed)
         st = svo_payload_reader_end(pr, &got_crc, err);
     if (st == SVO_OK && got_crc != crc)
         st = svo_error_set(err, SVO_ERR_CHECKSUM,
@@ -520,7 +669,8 @@ static svo_status read_svol(const char *path, const svo_read_options *opt, int e
         svo_payload_reader_free(pr);
     free(pr);
     if (expand || st != SVO_OK) {
-        free(buf);
+        if (!borrowed)
+            free(buf);
         free(offs);
         buf = NULL;
         offs = NULL;
@@ -554,7 +704,19 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
                            svo_file_info *info, svo_error *err)
 {
     svo_volume_records r;
-    svo_status st = read_svol(path, opt, 1, &r, info, err);
+    svo_status st = read_svol(path, NULL, 0, opt, 1, &r, info, err);
+    *out = r.vol;
+    return st;
+}
+
+svo_status svo_volume_read_memory(const void *data, size_t size, const char *name,
+                                  const svo_read_options *opt, svo_volume *out, svo_file_info *info,
+                                  svo_error *err)
+{
+    static const unsigned char empty[1];
+    svo_volume_records r;
+    svo_status st = read_svol(name ? name : "(memory)", data ? data : empty, data ? size : 0, opt, 1,
+                              &r, info, err);
     *out = r.vol;
     return st;
 }
@@ -562,7 +724,7 @@ svo_status svo_volume_read(const char *path, const svo_read_options *opt, svo_vo
 svo_status svo_volume_read_records(const char *path, const svo_read_options *opt,
                                    svo_volume_records *out, svo_file_info *info, svo_error *err)
 {
-    return read_svol(path, opt, 0, out, info, err);
+    return read_svol(path, NULL, 0, opt, 0, out, info, err);
 }
 
 void svo_volume_records_brick(const svo_volume_records *r, size_t b, float *vals)

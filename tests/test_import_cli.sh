@@ -63,6 +63,22 @@ if ! command -v vdb_print >/dev/null 2>&1; then
     exit 1
 fi
 
+# --- the sandbox's options: the same bytes in process, sizes with suffixes, refusals ------
+"$bin/svo-gen" --res 24 --seed 4 --threshold 120 -q -o "$tmp/s.vdb" || fail "noise to s.vdb failed"
+"$bin/svo-pack" -q "$tmp/s.vdb" -o "$tmp/s.svo" || fail "svo-pack s.vdb failed"
+"$bin/svo-pack" -q --no-sandbox "$tmp/s.vdb" -o "$tmp/n4.svo" || fail "svo-pack --no-sandbox failed"
+cmp -s "$tmp/s.svo" "$tmp/n4.svo" || fail "svo-pack --no-sandbox differs from the sandboxed read"
+"$bin/svo-gen" --import "$tmp/s.vdb" --max-memory 1GiB -q -o "$tmp/n5.svol" ||
+    fail "svo-gen --max-memory 1GiB failed"
+"$bin/svo-info" --no-sandbox "$tmp/s.vdb" >"$tmp/in-process.txt" || fail "svo-info --no-sandbox failed"
+"$bin/svo-info" --max-memory 256M "$tmp/s.vdb" >"$tmp/sandboxed.txt" || fail "svo-info --max-memory failed"
+cmp -s "$tmp/in-process.txt" "$tmp/sandboxed.txt" || fail "svo-info lists differently without the sandbox"
+expect 2 "--max-memory: '12X' is not a size" svo-pack --max-memory 12X "$tmp/s.vdb" -o "$tmp/x.svo"
+expect 2 "--max-memory: 1M is out of range" svo-gen --import "$tmp/s.vdb" --max-memory 1M -o "$tmp/x.svol"
+expect 2 "--max-memory: '-5G' is not a size" svo-info --max-memory -5G "$tmp/s.vdb"
+expect 2 "--no-sandbox and --max-memory need --import" svo-gen --res 8 --no-sandbox -o "$tmp/x.svol"
+[ ! -e "$tmp/x.svo" ] && [ ! -e "$tmp/x.svol" ] || fail "a refused run wrote an output"
+
 # --- noise straight to .vdb, read back by OpenVDB's vdb_print ------------------------------
 checks=$((checks + 1))
 "$bin/svo-gen" --dims 40,24,17 --seed 4 --threshold 120 --voxel-size 0.25,0.5,2 -q \

@@ -768,13 +768,10 @@ void test_sparse_big_box()
     printf("sparse 4096^3 box, %llu active voxels: import %.3f s, %zu bricks (OpenVDB's own "
            "readGrid before it: %.3f s)\n",
            (unsigned long long)g->activeVoxelCount(), secs, r.vol.brick_count, anchor);
-    /* "Well under a second" holds for optimized builds; sanitizers and -O0 are slower. */
-#if defined(__OPTIMIZE__) && !defined(__SANITIZE_ADDRESS__)
-    const double limit = 1.0;
-#else
-    const double limit = 5.0;
-#endif
-    CHECKF(secs < limit, "import took %.3f s (limit %.1f s)", secs, limit);
+    /* Not a speed target (that is bench_vdb's): a walk over the dense box's 6.9e10 voxels
+     * would take hours, so 30 s tells it apart on any machine, however loaded. */
+    const double limit = 30.0;
+    CHECKF(secs < limit, "import took %.3f s (limit %.1f s): a dense walk?", secs, limit);
     CHECK(r.vol.dims[0] == 4096 && r.vol.dims[1] == 4096 && r.vol.dims[2] == 4096);
     CHECK(r.vol.brick_count <= g->activeVoxelCount());
     CHECK(r.rep.stored_voxels == g->activeVoxelCount());

@@ -1,6 +1,13 @@
 # The OpenVDB bridge (formats/vdb). Only when the bridge is part of the build.
 if(TARGET svo_vdb)
   svo_test(NAME test_vdb SOURCES test_vdb.cpp LIBS svo_vdb_openvdb LABELS vdb TIMEOUT 300)
+  # Issue 17: forged files, the sandbox's hooks and limits, a lying child, and the same
+  # volumes with and without the sandbox (the shared real files too, when present).
+  svo_test(NAME test_vdb_sandbox SOURCES test_vdb_sandbox.cpp LIBS svo_vdb_openvdb LABELS vdb
+           TIMEOUT 300)
+  if(SVO_SANITIZE)
+    target_compile_definitions(test_vdb_sandbox PRIVATE SVO_SANITIZE_BUILD)
+  endif()
   # The real files of ../shared/testdata/vdb (exit 77, skipped, when the folder is absent).
   add_test(NAME test_vdb_real COMMAND test_vdb --real WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(test_vdb_real PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS vdb

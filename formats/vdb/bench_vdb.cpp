@@ -8,18 +8,33 @@
  * io::File write and read of the same grid (what the bridge cannot beat: it adds the brick
  * conversion on top). Each figure is the best of --reps runs, in active voxels per second.
  * Temp files go to $TMPDIR (or /tmp) and are removed.
+ *
+ * Then the sandbox's cost (issue 17): svo_vdb_import of the exported volume and of every
+ * .vdb in the shared test files (--shared DIR; default ../shared/testdata/vdb beside the
+ * source tree, skipped when absent) in process (no_sandbox) and sandboxed, alternated
+ * (AB, BA, ...) --sandbox-reps times; median and best wall-clock seconds of each, the CPU
+ * seconds (this process and its children), and the ratio of the medians. Twice: in this
+ * process, whose in-process imports reuse a warm heap while every sandboxed one starts a
+ * fresh child (the cost as a loop over files in one process sees it), and in a new process
+ * per import (bench_vdb --import-once, spawned: the cost as svo-pack IN.vdb and svo-gen
+ * --import see it, each a fresh process whose own import starts cold too).
  */
 #include "svo_vdb.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <dirent.h>
+#include <spawn.h>
 #include <string>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <vector>
 
@@ -79,19 +94,139 @@ struct Row {
 
 void usage(const char *argv0)
 {
-    fprintf(stderr, "usage: %s [--size N] [--reps R] [--json] [IN.svol]\n", argv0);
+    fprintf(stderr, "usage: %s [--size N] [--reps R] [--sandbox-reps R] [--shared DIR] [--json] [IN.svol]\n",
+            argv0);
+}
+
+double cpu_seconds()
+{
+    struct rusage a, b;
+    getrusage(RUSAGE_SELF, &a);
+    getrusage(RUSAGE_CHILDREN, &b);
+    auto s = [](const timeval &t) { return (double)t.tv_sec + 1e-6 * (double)t.tv_usec; };
+    return s(a.ru_utime) + s(a.ru_stime) + s(b.ru_utime) + s(b.ru_stime);
+}
+
+struct SandboxRow {
+    std::string file;
+    long bytes = 0;
+    int ok = 0;                         /* every import succeeded (else: an error's cost) */
+    std::string error;
+    /* [0] in process, [1] sandboxed, both here; [2], [3] the same, a process per import */
+    std::vector<double> wall[4], cpu[4];
+};
+
+extern "C" char **environ;
+
+/* One import in a new process (this program with --import-once), timed with its children. */
+bool spawned_import(const std::string &path, int sandboxed, double *wall, double *cpu)
+{
+    const char *argv[] = {"bench_vdb", "--import-once", path.c_str(), sandboxed ? "sandbox" : "in", nullptr};
+    pid_t pid;
+    double t0 = now();
+    if (posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr, const_cast<char **>(argv), environ) != 0)
+        return false;
+    int status = 0;
+    struct rusage u;
+    while (wait4(pid, &status, 0, &u) < 0) {
+    }
+    *wall = now() - t0;
+    auto sec = [](const timeval &t) { return (double)t.tv_sec + 1e-6 * (double)t.tv_usec; };
+    *cpu = sec(u.ru_utime) + sec(u.ru_stime);
+    return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+double median(std::vector<double> v)
+{
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+double best(const std::vector<double> &v)
+{
+    return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end());
+}
+
+/* One import, timed; false (with the message) when it fails. */
+bool timed_import(const std::string &path, int sandboxed, double *wall, double *cpu, std::string *error)
+{
+    svo_vdb_import_options opt = {};
+    opt.no_sandbox = !sandboxed;
+    svo_volume v = {};
+    svo_vdb_import_report rep;
+    svo_error err = {};
+    double c0 = cpu_seconds(), t0 = now();
+    svo_status st = svo_vdb_import(path.c_str(), &opt, &v, &rep, &err);
+    *wall = now() - t0;
+    *cpu = cpu_seconds() - c0;
+    svo_volume_free(&v);
+    if (st != SVO_OK) *error = err.message;
+    return st == SVO_OK;
+}
+
+SandboxRow sandbox_compare(const std::string &path, const std::string &label, int reps)
+{
+    SandboxRow row;
+    row.file = label;
+    if (FILE *f = fopen(path.c_str(), "rb")) {
+        fseek(f, 0, SEEK_END);
+        row.bytes = ftell(f);
+        fclose(f);
+    }
+    row.ok = 1;
+    for (int r = 0; r < reps; r++)
+        for (int k = 0; k < 2; k++) {
+            int sandboxed = (r + k) % 2; /* AB, BA, AB, ... */
+            double w, c;
+            if (!timed_import(path, sandboxed, &w, &c, &row.error)) row.ok = 0; /* timed all the same */
+            row.wall[sandboxed].push_back(w);
+            row.cpu[sandboxed].push_back(c);
+            if (spawned_import(path, sandboxed, &w, &c) != (bool)row.ok) row.ok = 0;
+            row.wall[2 + sandboxed].push_back(w);
+            row.cpu[2 + sandboxed].push_back(c);
+        }
+    return row;
+}
+
+std::vector<std::string> shared_files(const std::string &dir)
+{
+    std::vector<std::string> files;
+    DIR *d = opendir(dir.c_str());
+    if (!d) return files;
+    while (dirent *e = readdir(d)) {
+        std::string n = e->d_name;
+        if (n.size() > 4 && n.compare(n.size() - 4, 4, ".vdb") == 0) files.push_back(n);
+    }
+    closedir(d);
+    std::sort(files.begin(), files.end());
+    return files;
 }
 
 } // namespace
 
 int main(int argc, char **argv)
 {
-    int n = 256, reps = 3;
+    /* The spawned half of the sandbox comparison: one import, exit status only. */
+    if (argc == 4 && !strcmp(argv[1], "--import-once")) {
+        svo_vdb_import_options opt = {};
+        opt.no_sandbox = strcmp(argv[3], "sandbox") != 0;
+        svo_volume v = {};
+        svo_error err = {};
+        svo_status st = svo_vdb_import(argv[2], &opt, &v, nullptr, &err);
+        svo_volume_free(&v);
+        return st == SVO_OK ? 0 : 1;
+    }
+    int n = 256, reps = 3, sandbox_reps = 5;
     bool json = false;
     const char *in = nullptr;
+    const char *src = getenv("SVO_SOURCE_DIR");
+    std::string shared = std::string(src && *src ? src : SVO_BENCH_SOURCE_DIR) + "/../shared/testdata/vdb";
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--size") && i + 1 < argc) n = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--reps") && i + 1 < argc) reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--sandbox-reps") && i + 1 < argc) sandbox_reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--shared") && i + 1 < argc) shared = argv[++i];
         else if (!strcmp(argv[i], "--json")) json = true;
         else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
             usage(argv[0]);
@@ -102,7 +237,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (n < 8 || n > 2048 || reps < 1) {
+    if (n < 8 || n > 2048 || reps < 1 || sandbox_reps < 0) {
         usage(argv[0]);
         return 2;
     }
@@ -161,6 +296,16 @@ int main(int argc, char **argv)
             return 1;
         }
     }
+    /* The sandbox's cost: the export, then the shared files. */
+    std::vector<SandboxRow> sandbox;
+    if (sandbox_reps > 0) {
+        char label[64];
+        snprintf(label, sizeof label, "%s %dx%dx%d export", in ? "input" : "analytic", vol.dims[0],
+                 vol.dims[1], vol.dims[2]);
+        sandbox.push_back(sandbox_compare(ours, label, sandbox_reps));
+        for (const std::string &f : shared_files(shared))
+            sandbox.push_back(sandbox_compare(shared + "/" + f, f, sandbox_reps));
+    }
     long file_bytes = 0;
     if (FILE *f = fopen(ours.c_str(), "rb")) {
         fseek(f, 0, SEEK_END);
@@ -183,6 +328,22 @@ int main(int argc, char **argv)
         for (size_t i = 0; i < sizeof rows / sizeof rows[0]; i++)
             printf("%s{\"name\": \"%s\", \"seconds\": %.6f, \"voxels_per_second\": %.0f}",
                    i ? ", " : "", rows[i].name, rows[i].seconds, voxels / rows[i].seconds);
+        printf("], \"sandbox\": [");
+        for (size_t i = 0; i < sandbox.size(); i++) {
+            const SandboxRow &r = sandbox[i];
+            printf("%s{\"file\": \"%s\", \"bytes\": %ld, \"ok\": %s, \"reps\": %d, "
+                   "\"in_process_median_s\": %.6f, \"sandboxed_median_s\": %.6f, "
+                   "\"in_process_best_s\": %.6f, \"sandboxed_best_s\": %.6f, "
+                   "\"in_process_cpu_s\": %.6f, \"sandboxed_cpu_s\": %.6f, \"ratio\": %.4f, "
+                   "\"per_process_in_process_median_s\": %.6f, \"per_process_sandboxed_median_s\": %.6f, "
+                   "\"per_process_ratio\": %.4f}",
+                   i ? ", " : "", r.file.c_str(), r.bytes, r.ok ? "true" : "false", (int)r.wall[1].size(),
+                   median(r.wall[0]), median(r.wall[1]), best(r.wall[0]), best(r.wall[1]),
+                   median(r.cpu[0]), median(r.cpu[1]),
+                   median(r.wall[0]) > 0 ? median(r.wall[1]) / median(r.wall[0]) : 0.0,
+                   median(r.wall[2]), median(r.wall[3]),
+                   median(r.wall[2]) > 0 ? median(r.wall[3]) / median(r.wall[2]) : 0.0);
+        }
         printf("]}\n");
     } else {
         printf("bench_vdb: OpenVDB %s; %s %dx%dx%d, %llu active voxels (%.1f%%), %zu bricks, "
@@ -194,6 +355,23 @@ int main(int argc, char **argv)
         printf("%-16s %10s %14s\n", "step", "seconds", "Mvoxels/s");
         for (const Row &r : rows)
             printf("%-16s %10.4f %14.1f\n", r.name, r.seconds, voxels / r.seconds / 1e6);
+        if (!sandbox.empty()) {
+            for (int k = 0; k < 2; k++) {
+                printf("\nsvo_vdb_import in process vs sandboxed, alternated, %d each, %s (seconds: "
+                       "median, best; cpu: median, with children); goal: ratio <= 1.10\n",
+                       sandbox_reps, k ? "a new process per import" : "all in this process");
+                printf("%-26s %9s %17s %17s %12s %12s %6s %8s\n", "file", "bytes", "in process",
+                       "sandboxed", "cpu in proc", "cpu sandbox", "ratio", "+ms");
+                for (const SandboxRow &r : sandbox) {
+                    const int i = 2 * k, j = 2 * k + 1;
+                    double a = median(r.wall[i]), b = median(r.wall[j]);
+                    printf("%-26s %9ld %8.4f %8.4f %8.4f %8.4f %12.4f %12.4f %6.2f %8.1f%s\n",
+                           r.file.c_str(), r.bytes, a, best(r.wall[i]), b, best(r.wall[j]), median(r.cpu[i]),
+                           median(r.cpu[j]), a > 0 ? b / a : 0.0, 1e3 * (b - a),
+                           r.ok ? "" : "  (fails: its error's cost)");
+                }
+            }
+        }
     }
     svo_volume_free(&vol);
     return 0;

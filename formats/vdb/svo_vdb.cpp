@@ -14,6 +14,8 @@
 
 #include "svo_atomic.h"
 #include "svo_transform.h"
+#include "svo_vdb_fd.h"
+#include "svo_vdb_internal.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
@@ -83,9 +85,9 @@ svo_status status_for_openvdb(const std::string &what)
 }
 
 /* Something that can be added to an OpenVDB message about a file we could not read. */
-std::string content_hint(const char *path)
+std::string content_hint(const char *path, int fd = -1)
 {
-    FILE *f = fopen(path, "rb");
+    FILE *f = fd >= 0 ? svo_vdb_fd::fopen_fd(fd) : fopen(path, "rb");
     if (!f) return "";
     char magic[8] = {0};
     size_t n = fread(magic, 1, sizeof magic, f);
@@ -96,7 +98,7 @@ std::string content_hint(const char *path)
 }
 
 template <typename Fn>
-svo_status guarded(const char *path, svo_error *err, Fn &&body)
+svo_status guarded(const char *path, svo_error *err, Fn &&body, int fd = -1)
 {
     const char *name = path ? path : "(null)";
     try {
@@ -109,10 +111,10 @@ svo_status guarded(const char *path, svo_error *err, Fn &&body)
     } catch (const openvdb::Exception &e) {
         std::string what = e.what();
         return svo_error_set(err, status_for_openvdb(what), "%s: %s%s", name, what.c_str(),
-                             path ? content_hint(path).c_str() : "");
+                             path ? content_hint(path, fd).c_str() : "");
     } catch (const std::exception &e) {
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s%s", name, e.what(),
-                             path ? content_hint(path).c_str() : "");
+                             path ? content_hint(path, fd).c_str() : "");
     } catch (...) {
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: unknown C++ exception", name);
     }
@@ -239,13 +241,14 @@ void check_written(const char *tmp_path, const char *path)
     }
 }
 
-/* Opens a file without delayed loading: a delay-loaded (memory-mapped) truncated file would
- * fault later, when a leaf buffer is touched, instead of failing the read. */
-std::unique_ptr<openvdb::io::File> open_vdb(const char *path)
+/* Reads through fd, which the caller opened (the sandbox's child may not open files), without
+ * delayed loading: a delay-loaded (memory-mapped) truncated file would fault later, when a
+ * leaf buffer is touched, instead of failing the read. */
+std::unique_ptr<svo_vdb_fd::FdFile> open_vdb(const char *path, int fd)
 {
     ensure_initialized();
     {
-        FILE *f = fopen(path, "rb");
+        FILE *f = svo_vdb_fd::fopen_fd(fd);
         if (!f) fail(SVO_ERR_IO, format("%s: %s", path, strerror(errno)));
         struct Closer {
             FILE *f;
@@ -256,9 +259,7 @@ std::unique_ptr<openvdb::io::File> open_vdb(const char *path)
         rewind(f);
         HeaderCheck(path, f, size).run();
     }
-    auto file = std::make_unique<openvdb::io::File>(path);
-    file->open(false);
-    return file;
+    return std::make_unique<svo_vdb_fd::FdFile>(fd, path);
 }
 
 bool value_type_importable(const std::string &t)
@@ -558,8 +559,8 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
 
 extern "C" {
 
-svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, svo_volume *out,
-                          svo_vdb_import_report *report, svo_error *err)
+svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
+                             svo_volume *out, svo_vdb_import_report *report, svo_error *err)
 {
     if (!path || !out)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_import: path and out are required");
@@ -572,7 +573,7 @@ svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, s
     svo_status st = guarded(path, err, [&] {
         ImportContext cx{path, std::string(), {}, rep};
         if (opt) cx.opt = *opt;
-        auto file = open_vdb(path);
+        auto file = open_vdb(path, fd);
         openvdb::GridPtrVecPtr metas = file->readAllGridMetadata();
         rep->grid_count = metas->size();
         if (metas->empty())
@@ -627,7 +628,7 @@ svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, s
         else
             fail(SVO_ERR_FORMAT, format("%s: grid '%s' has unexpected type %s", path,
                                         cx.grid.c_str(), grid->type().c_str()));
-    });
+    }, fd);
     if (st != SVO_OK) {
         svo_volume_free(&vol);
         memset(out, 0, sizeof *out);
@@ -726,8 +727,8 @@ svo_status svo_vdb_export(const char *path, const svo_volume *vol,
     return st;
 }
 
-svo_status svo_vdb_list(const char *path, svo_vdb_grid_info **grids, size_t *count,
-                        svo_error *err)
+svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, size_t *count,
+                           svo_error *err)
 {
     if (!path || !grids || !count)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_list: path, grids and count are required");
@@ -736,7 +737,7 @@ svo_status svo_vdb_list(const char *path, svo_vdb_grid_info **grids, size_t *cou
     svo_vdb_grid_info *list = nullptr;
     size_t n = 0;
     svo_status st = guarded(path, err, [&] {
-        auto file = open_vdb(path);
+        auto file = open_vdb(path, fd);
         openvdb::GridPtrVecPtr metas = file->readAllGridMetadata();
         n = metas->size();
         list = (svo_vdb_grid_info *)calloc(n ? n : 1, sizeof *list);
@@ -779,7 +780,7 @@ svo_status svo_vdb_list(const char *path, svo_vdb_grid_info **grids, size_t *cou
                 }
         }
         file->close();
-    });
+    }, fd);
     if (st != SVO_OK) {
         free(list);
         return st;

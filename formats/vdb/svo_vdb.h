@@ -11,8 +11,21 @@
  *   svo_vdb_export("out.vdb", &vol, NULL, &err);  // FloatGrid "density", atomic
  *
  *   svo_vdb_grid_info *grids; size_t n;
- *   svo_vdb_list("in.vdb", &grids, &n, &err);     // for svo-info
+ *   svo_vdb_list("in.vdb", &grids, &n, &err);     // for svo-info (svo_vdb_list_ex: options)
  *   svo_vdb_list_free(grids);
+ *
+ * Untrusted files: every read (import, listing) runs in a child process by default, the
+ * sandbox of svo_vdb_sandbox.c: forked with the file already open, under limits on address
+ * space (max_memory), CPU time and wall-clock time (max_seconds), no file creation and few
+ * descriptors, and a seccomp filter that lets it read that file, manage memory, run threads,
+ * write its result and exit; any other system call kills it. It sends the volume back in
+ * the .svol layout, which this process checks as it checks a .svol file from disk. A crash,
+ * limit or timeout in the child is one SVO_ERR_FORMAT error naming the file
+ * ("x.vdb: OpenVDB could not read it: killed by SIGSEGV in the sandbox"). no_sandbox = 1
+ * reads in the calling process, as before (for debugging: a hostile file can then corrupt
+ * it). Export (our own data) always runs in process. Being a fork, a read needs SIGCHLD
+ * not ignored (the child's exit status tells a crash) and may stall, until its wall-clock
+ * limit, when another thread of the caller holds an OpenVDB lock at that moment.
  *
  * The library is C++ inside (OpenVDB 10) with this C API; no exception ever leaves it.
  * A C program that links the static library svo_vdb is linked with the C++ driver
@@ -39,6 +52,24 @@
 extern "C" {
 #endif
 
+/* Told about a read that ran with less isolation than asked for (the kernel refused the
+ * seccomp filter: the child and its limits still apply), once per call; the message is one
+ * line without the file name. */
+typedef void (*svo_vdb_note_fn)(const char *message, void *user);
+
+/* What test_fault makes the sandboxed child do instead of reading (tests only). */
+enum {
+    SVO_VDB_FAULT_NONE = 0,
+    SVO_VDB_FAULT_SYSCALL,     /* call socket(): the filter kills it */
+    SVO_VDB_FAULT_OPEN,        /* open a file by name: the filter kills it */
+    SVO_VDB_FAULT_CRASH,       /* write through a null pointer: SIGSEGV */
+    SVO_VDB_FAULT_SPIN,        /* loop on the CPU until a limit stops it */
+    SVO_VDB_FAULT_SLEEP,       /* sleep until the wall-clock limit kills it */
+    SVO_VDB_FAULT_ALLOC,       /* allocate and touch memory until the limit refuses it */
+    SVO_VDB_FAULT_NO_SECCOMP,  /* behave as if the kernel refused the filter, then read */
+    SVO_VDB_FAULT_REPLY        /* send the input file's bytes back as its reply (a lying child) */
+};
+
 typedef struct svo_vdb_import_options {
     const char *grid;          /* NULL: "density" if present, else the first float/double grid
                                 * in OpenVDB's (and vdb_print's) order: sorted by name */
@@ -47,7 +78,15 @@ typedef struct svo_vdb_import_options {
     uint64_t max_voxels;       /* 0: 1<<30; refuse grids with more active voxels (tiles count
                                 * expanded) than this, before allocating anything */
     svo_progress_fn progress;  /* optional; called from the calling thread */
-    void *user;
+    void *user;                /* for progress and note */
+    int no_sandbox;            /* 1: read in this process (debugging; gives up the protection) */
+    uint64_t max_memory;       /* bytes of address space (RLIMIT_AS) the child may take
+                                * beyond what it inherits; 0: 2 GiB + 64 x the file's size,
+                                * at most the physical memory */
+    double max_seconds;        /* wall-clock limit on the child; 0: 60 s + 1 s per 4 MiB of
+                                * file. Its CPU-time limit is this times the online CPUs. */
+    svo_vdb_note_fn note;      /* optional, see svo_vdb_note_fn */
+    int test_fault;            /* tests only: SVO_VDB_FAULT_*; 0 in real use */
 } svo_vdb_import_options;
 
 typedef struct svo_vdb_import_report {
@@ -66,6 +105,8 @@ typedef struct svo_vdb_import_report {
     uint64_t fixed_nonfinite;  /* NaN/Inf voxels zeroed (fix_nonfinite) */
     int32_t bbox_min[3];       /* active-voxel bounding box of the grid, inclusive */
     int32_t bbox_max[3];
+    int sandboxed;             /* 1: read in the sandboxed child */
+    int seccomp;               /* 1: ... under its seccomp filter (0: the kernel refused it) */
 } svo_vdb_import_report;
 
 /* Reads one grid of a .vdb file into *out (which must not hold bricks; on failure it is left
@@ -105,9 +146,22 @@ typedef struct svo_vdb_grid_info {
     double voxel_size[3];
 } svo_vdb_grid_info;
 
+/* The sandbox's settings for a listing, as in svo_vdb_import_options; zero: defaults. */
+typedef struct svo_vdb_list_options {
+    int no_sandbox;
+    uint64_t max_memory;
+    double max_seconds;
+    svo_vdb_note_fn note;
+    void *user;
+    int test_fault;
+} svo_vdb_list_options;
+
 /* Lists the grids of a .vdb file (sorted by name, as OpenVDB and vdb_print list them) from
  * the metadata OpenVDB writes (file_voxel_count, file_bbox_min/max), loading a grid only
- * when a file lacks it. Allocates *grids (free with svo_vdb_list_free); *count may be 0. */
+ * when a file lacks it. Allocates *grids (free with svo_vdb_list_free); *count may be 0.
+ * svo_vdb_list is svo_vdb_list_ex with the default options (sandboxed). */
+svo_status svo_vdb_list_ex(const char *path, const svo_vdb_list_options *opt,
+                           svo_vdb_grid_info **grids, size_t *count, svo_error *err);
 svo_status svo_vdb_list(const char *path, svo_vdb_grid_info **grids, size_t *count,
                         svo_error *err);
 void svo_vdb_list_free(svo_vdb_grid_info *grids);

@@ -8,7 +8,8 @@
 # and runs each harness for SECONDS. A crash, a leak, a timeout (one input over 25 s) or an
 # out-of-memory (over 2.5 GiB) fails the run: the input lands in BUILD_DIR/artifacts/ and
 # belongs, once fixed, in tests/fuzz/regressions/<harness>/. Prints one line per harness:
-# executions, execs/s, corpus size, result.
+# executions, execs/s, corpus size, result; a failed one also the lines of its log that
+# say why (a report without a stack frame included: nothing here may end the script early).
 set -eu
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$root/build-fuzz}
@@ -70,7 +71,7 @@ fi
 unset ASAN_OPTIONS
 
 # Every harness for SECONDS. Leaks are on (libFuzzer's default under ASan).
-export ASAN_OPTIONS="allocator_may_return_null=1:detect_stack_use_after_return=0:suppressions=$root/tests/sanitize/asan.supp"
+export ASAN_OPTIONS="allocator_may_return_null=1:detect_stack_use_after_return=0"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export LSAN_OPTIONS="suppressions=$root/tests/sanitize/lsan.supp:print_suppressions=0"
 failed=0
@@ -80,52 +81,14 @@ for h in $harnesses; do
     log="$build/fuzz_$h.log"
     rm -f "$build/artifacts/$h-"*
     rc=0
-    if [ "$h" = vdb ]; then
-        # OpenVDB 10.0's own parser overflows a heap buffer in io::bloscFromStream (see
-        # tests/sanitize/asan.supp) and allocates what forged metadata lengths ask for
-        # (1 GiB strings from a 3 KB file, UnknownMetadata): the fuzzer reaches both within
-        # minutes. Fork mode keeps fuzzing past them; afterwards every crash and
-        # out-of-memory input is replayed, and the run fails unless the first frame of the
-        # report that is OpenVDB's or ours is OpenVDB's: a crash inside OpenVDB's own code
-        # while it parses the file is its bug, one in ours fails the run.
-        "$exe" -fork=1 -ignore_crashes=1 -ignore_ooms=1 -max_total_time="$seconds" -timeout=25 \
-            -rss_limit_mb=2560 -artifact_prefix="$build/artifacts/$h-" "$build/corpus/$h" \
-            "$seeds/$h" >"$log" 2>&1 || rc=$?
-        # In fork mode libFuzzer exits 1 whenever a job crashed, ignored or not: the
-        # artifacts decide. Without any, a non-zero exit is a failure of the run itself.
-        fork_rc=$rc
-        rc=0
-        known=0 artifacts=0 unreproduced=0
-        for a in "$build/artifacts/$h-"*; do
-            case "$a" in *.log) continue ;; esac
-            [ -f "$a" ] || continue
-            artifacts=$((artifacts + 1))
-            # A heap overflow's effect depends on the heap's layout: a replay may not crash.
-            if "$exe" -rss_limit_mb=2560 "$a" >"$a.log" 2>&1; then
-                unreproduced=$((unreproduced + 1))
-                continue
-            fi
-            first=$(grep -m 1 -E "in openvdb::|/formats/vdb/|/tests/fuzz/fuzz_vdb.cpp:[0-9]+:[0-9]+ in LLVMFuzzer" "$a.log")
-            case "$a:$first" in
-            *-crash-*:*"in openvdb::"* | *-oom-*:*"in openvdb::"*)
-                known=$((known + 1)) ;;
-            *) rc=1 ;;
-            esac
-        done
-        [ "$artifacts" -gt 0 ] || rc=$fork_rc
-        [ "$rc" -ne 0 ] || [ "$known" -eq 0 ] ||
-            echo "fuzz $h: $known input(s) stopped inside OpenVDB's own parser (known, not ours; logs in $build/artifacts)"
-        [ "$unreproduced" -eq 0 ] ||
-            echo "fuzz $h: $unreproduced crash input(s) did not crash again when replayed (kept in $build/artifacts)"
-        execs=$(sed -n 's/^#\([0-9]*\):.*/\1/p' "$log" | tail -n 1)
-        rate=$(sed -n 's/.*exec\/s:* *\([0-9]*\).*/\1/p' "$log" | tail -n 1)
-    else
-        "$exe" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2560 -print_final_stats=1 \
-            -artifact_prefix="$build/artifacts/$h-" "$build/corpus/$h" "$seeds/$h" \
-            >"$log" 2>&1 || rc=$?
-        execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
-        rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
-    fi
+    # Every harness alike, vdb included: its OpenVDB reads run in sandboxed children
+    # (issue 17), so whatever OpenVDB does with a forged file comes back to the harness as
+    # an error, and any crash, leak or timeout libFuzzer sees is the parent's: a failure.
+    "$exe" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2560 -print_final_stats=1 \
+        -artifact_prefix="$build/artifacts/$h-" "$build/corpus/$h" "$seeds/$h" \
+        >"$log" 2>&1 || rc=$?
+    execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
+    rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
     units=$(find "$build/corpus/$h" -type f | wc -l)
     if [ "$rc" -eq 0 ]; then
         echo "fuzz $h: ${execs:-?} executions in ${seconds} s (${rate:-?}/s), corpus $units inputs: no crash"

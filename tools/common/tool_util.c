@@ -1,5 +1,6 @@
 #include "tool_util.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -31,6 +32,48 @@ int svo_tool_parse_long(const char *tool, const char *opt, const char *s, long l
         return 0;
     }
     *out = v;
+    return 1;
+}
+
+/* The power of 1024 a size suffix names (0 for none), -1 when it is not one. */
+static int size_suffix_shift(const char *s)
+{
+    static const char units[] = "KMGT";
+    int shift = 0;
+    if (*s) {
+        const char *u = strchr(units, toupper((unsigned char)*s));
+        if (!u)
+            return -1;
+        shift = 10 * (int)(u - units + 1);
+        s++;
+        if (tolower((unsigned char)*s) == 'i')
+            s++;
+        if (tolower((unsigned char)*s) == 'b')
+            s++;
+    }
+    return *s ? -1 : shift;
+}
+
+int svo_tool_parse_size(const char *tool, const char *opt, const char *s, uint64_t lo,
+                        uint64_t hi, uint64_t *out)
+{
+    char *end = NULL;
+    errno = 0;
+    unsigned long long v = isdigit((unsigned char)s[0]) ? strtoull(s, &end, 10) : 0;
+    int shift = end ? size_suffix_shift(end) : -1;
+    if (!end || shift < 0 || errno == ERANGE || (shift && v > (UINT64_MAX >> shift))) {
+        fprintf(stderr, "%s: %s: '%s' is not a size (an integer with an optional K, M, G or T; "
+                        "allowed: %lluM..%lluG)\n",
+                tool, opt, s, (unsigned long long)(lo >> 20), (unsigned long long)(hi >> 30));
+        return 0;
+    }
+    uint64_t bytes = (uint64_t)v << shift;
+    if (bytes < lo || bytes > hi) {
+        fprintf(stderr, "%s: %s: %s is out of range (allowed: %lluM..%lluG)\n", tool, opt, s,
+                (unsigned long long)(lo >> 20), (unsigned long long)(hi >> 30));
+        return 0;
+    }
+    *out = bytes;
     return 1;
 }
 
@@ -102,6 +145,15 @@ int svo_tool_parse_double3(const char *tool, const char *opt, const char *s, dou
         if (!svo_tool_parse_double(tool, opt, parts[n == 1 ? 0 : i], lo, hi, &out[i]))
             return 0;
     return 1;
+}
+
+void svo_tool_note_once(const char *tool, const char *message)
+{
+    static int said;
+    if (said)
+        return;
+    said = 1;
+    fprintf(stderr, "%s: note: %s\n", tool, message);
 }
 
 int svo_tool_usage_error(const char *tool, const char *fmt, ...)

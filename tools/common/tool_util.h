@@ -36,6 +36,10 @@ int svo_tool_parse_long(const char *tool, const char *opt, const char *s, long l
 /* Rejects NaN, Inf, trailing garbage and values outside [lo, hi]. */
 int svo_tool_parse_double(const char *tool, const char *opt, const char *s, double lo, double hi,
                           double *out);
+/* A size in bytes: an integer with an optional binary suffix K, M, G or T (KiB..TiB; "B"
+ * or "iB" may follow, any case): "512M", "2GiB". Rejects values outside [lo, hi]. */
+int svo_tool_parse_size(const char *tool, const char *opt, const char *s, uint64_t lo,
+                        uint64_t hi, uint64_t *out);
 /* "X,Y,Z"; a single "N" means N,N,N when allow_single is set. */
 int svo_tool_parse_long3(const char *tool, const char *opt, const char *s, long lo, long hi,
                          int allow_single, long out[3]);
@@ -52,6 +56,15 @@ int svo_tool_usage_error(const char *tool, const char *fmt, ...)
 /* Handles getopt_long's '?' and ':' returns uniformly (unknown option, missing value, a
  * value given to a flag): pass optopt as it is and argv[optind - 1]. */
 int svo_tool_getopt_error(const char *tool, int optopt_char, const char *arg);
+
+/* Prints "TOOL: note: message" on stderr the first time it is called in this process and
+ * nothing after: the VDB sandbox's note (the kernel refused seccomp) is said once, not once
+ * per file. */
+void svo_tool_note_once(const char *tool, const char *message);
+
+/* --max-memory's range: below 64 MiB OpenVDB cannot start; 1 TiB is beyond any machine. */
+#define SVO_TOOL_MIN_SANDBOX_MEMORY ((uint64_t)64 << 20)
+#define SVO_TOOL_MAX_SANDBOX_MEMORY ((uint64_t)1 << 40)
 
 /* Monotonic seconds. */
 double svo_tool_now(void);

@@ -62,6 +62,20 @@ svo_status svo_tool_input_kind_of(const char *path, svo_tool_input_kind *kind, s
     return SVO_OK;
 }
 
+#ifdef SVO_HAVE_VDB
+/* The bridge has one user pointer for progress and note: both get the tool's options. */
+static void vdb_progress(double fraction, void *opt)
+{
+    const svo_tool_input_options *o = opt;
+    o->progress(fraction, o->user);
+}
+
+static void vdb_note(const char *message, void *opt)
+{
+    svo_tool_note_once(((const svo_tool_input_options *)opt)->tool, message);
+}
+#endif
+
 /* Cheap on purpose (no pass over the values): svo-pack reads 512^3 volumes through here. */
 static void describe_volume(const char *what, const svo_volume *v, char *buf, size_t size)
 {
@@ -119,8 +133,11 @@ svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *
     vopt.grid = opt->grid;
     vopt.level_set_to_fog = opt->level_set_to_fog;
     vopt.fix_nonfinite = opt->fix_nonfinite;
-    vopt.progress = opt->progress;
-    vopt.user = opt->user;
+    vopt.no_sandbox = opt->no_sandbox;
+    vopt.max_memory = opt->max_memory;
+    vopt.note = opt->tool ? vdb_note : NULL;
+    vopt.progress = opt->progress ? vdb_progress : NULL;
+    vopt.user = (void *)opt;
     svo_vdb_import_report rep;
     st = svo_vdb_import(path, &vopt, out, &rep, err);
     /* The bridge's SVO_ERR_ARG here is a --grid the file lacks ("no grid named 'densty';

@@ -18,6 +18,7 @@
 #define SVO_TOOL_VOLUME_IO_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "svo_volume.h"
 
@@ -31,6 +32,10 @@ typedef struct svo_tool_input_options {
     const char *grid;          /* .vdb: the grid to read; NULL: "density", else the first float */
     int level_set_to_fog;      /* .vdb: convert a level set with OpenVDB's sdfToFogVolume */
     int fix_nonfinite;         /* .vdb: NaN/Inf voxels become 0 (counted) instead of an error */
+    int no_sandbox;            /* .vdb: read in this process (--no-sandbox) */
+    uint64_t max_memory;       /* .vdb: the sandbox's memory limit (--max-memory); 0: default */
+    const char *tool;          /* names the sandbox's note ("TOOL: note: ..."), said once per
+                                * process; NULL: no note */
     svo_progress_fn progress;  /* optional, called from the calling thread */
     void *user;
 } svo_tool_input_options;

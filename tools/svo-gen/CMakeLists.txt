@@ -36,3 +36,5 @@ target_link_libraries(svo-gen PRIVATE svo_gen svo_toolutil svo_toolvolume)
 # Not a test: evaluations/s per kernel and thread count (tools/bench.sh runs it).
 add_executable(bench_noise bench_noise.c)
 target_link_libraries(bench_noise PRIVATE svo_gen)
+
+install(TARGETS svo-gen RUNTIME DESTINATION bin)

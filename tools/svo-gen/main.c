@@ -18,7 +18,7 @@ enum {
     OPT_RES = 256, OPT_DIMS, OPT_OCTAVES, OPT_PERSISTENCE, OPT_SCALE, OPT_LOW, OPT_HIGH,
     OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON,
     OPT_KERNEL, OPT_NO_EARLY_EXIT, OPT_IMPORT, OPT_GRID, OPT_LEVEL_SET_TO_FOG, OPT_FIX_NONFINITE,
-    OPT_VERSION
+    OPT_VERSION, OPT_NO_SANDBOX, OPT_MAX_MEMORY
 };
 
 static void usage(FILE *f)
@@ -65,6 +65,12 @@ static void usage(FILE *f)
             "  --grid NAME          .vdb grid to read (default: density, else the first float grid)\n"
             "  --level-set-to-fog   convert a level set with OpenVDB's sdfToFogVolume\n"
             "  --fix-nonfinite      zero NaN/Inf voxels (counted) instead of refusing the file\n"
+            "  --max-memory SIZE    address space the sandboxed OpenVDB read may take (K, M, G\n"
+            "                       suffixes, 64M..1024G; default 2G + 64 x the file's size, at\n"
+            "                       most the physical memory)\n"
+            "  --no-sandbox         read the .vdb in this process, not in a sandboxed child (for\n"
+            "                       debugging: a hostile file can then corrupt or crash svo-gen;\n"
+            "                       see docs/sandbox.md)\n"
             "\n"
             "Examples:\n"
             "  " TOOL " --res 256 -o smoke.svol\n"
@@ -281,6 +287,8 @@ int main(int argc, char **argv)
         {"grid", required_argument, NULL, OPT_GRID},
         {"level-set-to-fog", no_argument, NULL, OPT_LEVEL_SET_TO_FOG},
         {"fix-nonfinite", no_argument, NULL, OPT_FIX_NONFINITE},
+        {"no-sandbox", no_argument, NULL, OPT_NO_SANDBOX},
+        {"max-memory", required_argument, NULL, OPT_MAX_MEMORY},
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, OPT_VERSION},
@@ -416,6 +424,14 @@ int main(int argc, char **argv)
         case OPT_FIX_NONFINITE:
             in.fix_nonfinite = 1;
             break;
+        case OPT_NO_SANDBOX:
+            in.no_sandbox = 1;
+            break;
+        case OPT_MAX_MEMORY:
+            if (!svo_tool_parse_size(TOOL, "--max-memory", optarg, SVO_TOOL_MIN_SANDBOX_MEMORY,
+                                     SVO_TOOL_MAX_SANDBOX_MEMORY, &in.max_memory))
+                return SVO_EXIT_USAGE;
+            break;
         case 'q':
             quiet = 1;
             break;
@@ -446,11 +462,14 @@ int main(int argc, char **argv)
         if (noise_opt)
             return svo_tool_usage_error(TOOL, "--%s: a noise option, not allowed with --import",
                                         noise_opt);
+        in.tool = TOOL;
         return convert(import, &in, out, json, quiet);
     }
     if (in.grid || in.level_set_to_fog || in.fix_nonfinite)
         return svo_tool_usage_error(TOOL, "--grid, --level-set-to-fog and --fix-nonfinite need "
                                           "--import");
+    if (in.no_sandbox || in.max_memory)
+        return svo_tool_usage_error(TOOL, "--no-sandbox and --max-memory need --import");
     if (have_res && have_dims)
         return svo_tool_usage_error(TOOL, "--res and --dims: give only one");
     if (!have_res && !have_dims)

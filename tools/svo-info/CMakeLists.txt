@@ -4,3 +4,5 @@ if(TARGET svo_vdb)
   target_link_libraries(svo-info PRIVATE svo_vdb)
   target_compile_definitions(svo-info PRIVATE SVO_HAVE_VDB=1)
 endif()
+
+install(TARGETS svo-info RUNTIME DESTINATION bin)

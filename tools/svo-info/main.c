@@ -180,11 +180,17 @@ static int info_svo(const char *path, int json, svo_error *err)
 }
 
 #ifdef SVO_HAVE_VDB
-static int info_vdb(const char *path, int json, svo_error *err)
+static void sandbox_note(const char *message, void *user)
+{
+    (void)user;
+    svo_tool_note_once(TOOL, message);
+}
+
+static int info_vdb(const char *path, const svo_vdb_list_options *lopt, int json, svo_error *err)
 {
     svo_vdb_grid_info *g;
     size_t n;
-    if (svo_vdb_list(path, &g, &n, err) != SVO_OK)
+    if (svo_vdb_list_ex(path, lopt, &g, &n, err) != SVO_OK)
         return 0;
     if (json) {
         printf("{\"file\": ");
@@ -225,6 +231,11 @@ static void usage(void)
            "size). Files are told apart by their content, not their names.\n"
            "\n"
            "      --json       one JSON array, an object per file\n"
+           "      --max-memory SIZE  address space the sandboxed OpenVDB listing may take (K,\n"
+           "                   M, G suffixes, 64M..1024G; default 2G + 64 x the file's size)\n"
+           "      --no-sandbox list .vdb grids in this process, not in a sandboxed child (for\n"
+           "                   debugging: a hostile file can then corrupt or crash svo-info;\n"
+           "                   see docs/sandbox.md)\n"
            "  -h, --help       this text\n"
            "      --version    the version (and OpenVDB's, when linked)\n"
            "\n"
@@ -237,12 +248,22 @@ int main(int argc, char **argv)
     static const struct option longopts[] = {{"json", no_argument, 0, 'j'},
                                              {"help", no_argument, 0, 'h'},
                                              {"version", no_argument, 0, 'V'},
+                                             {"no-sandbox", no_argument, 0, 'S'},
+                                             {"max-memory", required_argument, 0, 'M'},
                                              {0, 0, 0, 0}};
     int json = 0;
+    uint64_t max_memory = 0;
+    int no_sandbox = 0;
     opterr = 0;
     for (int c; (c = getopt_long(argc, argv, ":h", longopts, NULL)) != -1;) {
         switch (c) {
         case 'j': json = 1; break;
+        case 'S': no_sandbox = 1; break;
+        case 'M':
+            if (!svo_tool_parse_size(TOOL, "--max-memory", optarg, SVO_TOOL_MIN_SANDBOX_MEMORY,
+                                     SVO_TOOL_MAX_SANDBOX_MEMORY, &max_memory))
+                return SVO_EXIT_USAGE;
+            break;
         case 'h': usage(); return SVO_EXIT_OK;
         case 'V':
 #ifdef SVO_HAVE_VDB
@@ -256,6 +277,10 @@ int main(int argc, char **argv)
     }
     if (optind >= argc)
         return svo_tool_usage_error(TOOL, "no FILE given (at least one is required)");
+#ifndef SVO_HAVE_VDB
+    (void)no_sandbox;
+    (void)max_memory;
+#endif
     int bad = 0;
     if (json)
         printf("[");
@@ -276,7 +301,11 @@ int main(int argc, char **argv)
             ok = info_svo(path, json, &err);
         else if (kind == SVO_TOOL_FILE_VDB) {
 #ifdef SVO_HAVE_VDB
-            ok = info_vdb(path, json, &err);
+            svo_vdb_list_options lopt = {0};
+            lopt.no_sandbox = no_sandbox;
+            lopt.max_memory = max_memory;
+            lopt.note = sandbox_note;
+            ok = info_vdb(path, &lopt, json, &err);
 #else
             svo_error_set(&err, SVO_ERR_FORMAT,
                           "%s: an OpenVDB file, but this build has no OpenVDB bridge "

@@ -4,3 +4,5 @@ target_link_libraries(svo_pack PUBLIC svo_formats m)
 
 add_executable(svo-pack main.c)
 target_link_libraries(svo-pack PRIVATE svo_pack svo_toolutil svo_toolvolume)
+
+install(TARGETS svo-pack RUNTIME DESTINATION bin)

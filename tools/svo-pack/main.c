@@ -23,6 +23,12 @@ static void usage(FILE *f)
             "      --grid NAME       the grid to read (default: density, else the first float grid)\n"
             "      --level-set-to-fog  convert a level set with OpenVDB's sdfToFogVolume\n"
             "      --fix-nonfinite   zero NaN/Inf voxels (counted) instead of refusing the file\n"
+            "      --max-memory SIZE  address space the sandboxed OpenVDB read may take (K, M,\n"
+            "                        G suffixes, 64M..1024G; default 2G + 64 x the file's\n"
+            "                        size, at most the physical memory)\n"
+            "      --no-sandbox      read the .vdb in this process, not in a sandboxed child\n"
+            "                        (for debugging: a hostile file can then corrupt or crash\n"
+            "                        svo-pack; see docs/sandbox.md)\n"
             "  -o, --output FILE     the .svo to write (atomically; never an input; .svo in\n"
             "                        any case), or - (stdout), a device or a FIFO\n"
             "      --threshold T     density <= T becomes empty, 0..3.4e38 (default 0)\n"
@@ -91,9 +97,11 @@ int main(int argc, char **argv)
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
         {"grid", required_argument, 0, 'g'}, {"level-set-to-fog", no_argument, 0, 'L'},
         {"fix-nonfinite", no_argument, 0, 'F'}, {"version", no_argument, 0, 'V'},
+        {"no-sandbox", no_argument, 0, 'S'}, {"max-memory", required_argument, 0, 'M'},
         {0, 0, 0, 0}};
     const char *grid = NULL;
-    int level_set_to_fog = 0, fix_nonfinite = 0;
+    int level_set_to_fog = 0, fix_nonfinite = 0, no_sandbox = 0;
+    uint64_t max_memory = 0;
     const char *out_path = NULL;
     svo_build_options bopt = {0};
     svo_write_options wopt = {0};
@@ -125,6 +133,12 @@ int main(int argc, char **argv)
         case 'g': grid = optarg; break;
         case 'L': level_set_to_fog = 1; break;
         case 'F': fix_nonfinite = 1; break;
+        case 'S': no_sandbox = 1; break;
+        case 'M':
+            if (!svo_tool_parse_size(TOOL, "--max-memory", optarg, SVO_TOOL_MIN_SANDBOX_MEMORY,
+                                     SVO_TOOL_MAX_SANDBOX_MEMORY, &max_memory))
+                return SVO_EXIT_USAGE;
+            break;
         case 'h': usage(stdout); return SVO_EXIT_OK;
         case 'V': svo_tool_print_version(TOOL, svo_tool_volume_vdb_version()); return SVO_EXIT_OK;
         default: return svo_tool_getopt_error(TOOL, optopt, argv[optind - 1]);
@@ -166,6 +180,9 @@ int main(int argc, char **argv)
     in.grid = grid;
     in.level_set_to_fog = level_set_to_fog;
     in.fix_nonfinite = fix_nonfinite;
+    in.no_sandbox = no_sandbox;
+    in.max_memory = max_memory;
+    in.tool = TOOL;
     in.progress = svo_tool_progress_cb;
     in.user = &bar;
     svo_tool_progress_init(&bar, "read", quiet);

@@ -1,0 +1,56 @@
+/* svo_vdb_internal.h - inside the OpenVDB bridge, not a public API: the readers that take a
+ * descriptor the caller opened (svo_vdb.cpp), which svo_vdb_sandbox.c runs in its child, or
+ * in process with no_sandbox. path only names the file in messages; nothing reopens it.
+ *
+ *   int fd = open("in.vdb", O_RDONLY | O_CLOEXEC);
+ *   svo_vdb_import_fd("in.vdb", fd, &opt, &vol, &rep, &err);   // opt's sandbox fields unused
+ */
+#ifndef SVO_VDB_INTERNAL_H
+#define SVO_VDB_INTERNAL_H
+
+#include "svo_vdb.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* The page a sandboxed child answers through (MAP_SHARED, anonymous, mapped by the parent
+ * before fork): the parent copies it once the child is done and trusts none of it. Next to
+ * it the child sends its result through a pipe: for an import the .svol records and then
+ * the 192-byte header (svo_volume_write_stream), for a listing count svo_vdb_grid_info.
+ * A child with test_fault SVO_VDB_FAULT_REPLY copies its input file's first
+ * offsetof(magic) - offsetof(seccomp) bytes over the fields from seccomp on, sends the rest
+ * of the file as its result and sets magic: the tests and fuzz_vdb forge replies that way. */
+#define SVO_VDB_SANDBOX_MAGIC 0x56444253u /* "SBDV" */
+typedef struct svo_vdb_sandbox_reply {
+    volatile double progress;     /* the child's progress, read while it runs */
+    volatile int32_t bad_syscall; /* set by the child's SIGSYS handler; -1: none */
+    int32_t seccomp;              /* 1: the filter is on */
+    int32_t seccomp_errno;        /* why not (0: this build has no libseccomp) */
+    int32_t status;               /* svo_status of the read */
+    char message[256];
+    char setup[64];               /* what failed before the read began */
+    svo_vdb_import_report report;
+    uint64_t count;               /* listing: grids sent */
+    volatile uint32_t magic;      /* SVO_VDB_SANDBOX_MAGIC, written last */
+} svo_vdb_sandbox_reply;
+
+svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
+                             svo_volume *out, svo_vdb_import_report *report, svo_error *err);
+svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, size_t *count,
+                           svo_error *err);
+
+/* What OpenVDB and TBB read from files the first time they run (log4cplus's set-up; TBB
+ * loads libtbbmalloc and reads /proc and /sys for its first arena), done once in the parent
+ * so that every child inherits it ready: openvdb::initialize and an arena of one thread,
+ * which starts no worker. (A child forked after TBB's workers started believes they still
+ * exist and runs its parallel loops on its one thread: correct, slower.) */
+void svo_vdb_parent_prepare(void);
+/* The same in the child, before its filter goes on, in case the parent's failed. */
+void svo_vdb_child_prepare(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
