@@ -93,9 +93,24 @@ svo_status svo_packed_to_volume(const svo_packed *p, svo_volume *out, svo_error 
 
 void svo_packed_free(svo_packed *p);
 
-/* The .svo version this build writes and the newest major it reads. */
+/* The newest .svo version this build writes (1.1: the split encoding; raw and zlib files
+ * are written as 1.0, which every 1.x reader knows) and the newest major it reads. */
 #define SVO_PACKED_VERSION_MAJOR 1
-#define SVO_PACKED_VERSION_MINOR 0
+#define SVO_PACKED_VERSION_MINOR 1
+
+/* The third payload encoding (after SVO_ENCODING_RAW and SVO_ENCODING_ZLIB, svo_volume.h),
+ * version 1.1 on: per chunk of SVO_PACKED_SPLIT_CHUNK slots, each slot's kind in 2 bits and
+ * the leaf values as 4 byte planes, each deflated; the pointers are left out and rebuilt
+ * (FORMAT.md, "Payload encoding 2: split"). */
+enum { SVO_ENCODING_SPLIT = 2, SVO_PACKED_SPLIT_CHUNK = 1 << 18 };
+
+/* svo_write_options.zlib_level for .svo files: 0 (the default) writes the split encoding,
+ * -1 raw, 1..9 zlib at that level, SVO_PACKED_ZLIB zlib as 1.0 wrote it by default (level 1,
+ * Z_RLE strategy). */
+#define SVO_PACKED_ZLIB (-2)
+
+/* "raw", "zlib", "split", or "unknown": a payload encoding's name, for reports. */
+const char *svo_packed_encoding_name(uint32_t encoding);
 #define SVO_PACKED_HEADER_SIZE 256
 
 #define SVO_VOLUME_VERSION_MAJOR 1

@@ -38,6 +38,537 @@ static svo_status fill_from_array(void *user, int32_t *dst, size_t first, size_t
     return SVO_OK;
 }
 
+/* ---- payload encoding 2, split (FORMAT.md "Payload encoding 2: split") ------------------- */
+
+enum {
+    SPLIT_CHUNK = SVO_PACKED_SPLIT_CHUNK,
+    SPLIT_HEADER = 24,   /* a chunk's header: its leaf count, then its 5 streams' sizes */
+    SPLIT_STREAMS = 5,   /* the structure, then byte 0 (lowest) .. 3 of every leaf value */
+    SPLIT_MIN_STREAM = 8 /* the shortest zlib stream: header, empty final block, Adler-32 */
+};
+enum { CODE_EMPTY = 0, CODE_LEAF = 1, CODE_PARENT = 2 };
+
+/* Level 1 with run-length matches only, for all 5 streams: files within 2% of what levels
+ * 6 and 9 give (or smaller), in a fifth to a twentieth of the time (docs/compression.md). */
+enum { SPLIT_LEVEL = 1, SPLIT_STRATEGY = Z_RLE };
+
+const char *svo_packed_encoding_name(uint32_t encoding)
+{
+    static const char *names[] = {"raw", "zlib", "split"};
+    return encoding <= SVO_ENCODING_SPLIT ? names[encoding] : "unknown";
+}
+
+/* CRC-32 of ints as the little-endian bytes the format's CRC covers. */
+static uint32_t crc_ints(uint32_t crc, const int32_t *v, size_t n)
+{
+    if (svo_host_is_little_endian()) {
+        for (size_t done = 0; done < n;) {
+            size_t take = n - done < ((size_t)1 << 28) ? n - done : ((size_t)1 << 28);
+            crc = (uint32_t)crc32(crc, (const unsigned char *)(v + done), (uInt)(4 * take));
+            done += take;
+        }
+        return crc;
+    }
+    unsigned char b[4096];
+    for (size_t done = 0; done < n;) {
+        size_t take = n - done < sizeof b / 4 ? n - done : sizeof b / 4;
+        for (size_t k = 0; k < take; k++)
+            svo_put_i32(b + 4 * k, v[done + k]);
+        crc = (uint32_t)crc32(crc, b, (uInt)(4 * take));
+        done += take;
+    }
+    return crc;
+}
+
+/* The pre-order walk that gives the k-th parent met the pointer 8 k. It needs the groups in
+ * array order, the order they come in, so it runs as they arrive, one stack entry a level. */
+typedef struct split_walk {
+    uint32_t depth;
+    int sp;
+    int waiting;           /* a parent was met: the next group is its children */
+    uint64_t groups;       /* groups fed so far */
+    uint64_t pending_slot; /* that parent's slot */
+    int32_t pending_value; /* the writer's value in it, checked when the group comes */
+    struct {
+        uint64_t base;
+        unsigned parents;  /* the group's parent slots not yet walked into, bit j = slot j */
+        int32_t value[8];
+    } stack[SVO_MAX_DEPTH];
+} split_walk;
+
+typedef enum walk_result { WALK_OK, WALK_UNREACHED, WALK_TOO_DEEP, WALK_POINTER } walk_result;
+
+static void walk_init(split_walk *w, uint32_t depth)
+{
+    memset(w, 0, sizeof *w);
+    w->depth = depth;
+    w->waiting = 1; /* for the root's children */
+}
+
+/* Takes the next group (bit j of parents: slot j is a parent; value: the writer's ints, to
+ * check, or NULL), then walks on to the parent whose children come next. */
+static walk_result walk_feed(split_walk *w, unsigned parents, const int32_t *value)
+{
+    if (!w->waiting)
+        return WALK_UNREACHED;
+    if (value && w->groups > 0 && (uint64_t)(int64_t)w->pending_value != 8 * w->groups)
+        return WALK_POINTER;
+    if ((uint32_t)w->sp + 1 >= w->depth && parents)
+        return WALK_TOO_DEEP; /* the group is at the voxel level */
+    w->stack[w->sp].base = 8 * w->groups;
+    w->stack[w->sp].parents = parents;
+    if (value)
+        memcpy(w->stack[w->sp].value, value, sizeof w->stack[w->sp].value);
+    w->sp++;
+    w->groups++;
+    while (w->sp > 0) {
+        unsigned *m = &w->stack[w->sp - 1].parents;
+        if (*m) {
+            int j = 0;
+            while (!(*m >> j & 1u))
+                j++;
+            *m &= *m - 1;
+            w->pending_slot = w->stack[w->sp - 1].base + (uint64_t)j;
+            w->pending_value = w->stack[w->sp - 1].value[j];
+            return WALK_OK;
+        }
+        w->sp--;
+    }
+    w->waiting = 0;
+    return WALK_OK;
+}
+
+/* The walk's complaint about the group starting at slot `group_slot`, as "slot N: why". */
+static void walk_message(const split_walk *w, walk_result r, uint64_t group_slot, unsigned parents,
+                         char *out, size_t n)
+{
+    int j = 0;
+    while (parents && !(parents >> j & 1u))
+        j++;
+    if (r == WALK_POINTER)
+        snprintf(out, n, "slot %llu: pointer %d is not %llu, its place in the depth-first layout",
+                 (unsigned long long)w->pending_slot, w->pending_value, (unsigned long long)(8 * w->groups));
+    else if (r == WALK_TOO_DEEP)
+        snprintf(out, n, "slot %llu: a parent at level %u, but the tree's depth is %u",
+                 (unsigned long long)group_slot + (uint64_t)j, w->depth, w->depth);
+    else
+        snprintf(out, n, "slot %llu: group never reached (the tree ends before it)",
+                 (unsigned long long)group_slot);
+}
+
+/* One chunk's encoding, on a thread of its own. */
+typedef struct split_chunk {
+    const int32_t *ints;
+    size_t n;           /* slots, a multiple of 8 */
+    unsigned char *out; /* the chunk's header and streams */
+    size_t out_len;
+    uint64_t leaves;
+    uint32_t crc;       /* of the ints */
+    int ok;
+} split_chunk;
+
+/* Deflates in[0..n) into one whole zlib stream at out; returns its length, 0 on failure. */
+static size_t deflate_whole(int level, int strategy, const unsigned char *in, size_t n,
+                            unsigned char *out, size_t cap)
+{
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    if (deflateInit2(&z, level, Z_DEFLATED, 15, 8, strategy) != Z_OK)
+        return 0;
+    z.next_in = (unsigned char *)(uintptr_t)in;
+    z.avail_in = (uInt)n;
+    z.next_out = out;
+    z.avail_out = (uInt)cap;
+    int zr = deflate(&z, Z_FINISH);
+    size_t len = cap - z.avail_out;
+    deflateEnd(&z);
+    return zr == Z_STREAM_END ? len : 0;
+}
+
+/* Splits the chunk's slots into codes and value byte planes (stride n) in scratch; returns
+ * the leaf count. */
+static size_t split_slots(const int32_t *ints, size_t n, unsigned char *codes, unsigned char *planes)
+{
+    size_t leaves = 0;
+    memset(codes, 0, n / 4);
+    for (size_t i = 0; i < n; i++) {
+        int32_t v = ints[i];
+        if (v > 0) {
+            codes[i >> 2] |= (unsigned char)(CODE_PARENT << (2 * (i & 3)));
+        } else if (v < 0) {
+            uint32_t q = 0u - (uint32_t)v;
+            codes[i >> 2] |= (unsigned char)(CODE_LEAF << (2 * (i & 3)));
+            for (int b = 0; b < 4; b++)
+                planes[(size_t)b * n + leaves] = (unsigned char)(q >> (8 * b));
+            leaves++;
+        }
+    }
+    return leaves;
+}
+
+static void split_encode(void *ctx, int i)
+{
+    split_chunk *c = (split_chunk *)ctx + i;
+    size_t n = c->n;
+    c->ok = 0;
+    unsigned char *scratch = malloc(n / 4 + 4 * n);
+    if (!scratch)
+        return;
+    size_t leaves = split_slots(c->ints, n, scratch, scratch + n / 4);
+    size_t cap = SPLIT_HEADER + compressBound((uLong)(n / 4)) + 4 * compressBound((uLong)leaves);
+    c->out = malloc(cap);
+    if (c->out) {
+        size_t pos = SPLIT_HEADER, len = 1;
+        svo_put_u32(c->out, (uint32_t)leaves);
+        for (int s = 0; s < SPLIT_STREAMS && len; s++) {
+            const unsigned char *in = s ? scratch + n / 4 + (size_t)(s - 1) * n : scratch;
+            len = deflate_whole(SPLIT_LEVEL, SPLIT_STRATEGY, in, s ? leaves : n / 4, c->out + pos, cap - pos);
+            svo_put_u32(c->out + 4 + 4 * s, (uint32_t)len);
+            pos += len;
+        }
+        c->out_len = pos;
+        c->ok = len > 0;
+    }
+    c->leaves = leaves;
+    c->crc = crc_ints((uint32_t)crc32(0L, Z_NULL, 0), c->ints, n);
+    free(scratch);
+}
+
+/* Up to SVO_IO_MAX_THREADS chunks encoded at once, then walked in order. */
+typedef struct split_batch {
+    split_chunk chunk[SVO_IO_MAX_THREADS];
+    int count;
+    uint64_t first;   /* the batch's first slot */
+    split_walk *walk;
+    const char *path;
+    svo_status st;
+    svo_error err;
+} split_batch;
+
+static void *split_batch_run(void *arg)
+{
+    split_batch *b = arg;
+    svo_io_parallel(b->count, split_encode, b->chunk);
+    b->st = SVO_OK;
+    for (int c = 0; c < b->count && b->st == SVO_OK; c++) {
+        const int32_t *ints = b->chunk[c].ints;
+        if (!b->chunk[c].ok)
+            b->st = svo_error_set(&b->err, SVO_ERR_NOMEM, "%s: out of memory for compression", b->path);
+        for (size_t g = 0; g < b->chunk[c].n && b->st == SVO_OK; g += 8) {
+            unsigned m = 0;
+            for (int j = 0; j < 8; j++)
+                m |= (unsigned)(ints[g + (size_t)j] > 0) << j;
+            walk_result r = walk_feed(b->walk, m, ints + g);
+            if (r != WALK_OK) {
+                char why[160];
+                walk_message(b->walk, r, b->first + (uint64_t)c * SPLIT_CHUNK + g, m, why, sizeof why);
+                b->st = svo_error_set(&b->err, SVO_ERR_ARG, "%s: refusing to write an invalid tree: %s",
+                                      b->path, why);
+            }
+        }
+    }
+    return NULL;
+}
+
+static void split_batch_free(split_batch *b)
+{
+    for (int c = 0; c < b->count; c++) {
+        free(b->chunk[c].out);
+        b->chunk[c].out = NULL;
+    }
+    b->count = 0;
+}
+
+/* What a split write tallies for the header and the final checks. */
+typedef struct split_tally {
+    uint64_t size, leaves;
+    uint32_t crc;
+} split_tally;
+
+/* Writes batch b's chunks in order and adds them to the tally. */
+static svo_status split_batch_write(svo_atomic *out, split_batch *b, split_tally *t, svo_error *err)
+{
+    svo_status st = b->st;
+    if (st != SVO_OK && err)
+        *err = b->err;
+    for (int c = 0; c < b->count && st == SVO_OK; c++) {
+        st = svo_atomic_write(out, b->chunk[c].out, b->chunk[c].out_len, err);
+        t->size += b->chunk[c].out_len;
+        t->leaves += b->chunk[c].leaves;
+        t->crc = (uint32_t)crc32_combine(t->crc, b->chunk[c].crc, (z_off_t)(4 * b->chunk[c].n));
+    }
+    split_batch_free(b);
+    return st;
+}
+
+static void split_batch_setup(split_batch *b, const int32_t *ints, uint64_t first, size_t n)
+{
+    b->count = 0;
+    b->first = first;
+    for (size_t i = 0; i < n; i += SPLIT_CHUNK) {
+        split_chunk *c = &b->chunk[b->count++];
+        memset(c, 0, sizeof *c);
+        c->ints = ints + i;
+        c->n = n - i < SPLIT_CHUNK ? n - i : SPLIT_CHUNK;
+    }
+}
+
+/* The split payload of p's array (whole, or made by fill in batches of a chunk per thread,
+ * one batch filled while the one before is encoded); checks the layout and the counts. */
+static svo_status split_write(svo_atomic *out, svo_packed *p, svo_packed_fill_fn fill, void *user,
+                              const int32_t *whole, const svo_write_options *opt, split_tally *t,
+                              svo_error *err)
+{
+    int threads = opt->threads > 0 ? opt->threads : svo_io_threads();
+    threads = threads > SVO_IO_MAX_THREADS ? SVO_IO_MAX_THREADS : threads;
+    const size_t step = (size_t)threads * SPLIT_CHUNK, N = p->int_count;
+    split_walk walk;
+    walk_init(&walk, p->depth);
+    split_batch *b = calloc(2, sizeof *b);
+    int32_t *buf[2] = {NULL, NULL};
+    svo_status st = SVO_OK;
+    if (!whole && b) {
+        buf[0] = malloc((N < step ? N : step) * sizeof(int32_t));
+        buf[1] = N > step ? malloc(step * sizeof(int32_t)) : NULL;
+    }
+    if (!b || (!whole && (!buf[0] || (N > step && !buf[1]))))
+        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", out->path);
+    *t = (split_tally){0, 0, (uint32_t)crc32(0L, Z_NULL, 0)};
+    if (st == SVO_OK && !whole)
+        st = fill(user, buf[0], 0, N < step ? N : step, err);
+    for (size_t first = 0, k = 0; st == SVO_OK && first < N; k ^= 1) {
+        size_t n = N - first < step ? N - first : step, next = first + n;
+        size_t m = N - next < step ? N - next : step;
+        split_batch_setup(&b[k], whole ? whole + first : buf[k], first, n);
+        b[k].walk = &walk;
+        b[k].path = out->path;
+        pthread_t tid;
+        int threaded = !whole && next < N && pthread_create(&tid, NULL, split_batch_run, &b[k]) == 0;
+        if (!threaded)
+            split_batch_run(&b[k]);
+        svo_status fst = !whole && next < N ? fill(user, buf[k ^ 1], next, m, err) : SVO_OK;
+        if (threaded)
+            pthread_join(tid, NULL);
+        st = split_batch_write(out, &b[k], t, err);
+        if (st == SVO_OK)
+            st = fst;
+        first = next;
+        if (opt->progress)
+            opt->progress((double)next / (double)N, opt->user);
+    }
+    if (b) {
+        split_batch_free(&b[0]);
+        split_batch_free(&b[1]);
+    }
+    free(b);
+    free(buf[0]);
+    free(buf[1]);
+    if (st == SVO_OK && walk.waiting)
+        st = svo_error_set(err, SVO_ERR_ARG, "%s: refusing to write an invalid tree: slot %llu: its group lies past the array's end",
+                           out->path, (unsigned long long)walk.pending_slot);
+    uint64_t parents = walk.groups - 1;
+    if (st == SVO_OK && (p->parent_count != parents || p->leaf_count != t->leaves ||
+                         p->empty_count != N - parents - t->leaves))
+        st = svo_error_set(err, SVO_ERR_ARG,
+                           "%s: refusing to write: the array has %llu parents, %llu leaves, %llu empty; its counts say %llu, %llu, %llu",
+                           out->path, (unsigned long long)parents, (unsigned long long)t->leaves,
+                           (unsigned long long)(N - parents - t->leaves), (unsigned long long)p->parent_count,
+                           (unsigned long long)p->leaf_count, (unsigned long long)p->empty_count);
+    return st;
+}
+
+/* Inflates one whole zlib stream to exactly out_len bytes; NULL when it does, else why. */
+static const char *inflate_whole(z_stream *z, const unsigned char *in, size_t in_len, unsigned char *out,
+                                 size_t out_len, char *why, size_t why_len)
+{
+    if (inflateReset(z) != Z_OK)
+        return "zlib cannot be reset";
+    z->next_in = (unsigned char *)(uintptr_t)in;
+    z->avail_in = (uInt)in_len;
+    z->next_out = out;
+    z->avail_out = (uInt)out_len;
+    int zr = inflate(z, Z_FINISH);
+    if (zr == Z_STREAM_END && z->avail_out > 0)
+        snprintf(why, why_len, "ends after %zu of %zu bytes", out_len - z->avail_out, out_len);
+    else if (zr == Z_STREAM_END && z->avail_in > 0)
+        snprintf(why, why_len, "%u bytes follow its end", z->avail_in);
+    else if (zr == Z_STREAM_END)
+        return NULL;
+    else if (z->avail_out == 0)
+        snprintf(why, why_len, "inflates beyond its %zu bytes", out_len);
+    else if (zr == Z_BUF_ERROR && z->avail_in == 0)
+        snprintf(why, why_len, "is truncated");
+    else
+        snprintf(why, why_len, "is corrupt (%s)", z->msg ? z->msg : "zlib error");
+    return why;
+}
+
+/* What a split read holds from chunk to chunk; its buffers are the size of one chunk's. */
+typedef struct split_reader {
+    svo_reader *r;
+    svo_packed *p;
+    split_walk walk;
+    z_stream z;
+    int z_live;
+    size_t capacity;       /* ints allocated at p->nodes */
+    uint64_t chunk_at;     /* the file offset of the chunk being read */
+    unsigned char *in;     /* one chunk's streams */
+    unsigned char *codes;  /* SPLIT_CHUNK / 4 */
+    unsigned char *planes; /* 4 x SPLIT_CHUNK */
+} split_reader;
+
+static size_t split_in_cap(void)
+{
+    return compressBound(SPLIT_CHUNK / 4) + 4 * compressBound(SPLIT_CHUNK);
+}
+
+/* Reads chunk c's header and streams, and inflates them into codes and planes; *leaves
+ * gets its leaf count. */
+static svo_status split_inflate_chunk(split_reader *sr, size_t c, size_t n, size_t *leaves,
+                                      svo_error *err)
+{
+    const char *path = sr->r->path;
+    uint64_t at = sr->chunk_at = sr->r->pos;
+    unsigned char h[SPLIT_HEADER];
+    svo_status st = svo_reader_read(sr->r, h, sizeof h, err);
+    if (st != SVO_OK)
+        return st;
+    uint32_t nl = svo_get_u32(h), len[SPLIT_STREAMS];
+    if (nl > n)
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: %u leaves in %zu slots", path,
+                             (unsigned long long)at, c, nl, n);
+    size_t total = 0;
+    for (int s = 0; s < SPLIT_STREAMS; s++) {
+        len[s] = svo_get_u32(h + 4 + 4 * s);
+        uLong bound = compressBound((uLong)(s ? nl : n / 4));
+        if (len[s] < SPLIT_MIN_STREAM || len[s] > bound)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: stream %d of %u bytes is not in %d..%lu",
+                                 path, (unsigned long long)at + 4 + 4 * (unsigned)s, c, s, len[s], SPLIT_MIN_STREAM,
+                                 (unsigned long)bound);
+        total += len[s];
+    }
+    if ((st = svo_reader_read(sr->r, sr->in, total, err)) != SVO_OK)
+        return st;
+    char why[96];
+    for (int s = 0, pos = 0; s < SPLIT_STREAMS; pos += (int)len[s], s++) {
+        unsigned char *dst = s ? sr->planes + (size_t)(s - 1) * SPLIT_CHUNK : sr->codes;
+        if (inflate_whole(&sr->z, sr->in + pos, len[s], dst, s ? nl : n / 4, why, sizeof why))
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: %s stream %s", path,
+                                 (unsigned long long)(at + SPLIT_HEADER + (uint64_t)pos), c,
+                                 s ? "value" : "structure", why);
+    }
+    *leaves = nl;
+    return SVO_OK;
+}
+
+/* Turns chunk c's codes and planes into ints (parents left 0) and walks its groups, which
+ * fills in the pointers; first is the chunk's first slot. */
+static svo_status split_build_chunk(split_reader *sr, size_t c, uint64_t first, size_t n, size_t leaves,
+                                    svo_error *err)
+{
+    const char *path = sr->r->path;
+    int32_t *dst = sr->p->nodes + first;
+    const unsigned char *pl = sr->planes;
+    size_t k = 0;
+    for (size_t g = 0; g < n; g += 8) {
+        unsigned parents = 0;
+        for (size_t j = 0; j < 8; j++) {
+            unsigned code = sr->codes[(g + j) >> 2] >> (2 * ((g + j) & 3)) & 3u;
+            uint32_t q = 0;
+            if (code == CODE_LEAF && k == leaves)
+                return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has more leaves than its header's %zu",
+                                     path, (unsigned long long)sr->chunk_at, c, leaves);
+            if (code == CODE_LEAF) {
+                q = (uint32_t)pl[k] | (uint32_t)pl[SPLIT_CHUNK + k] << 8 | (uint32_t)pl[2 * SPLIT_CHUNK + k] << 16 |
+                    (uint32_t)pl[3 * SPLIT_CHUNK + k] << 24;
+                k++;
+            }
+            if (code == CODE_LEAF && (q == 0 || q > (uint32_t)INT32_MAX))
+                return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: leaf value %u is out of range (1..%d)",
+                                     path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j),
+                                     q, INT32_MAX);
+            if (code > CODE_PARENT)
+                return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: slot code 3 means nothing",
+                                     path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j));
+            parents |= (unsigned)(code == CODE_PARENT) << j;
+            dst[g + j] = code == CODE_LEAF ? -(int32_t)q : 0;
+        }
+        walk_result r = walk_feed(&sr->walk, parents, NULL);
+        if (r != WALK_OK) {
+            char why[160];
+            walk_message(&sr->walk, r, first + g, parents, why, sizeof why);
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: %s", path,
+                                 4 * (unsigned long long)(first + g), why);
+        }
+        if (sr->walk.waiting && sr->walk.groups < sr->p->int_count / 8)
+            sr->p->nodes[sr->walk.pending_slot] = (int32_t)(8 * sr->walk.groups);
+    }
+    if (k != leaves)
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has %zu leaves, its header says %zu",
+                             path, (unsigned long long)sr->chunk_at, c, k, leaves);
+    return SVO_OK;
+}
+
+/* Makes room for ints [0, end) at p->nodes, doubling, so a forged count costs no more
+ * memory than the data really holds. */
+static svo_status split_grow(split_reader *sr, size_t end, svo_error *err)
+{
+    if (end <= sr->capacity)
+        return SVO_OK;
+    size_t want = sr->capacity ? 2 * sr->capacity : SPLIT_CHUNK;
+    want = want < end ? end : want > sr->p->int_count ? sr->p->int_count : want;
+    int32_t *grown = realloc(sr->p->nodes, want * sizeof *grown);
+    if (!grown)
+        return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu ints", sr->r->path, want);
+    sr->p->nodes = grown;
+    sr->capacity = want;
+    return SVO_OK;
+}
+
+/* Decodes a split payload, chunk by chunk, into p->nodes; *crc gets the array's CRC-32. */
+static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_options *opt, uint32_t *crc,
+                             svo_error *err)
+{
+    split_reader sr;
+    memset(&sr, 0, sizeof sr);
+    sr.r = r;
+    sr.p = p;
+    walk_init(&sr.walk, p->depth);
+    svo_status st = SVO_OK;
+    sr.in = malloc(split_in_cap());
+    sr.codes = malloc(SPLIT_CHUNK / 4);
+    sr.planes = malloc(4 * (size_t)SPLIT_CHUNK);
+    if (!sr.in || !sr.codes || !sr.planes || inflateInit(&sr.z) != Z_OK)
+        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", r->path);
+    else
+        sr.z_live = 1;
+    const size_t N = p->int_count;
+    for (size_t c = 0, first = 0; st == SVO_OK && first < N; c++, first += SPLIT_CHUNK) {
+        size_t n = N - first < SPLIT_CHUNK ? N - first : SPLIT_CHUNK, leaves = 0;
+        st = split_inflate_chunk(&sr, c, n, &leaves, err);
+        if (st == SVO_OK)
+            st = split_grow(&sr, first + n, err);
+        if (st == SVO_OK)
+            st = split_build_chunk(&sr, c, first, n, leaves, err);
+        if (opt->progress)
+            opt->progress((double)first / (double)N, opt->user);
+    }
+    if (st == SVO_OK && sr.walk.waiting)
+        st = svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: its group lies past the array's end",
+                           r->path, 4 * (unsigned long long)sr.walk.pending_slot, (unsigned long long)sr.walk.pending_slot);
+    if (st == SVO_OK && r->pos != r->size)
+        st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: %llu bytes follow the last chunk", r->path,
+                           (unsigned long long)r->pos, (unsigned long long)(r->size - r->pos));
+    if (st == SVO_OK)
+        *crc = crc_ints((uint32_t)crc32(0L, Z_NULL, 0), p->nodes, N);
+    if (sr.z_live)
+        inflateEnd(&sr.z);
+    free(sr.in);
+    free(sr.codes);
+    free(sr.planes);
+    return st;
+}
+
 svo_status svo_packed_write(const char *path, const svo_packed *p, const svo_write_options *opt,
                             svo_error *err)
 {
@@ -67,8 +598,11 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
     svo_payload_writer pw;
     memset(&pw, 0, sizeof pw); /* freed below even when begin is never reached */
     st = svo_atomic_write(&out, h, sizeof h, err);
-    if (st == SVO_OK)
-        st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
+    const int split = opt->zlib_level == 0; /* the default; SVO_PACKED_ZLIB is 1.0's default */
+    split_tally tally = {0, 0, 0};
+    if (st == SVO_OK && !split)
+        st = svo_payload_writer_begin(&pw, &out, opt->zlib_level == SVO_PACKED_ZLIB ? 0 : opt->zlib_level,
+                                      opt->threads, err);
     /* On a little-endian host the ints are the payload's bytes: an array is compressed
      * where it lies; a fill goes to two buffers in turn, one filled while the other is
      * compressed, each of one block, or two from 4 compression threads on (a fill is on
@@ -76,8 +610,12 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
      * less at the peak of svo-pack 512^3).
      * Elsewhere the ints are converted to little-endian first. */
     const int as_is = svo_host_is_little_endian();
-    const int32_t *whole = as_is && fill == fill_from_array ? ((const array_fill *)user)->nodes : NULL;
-    if (whole) {
+    const int32_t *array = fill == fill_from_array ? ((const array_fill *)user)->nodes : NULL;
+    const int32_t *whole = as_is ? array : NULL;
+    if (split) {
+        if (st == SVO_OK)
+            st = split_write(&out, p, fill, user, array, opt, &tally, err);
+    } else if (whole) {
         const size_t step = 4 * (size_t)SVO_DEFLATE_BLOCK / 4; /* ints: 4 blocks */
         for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
             size_t n = p->int_count - i < step ? p->int_count - i : step;
@@ -137,12 +675,12 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
         free(ints);
         free(chunk);
     }
-    if (st == SVO_OK)
+    if (st == SVO_OK && !split)
         st = svo_payload_writer_end(&pw, err);
     if (st == SVO_OK) {
         memcpy(h, SVOP_MAGIC, 8);
         svo_put_u16(h + 8, SVO_PACKED_VERSION_MAJOR);
-        svo_put_u16(h + 10, SVO_PACKED_VERSION_MINOR);
+        svo_put_u16(h + 10, split ? SVO_PACKED_VERSION_MINOR : 0); /* 1.0 readers read raw and zlib */
         svo_put_u32(h + 12, SVO_PACKED_HEADER_SIZE);
         svo_put_u32(h + 16, p->depth);
         svo_put_u32(h + 20, 1u << p->depth);
@@ -159,9 +697,9 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
         svo_put_u64(h + 208, p->parent_count);
         svo_put_u64(h + 216, p->leaf_count);
         svo_put_u64(h + 224, p->empty_count);
-        svo_put_u32(h + 232, pw.encoding);
-        svo_put_u64(h + 240, pw.payload_size);
-        svo_put_u32(h + 248, pw.crc);
+        svo_put_u32(h + 232, split ? SVO_ENCODING_SPLIT : pw.encoding);
+        svo_put_u64(h + 240, split ? tally.size : pw.payload_size);
+        svo_put_u32(h + 248, split ? tally.crc : pw.crc);
         svo_put_u32(h + 252, (uint32_t)crc32(0L, h, 252));
         st = svo_atomic_write_at(&out, 0, h, sizeof h, err);
     }
@@ -176,7 +714,7 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
 }
 
 static svo_status parse_header(const char *path, const unsigned char *h, uint32_t header_size,
-                               uint64_t file_size, svo_packed *p, uint32_t *encoding,
+                               uint16_t minor, uint64_t file_size, svo_packed *p, uint32_t *encoding,
                                uint64_t *payload, uint32_t *crc, svo_error *err)
 {
     uint32_t stored = svo_get_u32(h + header_size - 4), got = (uint32_t)crc32(0L, h, header_size - 4);
@@ -240,8 +778,11 @@ static svo_status parse_header(const char *path, const unsigned char *h, uint32_
         return svo_error_set(err, SVO_ERR_FORMAT,
                              "%s: byte 208: %llu parents cannot own %llu groups (one parent per group but the root's)",
                              path, (unsigned long long)p->parent_count, (unsigned long long)(ints / 8));
-    if (*encoding > SVO_ENCODING_ZLIB)
+    if (*encoding > SVO_ENCODING_SPLIT)
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 232: unknown payload encoding %u", path, *encoding);
+    if (*encoding == SVO_ENCODING_SPLIT && minor < 1)
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 232: payload encoding 2 (split) needs version 1.1, the file says 1.%u",
+                             path, minor);
     if (svo_get_u32(h + 236) != 0) /* FORMAT.md: reserved, 0; a newer minor appends instead */
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 236: reserved field is %u, not 0", path,
                              svo_get_u32(h + 236));
@@ -256,6 +797,10 @@ static svo_status parse_header(const char *path, const unsigned char *h, uint32_
         return svo_error_set(err, SVO_ERR_FORMAT,
                              "%s: byte 200: %llu ints cannot come from %llu compressed bytes", path,
                              (unsigned long long)ints, (unsigned long long)*payload);
+    uint64_t chunks = (ints + SPLIT_CHUNK - 1) / SPLIT_CHUNK;
+    if (*encoding == SVO_ENCODING_SPLIT && *payload < chunks * (SPLIT_HEADER + SPLIT_STREAMS * SPLIT_MIN_STREAM))
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 240: split payload of %llu bytes cannot hold the %llu chunks of %llu ints",
+                             path, (unsigned long long)*payload, (unsigned long long)chunks, (unsigned long long)ints);
     p->int_count = (size_t)ints;
     return SVO_OK;
 }
@@ -297,14 +842,18 @@ svo_status svo_packed_read(const char *path, const svo_read_options *opt, svo_pa
     uint32_t encoding = 0, crc = 0;
     uint64_t payload = 0;
     if (st == SVO_OK)
-        st = parse_header(path, h, header_size, r.size, &p, &encoding, &payload, &crc, err);
-    if (st == SVO_OK && !((pr = malloc(sizeof *pr)) && (chunk = malloc((size_t)CHUNK_INTS * 4))))
+        st = parse_header(path, h, header_size, minor, r.size, &p, &encoding, &payload, &crc, err);
+    uint32_t got = 0;
+    const int split = encoding == SVO_ENCODING_SPLIT;
+    if (st == SVO_OK && split)
+        st = split_read(&r, &p, opt, &got, err);
+    if (st == SVO_OK && !split && !((pr = malloc(sizeof *pr)) && (chunk = malloc((size_t)CHUNK_INTS * 4))))
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    if (st == SVO_OK)
+    if (st == SVO_OK && !split)
         st = svo_payload_reader_begin(pr, &r, encoding, payload, (uint64_t)p.int_count * 4, err);
     /* Grow as data arrives, so a forged count costs no more memory than the data really holds. */
     size_t capacity = 0;
-    for (size_t i = 0; st == SVO_OK && i < p.int_count; i += CHUNK_INTS) {
+    for (size_t i = 0; st == SVO_OK && !split && i < p.int_count; i += CHUNK_INTS) {
         size_t n = p.int_count - i < CHUNK_INTS ? p.int_count - i : CHUNK_INTS;
         st = svo_payload_reader_read(pr, chunk, 4 * n, err);
         if (st != SVO_OK)
@@ -326,8 +875,7 @@ svo_status svo_packed_read(const char *path, const svo_read_options *opt, svo_pa
         if (opt->progress)
             opt->progress((double)i / (double)p.int_count, opt->user);
     }
-    uint32_t got = 0;
-    if (st == SVO_OK)
+    if (st == SVO_OK && !split)
         st = svo_payload_reader_end(pr, &got, err);
     if (st == SVO_OK && got != crc)
         st = svo_error_set(err, SVO_ERR_CHECKSUM, "%s: byte 248: array CRC-32 is %08x, the data gives %08x",

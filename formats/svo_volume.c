@@ -1,5 +1,6 @@
 #include "svo_volume.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -152,6 +153,27 @@ void svo_volume_stats_compute(const svo_volume *v, svo_volume_stats *s)
         s->max = hi;
         s->mean = s->sum / (double)s->active_voxels;
     }
+}
+
+svo_status svo_volume_scale(svo_volume *v, double scale, svo_error *err)
+{
+    if (!v || !(scale > 0.0) || !isfinite(scale))
+        return svo_error_set(err, SVO_ERR_ARG, "scale %g: must be finite and > 0", scale);
+    svo_volume_stats st;
+    svo_volume_stats_compute(v, &st);
+    if (st.active_voxels && !((double)st.max * scale <= FLT_MAX))
+        return svo_error_set(err, SVO_ERR_ARG,
+                             "scale %g: the largest density %g would be %g, beyond float's range",
+                             scale, st.max, (double)st.max * scale);
+    if (st.active_voxels && !((float)((double)st.min * scale) >= FLT_MIN))
+        return svo_error_set(err, SVO_ERR_ARG,
+                             "scale %g: the smallest density %g would be %g, below float's normal "
+                             "range",
+                             scale, st.min, (double)st.min * scale);
+    float *p = v->brick_values;
+    for (size_t i = 0; i < v->brick_count * SVO_BRICK_VOXELS; i++)
+        p[i] = (float)((double)p[i] * scale);
+    return SVO_OK;
 }
 
 void svo_volume_voxel_size(const svo_volume *v, double out[3])

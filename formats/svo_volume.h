@@ -96,6 +96,12 @@ uint64_t svo_volume_brick_key(const svo_volume *v, const int32_t coord[3]);
 
 void svo_volume_stats_compute(const svo_volume *v, svo_volume_stats *out);
 
+/* Multiplies every voxel by scale (finite, > 0), in double, rounded once to float. Refused
+ * (SVO_ERR_ARG, nothing changed) when the largest density would overflow float or the
+ * smallest non-empty one would round to 0 or below float's normal range (FLT_MIN): scaling
+ * never adds or drops a voxel. */
+svo_status svo_volume_scale(svo_volume *v, double scale, svo_error *err);
+
 /* Voxel size along each axis: the length of each column of A. */
 void svo_volume_voxel_size(const svo_volume *v, double out[3]);
 

@@ -9,7 +9,10 @@
 #include "svo_shared.h"
 #include "tool_util.h"
 #include "view_app.h"
+#include "view_output.h"
 #include "view_scene.h"
+
+_Static_assert(SVO_VIEW_JSON_SCHEMA == SVO_TOOL_JSON_SCHEMA, "svo-view's --json schema is the tools' one");
 
 static const char *const tool = "svo-view";
 
@@ -44,25 +47,32 @@ static void usage(FILE *f)
 "  --gpu                    fail instead of falling back to --cpu when OpenGL is missing\n"
 "  --threads N              CPU threads, 0..256 (default 0: one per core)\n"
 "\n"
-"Scene (the volume's box, longest edge V, centred at (0, V/8 + height/2, 0) above a\n"
-"platform whose top is y = 0; see the README):\n"
+"Scene (the volume's box, longest edge V, centred at (0, V/8 + height/2, 0), over a\n"
+"platform whose top is the smoke's lowest point; see docs/viewer.md):\n"
+"  --up AXIS                the volume's axis that points up: +y (default), +z (Blender\n"
+"                           caches), +x, -y, -z or -x\n"
 "  --volume-size V          the box's longest edge in scene units (default 8)\n"
 "  --world-units            keep the file's own world box (scene = world)\n"
-"  --eye X,Y,Z              camera position (default: a three-quarter view)\n"
-"  --target X,Y,Z           look-at point (default: the box's centre); the camera's up\n"
+"  --eye X,Y,Z              camera position (default: a three-quarter view framing the\n"
+"                           smoke's non-empty voxels)\n"
+"  --target X,Y,Z           look-at point (default: the smoke's middle); the camera's up\n"
 "                           is the scene's +y\n"
 "  --fov DEG                vertical field of view, 0.001..179 (default 45)\n"
 "  --light X,Y,Z            point light position\n"
 "\n"
 "Output:\n"
 "  --headless               no window: render and write the files below (at least one\n"
-"                           of --screenshot, --optical-depth, --stats is required)\n"
+"                           of --screenshot, --optical-depth, --stats, --json is required)\n"
 "  --size WxH               image size (default 640x480 headless, 1024x768 window)\n"
-"  --frames N               frames to render (default 1; after 1 warm-up with --stats)\n"
+"  --frames N               frames to render (default 1; after 1 warm-up with --stats\n"
+"                           or --json)\n"
 "  --screenshot FILE.png    the image (in a window: where the P key saves)\n"
 "  --optical-depth FILE.pfm per-pixel tau of the primary ray (PFM \"Pf\", little-endian,\n"
 "                           rows bottom to top as the PFM standard has them)\n"
-"  --stats FILE.json        frame ms median/min/max, nodes visited and samples per pixel\n"
+"  --stats FILE.json        the report (docs/json.md): what was rendered, how (mode,\n"
+"                           camera, placement), frame ms median/min/max, nodes visited\n"
+"                           and samples per pixel, the files written\n"
+"  --json                   the same report on standard output\n"
 "  --tile N                 GPU dispatch tile edge in pixels (default 128)\n"
 "  -h, --help               this text\n"
 "  --version                the version\n"
@@ -104,7 +114,7 @@ enum {
     OPT_HEADLESS = 256, OPT_CPU, OPT_GPU, OPT_SIZE, OPT_VOLUME_SIZE, OPT_WORLD_UNITS, OPT_UP, OPT_MODE,
     OPT_TRAVERSAL, OPT_COMPOSITE, OPT_SIGMA, OPT_STEP, OPT_FILTER, OPT_HALF, OPT_EYE,
     OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_VOLUME_ONLY, OPT_NO_RAY_STOP, OPT_TILE,
-    OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_HELP, OPT_VERSION
+    OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_JSON, OPT_HELP, OPT_VERSION
 };
 
 int main(int argc, char **argv)
@@ -137,6 +147,7 @@ int main(int argc, char **argv)
         {"screenshot", required_argument, 0, OPT_SCREENSHOT},
         {"optical-depth", required_argument, 0, OPT_OPTICAL_DEPTH},
         {"stats", required_argument, 0, OPT_STATS},
+        {"json", no_argument, 0, OPT_JSON},
         {"help", no_argument, 0, OPT_HELP},
         {"version", no_argument, 0, OPT_VERSION},
         {0, 0, 0, 0}};
@@ -241,6 +252,7 @@ int main(int argc, char **argv)
         case OPT_SCREENSHOT: o.screenshot = optarg; break;
         case OPT_OPTICAL_DEPTH: o.optical_depth = optarg; break;
         case OPT_STATS: o.stats = optarg; break;
+        case OPT_JSON: o.json = 1; break;
         case 'h':
         case OPT_HELP: usage(stdout); return SVO_EXIT_OK;
         case OPT_VERSION: svo_tool_print_version(tool, NULL); return SVO_EXIT_OK;
@@ -253,9 +265,9 @@ int main(int argc, char **argv)
     o.path = argv[optind];
     if (o.world_units && volume_size_set)
         return svo_tool_usage_error(tool, "--volume-size: not allowed with --world-units");
-    if (!o.headless && (o.optical_depth || o.stats))
+    if (!o.headless && (o.optical_depth || o.stats || o.json))
         return svo_tool_usage_error(tool, "%s: only with --headless",
-                                    o.optical_depth ? "--optical-depth" : "--stats");
+                                    o.optical_depth ? "--optical-depth" : o.stats ? "--stats" : "--json");
     if (o.cpu && o.gpu_only)
         return svo_tool_usage_error(tool, "--gpu: not allowed with --cpu");
     /* An absurd image is refused before anything is allocated: the frame holds 8-bit RGBA
@@ -286,9 +298,15 @@ int main(int argc, char **argv)
     for (int i = 0; i < 3; i++)
         if (outs[i] && svo_tool_check_output(tool, out_names[i], outs[i], out_exts[i], 1))
             return SVO_EXIT_USAGE;
-    if (o.headless && !o.screenshot && !o.optical_depth && !o.stats)
+    /* --json owns standard output. */
+    for (int i = 0; i < 3 && o.json; i++)
+        if (outs[i] && strcmp(outs[i], "-") == 0)
+            return svo_tool_usage_error(tool, "%s -: not allowed with --json (both write to "
+                                        "standard output)", out_names[i]);
+    if (o.headless && !o.screenshot && !o.optical_depth && !o.stats && !o.json)
         return svo_tool_usage_error(tool, "--headless needs an output: --screenshot FILE.png, "
-                                          "--optical-depth FILE.pfm or --stats FILE.json");
+                                          "--optical-depth FILE.pfm, --stats FILE.json or --json");
+    o.version = svo_tool_version();
 
     /* The input: the system's reason when it cannot be read, the command that makes a .svo
      * of anything else the tools know; a file of no known kind gets the reader's message. */

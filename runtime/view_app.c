@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #include <epoxy/gl.h>
@@ -237,7 +238,7 @@ static svo_status run_headless(app *a, svo_error *err)
     if (s != SVO_OK)
         return s;
 
-    int warm = o->stats ? 1 : 0;
+    int warm = o->stats || o->json ? 1 : 0;
     int frames = o->frames > 0 ? o->frames : 1;
     double *ms = calloc((size_t)frames, sizeof *ms);
     if (!ms)
@@ -255,20 +256,46 @@ static svo_status run_headless(app *a, svo_error *err)
         s = svo_view_write_png(o->screenshot, &a->frame, err);
     if (s == SVO_OK && o->optical_depth)
         s = svo_view_write_pfm(o->optical_depth, &a->frame, err);
-    if (s == SVO_OK && o->stats) {
+    if (s == SVO_OK && (o->stats || o->json)) {
         svo_view_stats st = {0};
+        st.version = o->version;
+        st.input = o->path;
+        memcpy(st.dims, a->packed.dims, sizeof st.dims);
+        st.depth = a->packed.depth;
         st.device = device_name(a);
         st.mode = svo_view_mode_name(a->st.mode);
         st.traversal = svo_view_traversal_name(a->st.traversal);
+        st.step = a->st.step;
+        st.filter = a->filter_linear ? "linear" : "nearest";
+        st.half = o->half;
+        st.composite = svo_view_composite_name(a->st.composite);
+        st.sigma_scale = a->st.sigma_scale;
+        st.shadows = a->st.shadows;
+        st.volume_only = a->st.volume_only;
+        st.ray_stop = !a->st.no_ray_stop;
+        memcpy(st.eye, a->st.eye, sizeof st.eye);
+        memcpy(st.target, a->st.target, sizeof st.target);
+        st.fov_degrees = a->st.fov_deg;
+        memcpy(st.light, a->st.light, sizeof st.light);
+        st.up = svo_view_up_name(a->up);
+        st.world_units = o->world_units;
+        st.volume_size = a->pl.extent;
+        memcpy(st.box_min, a->pl.box_min, sizeof st.box_min);
+        memcpy(st.box_max, a->pl.box_max, sizeof st.box_max);
         st.width = w;
         st.height = h;
         st.warmup_frames = warm;
         st.frames = frames;
         st.frame_ms = ms;
-        st.volume_size = a->pl.extent;
-        st.sigma_scale = a->st.sigma_scale;
-        st.step = a->st.step;
-        s = svo_view_write_stats(o->stats, &st, &a->frame, err);
+        st.screenshot = o->screenshot;
+        st.optical_depth = o->optical_depth;
+        st.stats = o->stats;
+        struct rusage ru; /* Linux reports KiB */
+        st.peak_rss_bytes = getrusage(RUSAGE_SELF, &ru) == 0 ? (uint64_t)ru.ru_maxrss * 1024u : 0;
+        if (o->stats)
+            s = svo_view_write_stats(o->stats, &st, &a->frame, err);
+        if (s == SVO_OK && o->json)
+            s = svo_view_write_stats("-", &st, &a->frame, err);
     }
     free(ms);
     return s;

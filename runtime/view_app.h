@@ -5,7 +5,7 @@
  *   o.path = "smoke.svo"; o.headless = 1; o.screenshot = "shot.png";
  *   svo_status s = svo_view_run(&o, &err);   // main.c turns a failure into exit 1
  *
- * Headless renders (1 warm-up frame when --stats is asked for) plus o.frames frames and
+ * Headless renders (1 warm-up frame when --stats or --json is asked for) plus o.frames frames and
  * writes the requested files; the window renders continuously in tiles until closed.
  * The GPU path is used unless o.cpu; when no OpenGL 4.3 context can be made it falls back
  * to the CPU path with a note, unless o.gpu_only.
@@ -47,6 +47,8 @@ typedef struct svo_view_options {
     const char *screenshot;
     const char *optical_depth;
     const char *stats;
+    int json;             /* --json: the report --stats writes, on standard output */
+    const char *version;  /* the "version" of that report (svo_tool_version()); NULL: none */
     /* Notes for the user (a fallback, a file written); NULL: none. */
     void (*note)(const char *message, void *user);
     void *user;

@@ -2,6 +2,7 @@
 
 #include <png.h>
 #include <setjmp.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -151,22 +152,73 @@ double svo_view_median(const double *v, int n)
     return m;
 }
 
-static void json_string(char *out, size_t cap, const char *s)
+/* A growing text buffer; failed is set once an allocation fails. */
+typedef struct text {
+    char *p;
+    size_t n, cap;
+    int failed;
+} text;
+
+static void put(text *t, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void put(text *t, const char *fmt, ...)
 {
-    size_t o = 0;
-    for (; s && *s && o + 7 < cap; s++) {
-        unsigned char ch = (unsigned char)*s;
-        if (ch == '"' || ch == '\\') {
-            out[o++] = '\\';
-            out[o++] = (char)ch;
-        } else if (ch < 0x20) {
-            o += (size_t)snprintf(out + o, cap - o, "\\u%04x", ch);
-        } else {
-            out[o++] = (char)ch;
+    if (t->failed)
+        return;
+    for (;;) {
+        va_list ap;
+        va_start(ap, fmt);
+        int k = vsnprintf(t->p ? t->p + t->n : NULL, t->p ? t->cap - t->n : 0, fmt, ap);
+        va_end(ap);
+        if (k < 0) {
+            t->failed = 1;
+            return;
         }
+        if (t->p && t->n + (size_t)k < t->cap) {
+            t->n += (size_t)k;
+            return;
+        }
+        size_t cap = (t->cap ? t->cap : 4096) * 2 + (size_t)k;
+        char *p = realloc(t->p, cap);
+        if (!p) {
+            t->failed = 1;
+            return;
+        }
+        t->p = p;
+        t->cap = cap;
     }
-    out[o] = 0;
 }
+
+/* s as a JSON string literal, or null. */
+static void put_string(text *t, const char *s)
+{
+    if (!s) {
+        put(t, "null");
+        return;
+    }
+    put(t, "\"");
+    for (; *s; s++) {
+        unsigned char ch = (unsigned char)*s;
+        if (ch == '"' || ch == '\\')
+            put(t, "\\%c", ch);
+        else if (ch < 0x20)
+            put(t, "\\u%04x", ch);
+        else
+            put(t, "%c", ch);
+    }
+    put(t, "\"");
+}
+
+static void put_vec3(text *t, const double v[3])
+{
+    put(t, "[%.17g, %.17g, %.17g]", v[0], v[1], v[2]);
+}
+
+static const char *json_bool(int v) { return v ? "true" : "false"; }
 
 svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
                                 const svo_view_frame *f, svo_error *err)
@@ -186,43 +238,75 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
         if (i == 0 || v < mn) mn = v;
         if (i == 0 || v > mx) mx = v;
     }
-    size_t cap = 4096 + (size_t)s->frames * 24;
-    char *buf = malloc(cap);
-    if (!buf)
-        return svo_error_set(err, SVO_ERR_NOMEM, "%s: no memory", path);
-    char dev[300], mode[64], trav[64];
-    json_string(dev, sizeof dev, s->device);
-    json_string(mode, sizeof mode, s->mode);
-    json_string(trav, sizeof trav, s->traversal);
-    size_t o = (size_t)snprintf(buf, cap,
-        "{\n  \"device\": \"%s\",\n  \"mode\": \"%s\",\n  \"traversal\": \"%s\",\n"
-        "  \"width\": %d,\n  \"height\": %d,\n  \"volume_size\": %.9g,\n"
-        "  \"sigma_scale\": %.9g,\n  \"step\": %.9g,\n  \"warmup_frames\": %d,\n"
-        "  \"frames\": %d,\n  \"frame_ms\": {\"median\": %.6f, \"min\": %.6f, \"max\": %.6f, "
-        "\"all\": [",
-        dev, mode, trav, s->width, s->height, s->volume_size, s->sigma_scale, s->step,
+    int texture = s->mode && strcmp(s->mode, "texture") == 0;
+    text t = {0};
+    put(&t, "{\n  \"tool\": \"svo-view\",\n  \"version\": ");
+    put_string(&t, s->version);
+    put(&t, ",\n  \"schema\": %d,\n  \"input\": ", SVO_VIEW_JSON_SCHEMA);
+    put_string(&t, s->input);
+    put(&t, ",\n  \"dims\": [%d, %d, %d],\n  \"depth\": %u,\n  \"device\": ", (int)s->dims[0],
+        (int)s->dims[1], (int)s->dims[2], (unsigned)s->depth);
+    put_string(&t, s->device);
+    put(&t, ",\n  \"width\": %d,\n  \"height\": %d,\n  \"mode\": ", s->width, s->height);
+    put_string(&t, s->mode);
+    if (texture) {
+        put(&t, ",\n  \"step\": %.9g,\n  \"filter\": ", s->step);
+        put_string(&t, s->filter);
+        put(&t, ",\n  \"half\": %s", json_bool(s->half));
+    } else {
+        put(&t, ",\n  \"traversal\": ");
+        put_string(&t, s->traversal);
+    }
+    put(&t, ",\n  \"composite\": ");
+    put_string(&t, s->composite);
+    put(&t, ",\n  \"sigma_scale\": %.9g,\n  \"shadows\": %s,\n  \"volume_only\": %s,\n"
+        "  \"ray_stop\": %s,\n  \"camera\": {\"eye\": ", s->sigma_scale, json_bool(s->shadows),
+        json_bool(s->volume_only), json_bool(s->ray_stop));
+    put_vec3(&t, s->eye);
+    put(&t, ", \"target\": ");
+    put_vec3(&t, s->target);
+    put(&t, ", \"fov_degrees\": %.17g},\n  \"light\": ", s->fov_degrees);
+    put_vec3(&t, s->light);
+    put(&t, ",\n  \"placement\": {\"up\": ");
+    put_string(&t, s->up);
+    put(&t, ", \"world_units\": %s, \"volume_size\": %.17g, \"box_min\": ",
+        json_bool(s->world_units), s->volume_size);
+    put_vec3(&t, s->box_min);
+    put(&t, ", \"box_max\": ");
+    put_vec3(&t, s->box_max);
+    put(&t, "},\n  \"warmup_frames\": %d,\n  \"frames\": %d,\n"
+        "  \"frame_ms\": {\"median\": %.6f, \"min\": %.6f, \"max\": %.6f, \"all\": [",
         s->warmup_frames, s->frames, svo_view_median(s->frame_ms, s->frames), mn, mx);
-    for (int i = 0; i < s->frames && o < cap; i++)
-        o += (size_t)snprintf(buf + o, cap - o, "%s%.6f", i ? ", " : "", s->frame_ms[i]);
-    if (o < cap)
-        o += (size_t)snprintf(buf + o, cap - o,
-            "]},\n  \"nodes_visited\": {\"mean\": %.6f, \"max\": %.0f},\n"
-            "  \"samples_taken\": {\"mean\": %.6f, \"max\": %.0f}\n}\n",
-            n ? nodes_sum / (double)n : 0.0, nodes_max, n ? samples_sum / (double)n : 0.0,
-            samples_max);
-    if (o >= cap) {
-        free(buf);
-        return svo_error_set(err, SVO_ERR_LIMIT, "%s: stats too long", path);
+    for (int i = 0; i < s->frames; i++)
+        put(&t, "%s%.6f", i ? ", " : "", s->frame_ms[i]);
+    put(&t, "]},\n");
+    if (!texture) /* texture mode reads no nodes */
+        put(&t, "  \"nodes_visited\": {\"mean\": %.6f, \"max\": %.0f},\n",
+            n ? nodes_sum / (double)n : 0.0, nodes_max);
+    put(&t, "  \"samples_taken\": {\"mean\": %.6f, \"max\": %.0f},\n  \"outputs\": {",
+        n ? samples_sum / (double)n : 0.0, samples_max);
+    const char *names[3] = {"screenshot", "optical_depth", "stats"};
+    const char *files[3] = {s->screenshot, s->optical_depth, s->stats};
+    for (int i = 0, k = 0; i < 3; i++) {
+        if (!files[i])
+            continue;
+        put(&t, "%s\"%s\": ", k++ ? ", " : "", names[i]);
+        put_string(&t, files[i]);
+    }
+    put(&t, "},\n  \"peak_rss_bytes\": %llu\n}\n", (unsigned long long)s->peak_rss_bytes);
+    if (t.failed) {
+        free(t.p);
+        return svo_error_set(err, SVO_ERR_NOMEM, "%s: no memory for the report", path);
     }
     svo_atomic a;
     svo_status st = svo_atomic_begin_text(&a, path, err); /* "-" on a terminal is fine */
     if (st == SVO_OK) {
-        st = svo_atomic_write(&a, buf, o, err);
+        st = svo_atomic_write(&a, t.p, t.n, err);
         if (st == SVO_OK)
             st = svo_atomic_commit(&a, err);
         else
             svo_atomic_abort(&a);
     }
-    free(buf);
+    free(t.p);
     return st;
 }

@@ -39,22 +39,43 @@ void svo_view_frame_free(svo_view_frame *f);
 svo_status svo_view_write_png(const char *path, const svo_view_frame *f, svo_error *err);
 svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_error *err);
 
-/* Per-frame times and per-pixel counters, as --stats writes them. */
+/* What a headless run rendered, as --stats and --json write it (docs/json.md): the
+ * settings, per-frame times and per-pixel counters. Strings may be NULL (then omitted, or
+ * null where the key is always there). */
 typedef struct svo_view_stats {
+    const char *version;     /* the tool's version for the "version" key */
+    const char *input;       /* the .svo rendered */
+    int32_t dims[3];         /* its data bounds in voxels */
+    uint32_t depth;
     const char *device;      /* "cpu" or the GL_RENDERER string */
     const char *mode;        /* "octree" / "texture" */
-    const char *traversal;
+    const char *traversal;   /* octree mode */
+    double step;             /* texture mode: march step, scene units */
+    const char *filter;      /* texture mode: "nearest" / "linear" */
+    int half;                /* texture mode: R16F */
+    const char *composite;   /* "beer" / "thesis" */
+    double sigma_scale;
+    int shadows, volume_only, ray_stop;
+    double eye[3], target[3], fov_degrees, light[3];
+    const char *up;          /* "+y", ... */
+    int world_units;
+    double volume_size;      /* V, the box's longest edge in scene units */
+    double box_min[3], box_max[3]; /* the volume's box in the scene */
     int width, height;
     int warmup_frames;
     int frames;              /* timed frames */
     const double *frame_ms;  /* frames values */
-    double volume_size;
-    double sigma_scale;
-    double step;
+    const char *screenshot, *optical_depth, *stats; /* the files written; NULL: not asked */
+    uint64_t peak_rss_bytes;
 } svo_view_stats;
 
-/* Writes the JSON: frame_ms {median, min, max, all}, nodes_visited {mean, max} and
- * samples_taken {mean, max} per pixel (from f.aux), and the settings above. */
+/* The "schema" key's value: SVO_TOOL_JSON_SCHEMA (tools/common/tool_util.h), which the
+ * runtime does not include; svo-view's main checks that the two agree. */
+#define SVO_VIEW_JSON_SCHEMA 1
+
+/* Writes the JSON object, one top-level key per line: the settings above, frame_ms
+ * {median, min, max, all}, nodes_visited {mean, max} (octree mode) and samples_taken
+ * {mean, max} per pixel (from f.aux). "-" is standard output. */
 svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
                                 const svo_view_frame *f, svo_error *err);
 

@@ -117,20 +117,97 @@ svo_status svo_view_place(const svo_packed *p, const svo_view_place_options *opt
                             out->to_scene[8 + a] * out->to_scene[8 + a]);
     if (!invert_affine(out->to_scene, out->to_lattice))
         return svo_error_set(err, SVO_ERR_FORMAT, "the volume's transform is singular");
+    memcpy(out->smoke_min, out->box_min, sizeof out->smoke_min);
+    memcpy(out->smoke_max, out->box_max, sizeof out->smoke_max);
+    out->has_smoke = svo_view_active_box(p, out->to_scene, out->smoke_min, out->smoke_max);
     double v = out->extent;
     out->platform_h[0] = v;
     out->platform_h[1] = v / 32.0;
     out->platform_h[2] = v;
     out->platform_c[0] = out->centre[0];
     out->platform_c[2] = out->centre[2];
-    /* The platform's top face is V/8 below the box (y = 0 in the default placement). */
-    out->platform_c[1] = out->box_min[1] - v / 8.0 - v / 32.0;
+    /* The platform's top face is the smoke's lowest point, so smoke stands on it however
+     * much empty space its grid has below (svo_render_pixel relies on no smoke lying under
+     * that face). */
+    out->platform_c[1] = out->smoke_min[1] - v / 32.0;
     for (int k = 0; k < 12; k++)
         if (!isfinite(out->to_scene[k]) || !isfinite(out->to_lattice[k]))
             return svo_error_set(err, SVO_ERR_FORMAT, "the volume's placement does not fit in doubles");
     if (!finite3(out->box_min) || !finite3(out->box_max))
         return svo_error_set(err, SVO_ERR_FORMAT, "world box does not fit in doubles");
     return SVO_OK;
+}
+
+/* The extremes over the lattice box [lo, hi] of row r of the affine map m. */
+static void affine_range(const double m[12], int r, const double lo[3], const double hi[3],
+                         double *out_min, double *out_max)
+{
+    double a = m[4 * r + 3], b = m[4 * r + 3];
+    for (int k = 0; k < 3; k++) {
+        double c = m[4 * r + k];
+        a += c * (c >= 0.0 ? lo[k] : hi[k]);
+        b += c * (c >= 0.0 ? hi[k] : lo[k]);
+    }
+    *out_min = a;
+    *out_max = b;
+}
+
+int svo_view_active_box(const svo_packed *p, const double m[12], double lo[3], double hi[3])
+{
+    /* Each stack frame is one group of 8 at level sp + 1, whose parent's cube has its
+     * lattice corner at org[sp]; its children have edge 2^(depth - level). */
+    size_t base[SVO_MAX_DEPTH + 1];
+    int next[SVO_MAX_DEPTH + 1];
+    double org[SVO_MAX_DEPTH + 1][3];
+    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    int found = 0, sp = 0, depth = p ? (int)p->depth : 0;
+    base[0] = 0;
+    next[0] = 0;
+    org[0][0] = org[0][1] = org[0][2] = 0.0;
+    while (p && p->nodes && depth >= 1 && depth <= SVO_MAX_DEPTH && sp >= 0) {
+        if (next[sp] == 8) {
+            sp--;
+            continue;
+        }
+        int k = next[sp]++;
+        int32_t v = p->nodes[base[sp] + (size_t)k];
+        if (v == 0)
+            continue;
+        double edge = ldexp(1.0, depth - (sp + 1)), c0[3], c1[3];
+        int outside = 0;
+        for (int a = 0; a < 3; a++) {
+            c0[a] = org[sp][a] + ((k >> (2 - a)) & 1) * edge;
+            c1[a] = fmin(c0[a] + edge, (double)p->dims[a]); /* clipped to the data's cells */
+            outside |= !(c0[a] < c1[a]);
+        }
+        if (outside)
+            continue;
+        double mn[3], mx[3];
+        int widens = 0;
+        for (int r = 0; r < 3; r++) {
+            affine_range(m, r, c0, c1, &mn[r], &mx[r]);
+            widens |= mn[r] < blo[r] || mx[r] > bhi[r];
+        }
+        if (!widens)
+            continue; /* nothing inside this cube can widen the box */
+        if (v < 0) {
+            found = 1;
+            for (int r = 0; r < 3; r++) {
+                blo[r] = fmin(blo[r], mn[r]);
+                bhi[r] = fmax(bhi[r], mx[r]);
+            }
+        } else if (sp + 1 < depth && (size_t)v + 8 <= p->int_count) {
+            sp++;
+            base[sp] = (size_t)v;
+            next[sp] = 0;
+            memcpy(org[sp], c0, sizeof c0);
+        }
+    }
+    if (!found)
+        return 0;
+    memcpy(lo, blo, sizeof blo);
+    memcpy(hi, bhi, sizeof bhi);
+    return 1;
 }
 
 void svo_view_density_stats(const svo_packed *p, double *mean, double *max)
@@ -183,25 +260,100 @@ double svo_view_tau_stop(int composite)
     return composite == SVO_COMPOSITE_THESIS ? 0.999 : log(1000.0);
 }
 
+static void cross(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double norm(double v[3])
+{
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (l > 0.0) {
+        v[0] /= l;
+        v[1] /= l;
+        v[2] /= l;
+    }
+    return l;
+}
+
+/* Aims the camera of st (its image size and fov set) along the three-quarter view so the
+ * corners of the box [lo, hi] project into the middle SVO_VIEW_FRAME_FILL of the image
+ * (whichever of height and width binds), centred. A corner at camera coordinates (x, y, z)
+ * relative to the target, seen from distance D, lands at x / ((z + D) tan_x): the least D
+ * that keeps every corner inside is a maximum over corners; moving the target across the
+ * view centres the projected box, a few rounds because perspective moves it again. */
+static void frame_box(const double lo[3], const double hi[3], svo_view_state *st)
+{
+    const double away[3] = {1.45, 0.65, 2.6}; /* eye - target, the three-quarter view */
+    double len = sqrt(away[0] * away[0] + away[1] * away[1] + away[2] * away[2]);
+    double fwd[3] = {-away[0] / len, -away[1] / len, -away[2] / len};
+    const double up_world[3] = {0.0, 1.0, 0.0};
+    double right[3], up[3];
+    cross(fwd, up_world, right);
+    norm(right);
+    cross(right, fwd, up);
+    norm(up);
+    double ty = tan(st->fov_deg * M_PI / 360.0) * SVO_VIEW_FRAME_FILL;
+    double tx = st->width > 0 && st->height > 0 ? ty * (double)st->width / (double)st->height : ty;
+    double target[3], diag = 0.0, dist = 0.0;
+    for (int a = 0; a < 3; a++) {
+        target[a] = 0.5 * (lo[a] + hi[a]);
+        diag += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+    }
+    diag = sqrt(diag);
+    for (int round = 0; round < 4; round++) {
+        double cam[8][3];
+        dist = 1e-3 * diag;
+        for (int c = 0; c < 8; c++) {
+            double rel[3];
+            for (int a = 0; a < 3; a++)
+                rel[a] = ((c >> a) & 1 ? hi[a] : lo[a]) - target[a];
+            cam[c][0] = rel[0] * right[0] + rel[1] * right[1] + rel[2] * right[2];
+            cam[c][1] = rel[0] * up[0] + rel[1] * up[1] + rel[2] * up[2];
+            cam[c][2] = rel[0] * fwd[0] + rel[1] * fwd[1] + rel[2] * fwd[2];
+            /* In front of the eye, and inside the view across and up. */
+            dist = fmax(dist, 1e-3 * diag - cam[c][2]);
+            dist = fmax(dist, fabs(cam[c][0]) / tx - cam[c][2]);
+            dist = fmax(dist, fabs(cam[c][1]) / ty - cam[c][2]);
+        }
+        if (round == 3)
+            break;
+        /* The projected box's middle, moved to the image's centre. */
+        double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
+        for (int c = 0; c < 8; c++) {
+            double z = cam[c][2] + dist;
+            xmin = fmin(xmin, cam[c][0] / z);
+            xmax = fmax(xmax, cam[c][0] / z);
+            ymin = fmin(ymin, cam[c][1] / z);
+            ymax = fmax(ymax, cam[c][1] / z);
+        }
+        double sx = 0.5 * (xmin + xmax) * dist, sy = 0.5 * (ymin + ymax) * dist;
+        for (int a = 0; a < 3; a++)
+            target[a] += sx * right[a] + sy * up[a];
+    }
+    for (int a = 0; a < 3; a++) {
+        st->target[a] = target[a];
+        st->eye[a] = target[a] - dist * fwd[a];
+    }
+}
+
 void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
                              const svo_packed *p, int width, int height)
 {
     memset(st, 0, sizeof *st);
-    double v = pl->extent;
     st->width = width;
     st->height = height;
-    /* Aimed between the box's centre and the platform, from about 3 V away, so the whole
-     * platform (2 V wide) and the box fit a 45 degree view. */
-    st->target[0] = pl->centre[0];
-    st->target[1] = 0.5 * (pl->centre[1] + pl->platform_c[1] + pl->platform_h[1]);
-    st->target[2] = pl->centre[2];
-    st->eye[0] = st->target[0] + 1.45 * v;
-    st->eye[1] = st->target[1] + 0.65 * v;
-    st->eye[2] = st->target[2] + 2.6 * v;
-    st->light[0] = pl->centre[0] - 0.6 * v;
-    st->light[1] = pl->box_max[1] + 1.6 * v;
-    st->light[2] = pl->centre[2] - 0.3 * v;
     st->fov_deg = SVO_VIEW_DEFAULT_FOV;
+    /* The light above S, to the camera's left and a little behind, so the shadow falls to
+     * the right of the smoke's foot and a little forward (the offsets scale with S). */
+    const double *lo = pl->smoke_min, *hi = pl->smoke_max;
+    double size = fmax(hi[0] - lo[0], fmax(hi[1] - lo[1], hi[2] - lo[2]));
+    st->light[0] = 0.5 * (lo[0] + hi[0]) - 0.62 * size;
+    st->light[1] = hi[1] + 1.6 * size;
+    st->light[2] = 0.5 * (lo[2] + hi[2]) + 0.12 * size;
+    frame_box(lo, hi, st);
     st->sigma_scale = svo_view_default_sigma(p, pl);
     st->step = SVO_VIEW_DEFAULT_STEP;
     st->mode = SVO_MODE_OCTREE;
@@ -225,24 +377,6 @@ static svo_vec4 v4a(const double a[3], double w) { return v4(a[0], a[1], a[2], w
 /* An extinction factor as a finite float: the shader caps sigma * density at
  * SVO_MAX_EXTINCTION anyway, so anything past 1e38 renders the same. */
 static double finite_float(double x) { return x < 1e38 ? x : 1e38; }
-
-static void cross(const double a[3], const double b[3], double out[3])
-{
-    out[0] = a[1] * b[2] - a[2] * b[1];
-    out[1] = a[2] * b[0] - a[0] * b[2];
-    out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double norm(double v[3])
-{
-    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    if (l > 0.0) {
-        v[0] /= l;
-        v[1] /= l;
-        v[2] /= l;
-    }
-    return l;
-}
 
 svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
                                const svo_packed *p, svo_scene *out, svo_error *err)

@@ -7,18 +7,20 @@
  *   svo_scene sc;
  *   svo_view_scene_fill(&pl, &st, &packed, &sc, &err); // what the shader and --cpu read
  *
- * Scene placement (documented in the README, tested against an independent reference):
+ * Scene placement (documented in docs/viewer.md, tested against an independent reference):
  * lattice point u (voxel (i, j, k) of the data is the cube [i, i+1) x [j, j+1) x [k, k+1))
  * is index c = index_min + u - 1/2, world w = A c + t by the file's index_to_world, and
  * turned by the up rotation R (the volume's --up axis onto scene +y). With B the
  * axis-aligned box around R w over the data's corners, E = B.max - B.min, V = --volume-size
  * and s = V / max(E):  scene = s * (R w - centre(B)) + (0, V/8 + s*E.y/2, 0): the box
- * around the volume has its longest edge V, is centred on the y axis and floats V/8 above
- * the platform, whose top face is y = 0 (centre (0, -V/32, 0), half extents (V, V/32, V)).
- * With --world-units, scene = R w (V is max(E)) and the platform sits V/8 below B, centred
- * under it. The composed map scene = M u + b and its inverse are kept in double; the
- * shader gets the inverse's linear part and the eye's lattice position relative to an
- * integer anchor (svo_view_scene_fill).
+ * around the volume has its longest edge V, is centred on the y axis and its bottom is at
+ * y = V/8. With --world-units, scene = R w (V is max(E)). The smoke box S is the box of the
+ * non-empty leaves' cubes after that map (exact per leaf, rotations included); the platform
+ * (half extents (V, V/32, V)) is centred under B with its top face at S's bottom, the
+ * lowest corner of any non-empty leaf, so smoke stands on it (y = V/8 when the data's
+ * lowest cells hold smoke; at B's bottom when the tree is empty). The composed map
+ * scene = M u + b and its inverse are kept in double; the shader gets the inverse's linear
+ * part and the eye's lattice position relative to an integer anchor (svo_view_scene_fill).
  */
 #ifndef SVO_VIEW_SCENE_H
 #define SVO_VIEW_SCENE_H
@@ -51,7 +53,10 @@ typedef struct svo_view_placement {
     double cell[3];        /* voxel edge along index axis a, in scene units (|M e_a|) */
     double centre[3];      /* of the box */
     double extent;         /* V: the box's longest edge */
-    double platform_c[3];
+    double smoke_min[3];   /* S in scene units: the box of the non-empty leaves' cubes (B */
+    double smoke_max[3];   /* when the tree has none) */
+    int has_smoke;         /* 0: no non-empty leaf */
+    double platform_c[3];  /* top face at y = smoke_min[1] */
     double platform_h[3];
 } svo_view_placement;
 
@@ -95,9 +100,19 @@ void svo_view_density_stats(const svo_packed *p, double *mean, double *max);
  * whatever the file's density range and --volume-size. 1 / V for an empty tree. */
 double svo_view_default_sigma(const svo_packed *p, const svo_view_placement *pl);
 
-/* Default camera (a three-quarter view from about 3 V away, aimed halfway between the box's
- * centre and the platform's top, fov 45), light
- * (above the box, offset so the shadow falls on the platform in view) and the rest. */
+/* The box, under the affine map m (rows of [M | b] taking lattice points to scene points),
+ * of every non-empty leaf's cube clipped to the data's cells: per leaf the exact extremes
+ * of its corners, so a rotated grid's box is that of its turned cells, not of a turned box.
+ * One walk of the array (subtrees that cannot widen the box are skipped). Returns 0 and
+ * leaves lo, hi untouched when no leaf is non-empty. */
+int svo_view_active_box(const svo_packed *p, const double m[12], double lo[3], double hi[3]);
+
+#define SVO_VIEW_FRAME_FILL 0.8
+
+/* Default camera: the three-quarter view (eye - target along (1.45, 0.65, 2.6)), fov 45,
+ * aimed and distanced so the smoke box S's corners project inside the middle
+ * SVO_VIEW_FRAME_FILL of the image's height or width, whichever binds, centred; light above
+ * S, offset so the shadow falls on the platform in view; and the rest. */
 void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
                              const svo_packed *p, int width, int height);
 

@@ -171,7 +171,10 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
     /* The volume's interval comes from the slab test in lattice space; the platform's hit
      * from the sphere tracer, and whether it lies in front of the volume from the
      * platform's own slab test (the tracer's hit comes EPSILON * t early, 10 units at
-     * t = 1e5). */
+     * t = 1e5). No smoke lies under the platform's top face (svo_view_place puts it at the
+     * smoke's lowest point, inside the volume's box when the grid is empty below), so a
+     * rising ray that hits the platform met no smoke before it: all it could see is
+     * behind the platform. */
     svo_vec3 lo = svo_lattice_point(SVO_CTX o);
     svo_vec3 ld = cam.ld;
     svo_span s = svo_box_span(lo, ld, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
@@ -184,7 +187,8 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
         svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
         svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
         svo_span ps = svo_box_span(o, d, svo_sub(pc, ph), svo_add(pc, ph));
-        platform_first = (h.object == SVO_OBJECT_PLATFORM && ps.hit != 0 && ps.t0 < s.t0) ? 1 : 0;
+        platform_first =
+            (h.object == SVO_OBJECT_PLATFORM && ps.hit != 0 && (ps.t0 < s.t0 || d.y > 0.0f)) ? 1 : 0;
     }
     int in_volume = (svo_span_maybe(s) != 0 && s.t1 > 0.0f && platform_first == 0) ? 1 : 0;
 

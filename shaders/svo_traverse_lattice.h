@@ -6,8 +6,8 @@
  * Why a third traversal: Revelles et al. carry six t-values per level on a stack, halve
  * them on the way down and read every child slot the ray crosses, empty or not; on 256^3
  * noise that is 66 slot reads per pixel for 9.6 leaves, each iteration with its stack
- * traffic (on llvmpipe this traversal takes 0.43 of Revelles's frame time: README,
- * `tools/dev bench traversal`). Here the current node is its corner on the voxel lattice (three ints, in
+ * traffic (on llvmpipe this traversal takes 0.43 of Revelles's frame time:
+ * docs/benchmarks.md, `tools/dev bench traversal`). Here the current node is its corner on the voxel lattice (three ints, in
  * mirrored coordinates: every direction component >= 0) and every t-value is computed from
  * the plane's lattice index (svo_lattice_t), so neighbouring cells share their faces'
  * t-values exactly. Children are visited in ray order, as in Revelles, so the early stop

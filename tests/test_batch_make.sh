@@ -73,15 +73,15 @@ for n in a b c d; do check "$n: .svol .svo .png are the tools' bytes" same $n; d
 check "c: view --up +z turns the thumbnail" sh -c '! cmp -s "$1" "$2"' _ "$out/c.png" "$work/ref/c-y.png"
 for n in a b c d; do
     g="$work/ref/$n.gen.json" p="$work/ref/$n.pack.json"
-    vox=$(jget voxels "$p") sk=$(jget skipped "$p")
+    vox=$(jget voxels "$p") sk=$(jget empty_voxels "$p")
     check "$n: summary voxels $(csv $n voxels) = svo-gen's $(jget voxels "$g")" [ "$(csv $n voxels)" = "$(jget voxels "$g")" ]
     check "$n: summary active $(csv $n active) = svo-gen's $(jget active_voxels "$g")" [ "$(csv $n active)" = "$(jget active_voxels "$g")" ]
-    check "$n: summary array_bytes $(csv $n array_bytes) = svo-pack's $(jget bytes "$p")" [ "$(csv $n array_bytes)" = "$(jget bytes "$p")" ]
+    check "$n: summary array_bytes $(csv $n array_bytes) = svo-pack's $(jget array_bytes "$p")" [ "$(csv $n array_bytes)" = "$(jget array_bytes "$p")" ]
     check "$n: summary svo_bytes = the file's size" [ "$(csv $n svo_bytes)" = "$(stat -c %s "$work/ref/$n.svo")" ]
     check "$n: empty_share $(csv $n empty_share) = $sk/$vox" \
         awk -v e="$(csv $n empty_share)" -v s="$sk" -v v="$vox" 'BEGIN { d = e - s / v; exit !(d < 1e-6 && d > -1e-6) }'
     check "$n: status ok, times given" awk -F, -v n=$n '$1 == n { exit !($2 == "ok" && $14 > 0 && $15 > 0 && $16 > 0) }' "$out/summary.csv"
-    check "$n: summary.json has its record" grep -q "\"name\": \"$n\", \"source\": \"gen\".*\"array_bytes\": $(jget bytes "$p"),.*\"status\": \"ok\"" "$out/summary.json"
+    check "$n: summary.json has its record" grep -q "\"name\": \"$n\", \"source\": \"gen\".*\"array_bytes\": $(jget array_bytes "$p"),.*\"status\": \"ok\"" "$out/summary.json"
 done
 check "summary.csv: a header and 4 rows" [ "$(wc -l <"$out/summary.csv")" -eq 5 ]
 check "summary.json: 4 records" [ "$(grep -c '"status": "ok"' "$out/summary.json")" -eq 4 ]

@@ -148,8 +148,11 @@ if [ -x "$bindir/svo-view" ]; then
     refuse "--stats: '$tmp/out/o.txt' must end in .json" $v --headless --cpu --stats "$tmp/out/o.txt" "$svo"
     refuse "--screenshot: '$tmp/out/png' must end in .png" $v --headless --cpu --screenshot "$tmp/out/png" "$svo"
     # Headless with nothing to write is refused, saying which options write.
-    refuse "--headless needs an output: --screenshot FILE.png, --optical-depth FILE.pfm or --stats FILE.json" \
+    refuse "--headless needs an output: --screenshot FILE.png, --optical-depth FILE.pfm, --stats FILE.json or --json" \
         $v --headless --cpu "$svo"
+    # --json owns stdout; it needs --headless, like --stats.
+    refuse "--stats -: not allowed with --json" $v --headless --cpu --json --stats - "$svo"
+    refuse "--json: only with --headless" $v --json "$svo"
     cp "$svo" "$tmp/PYRO.SVO"
     checks=$((checks + 1))
     "$bindir/$v" --headless --cpu --size 8x8 --screenshot "$tmp/O.PNG" --optical-depth "$tmp/D.Pfm" \
@@ -170,6 +173,7 @@ refuse --bogus svo-gen --bogus --res 8 -o "$gen_out"
 refuse --bogus svo-pack --bogus "$tmp/in.svol" -o "$pack_out"
 refuse --bogus svo-info --bogus "$tmp/in.svo"
 refuse --json svo-info --json=1 "$tmp/in.svo"
+refuse "--json: not allowed with -o -" svo-pack "$tmp/in.svol" -o - --json
 refuse -Z svo-gen -Z --res 8 -o "$gen_out"
 refuse -Z svo-pack -Z "$tmp/in.svol" -o "$pack_out"
 refuse "--res and --dims" svo-gen --res 8 --dims 8,8,8 -o "$gen_out"

@@ -22,7 +22,7 @@ for p in gcc cmake libopenvdb-dev libglfw3-dev libepoxy-dev libgl1-mesa-dri; do
     check "setup demo installs $p" sh -c 'case " $1 " in *" $2 "*) exit 0 ;; esac; exit 1' _ "$demo" $p
 done
 tst=$(sh "$dev" setup test --list)
-for p in slurmctld munge libnanovdb-dev libopenvdb-tools gcc; do
+for p in slurmctld munge libnanovdb-dev libopenvdb-tools jq gcc; do
     check "setup test installs $p" sh -c 'case " $1 " in *" $2 "*) exit 0 ;; esac; exit 1' _ "$tst" $p
 done
 check "setup fuzz installs clang's libFuzzer runtime" sh -c 'sh "$1" setup fuzz --list | grep -q libclang-rt-14-dev' _ "$dev"

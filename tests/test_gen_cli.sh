@@ -93,17 +93,27 @@ if ! "$bin" --dims 37,20,9 --threshold 0 --seed 3 --voxel-size 0.5 -o "$out" --j
     fail "good run failed: $(cat "$tmp/err")"
 fi
 [ -s "$out" ] || fail "no output file"
-for f in '"voxels":6660' '"active_voxels":6660' '"empty_voxels":0' '"min":' '"max":' \
-    '"mean":' '"gen_seconds":' '"write_seconds":' '"threads":' '"dims":\[37,20,9\]'; do
-    checks=$((checks + 1))
-    grep -q -e "$f" "$tmp/json" || fail "--json lacks $f: $(cat "$tmp/json")"
-done
 checks=$((checks + 1))
-[ "$(wc -l <"$tmp/json")" -eq 1 ] && grep -q '^{.*}$' "$tmp/json" || fail "--json is not one object"
-if command -v python3 >/dev/null 2>&1; then
-    checks=$((checks + 1))
-    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["voxels"]==6660' \
-        "$tmp/json" || fail "--json does not parse"
+[ "$(wc -l <"$tmp/json")" -eq 1 ] && grep -q '^{.*}$' "$tmp/json" || fail "--json is not one line"
+# The report through an independent parser (jq, docs/json.md): the common keys, the figures
+# this volume must have (37 x 20 x 9 voxels, all above threshold 0), no keys of the old names.
+if command -v jq >/dev/null 2>&1; then
+    version=$("$bin" --version | sed -n '1s/^svo-gen //p')
+    for t in '.tool == "svo-gen" and .version == $v and .schema == 1 and (keys_unsorted[:3] == ["tool", "version", "schema"])' \
+        '.output == $o and (has("input") | not)' \
+        '.dims == [37, 20, 9] and .index_min == [0, 0, 0] and (.index_to_world | length) == 12' \
+        '.voxel_size == [0.5, 0.5, 0.5] and .index_to_world[0] == 0.5 and .index_to_world[5] == 0.5' \
+        '.voxels == 6660 and .active_voxels == 6660 and .empty_voxels == 0 and .empty_fraction == 0' \
+        '.min > 0 and .max >= .min and .mean >= .min and .mean <= .max and .threshold == 0' \
+        '.seed == 3 and .threads >= 1 and .bricks <= .bricks_total and .evaluations > 0' \
+        '.gen_seconds >= 0 and .write_seconds >= 0 and .peak_rss_bytes > 1000000' \
+        '[has("peak_rss", "active", "skipped", "flatten_seconds", "import")] | any | not'; do
+        checks=$((checks + 1))
+        jq -e --arg v "$version" --arg o "$out" "$t" "$tmp/json" >/dev/null ||
+            fail "--json: not $t: $(cat "$tmp/json")"
+    done
+else
+    echo "test_gen_cli: jq missing (tools/dev setup test installs it): the --json checks are skipped"
 fi
 reader="${SVO_BINARY_DIR}/bin/test_gen"
 if [ -x "$reader" ]; then

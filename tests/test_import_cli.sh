@@ -29,8 +29,19 @@ expect() {
     fi
 }
 
-# json_field FILE NAME: the first number of "NAME": in a one-line JSON report.
+# json_field FILE NAME: the number of the one "NAME": in a one-line JSON report.
 json_field() { sed -n "s/.*\"$2\": *\([-0-9.e+]*\).*/\1/p" "$1" | head -n 1; }
+# jqe FILE TEST [jq options]: FILE satisfies the jq expression TEST (docs/json.md); the
+# --json checks need jq, an independent JSON parser, and are skipped without it.
+have_jq=0
+command -v jq >/dev/null 2>&1 && have_jq=1
+jqe() {
+    _jf=$1 _jt=$2
+    shift 2
+    [ $have_jq -eq 1 ] || return 0
+    checks=$((checks + 1))
+    jq -e "$@" "$_jt" "$_jf" >/dev/null 2>"$tmp/jq.err" || fail "$(basename "$_jf"): not $_jt: $(cat "$_jf" "$tmp/jq.err")"
+}
 
 # vdb_voxels FILE: "Number of active voxels" as vdb_print -l prints it, digits only.
 vdb_voxels() { vdb_print -l "$1" | sed -n 's/.*Number of active voxels: *//p' | tr -d ', ' | head -n 1; }
@@ -79,6 +90,46 @@ expect 2 "--max-memory: '-5G' is not a size" svo-info --max-memory -5G "$tmp/s.v
 expect 2 "--no-sandbox and --max-memory need --import" svo-gen --res 8 --no-sandbox -o "$tmp/x.svol"
 [ ! -e "$tmp/x.svo" ] && [ ! -e "$tmp/x.svol" ] || fail "a refused run wrote an output"
 
+# --- densities for other tools: --normalize, --export-scale, checked by vdb_print ----------
+# vdb_value FILE Min|Max: the value range vdb_print -l reports for the first grid.
+vdb_value() { vdb_print -l "$1" | sed -n "s/.*$2 value: *//p" | head -n 1; }
+"$bin/svo-gen" --res 24 --seed 4 --threshold 120 -q -o "$tmp/raw.vdb" || fail "noise to raw.vdb failed"
+"$bin/svo-gen" --res 24 --seed 4 --threshold 120 --normalize --json -o "$tmp/norm.vdb" \
+    >"$tmp/norm.json" || fail "--normalize failed"
+checks=$((checks + 1))
+raw_max=$(vdb_value "$tmp/raw.vdb" Max) raw_min=$(vdb_value "$tmp/raw.vdb" Min)
+norm_max=$(vdb_value "$tmp/norm.vdb" Max) norm_min=$(vdb_value "$tmp/norm.vdb" Min)
+[ "$norm_max" = 1 ] || fail "--normalize: vdb_print's max is '$norm_max', wanted 1 (raw max $raw_max)"
+# vdb_print prints 6 digits: the minimum must be raw_min / raw_max to that precision.
+awk -v a="$norm_min" -v lo="$raw_min" -v hi="$raw_max" \
+    'BEGIN { r = lo / hi; exit !(a > r * (1 - 1e-5) && a < r * (1 + 1e-5)) }' ||
+    fail "--normalize: min $norm_min, wanted $raw_min / $raw_max"
+[ "$(vdb_voxels "$tmp/norm.vdb")" = "$(vdb_voxels "$tmp/raw.vdb")" ] ||
+    fail "--normalize changed the active voxels"
+vdb_print -m "$tmp/norm.vdb" | grep -q "svo_density_scale: " || fail "norm.vdb lacks svo_density_scale"
+jqe "$tmp/norm.json" ".max == 1 and (.density_scale * $raw_max - 1 | fabs) < 1e-5"
+# --export-scale on an import: every value times S (max and min by vdb_print).
+"$bin/svo-gen" --import "$tmp/raw.vdb" --export-scale 0.25 -q -o "$tmp/quarter.vdb" ||
+    fail "--export-scale 0.25 failed"
+checks=$((checks + 1))
+q_max=$(vdb_value "$tmp/quarter.vdb" Max)
+awk -v a="$q_max" -v b="$raw_max" 'BEGIN { exit !(a > b / 4 * (1 - 1e-5) && a < b / 4 * (1 + 1e-5)) }' ||
+    fail "--export-scale 0.25: max $q_max, wanted $raw_max / 4"
+# .svol outputs are scaled too (no metadata); svo-info reads the values back.
+"$bin/svo-gen" --import "$tmp/norm.vdb" --export-scale 2 --json -q -o "$tmp/double.svol" \
+    >"$tmp/double.json" || fail "--export-scale 2 to .svol failed"
+"$bin/svo-info" --json "$tmp/double.svol" >"$tmp/double-info.json" || fail "svo-info double.svol failed"
+jqe "$tmp/double-info.json" '.files[0].max == 2'
+expect 2 "--normalize and --export-scale" svo-gen --res 8 --normalize --export-scale 2 -o "$tmp/x.vdb"
+# Densities float cannot hold after scaling: refused, not turned into Inf or dropped voxels.
+expect 2 "--export-scale: scale 1e+30: the largest density" \
+    svo-gen --res 8 --low 1e9 --high 1e10 --threshold 0 --export-scale 1e30 -o "$tmp/x.vdb"
+expect 2 "--export-scale: scale 1e-30: the smallest density" \
+    svo-gen --res 8 --low 1e-20 --high 1e-19 --threshold 0 --export-scale 1e-30 -o "$tmp/x.vdb"
+expect 2 "--export-scale: '0' is out of range\|--export-scale: 0 is out of range" \
+    svo-gen --res 8 --export-scale 0 -o "$tmp/x.vdb"
+[ ! -e "$tmp/x.vdb" ] || fail "a refused scale wrote x.vdb"
+
 # --- noise straight to .vdb, read back by OpenVDB's vdb_print ------------------------------
 checks=$((checks + 1))
 "$bin/svo-gen" --dims 40,24,17 --seed 4 --threshold 120 --voxel-size 0.25,0.5,2 -q \
@@ -86,7 +137,7 @@ checks=$((checks + 1))
 "$bin/svo-gen" --dims 40,24,17 --seed 4 --threshold 120 --voxel-size 0.25,0.5,2 -q \
     -o "$tmp/n.vdb" || fail "noise .vdb failed"
 "$bin/svo-info" --json "$tmp/n.svol" >"$tmp/n.json" || fail "svo-info n.svol failed"
-want=$(json_field "$tmp/n.json" active)
+want=$(json_field "$tmp/n.json" active_voxels)
 got=$(vdb_voxels "$tmp/n.vdb")
 checks=$((checks + 1))
 [ -n "$want" ] && [ "$want" -gt 0 ] && [ "$got" = "$want" ] ||
@@ -155,6 +206,33 @@ if command -v vdb_tool >/dev/null 2>&1 && vdb_tool -sphere d=16 r=1 -write "$tmp
     "$bin/svo-gen" --import "$tmp/ls.vdb" --level-set-to-fog -q -o "$tmp/ls.svol" || fail "--level-set-to-fog failed"
 fi
 
+# Corrections, counted in the --json reports: a fog grid with negative densities, the
+# per-voxel min of a noise grid (all voxels 1..2) and a level-set sphere (negative inside),
+# made by vdb_tool (it keeps the first grid's name and class). svo-gen --import and
+# svo-pack read it alike; the voxels stored plus the zeros and the clamped ones are the
+# grid's active voxels as vdb_print counts them; svo-info counts what svo-gen stored.
+if [ $have_jq -eq 1 ] && command -v vdb_tool >/dev/null 2>&1; then
+    checks=$((checks + 1))
+    "$bin/svo-gen" --dims 12,12,12 --threshold 0 --low 1 --high 2 -q -o "$tmp/pos.vdb" &&
+        vdb_tool -quiet -sphere voxel=1 radius=4 center="(6,6,6)" width=2 -read "$tmp/pos.vdb" \
+            -min -write "$tmp/neg.vdb" >/dev/null 2>&1 || fail "vdb_tool could not make neg.vdb"
+    n=$(vdb_voxels "$tmp/neg.vdb")
+    checks=$((checks + 1))
+    "$bin/svo-gen" --import "$tmp/neg.vdb" --json -o "$tmp/neg.svol" >"$tmp/neg.gen.json" 2>"$tmp/err" &&
+        "$bin/svo-pack" "$tmp/neg.vdb" --json -o "$tmp/neg.svo" >"$tmp/neg.pack.json" 2>>"$tmp/err" &&
+        "$bin/svo-info" --json "$tmp/neg.svol" >"$tmp/neg.info.json" 2>>"$tmp/err" || fail "neg.vdb: $(cat "$tmp/err")"
+    for r in gen pack; do
+        jqe "$tmp/neg.$r.json" '.input_format == "vdb" and .grid.grid_class == "fog volume" and .grid.value_type == "float"'
+        jqe "$tmp/neg.$r.json" '.corrections.clamped_negative > 0 and .corrections.fixed_nonfinite == 0'
+        jqe "$tmp/neg.$r.json" '.grid.active_voxels == $n and .active_voxels + .grid.zero_voxels + .corrections.clamped_negative == $n' \
+            --argjson n "$n"
+    done
+    jqe "$tmp/neg.pack.json" '.grid == $g[0].grid and .corrections == $g[0].corrections and .active_voxels == $g[0].active_voxels' \
+        --slurpfile g "$tmp/neg.gen.json"
+    jqe "$tmp/neg.info.json" '.files[0].active_voxels == $g[0].active_voxels and .files[0].dims == $g[0].dims' \
+        --slurpfile g "$tmp/neg.gen.json"
+fi
+
 # --- real files from other tools -------------------------------------------------------------
 real="$src/../shared/testdata/vdb"
 if [ -d "$real" ]; then
@@ -165,8 +243,8 @@ if [ -d "$real" ]; then
         want=$(vdb_voxels "$f")
         got=$(json_field "$tmp/s.json" active_voxels)
         [ "$got" = "$want" ] || fail "smoke_000002: $got voxels imported, vdb_print counts $want"
-        checks=$((checks + 1))
-        grep -q '"index_min":\[1,1,11\]' "$tmp/s.json" || fail "smoke_000002: index_min not kept: $(cat "$tmp/s.json")"
+        jqe "$tmp/s.json" '.grid.active_voxels == $n and .active_voxels == $n and .corrections == {"clamped_negative": 0, "fixed_nonfinite": 0}' --argjson n "$want"
+        jqe "$tmp/s.json" '.index_min == [1, 1, 11] and .grid.bbox_min == [1, 1, 11] and .grid.bbox_max == [51, 49, 90]'
         checks=$((checks + 1))
         "$bin/svo-gen" --import "$tmp/s.svol" -q -o "$tmp/s.vdb" || fail "export of s.svol failed"
         vdb_print -l "$f" | sed -n '/index to world/,/\]  *$/p' >"$tmp/t1"
@@ -186,7 +264,11 @@ if [ -d "$real" ]; then
         checks=$((checks + 1))
         "$bin/svo-gen" --import "$f" --fix-nonfinite --json -o "$tmp/g.svol" >"$tmp/g.json" ||
             fail "grid0 --fix-nonfinite failed"
-        grep -q "1 non-finite zeroed" "$tmp/g.json" || fail "grid0: the report does not count the NaN: $(cat "$tmp/g.json")"
+        # Its NaN zeroed and its negative densities clamped, counted: together with the
+        # zeros they are what vdb_print counts beyond the voxels stored.
+        jqe "$tmp/g.json" '.corrections.fixed_nonfinite == 1 and .corrections.clamped_negative > 0'
+        jqe "$tmp/g.json" '.grid.active_voxels == $n and .active_voxels + .grid.zero_voxels + .corrections.clamped_negative + .corrections.fixed_nonfinite == $n' \
+            --argjson n "$(vdb_voxels "$f")"
     fi
 else
     echo "test_import_cli: $real absent: real-file checks skipped"

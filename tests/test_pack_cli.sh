@@ -103,10 +103,6 @@ ls "$tmp" | grep -q '\.tmp\.' && fail "a temp file was left: $(ls "$tmp")"
 # Good runs: the output validates; --json has the Table 3.1 fields; help exits 0.
 checks=$((checks + 1))
 "$bindir/svo-pack" "$in" -o "$out" --json >"$tmp/pack.json" 2>"$tmp/err" || fail "pack failed: $(cat "$tmp/err")"
-for f in build_seconds flatten_seconds ints bytes skipped parents leaves empties peak_rss_bytes leaves_at_level; do
-    checks=$((checks + 1))
-    grep -q "\"$f\"" "$tmp/pack.json" || fail "pack --json lacks $f"
-done
 checks=$((checks + 1))
 "$bindir/svo-info" "$in" "$out" >"$tmp/info" 2>&1 || fail "svo-info rejects good files: $(cat "$tmp/info")"
 checks=$((checks + 1))
@@ -115,6 +111,46 @@ checks=$((checks + 1))
 checks=$((checks + 1))
 "$bindir/svo-info" "$out" "$tmp/junk.svol" >"$tmp/info" 2>"$tmp/err"
 [ $? -eq 1 ] && grep -q "valid" "$tmp/info" || fail "svo-info with one bad file"
+# The reports through an independent parser (jq, docs/json.md). svo-pack: the common keys,
+# the Table 3.1 figures and how they add up, the file's size as stat(1) sees it, no keys of
+# the old names. svo-info: one object per run whatever the files, an entry per file in
+# order, a bad file's error among good ones.
+if command -v jq >/dev/null 2>&1; then
+    # jqe FILE TEST [jq options]: FILE satisfies the jq expression TEST.
+    jqe() {
+        _jf=$1 _jt=$2
+        shift 2
+        checks=$((checks + 1))
+        jq -e "$@" "$_jt" "$_jf" >/dev/null 2>"$tmp/jq.err" || fail "$(basename "$_jf"): not $_jt: $(cat "$_jf" "$tmp/jq.err")"
+    }
+    version=$("$bindir/svo-pack" --version | sed -n '1s/^svo-pack //p')
+    p="$tmp/pack.json"
+    jqe "$p" '.tool == "svo-pack" and .version == $v and .schema == 1 and keys_unsorted[:3] == ["tool", "version", "schema"]' --arg v "$version"
+    jqe "$p" '.input == $i and .output == $o' --arg i "$in" --arg o "$out"
+    jqe "$p" '.input_format == "svol" and .corrections == {"clamped_negative": 0, "fixed_nonfinite": 0} and (has("grid") | not)'
+    jqe "$p" '.dims == [24, 24, 24] and .depth == 5 and .resolution == 32 and .max_depth == 5 and .threshold == 0 and .tolerance == 0'
+    jqe "$p" '.voxels == 13824 and .active_voxels + .empty_voxels == .voxels and .active_voxels > 0 and (.empty_fraction - .empty_voxels / .voxels | fabs) < 1e-8'
+    jqe "$p" '.ints % 8 == 0 and .array_bytes == 4 * .ints and .parents + .leaves + .empties == .ints'
+    jqe "$p" '(.leaves_at_level | length) == .depth and (.leaves_at_level | add) == .leaves'
+    jqe "$p" '.file_bytes == $n' --argjson n "$(stat -c %s "$out")"
+    jqe "$p" '.read_seconds >= 0 and .build_seconds >= 0 and .write_seconds >= 0 and .peak_rss_bytes > 1000000'
+    jqe "$p" '[has("flatten_seconds", "active", "skipped", "bytes", "peak_rss", "import")] | any | not'
+    # Packed to stdout: no file size to give.
+    "$bindir/svo-pack" "$in" -o /dev/null --json >"$tmp/null.json" 2>"$tmp/err" || fail "pack to /dev/null: $(cat "$tmp/err")"
+    jqe "$tmp/null.json" 'has("file_bytes") | not'
+    "$bindir/svo-info" --json "$in" "$out" >"$tmp/info.json" 2>"$tmp/err" || fail "svo-info --json: $(cat "$tmp/err")"
+    jqe "$tmp/info.json" '.tool == "svo-info" and .version == $v and .schema == 1 and keys_unsorted == ["tool", "version", "schema", "files"]' --arg v "$version"
+    jqe "$tmp/info.json" '[.files[] | .file] == [$a, $b] and [.files[] | .format] == ["svol", "svo"] and all(.files[]; .valid)' --arg a "$in" --arg b "$out"
+    jqe "$tmp/info.json" '.files[0] | .format_version == "1.0" and .header_bytes == 192 and .file_bytes == $n and .payload_bytes < .file_bytes' --argjson n "$(stat -c %s "$in")"
+    jqe "$tmp/info.json" '.files[0] | .voxels == 13824 and .active_voxels + .empty_voxels == .voxels and .bricks >= 1 and .bricks <= 27'
+    jqe "$tmp/info.json" '.files[1] | .array_bytes == 4 * .ints and .resolution == 32 and (.world_min | length) == 3'
+    jqe "$tmp/info.json" '[.files[] | has("version", "type", "active", "header_size")] | any | not'
+    "$bindir/svo-info" --json "$out" "$tmp/junk.svol" "$tmp/nosuch.svo" >"$tmp/bad.json" 2>/dev/null
+    jqe "$tmp/bad.json" '[.files[] | .valid] == [true, false, false] and (.files[1].error | test("junk.svol: byte 0: .*bad magic")) and (.files[2].error | test("nosuch.svo: No such file or directory"))'
+    jqe "$tmp/bad.json" '.files[1:] | all(keys == ["error", "file", "valid"])'
+else
+    echo "test_pack_cli: jq missing (tools/dev setup test installs it): the --json checks are skipped"
+fi
 for t in svo-pack svo-info; do
     checks=$((checks + 1))
     "$bindir/$t" --help >/dev/null 2>&1 || fail "$t --help"

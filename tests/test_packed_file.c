@@ -138,14 +138,142 @@ static unsigned char *le_ints(const int32_t *nodes, size_t n)
     return b;
 }
 
-/* The file the format says this array makes (fields as given), built by the test alone. */
-static unsigned char *svo_file(const fx_svo_fields *f, const int32_t *nodes, size_t n, int zlib,
+/* ---- the split encoding (FORMAT.md "Payload encoding 2: split"), by the test alone ------- */
+
+enum { SPLIT_CHUNK = 1 << 18, SPLIT_HEADER = 24 };
+
+typedef struct bytes {
+    unsigned char *b;
+    size_t n, cap;
+} bytes;
+
+static void bytes_add(bytes *o, const void *p, size_t n)
+{
+    if (o->n + n > o->cap) {
+        o->cap = 2 * (o->n + n) + 64;
+        o->b = realloc(o->b, o->cap);
+    }
+    memcpy(o->b + o->n, p, n);
+    o->n += n;
+}
+
+/* One chunk: its header, the 2-bit slot codes and the 4 value byte planes, each compressed
+ * with zlib's compress2 at level. */
+static void split_chunk_bytes(bytes *o, const int32_t *nodes, size_t n, int level)
+{
+    unsigned char *codes = calloc(1, n / 4 + 1), *planes = malloc(4 * n + 1);
+    size_t leaves = 0;
+    for (size_t i = 0; i < n; i++) {
+        unsigned code = nodes[i] > 0 ? 2u : nodes[i] < 0 ? 1u : 0u;
+        codes[i / 4] |= (unsigned char)(code << (2 * (i % 4)));
+        if (nodes[i] < 0) {
+            uint32_t q = (uint32_t)(-(int64_t)nodes[i]);
+            for (int b = 0; b < 4; b++)
+                planes[(size_t)b * n + leaves] = (unsigned char)(q >> (8 * b));
+            leaves++;
+        }
+    }
+    unsigned char h[SPLIT_HEADER];
+    fx_put_u32(h, (uint32_t)leaves);
+    unsigned char *z[5];
+    size_t zn[5];
+    for (int s = 0; s < 5; s++) {
+        z[s] = s ? fx_deflate(planes + (size_t)(s - 1) * n, leaves, level, &zn[s]) : fx_deflate(codes, n / 4, level, &zn[s]);
+        fx_put_u32(h + 4 + 4 * s, (uint32_t)zn[s]);
+    }
+    bytes_add(o, h, sizeof h);
+    for (int s = 0; s < 5; s++) {
+        bytes_add(o, z[s], zn[s]);
+        free(z[s]);
+    }
+    free(codes);
+    free(planes);
+}
+
+static unsigned char *split_payload(const int32_t *nodes, size_t n, int level, size_t *size)
+{
+    bytes o = {0};
+    for (size_t i = 0; i < n; i += SPLIT_CHUNK)
+        split_chunk_bytes(&o, nodes + i, n - i < SPLIT_CHUNK ? n - i : SPLIT_CHUNK, level);
+    *size = o.n;
+    return o.b;
+}
+
+/* Gives the pointers by recursion: the k-th parent met in pre-order points at 8 k. */
+static void assign_pointers(int32_t *nodes, const unsigned char *kind, size_t groups, size_t group, size_t *next)
+{
+    for (size_t j = 0; j < 8; j++) {
+        size_t i = 8 * group + j;
+        if (kind[i] == 2 && *next < groups) {
+            size_t child = (*next)++;
+            nodes[i] = (int32_t)(8 * child);
+            assign_pointers(nodes, kind, groups, child, next);
+        }
+    }
+}
+
+/* Decodes a split payload of n ints by the format's text (zlib's uncompress, a recursion);
+ * NULL when it does not hold exactly n ints. */
+static int32_t *split_decode(const unsigned char *pl, size_t size, size_t n)
+{
+    int32_t *nodes = calloc(n, sizeof *nodes);
+    unsigned char *kind = calloc(n, 1);
+    size_t at = 0;
+    int ok = 1;
+    for (size_t first = 0; ok && first < n; first += SPLIT_CHUNK) {
+        size_t cn = n - first < SPLIT_CHUNK ? n - first : SPLIT_CHUNK;
+        ok = at + SPLIT_HEADER <= size;
+        uint32_t leaves = ok ? fx_get_u32(pl + at) : 0, len[5];
+        size_t pos = at + SPLIT_HEADER;
+        unsigned char *planes = malloc(4 * (size_t)leaves + 1), *codes = malloc(cn / 4);
+        for (int s = 0; ok && s < 5; s++) {
+            len[s] = fx_get_u32(pl + at + 4 + 4 * s);
+            uLongf want = s ? leaves : (uLongf)(cn / 4), got = want;
+            ok = pos + len[s] <= size &&
+                 uncompress(s ? planes + (size_t)(s - 1) * leaves : codes, &got, pl + pos, len[s]) == Z_OK && got == want;
+            pos += len[s];
+        }
+        for (size_t i = 0, k = 0; ok && i < cn; i++) {
+            kind[first + i] = (unsigned char)(codes[i / 4] >> (2 * (i % 4)) & 3u);
+            if (kind[first + i] == 1) {
+                uint32_t q = 0;
+                for (int b = 0; b < 4; b++)
+                    q |= (uint32_t)planes[(size_t)b * leaves + k] << (8 * b);
+                nodes[first + i] = -(int32_t)q;
+                k++;
+            }
+        }
+        free(planes);
+        free(codes);
+        at = pos;
+    }
+    size_t next = 1;
+    if (ok)
+        assign_pointers(nodes, kind, n / 8, 0, &next);
+    free(kind);
+    if (!ok || at != size || next != n / 8) {
+        free(nodes);
+        return NULL;
+    }
+    return nodes;
+}
+
+/* The file the format says this array makes (fields as given), built by the test alone:
+ * enc 0 raw, 1 zlib, 2 split (then version 1.1). */
+static unsigned char *svo_file(const fx_svo_fields *f, const int32_t *nodes, size_t n, int enc,
                                size_t *size)
 {
     unsigned char *le = le_ints(nodes, n);
     uint32_t crc = fx_crc(le, 4 * n);
     unsigned char *out;
-    if (zlib) {
+    if (enc == 2) {
+        size_t sn = 0;
+        unsigned char *sp = split_payload(nodes, n, 9, &sn);
+        fx_svo_fields f11 = *f;
+        f11.minor = 1;
+        out = fx_svo_bytes(&f11, sp, sn, 2, crc, size);
+        free(sp);
+    } else if (enc == 1) {
         size_t zn = 0;
         unsigned char *z = fx_deflate(le, 4 * n, 6, &zn);
         out = fx_svo_bytes(f, z, zn, 1, crc, size);
@@ -216,6 +344,37 @@ static float point_query(const svo_packed *p, int64_t x, int64_t y, int64_t z)
 
 /* ---- round trips ----------------------------------------------------------------------- */
 
+/* A split file the library wrote (file) against the format: its header is the test's own
+ * (expect), its payload decodes by the test's decoder to p's array, which is also what the
+ * raw encoding of the same tree reads back as; the test's own split file reads back too. */
+static void check_split_file(const char *what, const svo_packed *p, const unsigned char *file, size_t size,
+                             const unsigned char *expect, size_t esize)
+{
+    CHECKF(memcmp(expect, file, SVOP_PAYLOAD) == 0, "%s: split header differs from the format's", what);
+    CHECK(fx_get_u32(file + SVOP_DATA_CRC) == fx_get_u32(expect + SVOP_DATA_CRC));
+    CHECK(fx_get_u32(file + SVOP_HEADER_CRC) == fx_crc(file, SVOP_HEADER_CRC));
+    int32_t *dec = split_decode(file + SVOP_HEADER, size - SVOP_HEADER, p->int_count);
+    CHECKF(dec && memcmp(dec, p->nodes, 4 * p->int_count) == 0, "%s: the test's decoder disagrees", what);
+    free(dec);
+    svo_error err = {0};
+    svo_write_options raw = {0};
+    raw.zlib_level = -1;
+    const char *rawpath = svo_test_path("split-vs-raw.svo"), *own = svo_test_path("own-split.svo");
+    svo_packed r = {0}, s = {0}, o = {0};
+    write_bytes(svo_test_path("split.svo"), file, size);
+    CHECK(svo_packed_write(rawpath, p, &raw, &err) == SVO_OK);
+    CHECKF(svo_packed_read(rawpath, NULL, &r, NULL, &err) == SVO_OK, "%s: raw: %s", what, err.message);
+    CHECKF(svo_packed_read(svo_test_path("split.svo"), NULL, &s, NULL, &err) == SVO_OK, "%s: split: %s", what,
+           err.message);
+    CHECKF(r.nodes && s.nodes && packed_identical(&r, &s), "%s: split and raw read differently", what);
+    write_bytes(own, expect, esize);
+    CHECKF(svo_packed_read(own, NULL, &o, NULL, &err) == SVO_OK, "%s: own split: %s", what, err.message);
+    CHECK(o.nodes && packed_identical(p, &o));
+    svo_packed_free(&r);
+    svo_packed_free(&s);
+    svo_packed_free(&o);
+}
+
 static void test_round_trips_and_decode(void)
 {
     for (int fx = 0; fx < FIX_COUNT; fx++) {
@@ -262,12 +421,12 @@ static void test_round_trips_and_decode(void)
         CHECK(svo_packed_decode(&p, dec, n + 1, &err) == SVO_ERR_ARG);
         free(dec);
 
-        for (int zlib = 0; zlib < 2; zlib++) {
+        for (int zlib = 0; zlib < 3; zlib++) { /* raw, zlib, split */
             char name[64];
             snprintf(name, sizeof name, "rt-%d-%d.svo", fx, zlib);
             const char *path = svo_test_path(name);
             svo_write_options wo = {0};
-            wo.zlib_level = zlib ? 9 : -1;
+            wo.zlib_level = zlib == 2 ? 0 : zlib ? 9 : -1;
             CHECKF(svo_packed_write(path, &p, &wo, &err) == SVO_OK, "write: %s", err.message);
             svo_packed back;
             memset(&back, 0xAB, sizeof back);
@@ -281,7 +440,7 @@ static void test_round_trips_and_decode(void)
                    fixture_name[fx], zlib);
             size_t size = 0;
             unsigned char *file = fx_read_file(path, &size);
-            CHECK(info.major == 1 && info.minor == 0 && info.header_size == SVOP_HEADER);
+            CHECK(info.major == 1 && info.minor == (zlib == 2) && info.header_size == SVOP_HEADER);
             CHECK(info.encoding == (uint32_t)zlib && info.file_size == size &&
                   info.payload_size == size - SVOP_HEADER);
             fx_svo_fields f = fields_of(&p);
@@ -290,6 +449,8 @@ static void test_round_trips_and_decode(void)
             if (!zlib) {
                 CHECKF(esize == size && memcmp(expect, file, size) == 0,
                        "%s: raw file differs from the format's bytes", fixture_name[fx]);
+            } else if (zlib == 2) {
+                check_split_file(fixture_name[fx], &p, file, size, expect, esize);
             } else {
                 CHECK(memcmp(expect, file, SVOP_PAYLOAD) == 0);
                 CHECK(fx_get_u32(file + SVOP_DATA_CRC) == fx_get_u32(expect + SVOP_DATA_CRC));
@@ -487,13 +648,15 @@ static void test_validator(void)
     CHECKF(svo_packed_validate(&p, &err) == SVO_OK, "the good tree: %s", err.message);
 }
 
-/* The same shapes as files (raw and zlib), every CRC right: the validator must catch them
- * in the reader, and the message must point at the slot's byte. */
+/* The same shapes as files (raw, zlib and split), every CRC right: the validator must catch
+ * them in the reader, and the message must point at the slot's byte. The split encoding has
+ * no pointers to forge: a shape wrong only in its pointers reads as a tree whose CRC-32 is
+ * not the file's. */
 static void test_shape_files(void)
 {
     int32_t nodes[32];
     for (int k = 0; k < SHAPES; k++)
-        for (int zlib = 0; zlib < 2; zlib++) {
+        for (int zlib = 0; zlib < 3; zlib++) {
             const shape_case *c = &shapes[k];
             svo_packed p = shape_tree(c, nodes);
             fx_svo_fields f = fields_of(&p);
@@ -506,8 +669,15 @@ static void test_shape_files(void)
                 snprintf(needle, sizeof needle, ": decoded array byte %zu: slot %zu: ", 4 * c->bad_slot, c->bad_slot);
             else
                 snprintf(needle, sizeof needle, ": byte %zu: slot %zu: ", SVOP_HEADER + 4 * c->bad_slot, c->bad_slot);
-            snprintf(what, sizeof what, "%s (zlib %d)", c->what, zlib);
-            expect_read_fail(path, SVO_ERR_FORMAT, needle, what);
+            snprintf(what, sizeof what, "%s (encoding %d)", c->what, zlib);
+            const char *shape_only[] = {"never reached", "depth", "out of range", "outside"};
+            int pointers_only = zlib == 2;
+            for (int w = 0; w < 4; w++)
+                pointers_only = pointers_only && strcmp(c->needle, shape_only[w]) != 0;
+            if (pointers_only)
+                expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 248: array CRC-32", what);
+            else
+                expect_read_fail(path, SVO_ERR_FORMAT, needle, what);
             free(file);
         }
 }
@@ -527,7 +697,7 @@ static void test_truncation(void)
     svo_packed p = {0};
     small_tree(&p, &vol);
     fx_svo_fields f = fields_of(&p);
-    for (int zlib = 0; zlib < 2; zlib++) {
+    for (int zlib = 0; zlib < 3; zlib++) {
         size_t size = 0;
         unsigned char *file = svo_file(&f, p.nodes, p.int_count, zlib, &size);
         const char *path = svo_test_path("trunc.svo");
@@ -550,7 +720,7 @@ static void test_bit_flips(void)
     svo_packed p = {0};
     small_tree(&p, &vol);
     fx_svo_fields f = fields_of(&p);
-    for (int zlib = 0; zlib < 2; zlib++) {
+    for (int zlib = 0; zlib < 3; zlib++) {
         size_t size = 0;
         unsigned char *file = svo_file(&f, p.nodes, p.int_count, zlib, &size);
         const char *path = svo_test_path("flip.svo");
@@ -622,7 +792,7 @@ static void test_header_forgeries(void)
     make_tree(FIX_NPOT, &vol, &dense, &p);
     free(dense);
     fx_svo_fields fields = fields_of(&p);
-    for (int zlib = 0; zlib < 2; zlib++) {
+    for (int zlib = 0; zlib < 3; zlib++) {
         size_t size = 0;
         unsigned char *good = svo_file(&fields, p.nodes, p.int_count, zlib, &size);
         unsigned char *f = malloc(size + 16);
@@ -643,10 +813,11 @@ static void test_header_forgeries(void)
         RESET(); memcpy(f, FX_SVOL_MAGIC, 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 0:", ".svol magic");
         RESET(); fx_put_u16(f + SVOP_MAJOR, 2); write_bytes(path, f, size);
         expect_read_fail(path, SVO_ERR_VERSION,
-                         "byte 8: file version 2.0 is newer than this build (supports up to 1.0)",
+                         zlib == 2 ? "byte 8: file version 2.1 is newer than this build (supports up to 1.1)"
+                                   : "byte 8: file version 2.0 is newer than this build (supports up to 1.1)",
                          "version 2.0, stale CRC");
         RESET(); fx_put_u16(f + SVOP_MAJOR, 2);
-        FAIL_FIXED(SVO_ERR_VERSION, "file version 2.0 is newer than this build (supports up to 1.0)",
+        FAIL_FIXED(SVO_ERR_VERSION, "is newer than this build (supports up to 1.1)",
                    "version 2.0, CRC fixed");
         RESET(); fx_put_u16(f + SVOP_MAJOR, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 8:", "version 0");
         RESET(); fx_put_u16(f + SVOP_MINOR, 9); fx_fix_crc(f, SVOP_HEADER); write_bytes(path, f, size);
@@ -714,6 +885,8 @@ static void test_header_forgeries(void)
         RESET(); fx_put_u64(f + SVOP_LEAVES, UINT64_MAX); fx_put_u64(f + SVOP_EMPTIES, fields.empties + fields.leaves + 1);
         FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "leaf count wrapping around");
         RESET(); fx_put_u32(f + SVOP_ENCODING, 7); FAIL_FIXED(SVO_ERR_FORMAT, "byte 232:", "encoding 7");
+        RESET(); fx_put_u32(f + SVOP_ENCODING, 2); fx_put_u16(f + SVOP_MINOR, 0);
+        FAIL_FIXED(SVO_ERR_FORMAT, "byte 232: payload encoding 2 (split) needs version 1.1", "split in a 1.0 file");
         RESET(); fx_put_u32(f + SVOP_ENCODING, zlib ? 0 : 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte ", "encoding swapped");
         RESET(); fx_put_u64(f + SVOP_PAYLOAD, size - SVOP_HEADER - 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload -1");
         RESET(); fx_put_u64(f + SVOP_PAYLOAD, UINT64_MAX); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload 2^64-1");
@@ -835,6 +1008,402 @@ static void test_zlib_bombs(void)
     free(z2);
 }
 
+/* ---- the split encoding: many chunks, the writer's paths, forgeries -------------------- */
+
+/* A valid tree of depth 8 drawn at random, `groups` groups (several chunks' worth), with
+ * empty slots, the largest leaf value and values of every width. */
+static void random_tree(svo_packed *p, size_t groups)
+{
+    memset(p, 0, sizeof *p);
+    p->depth = 8;
+    p->dims[0] = p->dims[1] = p->dims[2] = 256;
+    p->index_to_world[0] = p->index_to_world[5] = p->index_to_world[10] = 1.0;
+    svo_packed_update_world_box(p);
+    p->value_scale = 1.0 / 1024.0;
+    p->nodes = calloc(8 * groups, sizeof *p->nodes);
+    struct { size_t base; int slot; } stack[9];
+    int sp = 1;
+    stack[0].base = 0;
+    stack[0].slot = 0;
+    size_t next = 1;
+    rng_state = 777u;
+    while (sp > 0) {
+        if (stack[sp - 1].slot == 8) {
+            sp--;
+            continue;
+        }
+        size_t i = stack[sp - 1].base + (size_t)stack[sp - 1].slot++;
+        uint32_t r = rng();
+        if (sp < 8 && next < groups && r % 3 != 0) {
+            p->nodes[i] = (int32_t)(8 * next);
+            stack[sp].base = 8 * next++;
+            stack[sp++].slot = 0;
+        } else if (r % 5 == 0) {
+            p->nodes[i] = 0;
+        } else {
+            uint32_t q = (rng() << 8 ^ rng()) >> (r % 24);
+            p->nodes[i] = -(int32_t)(q % INT32_MAX + 1);
+        }
+    }
+    p->nodes[8 * next - 1] = -INT32_MAX;
+    p->int_count = 8 * next;
+    for (size_t i = 0; i < p->int_count; i++) {
+        if (p->nodes[i] > 0)
+            p->parent_count++;
+        else if (p->nodes[i] < 0)
+            p->leaf_count++;
+        else
+            p->empty_count++;
+    }
+}
+
+typedef struct piece_fill {
+    const svo_packed *src;
+    svo_packed *target;
+    size_t next;
+    int calls;
+} piece_fill;
+
+/* svo_build_write's way: consecutive pieces, the counts only after the last. */
+static svo_status fill_pieces(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
+{
+    (void)err;
+    piece_fill *f = user;
+    CHECK(first == f->next && count % 8 == 0);
+    memcpy(dst, f->src->nodes + first, count * sizeof *dst);
+    f->next = first + count;
+    f->calls++;
+    if (f->next == f->src->int_count) {
+        f->target->parent_count = f->src->parent_count;
+        f->target->leaf_count = f->src->leaf_count;
+        f->target->empty_count = f->src->empty_count;
+    }
+    return SVO_OK;
+}
+
+/* Several chunks: any thread count and the fill path give the same bytes, which the test's
+ * decoder and the reader both turn back into the array. */
+static void test_split_chunks(void)
+{
+    svo_packed p;
+    random_tree(&p, 90000); /* 720000 ints: 3 chunks, the last partial */
+    svo_error err = {0};
+    CHECKF(svo_packed_validate(&p, &err) == SVO_OK, "random tree: %s", err.message);
+    CHECK(p.int_count > 2 * SPLIT_CHUNK && p.int_count % SPLIT_CHUNK != 0);
+    const char *path = svo_test_path("chunks.svo");
+    size_t first_len = 0;
+    unsigned char *first = NULL;
+    const int threads[] = {1, 2, 3, 8, 0};
+    for (int t = 0; t < 5; t++) {
+        svo_write_options wo = {0};
+        wo.threads = threads[t];
+        CHECKF(svo_packed_write(path, &p, &wo, &err) == SVO_OK, "threads %d: %s", threads[t], err.message);
+        size_t n = 0;
+        unsigned char *b = fx_read_file(path, &n);
+        if (!first) {
+            first = b;
+            first_len = n;
+            CHECK(fx_get_u32(b + SVOP_ENCODING) == 2 && (b[SVOP_MINOR] | b[SVOP_MINOR + 1] << 8) == 1);
+            int32_t *dec = split_decode(b + SVOP_HEADER, n - SVOP_HEADER, p.int_count);
+            CHECKF(dec && memcmp(dec, p.nodes, 4 * p.int_count) == 0, "the test's decoder disagrees");
+            free(dec);
+            svo_packed back;
+            CHECKF(svo_packed_read(path, NULL, &back, NULL, &err) == SVO_OK, "read: %s", err.message);
+            CHECK(packed_identical(&p, &back));
+            svo_packed_free(&back);
+        } else {
+            CHECKF(b && n == first_len && memcmp(b, first, n) == 0, "threads %d: other bytes", threads[t]);
+            free(b);
+        }
+        svo_packed q = p;
+        q.nodes = NULL;
+        q.parent_count = q.leaf_count = q.empty_count = 0;
+        piece_fill pf = {&p, &q, 0, 0};
+        const char *fpath = svo_test_path("chunks-fill.svo");
+        CHECKF(svo_packed_write_fill(fpath, &q, fill_pieces, &pf, &wo, &err) == SVO_OK, "fill: %s", err.message);
+        CHECKF(pf.next == p.int_count && (threads[t] != 1 || pf.calls == 3), "fill: %zu ints in %d calls",
+               pf.next, pf.calls);
+        b = fx_read_file(fpath, &n);
+        CHECKF(b && n == first_len && memcmp(b, first, n) == 0, "threads %d: the fill gives other bytes",
+               threads[t]);
+        free(b);
+    }
+    /* A multi-chunk file at level 9 by the test's encoder reads back too. */
+    fx_svo_fields f = fields_of(&p);
+    size_t size = 0;
+    unsigned char *own = svo_file(&f, p.nodes, p.int_count, 2, &size);
+    write_bytes(path, own, size);
+    svo_packed back;
+    CHECKF(svo_packed_read(path, NULL, &back, NULL, &err) == SVO_OK, "own: %s", err.message);
+    CHECK(packed_identical(&p, &back));
+    svo_packed_free(&back);
+    free(own);
+    free(first);
+    free(p.nodes);
+}
+
+/* The writer refuses an array that is not in the depth-first layout or does not match its
+ * counts (a fill's trees are not validated first), and leaves nothing. */
+static void test_split_writer_refusals(void)
+{
+    svo_packed p;
+    random_tree(&p, 40000);
+    int32_t a = -1, b = -1;
+    size_t ia = 0, ib = 0;
+    for (size_t i = 0; i < p.int_count && b < 0; i++)
+        if (p.nodes[i] > 0 && i > SPLIT_CHUNK) {
+            for (size_t j = i + 1; j < (i | 7) + 1; j++)
+                if (p.nodes[j] > 0) {
+                    ia = i, ib = j, a = p.nodes[i], b = p.nodes[j];
+                    break;
+                }
+        }
+    CHECK(a > 0 && b > 0);
+    const char *path = svo_test_path("refused-split.svo");
+    svo_error err = {0};
+    for (int k = 0; k < 3; k++) {
+        svo_packed q = p;
+        q.nodes = NULL;
+        piece_fill pf = {&p, &q, 0, 0};
+        if (k == 0) {
+            p.nodes[ia] = b; /* two siblings' groups swapped */
+            p.nodes[ib] = a;
+        }
+        if (k == 1)
+            p.leaf_count++;
+        if (k == 2)
+            p.nodes[p.int_count - 1] = 0; /* a leaf gone, the counts as before */
+        svo_status st = svo_packed_write_fill(path, &q, fill_pieces, &pf, NULL, &err);
+        CHECKF(st == SVO_ERR_ARG && strstr(err.message, "refusing") && !fx_exists(path), "case %d: %d %s", k,
+               (int)st, err.message);
+        if (k == 0) {
+            char want[64];
+            snprintf(want, sizeof want, "slot %zu: pointer %d", ia, b);
+            CHECKF(strstr(err.message, want), "\"%s\" lacks \"%s\"", err.message, want);
+            p.nodes[ia] = a;
+            p.nodes[ib] = b;
+        }
+        if (k == 1)
+            p.leaf_count--;
+    }
+    free(p.nodes);
+}
+
+/* A split file of p's array whose payload bytes are edited by edit (the header's payload
+ * size and CRC made to fit), read: it must fail with want and needle. */
+static void expect_split_edit(const svo_packed *p, void (*edit)(bytes *pl, size_t slots, int arg), int arg,
+                              svo_status want, const char *needle, const char *what)
+{
+    fx_svo_fields f = fields_of(p);
+    f.minor = 1;
+    unsigned char *le = le_ints(p->nodes, p->int_count);
+    bytes pl = {0};
+    size_t n = 0;
+    pl.b = split_payload(p->nodes, p->int_count, 6, &n);
+    pl.n = pl.cap = n;
+    edit(&pl, p->int_count, arg);
+    size_t size = 0;
+    unsigned char *file = fx_svo_bytes(&f, pl.b, pl.n, 2, fx_crc(le, 4 * p->int_count), &size);
+    const char *path = svo_test_path("split-forged.svo");
+    write_bytes(path, file, size);
+    expect_read_fail(path, want, needle, what);
+    free(file);
+    free(pl.b);
+    free(le);
+}
+
+/* Edits of the first chunk's header: arg picks the field (0 leaves, 1.. stream sizes). */
+static void edit_set_leaves(bytes *pl, size_t slots, int arg)
+{
+    fx_put_u32(pl->b, arg ? (uint32_t)(slots < SPLIT_CHUNK ? slots : SPLIT_CHUNK) + 1 : fx_get_u32(pl->b) + 1);
+}
+static void edit_stream_size(bytes *pl, size_t slots, int arg)
+{
+    (void)slots;
+    uint32_t v[] = {0, 7, 0x7fffffffu, UINT32_MAX};
+    fx_put_u32(pl->b + 4 + 4 * (arg % 5), v[arg / 5]);
+}
+static void edit_shift_size(bytes *pl, size_t slots, int arg)
+{
+    (void)slots;
+    uint32_t a = fx_get_u32(pl->b + 4 + 4 * arg), b = fx_get_u32(pl->b + 8 + 4 * arg);
+    fx_put_u32(pl->b + 4 + 4 * arg, a + 1);
+    fx_put_u32(pl->b + 8 + 4 * arg, b - 1);
+}
+static void edit_truncate(bytes *pl, size_t slots, int arg)
+{
+    (void)slots;
+    pl->n = (size_t)arg;
+}
+static void edit_append(bytes *pl, size_t slots, int arg)
+{
+    (void)slots;
+    unsigned char z[SPLIT_HEADER + 64] = {0};
+    bytes_add(pl, z, (size_t)arg);
+}
+/* A structure stream with slot `arg`'s code replaced by 3, recompressed (sizes fixed). */
+static void edit_code3(bytes *pl, size_t slots, int arg)
+{
+    size_t n = slots < SPLIT_CHUNK ? slots : SPLIT_CHUNK;
+    uLongf got = (uLongf)(n / 4);
+    unsigned char *codes = malloc(n / 4);
+    CHECK(uncompress(codes, &got, pl->b + SPLIT_HEADER, fx_get_u32(pl->b + 4)) == Z_OK);
+    codes[arg / 4] |= (unsigned char)(3u << (2 * (arg % 4)));
+    size_t zn = 0;
+    unsigned char *z = fx_deflate(codes, n / 4, 6, &zn);
+    bytes o = {0};
+    bytes_add(&o, pl->b, SPLIT_HEADER);
+    fx_put_u32(o.b + 4, (uint32_t)zn);
+    bytes_add(&o, z, zn);
+    size_t old = fx_get_u32(pl->b + 4);
+    bytes_add(&o, pl->b + SPLIT_HEADER + old, pl->n - SPLIT_HEADER - old);
+    free(pl->b);
+    *pl = o;
+    free(z);
+    free(codes);
+}
+
+static void test_split_forgeries(void)
+{
+    svo_volume vol = {0};
+    svo_packed p = {0};
+    float *dense;
+    make_tree(FIX_NPOT, &vol, &dense, &p);
+    free(dense);
+    char what[96];
+    expect_split_edit(&p, edit_set_leaves, 0, SVO_ERR_FORMAT, "value stream ends after", "leaf count +1");
+    expect_split_edit(&p, edit_set_leaves, 1, SVO_ERR_FORMAT, "leaves in", "more leaves than slots");
+    for (int k = 0; k < 20; k++) {
+        snprintf(what, sizeof what, "stream %d size forged (%d)", k % 5, k / 5);
+        expect_split_edit(&p, edit_stream_size, k, SVO_ERR_FORMAT, "is not in 8..", what);
+    }
+    for (int k = 0; k < 4; k++) {
+        snprintf(what, sizeof what, "streams %d and %d split elsewhere", k, k + 1);
+        expect_split_edit(&p, edit_shift_size, k, SVO_ERR_FORMAT, "stream ", what);
+    }
+    expect_split_edit(&p, edit_append, 1, SVO_ERR_FORMAT, "1 bytes follow the last chunk", "a byte after the chunk");
+    expect_split_edit(&p, edit_append, SPLIT_HEADER + 40, SVO_ERR_FORMAT, "follow the last chunk", "a chunk too many");
+    expect_split_edit(&p, edit_code3, 5, SVO_ERR_FORMAT, "decoded array byte 20: slot 5: slot code 3", "code 3");
+    /* Cut anywhere (every byte of the chunk header and the streams' first bytes, then every
+     * 13th), the payload size made to match: never accepted. */
+    size_t n = 0;
+    unsigned char *pl = split_payload(p.nodes, p.int_count, 6, &n);
+    free(pl);
+    long before = svo_test_failures;
+    for (size_t k = 0; k < n && svo_test_failures - before < 5; k += k < 256 ? 1 : 13) {
+        snprintf(what, sizeof what, "payload cut at %zu of %zu", k, n);
+        expect_split_edit(&p, edit_truncate, (int)k, SVO_ERR_FORMAT, k < 64 ? "byte 240:" : "byte ", what);
+    }
+    /* The chunks of a multi-chunk tree, one short: the file ends where the next is due. */
+    svo_packed big;
+    random_tree(&big, 70000);
+    pl = split_payload(big.nodes, big.int_count, 6, &n);
+    size_t c0 = SPLIT_HEADER, c1;
+    for (int s = 0; s < 5; s++)
+        c0 += fx_get_u32(pl + 4 + 4 * s);
+    c1 = c0 + SPLIT_HEADER;
+    for (int s = 0; s < 5; s++)
+        c1 += fx_get_u32(pl + c0 + 4 + 4 * s);
+    free(pl);
+    snprintf(what, sizeof what, "the last of 3 chunks missing");
+    expect_split_edit(&big, edit_truncate, (int)c1, SVO_ERR_FORMAT, "file ends", what);
+    free(big.nodes);
+    svo_packed_free(&p);
+    svo_volume_free(&vol);
+}
+
+/* A header declaring 2^27 ints (512 chunks, 512 MiB) over 512 x 64 bytes of zeros: refused
+ * at the first chunk, without memory for the declared array. */
+static void test_split_memory(void)
+{
+    fx_svo_fields f;
+    memset(&f, 0, sizeof f);
+    f.major = 1;
+    f.minor = 1;
+    f.depth = 16;
+    f.dims[0] = f.dims[1] = f.dims[2] = 2;
+    f.xform[0] = f.xform[5] = f.xform[10] = 1.0;
+    for (int a = 0; a < 3; a++) {
+        f.wmin[a] = -0.5;
+        f.wmax[a] = 1.5;
+    }
+    f.scale = 1.0;
+    f.int_count = 1u << 27;
+    f.parents = f.int_count / 8 - 1;
+    f.empties = f.int_count - f.parents;
+    size_t zn = 512 * 64, size = 0;
+    unsigned char *zeros = calloc(1, zn);
+    unsigned char *file = fx_svo_bytes(&f, zeros, zn - 1, 2, 0, &size);
+    const char *path = svo_test_path("split-short.svo");
+    write_bytes(path, file, size);
+    expect_read_fail(path, SVO_ERR_FORMAT, "byte 240: split payload of 32767 bytes cannot hold the 512 chunks",
+                     "payload too short for its chunks");
+    free(file);
+    file = fx_svo_bytes(&f, zeros, zn, 2, 0, &size);
+    write_bytes(path, file, size);
+    free(file);
+    free(zeros);
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid == 0) {
+        long failed_before = svo_test_failures;
+        struct rusage r0, r1;
+        getrusage(RUSAGE_SELF, &r0);
+        expect_read_fail(path, SVO_ERR_FORMAT, "byte 260: chunk 0: stream 0 of 0 bytes", "512 chunks of zeros");
+        getrusage(RUSAGE_SELF, &r1);
+        CHECKF(r1.ru_maxrss - r0.ru_maxrss < 16 * 1024, "the forged count grew the peak by %ld KiB",
+               r1.ru_maxrss - r0.ru_maxrss);
+        fflush(NULL);
+        _exit(svo_test_failures != failed_before ? 1 : 0);
+    }
+    int status = 0;
+    CHECK(pid > 0 && waitpid(pid, &status, 0) == pid);
+    CHECKF(WIFEXITED(status) && WEXITSTATUS(status) == 0, "split memory child: status %d", status);
+}
+
+/* Version 1.0 files, raw and zlib, as the format's 1.0 text makes them (the test's bytes),
+ * read into the same tree as the 1.1 split file this build writes. */
+static void test_version_1_0_files(void)
+{
+    svo_volume vol = {0};
+    svo_packed p = {0};
+    float *dense;
+    make_tree(FIX_SPARSE, &vol, &dense, &p);
+    free(dense);
+    svo_error err = {0};
+    const char *split = svo_test_path("v11.svo");
+    CHECK(svo_packed_write(split, &p, NULL, &err) == SVO_OK);
+    svo_packed s = {0};
+    svo_file_info info = {0};
+    CHECKF(svo_packed_read(split, NULL, &s, &info, &err) == SVO_OK, "1.1: %s", err.message);
+    CHECK(info.minor == 1 && info.encoding == 2 && strcmp(svo_packed_encoding_name(info.encoding), "split") == 0);
+    fx_svo_fields f = fields_of(&p);
+    for (int zlib = 0; zlib < 2; zlib++) {
+        size_t size = 0;
+        unsigned char *file = svo_file(&f, p.nodes, p.int_count, zlib, &size);
+        CHECK(file[SVOP_MINOR] == 0 && file[SVOP_MINOR + 1] == 0);
+        const char *path = svo_test_path("v10.svo");
+        write_bytes(path, file, size);
+        svo_packed o = {0};
+        CHECKF(svo_packed_read(path, NULL, &o, &info, &err) == SVO_OK, "1.0 %s: %s", zlib ? "zlib" : "raw",
+               err.message);
+        CHECK(info.minor == 0 && info.encoding == (uint32_t)zlib && packed_identical(&s, &o));
+        svo_packed_free(&o);
+        free(file);
+        /* This build still writes them as 1.0, for 1.0 readers. */
+        svo_write_options wo = {0};
+        wo.zlib_level = zlib ? SVO_PACKED_ZLIB : -1;
+        CHECK(svo_packed_write(path, &p, &wo, &err) == SVO_OK);
+        CHECK(svo_packed_read(path, NULL, &o, &info, &err) == SVO_OK);
+        CHECK(info.minor == 0 && info.encoding == (uint32_t)zlib && packed_identical(&s, &o));
+        svo_packed_free(&o);
+    }
+    CHECK(strcmp(svo_packed_encoding_name(7), "unknown") == 0);
+    svo_packed_free(&s);
+    svo_packed_free(&p);
+    svo_volume_free(&vol);
+}
+
 static void test_bad_inputs(void)
 {
     expect_read_fail(svo_test_tmpdir(), SVO_ERR_IO, "not a regular file", "a directory");
@@ -854,6 +1423,11 @@ int main(void)
     test_bit_flips();
     test_header_forgeries();
     test_zlib_bombs();
+    test_split_chunks();
+    test_split_writer_refusals();
+    test_split_forgeries();
+    test_split_memory();
+    test_version_1_0_files();
     test_bad_inputs();
     return svo_test_finish("test_packed_file");
 }

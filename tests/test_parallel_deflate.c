@@ -97,6 +97,7 @@ int main(void)
     int counts[] = {1, 2, 3, 8};
     for (int t = 0; t < 4; t++) {
         svo_write_options opt = {0};
+        opt.zlib_level = SVO_PACKED_ZLIB; /* the zlib encoding (the default is split) */
         opt.threads = counts[t];
         const char *path = svo_test_path("par.svo");
         CHECK(svo_packed_write(path, &p, &opt, &err) == SVO_OK);

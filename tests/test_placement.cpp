@@ -13,7 +13,7 @@
  * builds a float grid "density" with the OpenVDB API, writes it to a .vdb in a temp dir
  * (removed at exit; kept with SVO_TEST_KEEP=1), packs it with svo-pack, renders the optical
  * depth with svo-view --volume-only --no-ray-stop and compares every pixel with a reference
- * computed here in double: the README's camera ray, mapped by the inverse of the scene map
+ * computed here in double: docs/viewer.md's camera ray, mapped by the inverse of the scene map
  * into index space (the direction not renormalized, so t stays the scene distance), and
  * intersected by slab tests with every active voxel's cell and every active tile's box.
  * Nothing of runtime/ or shaders/ is included or linked.
@@ -22,8 +22,9 @@
  * --up rotation. With --world-units S is the identity; otherwise, B the box around R world
  * of svo-pack's index box [index_min - 0.5, index_min + dims - 0.5], E its extent and
  * s = V / max(E): scene = s (R world - centre(B)) + (0, V/8 + s E.y/2, 0). The platform
- * (half extents (V, V/32, V), V = max(E) with --world-units) has its top face V/8 below
- * the scene's B, centred under it.
+ * (half extents (V, V/32, V), V = max(E) with --world-units) is centred under the scene's
+ * B with its top face at the lowest scene corner of any active voxel's cell or active
+ * tile's box (computed here from the grid's active values).
  *
  * A pixel passes when |tau - ref| <= 1e-4 ref + 1e-6 sigma rho_max diag (diag: the longest
  * cell diagonal in scene units). The renderer's ray is float: its direction carries a
@@ -223,7 +224,8 @@ struct Scene {
     double diag = 0;           /* the longest cell diagonal, scene units */
     double cell_min = 0;       /* the shortest cell edge |L e_a|, scene units */
     V3 box_lo, box_hi;         /* B, the scene box around the data's cells */
-    V3 platform_c, platform_h; /* the platform: V/8 below B, centred under it, (V, V/32, V) */
+    V3 platform_c, platform_h; /* the platform: centred under B, (V, V/32, V), its top face
+                                  at act_lo.y, the active cells' lowest corner */
     double rho_max = 0;
     V3 act_lo, act_hi;         /* scene box of the active cells (for framing) */
     std::vector<Block> blocks;
@@ -302,10 +304,6 @@ Scene make_scene(const Case &cs)
         sc.cell_min = std::min(sc.cell_min, len(sc.L * v3(a == 0, a == 1, a == 2)));
     sc.box_lo = blo * s + off;
     sc.box_hi = bhi * s + off;
-    double v = cs.world_units ? longest : cs.volume_size;
-    sc.platform_h = v3(v, v / 32.0, v);
-    sc.platform_c = v3(0.5 * (sc.box_lo.x + sc.box_hi.x), sc.box_lo.y - v / 8.0 - v / 32.0,
-                       0.5 * (sc.box_lo.z + sc.box_hi.z));
 
     /* The active values, voxels grouped by leaf so that a ray tests a leaf's box first. */
     std::map<std::tuple<int, int, int>, size_t> leaf_of;
@@ -366,6 +364,10 @@ Scene make_scene(const Case &cs)
                                corner & 4 ? blk.hi[2] : blk.lo[2]) + sc.b);
         }
     }
+    double v = cs.world_units ? longest : cs.volume_size;
+    sc.platform_h = v3(v, v / 32.0, v);
+    sc.platform_c = v3(0.5 * (sc.box_lo.x + sc.box_hi.x), sc.act_lo.y - v / 32.0,
+                       0.5 * (sc.box_lo.z + sc.box_hi.z));
     return sc;
 }
 
@@ -439,7 +441,7 @@ double ref_tau(const Scene &sc, V3 eye, V3 dir, V3 shift, double *reach, double 
     return tau;
 }
 
-/* The README's camera: pixel (i, j), j = 0 the top row. */
+/* docs/viewer.md's camera: pixel (i, j), j = 0 the top row. */
 struct Camera {
     V3 eye, fwd, right, up;
     double tx, ty;

@@ -11,7 +11,7 @@
  * and 16 (SVO_MAX_DEPTH); densities 1e-30 and 1e30, extinction past float's range. Frame
  * cases: the same through svo-view, camera and all.
  *
- * Every case checks what the README's "Numerical bounds" promise:
+ * Every case checks what docs/accuracy.md's "Numerical bounds" promise:
  *   - tau, nodes and samples finite; tau >= 0;
  *   - octree nodes read <= the number of tree cells the segment touches (counted here), and
  *     never more than sum over levels l of (3 * 2^l - 2);
@@ -940,7 +940,7 @@ typedef struct fcam {
     int w, h;
 } fcam;
 
-/* The README's camera ray of pixel (i, j) in double. */
+/* docs/viewer.md's camera ray of pixel (i, j) in double. */
 static void cam_ray(const fcam *c, int i, int j, double d[3])
 {
     double f[3], r[3], u[3];

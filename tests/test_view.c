@@ -8,13 +8,15 @@
  *   test_view texture    texture mode converges to the DDA as --step shrinks
  *   test_view agree      the GPU and --cpu images agree
  *   test_view image      screenshot sanity (lit platform, shadow, background, compositing)
+ *   test_view frame      smoke above empty space (axis-aligned, rotated): the platform's top at
+ *                        its lowest corner, the default camera framing it (--cpu and --gpu)
  *   test_view hostile    corrupted files: exit 1 with the reader's message
  *   test_view options    bad options: exit 2 naming the option; a good run's three files
  *   test_view limits     a file beyond the GL's SSBO / 3D texture limit: exit 1 for that mode
  *
  * The reference (dda_tau) knows nothing of the octree: it walks the decoded voxel grid
  * (svo_packed_decode) with Amanatides and Woo's DDA in doubles, builds the camera ray from
- * the README's convention and places the box by the README's formula.
+ * docs/viewer.md's convention and places the box by its placement formula.
  */
 #include <math.h>
 #include <png.h>
@@ -54,6 +56,9 @@ static double rnd(void)
 }
 
 enum { FX_SPARSE, FX_ONE, FX_FULL, FX_NPOT, FX_MERGED, FX_COUNT };
+/* Smoke only in the upper half of its box, as a grid with an emitter's empty space below
+ * has it; axis-aligned, and rotated by FX_ROTATION (test_view frame only). */
+enum { FX_UPPER = FX_COUNT, FX_UPPER_ROT, FX_ALL };
 
 /* Dense values for each fixture kind. */
 static float fixture_value(int kind, int x, int y, int z, const int d[3])
@@ -71,6 +76,11 @@ static float fixture_value(int kind, int x, int y, int z, const int d[3])
                     cz * cz / (d[2] * d[2] * 0.1);
         return r2 < 1.0 && rnd() < 0.7 ? (float)(0.3 + rnd()) : 0.0f;
     }
+    case FX_UPPER:
+    case FX_UPPER_ROT: { /* an ellipsoid in y 18..30 of 32, over voxels 0..17 left empty */
+        double cx = (x - 12.0) / 8.0, cy = (y - 24.0) / 6.0, cz = (z - 10.0) / 7.0;
+        return cx * cx + cy * cy + cz * cz < 1.0 ? (float)(0.3 + rnd()) : 0.0f;
+    }
     default: { /* smooth blocks: the tolerance merges them into coarse leaves */
         int bx = x / 4, by = y / 4, bz = z / 4;
         double v = 0.5 + 0.25 * ((bx * 7 + by * 3 + bz * 5) % 4) + 0.01 * rnd();
@@ -79,10 +89,19 @@ static float fixture_value(int kind, int x, int y, int z, const int d[3])
     }
 }
 
+/* FX_UPPER_ROT's index_to_world: 0.1 x a rotation by 35 degrees about (0.3, 0.2, 1)
+ * (which tilts index y), then a translation. */
+static const double FX_ROTATION[12] = {
+    0.0833555863770, -0.0529972776968, 0.0155927796262, 2.0,
+    0.0549177869609, 0.0825553741836, -0.0129864109250, -1.0,
+    -0.0059902333053, 0.0193881084723, 0.0979194482971, 3.0};
+
 static int make_fixture(fixture *f, int kind)
 {
-    static const char *names[FX_COUNT] = {"sparse", "one_voxel", "full", "npot", "merged"};
-    int dims[FX_COUNT][3] = {{40, 40, 40}, {16, 16, 16}, {16, 16, 16}, {37, 21, 50}, {32, 32, 32}};
+    static const char *names[FX_ALL] = {"sparse", "one_voxel", "full", "npot", "merged",
+                                        "upper", "upper_rotated"};
+    int dims[FX_ALL][3] = {{40, 40, 40}, {16, 16, 16}, {16, 16, 16}, {37, 21, 50}, {32, 32, 32},
+                           {24, 32, 20}, {24, 32, 20}};
     memset(f, 0, sizeof *f);
     f->name = names[kind];
     const int *d = dims[kind];
@@ -128,6 +147,10 @@ static int make_fixture(fixture *f, int kind)
     CHECKF(ok, "fixture %s: %s", f->name, err.message);
     if (!ok)
         return 0;
+    if (kind == FX_UPPER_ROT) {
+        memcpy(f->tree.index_to_world, FX_ROTATION, sizeof FX_ROTATION);
+        svo_packed_update_world_box(&f->tree);
+    }
     f->grid = calloc(n, sizeof(float));
     ok = svo_packed_decode(&f->tree, f->grid, n, &err) == SVO_OK;
     CHECKF(ok, "decode %s: %s", f->name, err.message);
@@ -157,8 +180,9 @@ typedef struct ref_scene {
     double sigma;
 } ref_scene;
 
-/* The README's placement: s = V / max(E); scene = s (w - centre) + (0, V/8 + s E.y / 2, 0);
- * the platform's top face at y = 0, half extents (V, V/32, V). */
+/* docs/viewer.md's placement: s = V / max(E); scene = s (w - centre) + (0, V/8 + s E.y / 2, 0);
+ * the platform centred under the box, half extents (V, V/32, V), its top face at the
+ * bottom of the lowest non-empty voxel (the box's bottom when there is none). */
 static void ref_place(ref_scene *r, const fixture *f, double v, double sigma)
 {
     const svo_packed *p = &f->tree;
@@ -176,8 +200,17 @@ static void ref_place(ref_scene *r, const fixture *f, double v, double sigma)
         r->cell[a] = (r->box_max[a] - r->box_min[a]) / p->dims[a];
         r->dims[a] = p->dims[a];
     }
+    int lowest = p->dims[1];
+    for (int y = 0; y < p->dims[1] && lowest == p->dims[1]; y++)
+        for (size_t k = 0; k < (size_t)p->dims[0] * p->dims[2] && lowest == p->dims[1]; k++) {
+            size_t x = k % (size_t)p->dims[0], z = k / (size_t)p->dims[0];
+            if (f->grid[(z * p->dims[1] + (size_t)y) * p->dims[0] + x] > 0.0f)
+                lowest = y;
+        }
+    if (lowest == p->dims[1])
+        lowest = 0;
     r->plat_c[0] = 0.0;
-    r->plat_c[1] = -v / 32.0;
+    r->plat_c[1] = r->box_min[1] + lowest * r->cell[1] - v / 32.0;
     r->plat_c[2] = 0.0;
     r->plat_h[0] = v;
     r->plat_h[1] = v / 32.0;
@@ -256,7 +289,7 @@ typedef struct ref_camera {
     int w, h;
 } ref_camera;
 
-/* The README's camera: fwd = target - eye, right = fwd x +y (+x when looking straight up
+/* docs/viewer.md's camera: fwd = target - eye, right = fwd x +y (+x when looking straight up
  * or down), up = right x fwd; pixel (i, j) looks along
  * fwd + right (2(i+0.5)/W - 1) tan(fov/2) W/H + up (1 - 2(j+0.5)/H) tan(fov/2). */
 static void ref_ray(const ref_camera *c, int i, int j, double d[3])
@@ -329,6 +362,7 @@ typedef struct tau_cmp {
     int first_i, first_j;
     double first_a, first_r;
     int nonzero;      /* pixels with r > 0 */
+    int hidden;       /* the eye is under the platform's top face, so it sees no smoke */
 } tau_cmp;
 
 /* Rays stop early past tau_stop, so both sides are clamped there. */
@@ -708,7 +742,9 @@ static double cpu_case(const fixture *f, double v, int cam)
     compare_tau(tau, &r, &c, 1e-4, image_floor(&r, f), &cmp);
     CHECKF(cmp.bad == 0, "cpu %s V=%g %s: %d pixels off, first (%d,%d) %.9g vs %.9g", f->name, v,
            cam_names[cam], cmp.bad, cmp.first_i, cmp.first_j, cmp.first_a, cmp.first_r);
-    CHECKF(cmp.nonzero > 0, "cpu %s %s: the volume is not in view", f->name, cam_names[cam]);
+    /* An eye under the platform's top face sees no smoke: it all stands on that face. */
+    CHECKF(cmp.nonzero > 0 || c.eye[1] <= r.plat_c[1] + r.plat_h[1], "cpu %s %s: the volume is not in view",
+           f->name, cam_names[cam]);
     free(tau);
     svo_view_frame_free(&fr);
     return cmp.max_rel_1pct;
@@ -791,7 +827,13 @@ static int cmd_units(void)
         CHECK(fabs(pl.box_max[2] - pl.box_min[2] - 8.0) < 1e-12);  /* z is the longest */
         CHECK(fabs((pl.box_max[0] - pl.box_min[0]) - 8.0 * e[0] / e[2]) < 1e-12);
         CHECK(fabs(pl.box_min[1] - 1.0) < 1e-12);                   /* V/8 above y = 0 */
-        CHECK(fabs(pl.platform_c[1] + pl.platform_h[1]) < 1e-12);   /* top face at y = 0 */
+        /* The ellipsoid leaves the lowest rows empty: the platform's top rises to its foot. */
+        double top = r.plat_c[1] + r.plat_h[1];
+        CHECKF(top > pl.box_min[1] + 1.0 && fabs(pl.platform_c[1] + pl.platform_h[1] - top) < 1e-12,
+               "platform top %.17g, the lowest non-empty voxel's bottom %.17g",
+               pl.platform_c[1] + pl.platform_h[1], top);
+        for (int a = 0; a < 3; a++)
+            CHECK(fabs(pl.platform_h[a] - r.plat_h[a]) < 1e-12 && (a == 1 || fabs(pl.platform_c[a]) < 1e-12));
         CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8.0, 1, 0}, &pl, &err) == SVO_OK);
         for (int a = 0; a < 3; a++)
             CHECK(pl.box_min[a] == f.tree.world_min[a] && pl.box_max[a] == f.tree.world_max[a]);
@@ -896,6 +938,7 @@ static int gpu_octree_case(const fixture *f, double v, int cam, int t, const cha
     if (!img)
         return 0;
     compare_tau(img, &r, &c, 1e-4, image_floor(&r, f), cmp);
+    cmp->hidden = c.eye[1] <= r.plat_c[1] + r.plat_h[1];
     CHECKF(cmp->bad == 0, "gpu %s %s V=%g %s: %d pixels off, first (%d,%d) %.9g vs %.9g",
            t >= 0 ? svo_view_traversal_name(t) : "default", f->name, v, cam_names[cam], cmp->bad,
            cmp->first_i, cmp->first_j, cmp->first_a, cmp->first_r);
@@ -923,7 +966,7 @@ static int cmd_octree(void)
                 tau_cmp cmp;
                 if (!gpu_octree_case(&f, sizes[s], cam, -1, tag, &cmp))
                     continue;
-                CHECKF(cmp.nonzero > 0, "%s %s: volume not in view", f.name, cam_names[cam]);
+                CHECKF(cmp.nonzero > 0 || cmp.hidden, "%s %s: volume not in view", f.name, cam_names[cam]);
                 worst = fmax(worst, cmp.max_rel_1pct);
                 worst_abs = fmax(worst_abs, cmp.max_abs);
                 worst_use = fmax(worst_use, cmp.max_use);
@@ -1092,7 +1135,7 @@ static int cmd_agree(void)
 
 /* ---- image: screenshot sanity ------------------------------------------------------- */
 
-/* Projects a scene point to pixel coordinates with the README's camera. */
+/* Projects a scene point to pixel coordinates with docs/viewer.md's camera. */
 static void project(const ref_camera *c, const double p[3], double *pi, double *pj)
 {
     double f[3], r[3], u[3], v[3];
@@ -1150,10 +1193,12 @@ static int cmd_image(void)
     ref_camera c = {{2.6 * v, 2.0 * v, 0.6 * v}, {0.0, 0.25 * v, 0.0}, 50.0, 96, 72};
     double light[3] = {-1.5 * v, 3.0 * v, 0.0};
     double ctr[3] = {0, 0.5 * (r.box_min[1] + r.box_max[1]), 0};
-    /* The shadow of the box's centre on the platform (y = 0). */
-    double s = light[1] / (light[1] - ctr[1]);
-    double shadow[3] = {light[0] + (ctr[0] - light[0]) * s, 0.0, light[2] + (ctr[2] - light[2]) * s};
-    double lit[3] = {0.0, 0.0, 0.85 * v}; /* near the platform's +z edge, out of the shadow */
+    /* The shadow of the middle of the box's top face on the platform, whose top face is
+     * the full box's bottom: beside the box, on the +x side. */
+    double top = r.plat_c[1] + r.plat_h[1], ys = r.box_max[1];
+    double s = (light[1] - top) / (light[1] - ys);
+    double shadow[3] = {light[0] + (0.0 - light[0]) * s, top, light[2] + (0.0 - light[2]) * s};
+    double lit[3] = {0.0, top, 0.85 * v}; /* near the platform's +z edge, out of the shadow */
     /* The test's own premises: the eye sees both points past the box, the lit point sees
      * the light past it, and the shadow point's light ray crosses the box. */
     const double *pts[2] = {shadow, lit};
@@ -1250,6 +1295,301 @@ static int cmd_image(void)
     }
     free_fixture(&f);
     return svo_test_finish("test_view image");
+}
+
+/* ---- frame: the default camera frames the smoke, the platform stands under it ---------- */
+
+/* docs/viewer.md's scene map, written out again: lattice point u is index index_min + u - 1/2,
+ * world = A c + t; B, the box around world over the data's corners, gets s = V / max(E) and
+ * scene = s (world - centre(B)) + (0, V/8 + s E.y / 2, 0). m: rows of [M | b]; blo, bhi: B
+ * in the scene. */
+static void ref_scene_map(const svo_packed *p, double v, double m[12], double blo[3], double bhi[3])
+{
+    const double *g = p->index_to_world;
+    double lin[12], wlo[3], whi[3], e[3], longest = 0;
+    for (int r = 0; r < 3; r++) {
+        lin[4 * r + 3] = g[4 * r + 3];
+        for (int a = 0; a < 3; a++) {
+            lin[4 * r + a] = g[4 * r + a];
+            lin[4 * r + 3] += g[4 * r + a] * (p->index_min[a] - 0.5);
+        }
+        wlo[r] = INFINITY;
+        whi[r] = -INFINITY;
+        for (int c = 0; c < 8; c++) {
+            double w = lin[4 * r + 3];
+            for (int a = 0; a < 3; a++)
+                w += lin[4 * r + a] * ((c >> a) & 1 ? p->dims[a] : 0);
+            wlo[r] = fmin(wlo[r], w);
+            whi[r] = fmax(whi[r], w);
+        }
+        e[r] = whi[r] - wlo[r];
+        longest = fmax(longest, e[r]);
+    }
+    double s = v / longest;
+    for (int r = 0; r < 3; r++) {
+        double off = -s * 0.5 * (wlo[r] + whi[r]) + (r == 1 ? v / 8.0 + s * e[1] / 2.0 : 0.0);
+        for (int a = 0; a < 3; a++)
+            m[4 * r + a] = s * lin[4 * r + a];
+        m[4 * r + 3] = s * lin[4 * r + 3] + off;
+        blo[r] = s * wlo[r] + off;
+        bhi[r] = s * whi[r] + off;
+    }
+}
+
+/* The scene box of the corners of every non-empty voxel's cube of the decoded grid; 0 when
+ * there is none. */
+static int ref_smoke_box(const fixture *f, const double m[12], double lo[3], double hi[3])
+{
+    const int32_t *d = f->tree.dims;
+    int found = 0;
+    for (int a = 0; a < 3; a++) {
+        lo[a] = INFINITY;
+        hi[a] = -INFINITY;
+    }
+    for (int z = 0; z < d[2]; z++)
+        for (int y = 0; y < d[1]; y++)
+            for (int x = 0; x < d[0]; x++) {
+                if (!(f->grid[((size_t)z * d[1] + y) * d[0] + x] > 0.0f))
+                    continue;
+                found = 1;
+                for (int c = 0; c < 8; c++) {
+                    double u[3] = {x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1)};
+                    for (int r = 0; r < 3; r++) {
+                        double w = m[4 * r + 3] + m[4 * r] * u[0] + m[4 * r + 1] * u[1] + m[4 * r + 2] * u[2];
+                        lo[r] = fmin(lo[r], w);
+                        hi[r] = fmax(hi[r], w);
+                    }
+                }
+            }
+    return found;
+}
+
+/* Runs svo-view on f and reads its screenshot (png) or optical depth (pfm != 0). */
+static void *run_image(const fixture *f, const char *dev, const char *opts, int pfm, const char *tag,
+                       int w, int h)
+{
+    char out[700], cmd[4096];
+    snprintf(out, sizeof out, "%s.%s", svo_test_path(tag), pfm ? "pfm" : "png");
+    snprintf(cmd, sizeof cmd, "'%s' --headless %s --size %dx%d %s %s '%s' '%s'", view_bin(), dev, w,
+             h, opts, pfm ? "--optical-depth" : "--screenshot", out, f->path);
+    const char *log;
+    int rc = svo_test_run(cmd, &log);
+    CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
+    if (rc != 0)
+        return NULL;
+    int gw = 0, gh = 0;
+    void *img = pfm ? (void *)read_pfm(out, &gw, &gh) : (void *)read_png(out, &gw, &gh);
+    CHECKF(img && gw == w && gh == h, "%s: bad output", out);
+    if (img && (gw != w || gh != h)) {
+        free(img);
+        img = NULL;
+    }
+    return img;
+}
+
+static int is_platform(const unsigned char *p) { return p[0] > p[2] + 10; } /* warm, not smoke */
+
+/* The platform's top face against the smoke's lowest corner, seen level from in front of
+ * the platform with the eye delta below that corner and a view 4 delta / V high over V:
+ * its front face fills the rows whose rays meet it at or under the top, those below the
+ * middle of row H/4. Returns the columns whose first platform row is not H/4. */
+static int side_check(const fixture *f, const char *dev, double v, double top, double cell)
+{
+    const int w = 32, h = 48;
+    double delta = v / 128.0, eye_y = top - delta;
+    char opts[1024];
+    snprintf(opts, sizeof opts,
+             "--volume-size %.17g --eye 0,%.17g,%.17g --target 0,%.17g,0 --fov %.17g "
+             "--light 0,%.17g,%.17g",
+             v, eye_y, 2.0 * v, eye_y, 2.0 * atan(2.0 * delta / v) * 180.0 / M_PI, top + v, 3.0 * v);
+    unsigned char *img = run_image(f, dev, opts, 0, "side", w, h);
+    if (!img)
+        return w;
+    int off = 0, first = -1;
+    for (int i = 0; i < w; i++) {
+        int j = 0;
+        while (j < h && !is_platform(img + ((size_t)j * w + i) * 3))
+            j++;
+        int below = 1; /* and every row under it */
+        for (int k = j; k < h; k++)
+            below &= is_platform(img + ((size_t)k * w + i) * 3);
+        if (i == w / 2)
+            first = j;
+        off += j != h / 4 || !below;
+    }
+    /* Rows are 4 delta / h apart at the face: a quarter voxel is this many of them. */
+    double rows = 0.25 * cell / (4.0 * delta / h);
+    printf("frame %s %s: side view: top face's edge before row %d (expected %d), %d of %d columns "
+           "elsewhere; a quarter voxel is %.1f rows\n",
+           f->name, dev, first, h / 4, off, w, rows);
+    CHECKF(rows >= 2.0, "%s: the side view cannot resolve a quarter voxel", f->name);
+    free(img);
+    return off;
+}
+
+/* The default camera (no camera option) on f: the smoke box's corners project inside the
+ * image and span at least half its height or width; the smoke's pixels do too and stay off
+ * the border; the platform and the smoke's shadow on it are in view. */
+static void framing_check(const fixture *f, const char *dev, double v, const double slo[3],
+                          const double shi[3])
+{
+    const int w = 96, h = 72;
+    svo_view_placement pl;
+    svo_error err = {0};
+    CHECK(svo_view_place(&f->tree, &(svo_view_place_options){v, 0, 0}, &pl, &err) == SVO_OK);
+    svo_view_state st;
+    svo_view_state_defaults(&st, &pl, &f->tree, w, h);
+    ref_camera c = {{st.eye[0], st.eye[1], st.eye[2]}, {st.target[0], st.target[1], st.target[2]},
+                    st.fov_deg, w, h};
+    double imin = INFINITY, imax = -INFINITY, jmin = INFINITY, jmax = -INFINITY;
+    for (int k = 0; k < 8; k++) {
+        double q[3] = {(k & 1) ? shi[0] : slo[0], (k & 2) ? shi[1] : slo[1], (k & 4) ? shi[2] : slo[2]};
+        double pi, pj;
+        project(&c, q, &pi, &pj);
+        imin = fmin(imin, pi);
+        imax = fmax(imax, pi);
+        jmin = fmin(jmin, pj);
+        jmax = fmax(jmax, pj);
+    }
+    double fw = (imax - imin) / w, fh = (jmax - jmin) / h;
+    CHECKF(imin >= -0.5 && jmin >= -0.5 && imax <= w - 0.5 && jmax <= h - 0.5 && fmax(fw, fh) >= 0.5,
+           "%s: the smoke box projects to columns %.1f..%.1f, rows %.1f..%.1f of %dx%d", f->name,
+           imin, imax, jmin, jmax, w, h);
+
+    float *tau = run_image(f, dev, "--volume-only --no-ray-stop", 1, "default", w, h);
+    unsigned char *img = run_image(f, dev, "", 0, "default", w, h);
+    if (!tau || !img) {
+        free(tau);
+        free(img);
+        return;
+    }
+    double tmax = 0;
+    for (int k = 0; k < w * h; k++)
+        tmax = fmax(tmax, tau[k]);
+    int r0 = h, r1 = -1, c0 = w, c1 = -1, border = 0;
+    for (int j = 0; j < h; j++)
+        for (int i = 0; i < w; i++) {
+            double t = tau[j * w + i];
+            if (t > 0 && (i == 0 || j == 0 || i == w - 1 || j == h - 1))
+                border++;
+            if (t > 0.01 * tmax) {
+                r0 = j < r0 ? j : r0;
+                r1 = j > r1 ? j : r1;
+                c0 = i < c0 ? i : c0;
+                c1 = i > c1 ? i : c1;
+            }
+        }
+    double sh = (r1 - r0 + 1) / (double)h, sw = (c1 - c0 + 1) / (double)w;
+    /* The platform: in view, and partly in the smoke's shadow (under 60% of its brightest). */
+    int plat = 0, dark = 0;
+    double brightest = 0;
+    for (int k = 0; k < w * h; k++)
+        if (is_platform(img + 3 * k))
+            brightest = fmax(brightest, luma_at(img, w, h, k % w, k / w, 0));
+    for (int k = 0; k < w * h; k++)
+        if (is_platform(img + 3 * k)) {
+            plat++;
+            dark += luma_at(img, w, h, k % w, k / w, 0) < 0.6 * brightest;
+        }
+    printf("frame %s %s: default view %dx%d: smoke box %.0f%% of the height, %.0f%% of the width; smoke "
+           "(tau > 1%% of max) rows %d..%d (%.0f%%), columns %d..%d (%.0f%%), %d border pixels with "
+           "smoke; platform %.0f%% of the image, %.0f%% of it in shadow\n",
+           f->name, dev, w, h, 100 * fh, 100 * fw, r0, r1, 100 * sh, c0, c1, 100 * sw, border,
+           100.0 * plat / (w * h), plat ? 100.0 * dark / plat : 0.0);
+    CHECKF(border == 0 && fmax(sh, sw) >= 0.5, "%s %s: the smoke is cut or small in the default view",
+           f->name, dev);
+    CHECKF(plat >= w * h / 10 && dark >= plat / 20, "%s %s: platform %d pixels, %d in shadow", f->name,
+           dev, plat, dark);
+    free(tau);
+    free(img);
+}
+
+static int cmd_frame(void)
+{
+    int gl = gl_available();
+    CHECKF(gl || gl_skip_allowed(), "no headless GL (SVO_TEST_ALLOW_NO_GL=1 skips the GPU half)");
+    const double v = 8.0;
+    for (int kind = FX_UPPER; kind <= FX_UPPER_ROT; kind++) {
+        fixture f;
+        if (!make_fixture(&f, kind))
+            continue;
+        double m[12], blo[3], bhi[3], slo[3], shi[3];
+        ref_scene_map(&f.tree, v, m, blo, bhi);
+        CHECK(ref_smoke_box(&f, m, slo, shi));
+        /* The premise: a good part of the box under the smoke is empty. */
+        CHECKF(slo[1] - blo[1] > 0.3 * (bhi[1] - blo[1]), "%s: smoke from %g in a box from %g to %g",
+               f.name, slo[1], blo[1], bhi[1]);
+        svo_view_placement pl;
+        svo_error err = {0};
+        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){v, 0, 0}, &pl, &err) == SVO_OK);
+        double worst = 0;
+        for (int a = 0; a < 3; a++)
+            worst = fmax(worst, fmax(fabs(pl.smoke_min[a] - slo[a]), fabs(pl.smoke_max[a] - shi[a])));
+        double top = pl.platform_c[1] + pl.platform_h[1];
+        printf("frame %s: box y %.6g..%.6g, smoke %.6g..%.6g, platform top %.17g (the lowest corner "
+               "%.17g); smoke box off by %.3g\n",
+               f.name, blo[1], bhi[1], slo[1], shi[1], top, slo[1], worst);
+        CHECKF(pl.has_smoke && worst <= 1e-12 * v, "%s: smoke box off by %g", f.name, worst);
+        CHECKF(fabs(top - slo[1]) <= 1e-12 * v, "%s: platform top %.17g, smoke's lowest corner %.17g",
+               f.name, top, slo[1]);
+        CHECK(fabs(pl.platform_c[0]) < 1e-12 && fabs(pl.platform_c[2]) < 1e-12 &&
+              pl.platform_h[0] == v && pl.platform_h[1] == v / 32.0 && pl.platform_h[2] == v);
+        /* The voxel edge in the scene, for the side view's resolution. */
+        double cell = sqrt(m[0] * m[0] + m[4] * m[4] + m[8] * m[8]);
+        const char *devs[2] = {"--cpu", "--gpu"};
+        for (int d = 0; d < (gl ? 2 : 1); d++) {
+            int off = side_check(&f, devs[d], v, slo[1], cell);
+            CHECKF(off == 0, "%s %s: the platform's top face is not at the smoke's lowest corner "
+                             "(%d columns)", f.name, devs[d], off);
+            framing_check(&f, devs[d], v, slo, shi);
+        }
+        free_fixture(&f);
+    }
+
+    /* The other fixtures' smoke boxes and platforms (merged leaves, odd dims, one voxel). */
+    for (int kind = 0; kind < FX_COUNT; kind++) {
+        fixture f;
+        if (!make_fixture(&f, kind))
+            continue;
+        double m[12], blo[3], bhi[3], slo[3], shi[3], worst = 0;
+        ref_scene_map(&f.tree, v, m, blo, bhi);
+        CHECK(ref_smoke_box(&f, m, slo, shi));
+        svo_view_placement pl;
+        svo_error err = {0};
+        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){v, 0, 0}, &pl, &err) == SVO_OK);
+        for (int a = 0; a < 3; a++)
+            worst = fmax(worst, fmax(fabs(pl.smoke_min[a] - slo[a]), fabs(pl.smoke_max[a] - shi[a])));
+        worst = fmax(worst, fabs(pl.platform_c[1] + pl.platform_h[1] - slo[1]));
+        CHECKF(pl.has_smoke && worst <= 1e-12 * v, "%s: smoke box or platform top off by %g", f.name, worst);
+        free_fixture(&f);
+    }
+
+    /* No smoke at all: the box stands in for it, on the platform, framed the same way. */
+    svo_volume vol = {0};
+    svo_packed empty = {0};
+    svo_error err = {0};
+    int32_t d8[3] = {8, 8, 8};
+    CHECK(svo_volume_init(&vol, d8, &err) == SVO_OK);
+    CHECK(svo_build(&vol, &(svo_build_options){0}, &empty, NULL, &err) == SVO_OK);
+    svo_volume_free(&vol);
+    svo_view_placement pl;
+    CHECK(svo_view_place(&empty, &(svo_view_place_options){v, 0, 0}, &pl, &err) == SVO_OK);
+    CHECK(!pl.has_smoke && fabs(pl.platform_c[1] + pl.platform_h[1] - pl.box_min[1]) < 1e-12);
+    for (int a = 0; a < 3; a++)
+        CHECK(pl.smoke_min[a] == pl.box_min[a] && pl.smoke_max[a] == pl.box_max[a]);
+    svo_view_state st;
+    svo_view_state_defaults(&st, &pl, &empty, 64, 48);
+    ref_camera c = {{st.eye[0], st.eye[1], st.eye[2]}, {st.target[0], st.target[1], st.target[2]},
+                    st.fov_deg, 64, 48};
+    for (int k = 0; k < 8; k++) {
+        double q[3], pi, pj;
+        for (int a = 0; a < 3; a++)
+            q[a] = (k >> a) & 1 ? pl.box_max[a] : pl.box_min[a];
+        project(&c, q, &pi, &pj);
+        CHECKF(pi >= -0.5 && pj >= -0.5 && pi <= 63.5 && pj <= 47.5, "empty: corner %d at %g,%g", k, pi, pj);
+    }
+    svo_packed_free(&empty);
+    return svo_test_finish("test_view frame");
 }
 
 /* ---- hostile files ------------------------------------------------------------------- */
@@ -1421,9 +1761,13 @@ static int cmd_options(void)
         json[got] = 0;
         fclose(fp);
     }
-    CHECKF(strstr(json, "\"median\"") && strstr(json, "\"nodes_visited\"") &&
-               strstr(json, "\"samples_taken\"") && strstr(json, "\"frames\": 3") &&
-               strstr(json, "\"device\": \"cpu\""),
+    /* docs/json.md; tests/test_json.sh parses it with jq. */
+    CHECKF(strncmp(json, "{\n  \"tool\": \"svo-view\",\n  \"version\": \"", 38) == 0 &&
+               strstr(json, "\n  \"schema\": 1,\n") && strstr(json, "\"median\"") &&
+               strstr(json, "\"nodes_visited\"") && strstr(json, "\"samples_taken\"") &&
+               strstr(json, "\"frames\": 3") && strstr(json, "\"device\": \"cpu\"") &&
+               strstr(json, "\"width\": 20,") && strstr(json, "\"height\": 10,") &&
+               strstr(json, "\"screenshot\": ") && strstr(json, "\"optical_depth\": "),
            "stats: %s", json);
     int w, h;
     float *t = read_pfm(svo_test_path("s.pfm"), &w, &h);
@@ -1443,9 +1787,10 @@ int main(int argc, char **argv)
     if (strcmp(what, "texture") == 0) return cmd_texture();
     if (strcmp(what, "agree") == 0) return cmd_agree();
     if (strcmp(what, "image") == 0) return cmd_image();
+    if (strcmp(what, "frame") == 0) return cmd_frame();
     if (strcmp(what, "hostile") == 0) return cmd_hostile();
     if (strcmp(what, "options") == 0) return cmd_options();
     if (strcmp(what, "limits") == 0) return cmd_limits();
-    fprintf(stderr, "usage: test_view traverse|cpu|units|octree|texture|agree|image|hostile|options|limits\n");
+    fprintf(stderr, "usage: test_view traverse|cpu|units|octree|texture|agree|image|frame|hostile|options|limits\n");
     return 2;
 }

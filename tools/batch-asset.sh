@@ -238,12 +238,12 @@ figures() {
     }
     FILENAME == ARGV[1] { mn = v("min"); mx = v("max"); me = v("mean"); next }
     {
-        vox = v("voxels"); sk = v("skipped")
+        vox = v("voxels"); sk = v("empty_voxels")
         printf "{\"name\": \"%s\", \"source\": \"%s\", \"dims\": %s, \"depth\": %s, \"voxels\": %s, \"active\": %s, \"empty\": %s, \"empty_share\": %.6f, ",
-            name, src, v("dims"), v("depth"), vox, v("active"), sk, (vox > 0 ? sk / vox : 0)
+            name, src, v("dims"), v("depth"), vox, v("active_voxels"), sk, (vox > 0 ? sk / vox : 0)
         if (mn != "") printf "\"min\": %s, \"max\": %s, \"mean\": %s, ", mn, mx, me
         printf "\"ints\": %s, \"array_bytes\": %s, \"parents\": %s, \"leaves\": %s, \"empties\": %s, \"leaves_at_level\": %s, \"svol_bytes\": %s, \"svo_bytes\": %s}\n",
-            v("ints"), v("bytes"), v("parents"), v("leaves"), v("empties"), v("leaves_at_level"), svol, svo
+            v("ints"), v("array_bytes"), v("parents"), v("leaves"), v("empties"), v("leaves_at_level"), svol, svo
     }' "$2/.batch/$1.gen.json" "$3"
 }
 

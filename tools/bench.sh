@@ -57,22 +57,21 @@ core() {
         gen_s=$(echo "$g" | jget gen_seconds)
         rd=$(echo "$p" | jget read_seconds)
         bu=$(echo "$p" | jget build_seconds)
-        fl=$(echo "$p" | jget flatten_seconds)
         wr=$(echo "$p" | jget write_seconds)
         ints=$(echo "$p" | jget ints)
-        skipped=$(echo "$p" | jget skipped)
+        skipped=$(echo "$p" | jget empty_voxels)
         voxels=$(echo "$p" | jget voxels)
         rss=$(echo "$p" | jget peak_rss_bytes)
         r_s=$(awk -v a="$(echo "$r" | jget read_seconds)" -v b="$(echo "$r" | jget build_seconds)" \
             -v c="$(echo "$r" | jget flatten_seconds)" -v d="$(echo "$r" | jget write_seconds)" \
             'BEGIN { print a + b + c + d }')
         r_rss=$(echo "$r" | jget peak_rss_bytes)
-        awk -v n="$n" -v g="$gen_s" -v rd="$rd" -v bu="$bu" -v fl="$fl" -v wr="$wr" -v ints="$ints" \
+        awk -v n="$n" -v g="$gen_s" -v rd="$rd" -v bu="$bu" -v wr="$wr" -v ints="$ints" \
             -v sk="$skipped" -v vx="$voxels" -v rss="$rss" -v io="$io" -v rs="$r_s" -v rr="$r_rss" \
             -v same="$same" -v to="$t_oct" -v ta="$t_arr" -v ti="$t_ints" 'BEGIN {
-            pk = rd + bu + fl + wr
+            pk = rd + bu + wr
             printf "%5d | %8.3f %8.3f %8.3f | %8.1f %7.2f | %8.3f %8.1f %7.1f %7.1f %4s | %12d %12d %8.1f%% | %9.3f %9.3f %12d\n",
-                n, g, pk, bu + fl, rss / 1048576, rss / io, rs, rr / 1048576, rs / pk, rr / rss, same,
+                n, g, pk, bu, rss / 1048576, rss / io, rs, rr / 1048576, rs / pk, rr / rss, same,
                 ints, sk, 100 * sk / vx, to, ta, ti }'
         rm -f "$work/bench$n.svol" "$work/bench$n.svo" "$work/bench$n-ref.svo"
     done
@@ -145,7 +144,8 @@ peers() {
         pnano_ms oct_ms ratio "agree nano/cpu" "agree pnano/oct" load
     for a in $assets; do
         name=${a%%:*} vdb=${a#*:} svo="$p/$name.svo"
-        # svo-view's default view of the box (view_scene.c), aimed at the box's centre.
+        # A three-quarter view of the whole box (svo-view's default before it framed the smoke
+        # alone), aimed at the box's centre, so the peers' figures stay comparable across runs.
         cam=$("$bin/svo-info" --json "$svo" | awk '{
             match($0, /"world_min": \[[^]]*\]/); lo = substr($0, RSTART + 14, RLENGTH - 15)
             match($0, /"world_max": \[[^]]*\]/); hi = substr($0, RSTART + 14, RLENGTH - 15)

@@ -60,7 +60,7 @@ void svo_nanovdb_get_info(const svo_nanovdb_grid *g, svo_nanovdb_info *out);
 /* The NanoVDB grid buffer (what PNanoVDB reads from an SSBO); *bytes is a multiple of 4. */
 const void *svo_nanovdb_buffer(const svo_nanovdb_grid *g, size_t *bytes);
 
-/* svo-view's camera (README, "Camera convention"): a pinhole at eye, fwd = normalize(target -
+/* svo-view's camera (docs/viewer.md): a pinhole at eye, fwd = normalize(target -
  * eye), right = normalize(fwd x +y) (+x when looking straight up or down), up = right x fwd;
  * pixel (i, j), j = 0 the top row, looks along fwd + right (2i + 1 - W)/W tan(fov/2) W/H
  * + up (H - 2j - 1)/H tan(fov/2). */

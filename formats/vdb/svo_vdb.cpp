@@ -686,6 +686,8 @@ svo_status svo_vdb_export(const char *path, const svo_volume *vol,
                          openvdb::Vec3IMetadata(openvdb::Vec3i(mn[0] + vol->dims[0] - 1,
                                                                mn[1] + vol->dims[1] - 1,
                                                                mn[2] + vol->dims[2] - 1)));
+        if (opt && opt->density_scale != 0.0)
+            grid->insertMeta("svo_density_scale", openvdb::DoubleMetadata(opt->density_scale));
 
         openvdb::FloatGrid::Accessor acc = grid->getAccessor();
         for (size_t b = 0; b < vol->brick_count; b++) {

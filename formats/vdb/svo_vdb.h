@@ -122,6 +122,9 @@ void svo_vdb_report_describe(const svo_vdb_import_report *r, char *buf, size_t s
 typedef struct svo_vdb_export_options {
     const char *grid;          /* NULL: "density" */
     int save_as_half;          /* 1: store values as 16-bit half floats (lossy) */
+    double density_scale;      /* != 0: recorded as the grid's double metadata
+                                * svo_density_scale, what the values were multiplied by
+                                * (svo-gen --export-scale, --normalize) */
 } svo_vdb_export_options;
 
 /* Writes vol as a FloatGrid (class fog volume, background 0, empty voxels inactive) with the

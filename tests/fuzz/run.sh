@@ -43,6 +43,7 @@ g="$bin/svo-gen" p="$bin/svo-pack" s="$seeds"
 for v in a b full; do
     "$p" "$s/svol/$v.svol" -q -o "$s/svo/$v.svo"
     "$p" "$s/svol/$v.svol" -q --raw -o "$s/svo/$v-raw.svo"
+    "$p" "$s/svol/$v.svol" -q --zlib -o "$s/svo/$v-zlib.svo"
 done
 "$p" "$s/svol/a.svol" -q --max-depth 2 -o "$s/svo/a-lod.svo"
 "$p" "$s/svol/full.svol" -q --tolerance 50 --raw -o "$s/svo/full-lossy-raw.svo"

@@ -327,3 +327,23 @@ void svo_tool_print_version(const char *tool, const char *openvdb)
     if (openvdb)
         printf("OpenVDB %s\n", openvdb);
 }
+
+void svo_tool_json_begin(FILE *f, const char *tool)
+{
+    fprintf(f, "{\"tool\": ");
+    svo_tool_json_string(f, tool);
+    fprintf(f, ", \"version\": ");
+    svo_tool_json_string(f, SVO_VERSION);
+    fprintf(f, ", \"schema\": %d", SVO_TOOL_JSON_SCHEMA);
+}
+
+void svo_tool_json_placement(FILE *f, const int32_t dims[3], const int32_t index_min[3],
+                             const double index_to_world[12])
+{
+    fprintf(f, ", \"dims\": [%d, %d, %d], \"index_min\": [%d, %d, %d], \"index_to_world\": [",
+            (int)dims[0], (int)dims[1], (int)dims[2], (int)index_min[0], (int)index_min[1],
+            (int)index_min[2]);
+    for (int i = 0; i < 12; i++)
+        fprintf(f, "%s%.17g", i ? ", " : "", index_to_world[i]);
+    fprintf(f, "]");
+}

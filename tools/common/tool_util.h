@@ -120,4 +120,19 @@ svo_status svo_tool_nanovdb_error(const char *path, const char *then, svo_error 
 /* Prints s as a JSON string literal (quoted, escaped). */
 void svo_tool_json_string(FILE *f, const char *s);
 
+/* The --json reports (docs/json.md): every tool's object opens with the same three keys,
+ *
+ *   svo_tool_json_begin(stdout, "svo-gen");   // {"tool": "svo-gen", "version": "0.1.0", "schema": 1
+ *   printf(", \"voxels\": %llu}\n", n);
+ *
+ * and uses one vocabulary for the same figures. SVO_TOOL_JSON_SCHEMA changes when a key is
+ * renamed or removed or changes its meaning, not when one is added. */
+#define SVO_TOOL_JSON_SCHEMA 1
+void svo_tool_json_begin(FILE *f, const char *tool);
+
+/* ", \"dims\": [x, y, z], \"index_min\": [i, j, k], \"index_to_world\": [12 numbers]": a
+ * volume's placement, as every report gives it. */
+void svo_tool_json_placement(FILE *f, const int32_t dims[3], const int32_t index_min[3],
+                             const double index_to_world[12]);
+
 #endif

@@ -87,15 +87,58 @@ svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *
                                 svo_volume *out, char *describe, size_t describe_size,
                                 svo_error *err)
 {
+    return svo_tool_volume_read_report(path, opt, out, NULL, describe, describe_size, err);
+}
+
+const char *svo_tool_input_kind_name(svo_tool_input_kind kind)
+{
+    switch (kind) {
+    case SVO_TOOL_INPUT_SVO: return "svo";
+    case SVO_TOOL_INPUT_VDB: return "vdb";
+    default: return "svol";
+    }
+}
+
+void svo_tool_input_report_json(FILE *f, const svo_tool_input_report *r)
+{
+    fprintf(f, ", \"input_format\": \"%s\"", svo_tool_input_kind_name(r->kind));
+    if (r->kind == SVO_TOOL_INPUT_VDB) {
+        fprintf(f, ", \"grid\": {\"name\": ");
+        svo_tool_json_string(f, r->grid);
+        fprintf(f, ", \"value_type\": ");
+        svo_tool_json_string(f, r->value_type);
+        fprintf(f, ", \"grid_class\": ");
+        svo_tool_json_string(f, r->grid_class);
+        fprintf(f,
+                ", \"saved_as_half\": %s, \"level_set_converted\": %s, \"active_voxels\": %llu, "
+                "\"active_tiles\": %llu, \"zero_voxels\": %llu, \"bbox_min\": [%d, %d, %d], "
+                "\"bbox_max\": [%d, %d, %d]}",
+                r->saved_as_half ? "true" : "false", r->level_set_converted ? "true" : "false",
+                (unsigned long long)r->active_voxels, (unsigned long long)r->active_tiles,
+                (unsigned long long)r->zero_voxels, (int)r->bbox_min[0], (int)r->bbox_min[1],
+                (int)r->bbox_min[2], (int)r->bbox_max[0], (int)r->bbox_max[1], (int)r->bbox_max[2]);
+    }
+    fprintf(f, ", \"corrections\": {\"clamped_negative\": %llu, \"fixed_nonfinite\": %llu}",
+            (unsigned long long)r->clamped_negative, (unsigned long long)r->fixed_nonfinite);
+}
+
+svo_status svo_tool_volume_read_report(const char *path, const svo_tool_input_options *opt,
+                                       svo_volume *out, svo_tool_input_report *report,
+                                       char *describe, size_t describe_size, svo_error *err)
+{
     svo_tool_input_options none = {0};
     if (!opt)
         opt = &none;
     if (describe && describe_size)
         describe[0] = 0;
+    if (report)
+        memset(report, 0, sizeof *report);
     svo_tool_input_kind kind = SVO_TOOL_INPUT_SVOL;
     svo_status st = svo_tool_input_kind_of(path, &kind, err);
     if (st != SVO_OK)
         return st;
+    if (report)
+        report->kind = kind;
     if (kind != SVO_TOOL_INPUT_VDB && (opt->grid || opt->level_set_to_fog || opt->fix_nonfinite))
         return svo_error_set(err, SVO_ERR_ARG,
                              "%s: --grid, --level-set-to-fog and --fix-nonfinite apply to .vdb "
@@ -150,28 +193,48 @@ svo_status svo_tool_volume_read(const char *path, const svo_tool_input_options *
         memcpy(describe, "vdb ", 4);
         svo_vdb_report_describe(&rep, describe + 4, describe_size - 4);
     }
+    if (st == SVO_OK && report) {
+        report->clamped_negative = rep.clamped_negative;
+        report->fixed_nonfinite = rep.fixed_nonfinite;
+        snprintf(report->grid, sizeof report->grid, "%s", rep.grid);
+        snprintf(report->value_type, sizeof report->value_type, "%s", rep.value_type);
+        snprintf(report->grid_class, sizeof report->grid_class, "%s", rep.grid_class);
+        report->saved_as_half = rep.saved_as_half;
+        report->level_set_converted = rep.level_set_converted;
+        report->active_voxels = rep.active_voxels;
+        report->active_tiles = rep.active_tiles;
+        report->zero_voxels = rep.zero_voxels;
+        memcpy(report->bbox_min, rep.bbox_min, sizeof report->bbox_min);
+        memcpy(report->bbox_max, rep.bbox_max, sizeof report->bbox_max);
+    }
     return st;
 #else
     return svo_error_set(err, SVO_ERR_FORMAT, "%s: no OpenVDB bridge in this build", path);
 #endif
 }
 
-static svo_status write_svol(const char *path, const svo_volume *v, svo_error *err)
+static svo_status write_svol(const char *path, const svo_volume *v,
+                             const svo_tool_output_options *opt, svo_error *err)
 {
+    (void)opt;
     return svo_volume_write(path, v, NULL, err);
 }
 
 #ifdef SVO_HAVE_VDB
-static svo_status write_vdb(const char *path, const svo_volume *v, svo_error *err)
+static svo_status write_vdb(const char *path, const svo_volume *v,
+                            const svo_tool_output_options *opt, svo_error *err)
 {
-    return svo_vdb_export(path, v, NULL, err);
+    svo_vdb_export_options vopt = {0};
+    vopt.density_scale = opt->density_scale;
+    return svo_vdb_export(path, v, &vopt, err);
 }
 #endif
 
 /* One row per output format. */
 static const struct {
     const char *extension;
-    svo_status (*write)(const char *path, const svo_volume *v, svo_error *err);
+    svo_status (*write)(const char *path, const svo_volume *v, const svo_tool_output_options *opt,
+                        svo_error *err);
 } writers[] = {
     {".svol", write_svol},
 #ifdef SVO_HAVE_VDB
@@ -199,11 +262,13 @@ const char *svo_tool_volume_outputs(void)
 #endif
 }
 
-svo_status svo_tool_volume_write(const char *path, const svo_volume *vol, svo_error *err)
+svo_status svo_tool_volume_write(const char *path, const svo_volume *vol,
+                                 const svo_tool_output_options *opt, svo_error *err)
 {
+    static const svo_tool_output_options none = {0};
     int i = writer_index(path);
     if (i < 0)
         return svo_error_set(err, SVO_ERR_ARG, "%s: unsupported extension (supported: %s)", path,
                              svo_tool_volume_outputs());
-    return writers[i].write(path, vol, err);
+    return writers[i].write(path, vol, opt ? opt : &none, err);
 }

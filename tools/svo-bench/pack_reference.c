@@ -61,7 +61,7 @@ int main(int argc, char **argv)
         return svo_tool_usage_error(TOOL, "-o OUT.svo is required");
     if (svo_tool_same_file(in_path, out_path))
         return svo_tool_usage_error(TOOL, "-o %s: the output would overwrite the input", out_path);
-    if (strcmp(svo_tool_extension(out_path), ".svo") != 0)
+    if (!svo_tool_has_extension(out_path, ".svo"))
         return svo_tool_usage_error(TOOL, "-o %s: the output must end in .svo", out_path);
 
     svo_tool_progress bar;

@@ -230,7 +230,7 @@ static int cmd_ref(int argc, char **argv)
         g.lo[a] = pl.box_min[a];
         g.cell[a] = pl.cell[a];
     }
-    /* The README's camera, in double. */
+    /* svo-view's camera (docs/viewer.md), in double. */
     double f[3], r[3], u[3], l = 0;
     for (int a = 0; a < 3; a++) {
         f[a] = st.target[a] - st.eye[a];

@@ -18,8 +18,14 @@ enum {
     OPT_RES = 256, OPT_DIMS, OPT_OCTAVES, OPT_PERSISTENCE, OPT_SCALE, OPT_LOW, OPT_HIGH,
     OPT_THRESHOLD, OPT_OFFSET, OPT_SEED, OPT_VOXEL_SIZE, OPT_THREADS, OPT_REFERENCE, OPT_JSON,
     OPT_KERNEL, OPT_NO_EARLY_EXIT, OPT_IMPORT, OPT_GRID, OPT_LEVEL_SET_TO_FOG, OPT_FIX_NONFINITE,
-    OPT_VERSION, OPT_NO_SANDBOX, OPT_MAX_MEMORY
+    OPT_VERSION, OPT_NO_SANDBOX, OPT_MAX_MEMORY, OPT_EXPORT_SCALE, OPT_NORMALIZE
 };
+
+/* --export-scale / --normalize: what the written densities are multiplied by. */
+typedef struct export_scale {
+    double scale;  /* 0: none given */
+    int normalize; /* 1: 1 / the volume's largest density */
+} export_scale;
 
 static void usage(FILE *f)
 {
@@ -49,6 +55,11 @@ static void usage(FILE *f)
             "  --seed S             0: Ken Perlin's permutation; 1..2147483647: shuffled\n"
             "                       (default 0)\n"
             "  --voxel-size V|X,Y,Z world size of a voxel, 1e-30..1e30 (default 1)\n"
+            "  --normalize          divide the densities by their maximum (max -> 1), for\n"
+            "                       Houdini, Blender and vdb_render (a .vdb records the factor\n"
+            "                       as metadata svo_density_scale); also with --import\n"
+            "  --export-scale S     multiply the densities by S, 1e-30..1e30 (the same; not\n"
+            "                       with --normalize)\n"
             "  --threads N          worker threads, 1..1024 (default: online CPUs)\n"
             "  --reference          use the double-precision reference noise (slower)\n"
             "  --kernel K           auto, avx512, avx2 or scalar (default auto: the best this\n"
@@ -83,49 +94,37 @@ static void usage(FILE *f)
             SVO_GEN_DEFAULT_THRESHOLD);
 }
 
-static void json_string(const char *s)
+/* The --json report (docs/json.md). */
+static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const svo_volume *vol,
+                        const char *out, double density_scale, double write_seconds)
 {
-    putchar('"');
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            printf("\\%c", c);
-        else if (c < 0x20)
-            printf("\\u%04x", c);
-        else
-            putchar(c);
-    }
-    putchar('"');
-}
-
-static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const char *out,
-                        double write_seconds)
-{
-    printf("{\"tool\":\"" TOOL "\",\"output\":");
-    json_string(out);
-    printf(",\"dims\":[%d,%d,%d],\"octaves\":%d,\"persistence\":%.17g,\"scale\":%.17g,"
-           "\"low\":%.17g,\"high\":%.17g,\"threshold\":%.17g,\"offset\":[%.17g,%.17g,%.17g],"
-           "\"seed\":%llu,\"voxel_size\":[%.17g,%.17g,%.17g],\"reference\":%s,\"kernel\":\"%s\","
-           "\"early_exit\":%s,\"threads\":%d,"
-           "\"voxels\":%llu,\"empty_voxels\":%llu,\"active_voxels\":%llu,"
-           "\"empty_fraction\":%.9f,\"min\":%.9g,\"max\":%.9g,\"mean\":%.17g,"
-           "\"bricks\":%llu,\"bricks_total\":%llu,\"evaluations\":%llu,"
-           "\"gen_seconds\":%.6f,\"write_seconds\":%.6f,\"peak_rss\":%llu}\n",
-           (int)o->dims[0], (int)o->dims[1], (int)o->dims[2], o->octaves, o->persistence,
-           o->scale, o->low, o->high, o->threshold, o->offset[0], o->offset[1], o->offset[2],
-           (unsigned long long)o->seed, o->voxel_size[0], o->voxel_size[1], o->voxel_size[2],
-           o->reference ? "true" : "false",
+    svo_tool_json_begin(stdout, TOOL);
+    printf(", \"output\": ");
+    svo_tool_json_string(stdout, out);
+    svo_tool_json_placement(stdout, vol->dims, vol->index_min, vol->index_to_world);
+    printf(", \"octaves\": %d, \"persistence\": %.17g, \"scale\": %.17g, \"low\": %.17g, "
+           "\"high\": %.17g, \"threshold\": %.17g, \"offset\": [%.17g, %.17g, %.17g], "
+           "\"seed\": %llu, \"voxel_size\": [%.17g, %.17g, %.17g], \"reference\": %s, "
+           "\"kernel\": \"%s\", \"early_exit\": %s, \"threads\": %d, "
+           "\"voxels\": %llu, \"active_voxels\": %llu, \"empty_voxels\": %llu, "
+           "\"empty_fraction\": %.9f, \"min\": %.9g, \"max\": %.9g, \"mean\": %.17g, "
+           "\"density_scale\": %.17g, \"bricks\": %llu, \"bricks_total\": %llu, \"evaluations\": %llu, "
+           "\"gen_seconds\": %.6f, \"write_seconds\": %.6f, \"peak_rss_bytes\": %llu}\n",
+           o->octaves, o->persistence, o->scale, o->low, o->high, o->threshold, o->offset[0],
+           o->offset[1], o->offset[2], (unsigned long long)o->seed, o->voxel_size[0],
+           o->voxel_size[1], o->voxel_size[2], o->reference ? "true" : "false",
            o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
-           o->no_early_exit || o->reference ? "false" : "true", st->threads, (unsigned long long)st->voxels,
-           (unsigned long long)st->empty_voxels, (unsigned long long)st->active_voxels,
+           o->no_early_exit || o->reference ? "false" : "true", st->threads,
+           (unsigned long long)st->voxels, (unsigned long long)st->active_voxels,
+           (unsigned long long)st->empty_voxels,
            st->voxels ? (double)st->empty_voxels / (double)st->voxels : 0.0, st->min, st->max,
-           st->mean, (unsigned long long)st->bricks, (unsigned long long)st->bricks_total,
+           st->mean, density_scale, (unsigned long long)st->bricks, (unsigned long long)st->bricks_total,
            (unsigned long long)st->evaluations, st->seconds, write_seconds,
            (unsigned long long)svo_tool_peak_rss());
 }
 
 static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const char *out,
-                        double write_seconds)
+                        double density_scale, double write_seconds)
 {
     double v = st->voxels ? (double)st->voxels : 1.0;
     printf("%s: %dx%dx%d, octaves %d, persistence %g, scale %g, range %g..%g, threshold %g, "
@@ -139,6 +138,8 @@ static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const
     printf("  active   %llu (%.2f%%)\n", (unsigned long long)st->active_voxels,
            100.0 * (double)st->active_voxels / v);
     printf("  values   min %g, max %g, mean %g\n", st->min, st->max, st->mean);
+    if (density_scale != 1.0)
+        printf("  scaled   densities x %.9g (--normalize, --export-scale)\n", density_scale);
     printf("  bricks   %llu of %llu stored\n", (unsigned long long)st->bricks,
            (unsigned long long)st->bricks_total);
     printf("  gen      %.3f s, %d threads, %.1f M evaluations/s, kernel %s%s\n", st->seconds,
@@ -180,9 +181,108 @@ static int past_axis_limit(const char *s, int n, long v[3])
     return over;
 }
 
+/* Applies --export-scale/--normalize to vol; *applied gets the factor (1 when none). A
+ * factor the densities cannot take (overflow, underflow) is a usage error naming the
+ * option: SVO_EXIT_USAGE, the volume unchanged. */
+static int apply_export_scale(const export_scale *ex, svo_volume *vol, double *applied)
+{
+    *applied = 1.0;
+    if (!ex->normalize && ex->scale == 0.0)
+        return SVO_EXIT_OK;
+    svo_volume_stats st;
+    svo_volume_stats_compute(vol, &st);
+    if (!st.active_voxels)
+        return SVO_EXIT_OK;
+    double f = ex->normalize ? 1.0 / (double)st.max : ex->scale;
+    svo_error err = {0};
+    if (svo_volume_scale(vol, f, &err) != SVO_OK) {
+        if (ex->normalize)
+            return svo_tool_usage_error(TOOL, "--normalize: %s", err.message);
+        return svo_tool_usage_error(TOOL, "--export-scale: %s", err.message);
+    }
+    *applied = f;
+    return SVO_EXIT_OK;
+}
+
+/* Writes vol to out, recording the density scale in a .vdb; on failure prints the error
+ * naming out and frees vol. */
+static int write_output(const char *out, svo_volume *vol, double density_scale, double *seconds)
+{
+    svo_tool_output_options oopt = {0};
+    oopt.density_scale = density_scale != 1.0 ? density_scale : 0.0;
+    svo_error err = {0};
+    double t = svo_tool_now();
+    svo_status s = svo_tool_volume_write(out, vol, &oopt, &err);
+    *seconds = svo_tool_now() - t;
+    if (s == SVO_OK)
+        return SVO_EXIT_OK;
+    svo_volume_free(vol);
+    if (strstr(err.message, out))
+        fprintf(stderr, TOOL ": %s\n", err.message);
+    else
+        fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
+    return SVO_EXIT_FAIL;
+}
+
+/* --export-scale/--normalize, then the write; vol is freed on failure. */
+static int scale_and_write(const char *out, const export_scale *ex, svo_volume *vol,
+                           double *density_scale, double *write_seconds)
+{
+    int rc = apply_export_scale(ex, vol, density_scale);
+    if (rc != SVO_EXIT_OK) {
+        svo_volume_free(vol);
+        return rc;
+    }
+    return write_output(out, vol, *density_scale, write_seconds);
+}
+
+/* The report of an import: JSON (docs/json.md) or text. */
+static void report_import(const char *in_path, const char *out, const svo_tool_input_report *rep,
+                          const char *line, const svo_volume *vol, double read_seconds,
+                          double write_seconds, double density_scale, int json)
+{
+    svo_volume_stats st;
+    svo_volume_stats_compute(vol, &st);
+    const double *m = vol->index_to_world;
+    if (json) {
+        svo_tool_json_begin(stdout, TOOL);
+        printf(", \"input\": ");
+        svo_tool_json_string(stdout, in_path);
+        printf(", \"output\": ");
+        svo_tool_json_string(stdout, out);
+        svo_tool_input_report_json(stdout, rep);
+        svo_tool_json_placement(stdout, vol->dims, vol->index_min, vol->index_to_world);
+        printf(", \"bricks\": %zu, \"voxels\": %llu, \"active_voxels\": %llu, "
+               "\"empty_voxels\": %llu, \"empty_fraction\": %.9f, \"min\": %.9g, \"max\": %.9g, "
+               "\"mean\": %.17g, \"density_scale\": %.17g, \"read_seconds\": %.6f, "
+               "\"write_seconds\": %.6f, \"peak_rss_bytes\": %llu}\n",
+               vol->brick_count, (unsigned long long)st.voxels,
+               (unsigned long long)st.active_voxels, (unsigned long long)(st.voxels - st.active_voxels),
+               st.voxels ? (double)(st.voxels - st.active_voxels) / (double)st.voxels : 0.0, st.min,
+               st.max, st.mean, density_scale, read_seconds, write_seconds,
+               (unsigned long long)svo_tool_peak_rss());
+    } else {
+        printf("%s -> %s\n", in_path, out);
+        printf("  import   %s\n", line);
+        printf("  grid     %d x %d x %d from index (%d, %d, %d)\n", vol->dims[0], vol->dims[1],
+               vol->dims[2], vol->index_min[0], vol->index_min[1], vol->index_min[2]);
+        printf("  voxel    %g x %g x %g (transform rows [%g %g %g %g] [%g %g %g %g] [%g %g %g %g])\n",
+               sqrt(m[0] * m[0] + m[4] * m[4] + m[8] * m[8]),
+               sqrt(m[1] * m[1] + m[5] * m[5] + m[9] * m[9]),
+               sqrt(m[2] * m[2] + m[6] * m[6] + m[10] * m[10]), m[0], m[1], m[2], m[3], m[4],
+               m[5], m[6], m[7], m[8], m[9], m[10], m[11]);
+        printf("  active   %llu voxels in %zu bricks\n", (unsigned long long)st.active_voxels,
+               vol->brick_count);
+        printf("  values   min %g, max %g, mean %g\n", st.min, st.max, st.mean);
+        if (density_scale != 1.0)
+            printf("  scaled   densities x %.9g (--normalize, --export-scale)\n", density_scale);
+        printf("  read / write  %.3f s / %.3f s\n", read_seconds, write_seconds);
+    }
+}
+
 /* --import: any volume file in, .svol or .vdb out; nothing is generated. */
-static int convert(const char *in_path, svo_tool_input_options *in, const char *out, int json,
-                   int quiet)
+static int convert(const char *in_path, svo_tool_input_options *in, const char *out,
+                   const export_scale *ex, int json, int quiet)
 {
     if (svo_tool_same_file(in_path, out))
         return svo_tool_usage_error(TOOL, "-o %s: the output would overwrite the input", out);
@@ -208,57 +308,19 @@ static int convert(const char *in_path, svo_tool_input_options *in, const char *
     svo_volume vol = {0};
     char line[512];
     double t0 = svo_tool_now();
-    svo_status s = svo_tool_volume_read(in_path, in, &vol, line, sizeof line, &err);
+    svo_tool_input_report rep;
+    svo_status s = svo_tool_volume_read_report(in_path, in, &vol, &rep, line, sizeof line, &err);
     svo_tool_progress_done(&bar);
     if (s != SVO_OK) {
         fprintf(stderr, TOOL ": %s\n", err.message);
         return s == SVO_ERR_ARG ? SVO_EXIT_USAGE : SVO_EXIT_FAIL;
     }
-    double t1 = svo_tool_now();
-    s = svo_tool_volume_write(out, &vol, &err);
-    double t2 = svo_tool_now();
-    if (s != SVO_OK) {
-        svo_volume_free(&vol);
-        if (strstr(err.message, out))
-            fprintf(stderr, TOOL ": %s\n", err.message);
-        else
-            fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
-        return SVO_EXIT_FAIL;
-    }
-    svo_volume_stats st;
-    svo_volume_stats_compute(&vol, &st);
-    const double *m = vol.index_to_world;
-    if (json) {
-        printf("{\"tool\":\"" TOOL "\",\"input\":");
-        json_string(in_path);
-        printf(",\"output\":");
-        json_string(out);
-        printf(",\"import\":");
-        json_string(line);
-        printf(",\"dims\":[%d,%d,%d],\"index_min\":[%d,%d,%d],\"index_to_world\":[",
-               vol.dims[0], vol.dims[1], vol.dims[2], vol.index_min[0], vol.index_min[1],
-               vol.index_min[2]);
-        for (int i = 0; i < 12; i++)
-            printf("%s%.17g", i ? "," : "", m[i]);
-        printf("],\"bricks\":%zu,\"active_voxels\":%llu,\"min\":%.9g,\"max\":%.9g,"
-               "\"mean\":%.17g,\"read_seconds\":%.6f,\"write_seconds\":%.6f,\"peak_rss\":%llu}\n",
-               vol.brick_count, (unsigned long long)st.active_voxels, st.min, st.max, st.mean,
-               t1 - t0, t2 - t1, (unsigned long long)svo_tool_peak_rss());
-    } else if (!quiet) {
-        printf("%s -> %s\n", in_path, out);
-        printf("  import   %s\n", line);
-        printf("  grid     %d x %d x %d from index (%d, %d, %d)\n", vol.dims[0], vol.dims[1],
-               vol.dims[2], vol.index_min[0], vol.index_min[1], vol.index_min[2]);
-        printf("  voxel    %g x %g x %g (transform rows [%g %g %g %g] [%g %g %g %g] [%g %g %g %g])\n",
-               sqrt(m[0] * m[0] + m[4] * m[4] + m[8] * m[8]),
-               sqrt(m[1] * m[1] + m[5] * m[5] + m[9] * m[9]),
-               sqrt(m[2] * m[2] + m[6] * m[6] + m[10] * m[10]), m[0], m[1], m[2], m[3], m[4],
-               m[5], m[6], m[7], m[8], m[9], m[10], m[11]);
-        printf("  active   %llu voxels in %zu bricks\n", (unsigned long long)st.active_voxels,
-               vol.brick_count);
-        printf("  values   min %g, max %g, mean %g\n", st.min, st.max, st.mean);
-        printf("  read / write  %.3f s / %.3f s\n", t1 - t0, t2 - t1);
-    }
+    double t1 = svo_tool_now(), density_scale, write_seconds;
+    int rc = scale_and_write(out, ex, &vol, &density_scale, &write_seconds);
+    if (rc != SVO_EXIT_OK)
+        return rc;
+    if (json || !quiet)
+        report_import(in_path, out, &rep, line, &vol, t1 - t0, write_seconds, density_scale, json);
     svo_volume_free(&vol);
     return SVO_EXIT_OK;
 }
@@ -288,6 +350,8 @@ int main(int argc, char **argv)
         {"level-set-to-fog", no_argument, NULL, OPT_LEVEL_SET_TO_FOG},
         {"fix-nonfinite", no_argument, NULL, OPT_FIX_NONFINITE},
         {"no-sandbox", no_argument, NULL, OPT_NO_SANDBOX},
+        {"export-scale", required_argument, NULL, OPT_EXPORT_SCALE},
+        {"normalize", no_argument, NULL, OPT_NORMALIZE},
         {"max-memory", required_argument, NULL, OPT_MAX_MEMORY},
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
@@ -305,6 +369,7 @@ int main(int argc, char **argv)
     int json = 0, quiet = 0, have_res = 0, have_dims = 0;
     const char *import = NULL;
     svo_tool_input_options in = {0};
+    export_scale ex = {0};
     const char *noise_opt = NULL; /* the first noise option given: not allowed with --import */
     long l, l3[3];
     double d, d3[3];
@@ -427,6 +492,13 @@ int main(int argc, char **argv)
         case OPT_NO_SANDBOX:
             in.no_sandbox = 1;
             break;
+        case OPT_EXPORT_SCALE:
+            if (!svo_tool_parse_double(TOOL, "--export-scale", optarg, 1e-30, 1e30, &ex.scale))
+                return SVO_EXIT_USAGE;
+            break;
+        case OPT_NORMALIZE:
+            ex.normalize = 1;
+            break;
         case OPT_MAX_MEMORY:
             if (!svo_tool_parse_size(TOOL, "--max-memory", optarg, SVO_TOOL_MIN_SANDBOX_MEMORY,
                                      SVO_TOOL_MAX_SANDBOX_MEMORY, &in.max_memory))
@@ -453,6 +525,8 @@ int main(int argc, char **argv)
     }
     if (optind < argc)
         return svo_tool_usage_error(TOOL, "unexpected argument '%s'", argv[optind]);
+    if (ex.normalize && ex.scale != 0.0)
+        return svo_tool_usage_error(TOOL, "--normalize and --export-scale: give only one");
     if (!out)
         return svo_tool_usage_error(TOOL, "-o OUT is required");
     if (!svo_tool_volume_can_write(out))
@@ -463,7 +537,7 @@ int main(int argc, char **argv)
             return svo_tool_usage_error(TOOL, "--%s: a noise option, not allowed with --import",
                                         noise_opt);
         in.tool = TOOL;
-        return convert(import, &in, out, json, quiet);
+        return convert(import, &in, out, &ex, json, quiet);
     }
     if (in.grid || in.level_set_to_fog || in.fix_nonfinite)
         return svo_tool_usage_error(TOOL, "--grid, --level-set-to-fog and --fix-nonfinite need "
@@ -494,20 +568,18 @@ int main(int argc, char **argv)
         return s == SVO_ERR_LIMIT || s == SVO_ERR_ARG ? SVO_EXIT_USAGE : SVO_EXIT_FAIL;
     }
 
-    double t = svo_tool_now();
-    s = svo_tool_volume_write(out, &vol, &err);
-    double write_seconds = svo_tool_now() - t;
-    svo_volume_free(&vol);
-    if (s != SVO_OK) {
-        if (strstr(err.message, out))
-            fprintf(stderr, TOOL ": %s\n", err.message);
-        else
-            fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
-        return SVO_EXIT_FAIL;
-    }
+    double density_scale, write_seconds;
+    int rc = scale_and_write(out, &ex, &vol, &density_scale, &write_seconds);
+    if (rc != SVO_EXIT_OK)
+        return rc;
+    /* The report gives the densities as written. */
+    st.min = (float)((double)st.min * density_scale);
+    st.max = (float)((double)st.max * density_scale);
+    st.mean *= density_scale;
     if (json)
-        report_json(&resolved, &st, out, write_seconds);
+        report_json(&resolved, &st, &vol, out, density_scale, write_seconds);
     else if (!quiet)
-        report_text(&resolved, &st, out, write_seconds);
+        report_text(&resolved, &st, out, density_scale, write_seconds);
+    svo_volume_free(&vol);
     return SVO_EXIT_OK;
 }

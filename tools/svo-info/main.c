@@ -2,6 +2,7 @@
 #include <getopt.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "svo_packed.h"
 #include "svo_transform.h"
@@ -76,11 +77,7 @@ static void print_decomposition(int json, const double m[12])
 static void print_placement(int json, const int32_t dims[3], const int32_t imin[3], const double m[12])
 {
     if (json) {
-        printf(", \"dims\": [%d, %d, %d], \"index_min\": [%d, %d, %d], \"index_to_world\": [", dims[0],
-               dims[1], dims[2], imin[0], imin[1], imin[2]);
-        for (int i = 0; i < 12; i++)
-            printf("%s%.17g", i ? ", " : "", m[i]);
-        printf("]");
+        svo_tool_json_placement(stdout, dims, imin, m);
     } else {
         printf("  dims            %d x %d x %d\n", dims[0], dims[1], dims[2]);
         printf("  index min       %d, %d, %d\n", imin[0], imin[1], imin[2]);
@@ -93,12 +90,12 @@ static void print_placement(int json, const int32_t dims[3], const int32_t imin[
 static void print_file_info(int json, const svo_file_info *fi)
 {
     if (json)
-        printf(", \"version\": \"%u.%u\", \"header_size\": %u, \"encoding\": \"%s\", \"payload_bytes\": %llu, \"file_bytes\": %llu",
-               fi->major, fi->minor, fi->header_size, fi->encoding ? "zlib" : "raw",
+        printf(", \"format_version\": \"%u.%u\", \"header_bytes\": %u, \"encoding\": \"%s\", \"payload_bytes\": %llu, \"file_bytes\": %llu",
+               fi->major, fi->minor, fi->header_size, svo_packed_encoding_name(fi->encoding),
                (unsigned long long)fi->payload_size, (unsigned long long)fi->file_size);
     else
         printf("  version         %u.%u, header %u bytes, payload %s %llu bytes, file %llu bytes\n",
-               fi->major, fi->minor, fi->header_size, fi->encoding ? "zlib" : "raw",
+               fi->major, fi->minor, fi->header_size, svo_packed_encoding_name(fi->encoding),
                (unsigned long long)fi->payload_size, (unsigned long long)fi->file_size);
 }
 
@@ -113,13 +110,15 @@ static int info_svol(const char *path, int json, svo_error *err)
     if (json) {
         printf("{\"file\": ");
         svo_tool_json_string(stdout, path);
-        printf(", \"type\": \"svol\", \"valid\": true");
+        printf(", \"format\": \"svol\", \"valid\": true");
         print_file_info(1, &fi);
         print_placement(1, v.dims, v.index_min, v.index_to_world);
-        printf(", \"bricks\": %zu, \"voxels\": %llu, \"active\": %llu, "
-               "\"min\": %.9g, \"max\": %.9g, \"mean\": %.9g}",
-               v.brick_count, (unsigned long long)s.voxels,
-               (unsigned long long)s.active_voxels, (double)s.min, (double)s.max, s.mean);
+        printf(", \"bricks\": %zu, \"voxels\": %llu, \"active_voxels\": %llu, \"empty_voxels\": %llu, "
+               "\"empty_fraction\": %.9f, \"min\": %.9g, \"max\": %.9g, \"mean\": %.17g}",
+               v.brick_count, (unsigned long long)s.voxels, (unsigned long long)s.active_voxels,
+               (unsigned long long)(s.voxels - s.active_voxels),
+               s.voxels ? (double)(s.voxels - s.active_voxels) / (double)s.voxels : 0.0, (double)s.min,
+               (double)s.max, s.mean);
     } else {
         printf("%s: volume (.svol), valid\n", path);
         print_file_info(0, &fi);
@@ -146,15 +145,15 @@ static int info_svo(const char *path, int json, svo_error *err)
     if (json) {
         printf("{\"file\": ");
         svo_tool_json_string(stdout, path);
-        printf(", \"type\": \"svo\", \"valid\": true");
+        printf(", \"format\": \"svo\", \"valid\": true");
         print_file_info(1, &fi);
         printf(", \"depth\": %u, \"resolution\": %u", p.depth, 1u << p.depth);
         print_placement(1, p.dims, p.index_min, p.index_to_world);
         printf(", \"world_min\": [%.17g, %.17g, %.17g], \"world_max\": [%.17g, %.17g, %.17g], "
-               "\"value_scale\": %.17g, \"ints\": %zu, \"parents\": %llu, \"leaves\": %llu, \"empties\": %llu, "
-               "\"leaves_at_level\": [",
+               "\"value_scale\": %.17g, \"ints\": %zu, \"array_bytes\": %zu, \"parents\": %llu, \"leaves\": %llu, "
+               "\"empties\": %llu, \"leaves_at_level\": [",
                p.world_min[0], p.world_min[1], p.world_min[2], p.world_max[0], p.world_max[1], p.world_max[2],
-               p.value_scale, p.int_count, (unsigned long long)p.parent_count,
+               p.value_scale, p.int_count, p.int_count * 4, (unsigned long long)p.parent_count,
                (unsigned long long)p.leaf_count, (unsigned long long)p.empty_count);
         for (uint32_t l = 1; l <= p.depth; l++)
             printf("%s%llu", l > 1 ? ", " : "", (unsigned long long)s.leaves[l]);
@@ -195,11 +194,15 @@ static int info_vdb(const char *path, const svo_vdb_list_options *lopt, int json
     if (json) {
         printf("{\"file\": ");
         svo_tool_json_string(stdout, path);
-        printf(", \"type\": \"vdb\", \"valid\": true, \"grids\": [");
+        printf(", \"format\": \"vdb\", \"valid\": true");
+        struct stat sb;
+        if (stat(path, &sb) == 0)
+            printf(", \"file_bytes\": %llu", (unsigned long long)sb.st_size);
+        printf(", \"grids\": [");
         for (size_t i = 0; i < n; i++) {
             printf("%s{\"name\": ", i ? ", " : "");
             svo_tool_json_string(stdout, g[i].name);
-            printf(", \"type\": \"%s\", \"class\": \"%s\", \"importable\": %s, \"active_voxels\": %llu, "
+            printf(", \"value_type\": \"%s\", \"grid_class\": \"%s\", \"importable\": %s, \"active_voxels\": %llu, "
                    "\"bbox_min\": [%d, %d, %d], \"bbox_max\": [%d, %d, %d], \"voxel_size\": [%.17g, %.17g, %.17g]}",
                    g[i].value_type, g[i].grid_class, g[i].importable ? "true" : "false",
                    (unsigned long long)g[i].active_voxels, g[i].bbox_min[0], g[i].bbox_min[1], g[i].bbox_min[2],
@@ -230,7 +233,8 @@ static void usage(void)
            "grids of OpenVDB .vdb files (name, type, class, active voxels, bounds, voxel\n"
            "size). Files are told apart by their content, not their names.\n"
            "\n"
-           "      --json       one JSON array, an object per file\n"
+           "      --json       one JSON object (docs/json.md): the tool, its version and an\n"
+           "                   object per file under \"files\"\n"
            "      --max-memory SIZE  address space the sandboxed OpenVDB listing may take (K,\n"
            "                   M, G suffixes, 64M..1024G; default 2G + 64 x the file's size)\n"
            "      --no-sandbox list .vdb grids in this process, not in a sandboxed child (for\n"
@@ -282,8 +286,10 @@ int main(int argc, char **argv)
     (void)max_memory;
 #endif
     int bad = 0;
-    if (json)
-        printf("[");
+    if (json) {
+        svo_tool_json_begin(stdout, TOOL);
+        printf(", \"files\": [");
+    }
     for (int i = optind; i < argc; i++) {
         const char *path = argv[i];
         svo_error err = {0};
@@ -335,6 +341,6 @@ int main(int argc, char **argv)
             printf("\n");
     }
     if (json)
-        printf("]\n");
+        printf("]}\n");
     return bad ? SVO_EXIT_FAIL : SVO_EXIT_OK;
 }

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "progress.h"
 #include "svo_build.h"
@@ -37,7 +38,11 @@ static void usage(FILE *f)
             "      --max-depth D     coarser level of detail: leaves no deeper than D, 1..the\n"
             "                        volume's depth (at most %d), averaging the voxels below\n"
             "                        (default: full depth)\n"
-            "      --raw             store the array uncompressed (default: zlib)\n"
+            "      --raw             store the array uncompressed (default: the split encoding\n"
+            "                        of .svo 1.1: the tree's shape and its leaf values apart,\n"
+            "                        each deflated; pointers rebuilt when read)\n"
+            "      --zlib            store the whole array deflated, as .svo 1.0 did (larger;\n"
+            "                        for readers older than .svo 1.1)\n"
             "      --json            print the report as one JSON object\n"
             "  -q, --quiet           no progress bar, no report\n"
             "  -h, --help            this text\n"
@@ -93,7 +98,7 @@ int main(int argc, char **argv)
     static const struct option longopts[] = {
         {"output", required_argument, 0, 'o'}, {"threshold", required_argument, 0, 't'},
         {"tolerance", required_argument, 0, 'e'}, {"max-depth", required_argument, 0, 'd'},
-        {"raw", no_argument, 0, 'r'}, {"json", no_argument, 0, 'j'},
+        {"raw", no_argument, 0, 'r'}, {"zlib", no_argument, 0, 'z'}, {"json", no_argument, 0, 'j'},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
         {"grid", required_argument, 0, 'g'}, {"level-set-to-fog", no_argument, 0, 'L'},
         {"fix-nonfinite", no_argument, 0, 'F'}, {"version", no_argument, 0, 'V'},
@@ -128,6 +133,7 @@ int main(int argc, char **argv)
             bopt.max_depth = (int)l;
             break;
         case 'r': wopt.zlib_level = -1; break;
+        case 'z': wopt.zlib_level = SVO_PACKED_ZLIB; break;
         case 'j': json = 1; break;
         case 'q': quiet = 1; break;
         case 'g': grid = optarg; break;
@@ -154,6 +160,9 @@ int main(int argc, char **argv)
     if (!svo_tool_has_extension(out_path, ".svo") && !svo_tool_output_unnamed(out_path, 1))
         return svo_tool_usage_error(TOOL, "-o %s: the output must end in .svo (or be -, stdout)",
                                     out_path);
+    if (json && strcmp(out_path, "-") == 0)
+        return svo_tool_usage_error(TOOL, "--json: not allowed with -o - (both write to standard "
+                                          "output)");
     /* A missing input gets the system's reason; a NanoVDB file the commands that would work
      * (printed here: they can be longer than an svo_error holds). */
     {
@@ -190,6 +199,7 @@ int main(int argc, char **argv)
     /* A .svol input stays as its records (a sixth of the memory of whole bricks for sparse
      * smoke); the build expands each brick when it gets there. Other inputs: a volume. */
     svo_volume_records recs = {0};
+    svo_tool_input_report rep = {0}; /* a .svol read as records: nothing to correct */
     int use_records = 0;
     {
         static const unsigned char svol[8] = {'S', 'V', 'O', 'L', '\r', '\n', 0x1a, '\n'};
@@ -209,7 +219,8 @@ int main(int argc, char **argv)
         st = svo_volume_read_records(in_path, &ropt, &recs, NULL, &err);
         vol = recs.vol; /* dims and placement only: its bricks' values are in recs */
     } else {
-        st = svo_tool_volume_read(in_path, &in, &vol, import_line, sizeof import_line, &err);
+        st = svo_tool_volume_read_report(in_path, &in, &vol, &rep, import_line, sizeof import_line,
+                                         &err);
     }
     if (st == SVO_OK && strncmp(import_line, "vdb ", 4) != 0)
         import_line[0] = 0; /* the report's other lines say it all for .svol/.svo inputs */
@@ -264,24 +275,34 @@ int main(int argc, char **argv)
     double t2 = t1 + bs.build_seconds;
     uint64_t rss = svo_tool_peak_rss();
     if (json) {
-        printf("{\"input\": ");
+        svo_tool_json_begin(stdout, TOOL);
+        printf(", \"input\": ");
         svo_tool_json_string(stdout, in_path);
         printf(", \"output\": ");
         svo_tool_json_string(stdout, out_path);
-        printf(", \"dims\": [%d, %d, %d], \"depth\": %u, "
-               "\"read_seconds\": %.6f, \"build_seconds\": %.6f, \"flatten_seconds\": %.6f, "
-               "\"write_seconds\": %.6f, \"ints\": %zu, \"bytes\": %zu, \"voxels\": %llu, "
-               "\"skipped\": %llu, \"active\": %llu, \"parents\": %llu, \"leaves\": %llu, "
-               "\"empties\": %llu, \"value_scale\": %.17g, \"peak_rss_bytes\": %llu, \"leaves_at_level\": [",
-               tree.dims[0], tree.dims[1], tree.dims[2], tree.depth, t1 - t0,
-               bs.build_seconds, bs.flatten_seconds, t3 - t2, tree.int_count, tree.int_count * 4,
-               (unsigned long long)bs.voxels, (unsigned long long)bs.voxels_skipped,
-               (unsigned long long)bs.voxels_active, (unsigned long long)bs.parents,
-               (unsigned long long)bs.leaves, (unsigned long long)bs.empties, tree.value_scale,
-               (unsigned long long)rss);
+        svo_tool_input_report_json(stdout, &rep);
+        svo_tool_json_placement(stdout, tree.dims, tree.index_min, tree.index_to_world);
+        printf(", \"threshold\": %.9g, \"tolerance\": %.9g, \"max_depth\": %d, "
+               "\"depth\": %u, \"resolution\": %u, \"voxels\": %llu, \"active_voxels\": %llu, "
+               "\"empty_voxels\": %llu, \"empty_fraction\": %.9f, \"ints\": %zu, "
+               "\"array_bytes\": %zu",
+               (double)bopt.threshold, (double)bopt.tolerance,
+               bopt.max_depth ? bopt.max_depth : (int)tree.depth,
+               tree.depth, 1u << tree.depth, (unsigned long long)bs.voxels,
+               (unsigned long long)bs.voxels_active, (unsigned long long)bs.voxels_skipped,
+               bs.voxels ? (double)bs.voxels_skipped / (double)bs.voxels : 0.0, tree.int_count,
+               tree.int_count * 4);
+        struct stat sb; /* the file's size, when it is a file (not stdout, a FIFO, a device) */
+        if (stat(out_path, &sb) == 0 && S_ISREG(sb.st_mode) && strcmp(out_path, "-") != 0)
+            printf(", \"file_bytes\": %llu", (unsigned long long)sb.st_size);
+        printf(", \"parents\": %llu, \"leaves\": %llu, \"empties\": %llu, \"leaves_at_level\": [",
+               (unsigned long long)bs.parents, (unsigned long long)bs.leaves,
+               (unsigned long long)bs.empties);
         for (uint32_t lv = 1; lv <= tree.depth; lv++)
             printf("%s%llu", lv > 1 ? ", " : "", (unsigned long long)bs.leaves_at_level[lv]);
-        printf("]}\n");
+        printf("], \"value_scale\": %.17g, \"read_seconds\": %.6f, \"build_seconds\": %.6f, "
+               "\"write_seconds\": %.6f, \"peak_rss_bytes\": %llu}\n",
+               tree.value_scale, t1 - t0, bs.build_seconds, t3 - t2, (unsigned long long)rss);
     } else if (!quiet) {
         printf("%s -> %s\n", in_path, out_path);
         if (import_line[0])
