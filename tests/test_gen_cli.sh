@@ -136,6 +136,14 @@ rc=$?
 [ $rc -eq 1 ] || fail "unwritable output exited $rc, wanted 1"
 grep -q "c.svol" "$tmp/err" || fail "runtime error does not name the file: $(cat "$tmp/err")"
 
+# -o - writes a .svol to stdout, the report to stderr: the same bytes as a file.
+checks=$((checks + 1))
+"$bin" --res 24 --seed 4 --threshold 120 -o - >"$tmp/stdout.svol" 2>"$tmp/err" &&
+    "$bin" --res 24 --seed 4 --threshold 120 -q -o "$tmp/file.svol" &&
+    cmp -s "$tmp/stdout.svol" "$tmp/file.svol" && grep -q "^-: 24x24x24" "$tmp/err" ||
+    fail "svo-gen -o -: stdout is not the file's bytes: $(cat "$tmp/err")"
+expect_usage "--json: not allowed with -o -" --res 8 --json -o -
+
 echo "test_gen_cli: $checks checks, $fails failed"
 [ $fails -eq 0 ] && rm -rf "$tmp"
 [ $fails -eq 0 ]

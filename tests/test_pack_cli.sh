@@ -83,6 +83,11 @@ expect 2 "must end in .svo" svo-pack "$in" -o "$tmp/PYRO.SVOL"
 checks=$((checks + 1))
 "$bindir/svo-pack" "$in" -q -o - >"$tmp/stdout.svo" 2>"$tmp/err" && "$bindir/svo-info" "$tmp/stdout.svo" >/dev/null ||
     fail "svo-pack -o -: $(cat "$tmp/err")"
+# Without -q the report goes to stderr, the file alone to stdout: the same bytes as a file.
+checks=$((checks + 1))
+"$bindir/svo-pack" "$in" -o - >"$tmp/stdout2.svo" 2>"$tmp/err2" && "$bindir/svo-pack" "$in" -q -o "$tmp/file.svo" &&
+    cmp -s "$tmp/stdout2.svo" "$tmp/file.svo" && grep -q -- "-> -" "$tmp/err2" ||
+    fail "svo-pack -o - with its report: stdout is not the file's bytes: $(cat "$tmp/err2")"
 # --version: the project's version (and OpenVDB's when linked) on stdout, exit 0.
 for t in svo-pack svo-info; do
     checks=$((checks + 1))

@@ -248,7 +248,8 @@ static int writer_index(const char *path)
     for (size_t i = 0; i < sizeof writers / sizeof writers[0]; i++)
         if (strcasecmp(ext, writers[i].extension) == 0)
             return (int)i;
-    return -1;
+    /* An output not named for a format (-, a device, a FIFO) gets a .svol stream. */
+    return svo_tool_output_unnamed(path, 1) ? 0 : -1;
 }
 
 int svo_tool_volume_can_write(const char *path) { return writer_index(path) >= 0; }
@@ -256,7 +257,7 @@ int svo_tool_volume_can_write(const char *path) { return writer_index(path) >= 0
 const char *svo_tool_volume_outputs(void)
 {
 #ifdef SVO_HAVE_VDB
-    return ".svol, .vdb";
+    return ".svol, .vdb; or -, a device or a FIFO for a .svol";
 #else
     return ".svol (.vdb needs the OpenVDB bridge: -DSVO_WITH_VDB=ON)";
 #endif

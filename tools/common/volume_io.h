@@ -106,8 +106,8 @@ typedef struct svo_tool_output_options {
                                 * (metadata svo_density_scale); a .svol has no place for it */
 } svo_tool_output_options;
 
-/* Writes vol by path's extension (.svol; .vdb: FloatGrid "density", fog volume). opt may be
- * NULL. */
+/* Writes vol by path's extension (.svol; .vdb: FloatGrid "density", fog volume); "-"
+ * (stdout), a device or a FIFO gets a .svol. opt may be NULL. */
 svo_status svo_tool_volume_write(const char *path, const svo_volume *vol,
                                  const svo_tool_output_options *opt, svo_error *err);
 

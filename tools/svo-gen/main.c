@@ -43,7 +43,8 @@ static void usage(FILE *f)
             "  --dims X,Y,Z         any dims, each 1..%d\n"
             "  -o, --output PATH    output file, written atomically: .svol, or .vdb (OpenVDB\n"
             "                       FloatGrid 'density', fog volume, empty voxels inactive);\n"
-            "                       the extension in any case\n"
+            "                       the extension in any case; - (stdout), a device or a FIFO\n"
+            "                       get a .svol, written directly (the report goes to stderr)\n"
             "  --octaves N          octaves, 1..%d (default %d)\n"
             "  --persistence P      amplitude ratio between octaves, 1e-6..1e6 (default %g)\n"
             "  --scale S            frequency of the first octave, 1e-12..1e6 (default %g)\n"
@@ -126,27 +127,28 @@ static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const
 static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const char *out,
                         double density_scale, double write_seconds)
 {
+    FILE *r = strcmp(out, "-") == 0 ? stderr : stdout; /* -o -: stdout holds the file */
     double v = st->voxels ? (double)st->voxels : 1.0;
-    printf("%s: %dx%dx%d, octaves %d, persistence %g, scale %g, range %g..%g, threshold %g, "
+    fprintf(r, "%s: %dx%dx%d, octaves %d, persistence %g, scale %g, range %g..%g, threshold %g, "
            "seed %llu%s\n",
            out, (int)o->dims[0], (int)o->dims[1], (int)o->dims[2], o->octaves, o->persistence,
            o->scale, o->low, o->high, o->threshold, (unsigned long long)o->seed,
            o->reference ? ", reference path" : "");
-    printf("  voxels   %llu\n", (unsigned long long)st->voxels);
-    printf("  empty    %llu (%.2f%%, skipped)\n", (unsigned long long)st->empty_voxels,
+    fprintf(r, "  voxels   %llu\n", (unsigned long long)st->voxels);
+    fprintf(r, "  empty    %llu (%.2f%%, skipped)\n", (unsigned long long)st->empty_voxels,
            100.0 * (double)st->empty_voxels / v);
-    printf("  active   %llu (%.2f%%)\n", (unsigned long long)st->active_voxels,
+    fprintf(r, "  active   %llu (%.2f%%)\n", (unsigned long long)st->active_voxels,
            100.0 * (double)st->active_voxels / v);
-    printf("  values   min %g, max %g, mean %g\n", st->min, st->max, st->mean);
+    fprintf(r, "  values   min %g, max %g, mean %g\n", st->min, st->max, st->mean);
     if (density_scale != 1.0)
-        printf("  scaled   densities x %.9g (--normalize, --export-scale)\n", density_scale);
-    printf("  bricks   %llu of %llu stored\n", (unsigned long long)st->bricks,
+        fprintf(r, "  scaled   densities x %.9g (--normalize, --export-scale)\n", density_scale);
+    fprintf(r, "  bricks   %llu of %llu stored\n", (unsigned long long)st->bricks,
            (unsigned long long)st->bricks_total);
-    printf("  gen      %.3f s, %d threads, %.1f M evaluations/s, kernel %s%s\n", st->seconds,
+    fprintf(r, "  gen      %.3f s, %d threads, %.1f M evaluations/s, kernel %s%s\n", st->seconds,
            st->threads, st->seconds > 0 ? (double)st->evaluations / st->seconds / 1e6 : 0.0,
            o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
            o->reference || o->no_early_exit ? "" : " (early exit)");
-    printf("  write    %.3f s\n", write_seconds);
+    fprintf(r, "  write    %.3f s\n", write_seconds);
 }
 
 /* A grid past the format's axis limit: refused up front, with what it could need (every
@@ -262,21 +264,22 @@ static void report_import(const char *in_path, const char *out, const svo_tool_i
                st.max, st.mean, density_scale, read_seconds, write_seconds,
                (unsigned long long)svo_tool_peak_rss());
     } else {
-        printf("%s -> %s\n", in_path, out);
-        printf("  import   %s\n", line);
-        printf("  grid     %d x %d x %d from index (%d, %d, %d)\n", vol->dims[0], vol->dims[1],
+        FILE *r = strcmp(out, "-") == 0 ? stderr : stdout; /* -o -: stdout holds the file */
+        fprintf(r, "%s -> %s\n", in_path, out);
+        fprintf(r, "  import   %s\n", line);
+        fprintf(r, "  grid     %d x %d x %d from index (%d, %d, %d)\n", vol->dims[0], vol->dims[1],
                vol->dims[2], vol->index_min[0], vol->index_min[1], vol->index_min[2]);
-        printf("  voxel    %g x %g x %g (transform rows [%g %g %g %g] [%g %g %g %g] [%g %g %g %g])\n",
+        fprintf(r, "  voxel    %g x %g x %g (transform rows [%g %g %g %g] [%g %g %g %g] [%g %g %g %g])\n",
                sqrt(m[0] * m[0] + m[4] * m[4] + m[8] * m[8]),
                sqrt(m[1] * m[1] + m[5] * m[5] + m[9] * m[9]),
                sqrt(m[2] * m[2] + m[6] * m[6] + m[10] * m[10]), m[0], m[1], m[2], m[3], m[4],
                m[5], m[6], m[7], m[8], m[9], m[10], m[11]);
-        printf("  active   %llu voxels in %zu bricks\n", (unsigned long long)st.active_voxels,
+        fprintf(r, "  active   %llu voxels in %zu bricks\n", (unsigned long long)st.active_voxels,
                vol->brick_count);
-        printf("  values   min %g, max %g, mean %g\n", st.min, st.max, st.mean);
+        fprintf(r, "  values   min %g, max %g, mean %g\n", st.min, st.max, st.mean);
         if (density_scale != 1.0)
-            printf("  scaled   densities x %.9g (--normalize, --export-scale)\n", density_scale);
-        printf("  read / write  %.3f s / %.3f s\n", read_seconds, write_seconds);
+            fprintf(r, "  scaled   densities x %.9g (--normalize, --export-scale)\n", density_scale);
+        fprintf(r, "  read / write  %.3f s / %.3f s\n", read_seconds, write_seconds);
     }
 }
 
@@ -525,6 +528,9 @@ int main(int argc, char **argv)
     }
     if (optind < argc)
         return svo_tool_usage_error(TOOL, "unexpected argument '%s'", argv[optind]);
+    if (json && out && strcmp(out, "-") == 0)
+        return svo_tool_usage_error(TOOL, "--json: not allowed with -o - (both write to standard "
+                                          "output)");
     if (ex.normalize && ex.scale != 0.0)
         return svo_tool_usage_error(TOOL, "--normalize and --export-scale: give only one");
     if (!out)

@@ -304,24 +304,26 @@ int main(int argc, char **argv)
                "\"write_seconds\": %.6f, \"peak_rss_bytes\": %llu}\n",
                tree.value_scale, t1 - t0, bs.build_seconds, t3 - t2, (unsigned long long)rss);
     } else if (!quiet) {
-        printf("%s -> %s\n", in_path, out_path);
+        /* With -o - the file is on stdout: the report goes to stderr. */
+        FILE *r = strcmp(out_path, "-") == 0 ? stderr : stdout;
+        fprintf(r, "%s -> %s\n", in_path, out_path);
         if (import_line[0])
-            printf("  import          %s\n", import_line);
-        printf("  grid            %d x %d x %d, root %u^3 (depth %u)\n", tree.dims[0], tree.dims[1],
+            fprintf(r, "  import          %s\n", import_line);
+        fprintf(r, "  grid            %d x %d x %d, root %u^3 (depth %u)\n", tree.dims[0], tree.dims[1],
                tree.dims[2], 1u << tree.depth, tree.depth);
-        printf("  build           %.3f s (bottom-up)\n", bs.build_seconds);
-        printf("  read / write    %.3f s / %.3f s (the array is flattened as it is written)\n", t1 - t0,
+        fprintf(r, "  build           %.3f s (bottom-up)\n", bs.build_seconds);
+        fprintf(r, "  read / write    %.3f s / %.3f s (the array is flattened as it is written)\n", t1 - t0,
                t3 - t2);
-        printf("  array           %zu ints (%.2f MiB)\n", tree.int_count, tree.int_count * 4.0 / 1048576.0);
-        printf("  voxels          %llu, skipped (empty) %llu (%.1f%%)\n", (unsigned long long)bs.voxels,
+        fprintf(r, "  array           %zu ints (%.2f MiB)\n", tree.int_count, tree.int_count * 4.0 / 1048576.0);
+        fprintf(r, "  voxels          %llu, skipped (empty) %llu (%.1f%%)\n", (unsigned long long)bs.voxels,
                (unsigned long long)bs.voxels_skipped,
                bs.voxels ? 100.0 * (double)bs.voxels_skipped / (double)bs.voxels : 0.0);
-        printf("  slots           %llu parents, %llu leaves, %llu empty\n", (unsigned long long)bs.parents,
+        fprintf(r, "  slots           %llu parents, %llu leaves, %llu empty\n", (unsigned long long)bs.parents,
                (unsigned long long)bs.leaves, (unsigned long long)bs.empties);
-        printf("  leaves by level");
+        fprintf(r, "  leaves by level");
         for (uint32_t lv = 1; lv <= tree.depth; lv++)
-            printf(" %u:%llu", lv, (unsigned long long)bs.leaves_at_level[lv]);
-        printf("\n  peak memory     %.1f MiB (process RSS)\n", (double)rss / 1048576.0);
+            fprintf(r, " %u:%llu", lv, (unsigned long long)bs.leaves_at_level[lv]);
+        fprintf(r, "\n  peak memory     %.1f MiB (process RSS)\n", (double)rss / 1048576.0);
     }
     svo_packed_free(&tree);
     return SVO_EXIT_OK;
