@@ -6,3 +6,4 @@ svo_test(NAME formats_packed_file SOURCES test_packed_file.c LIBS svo_pack ZLIB:
 svo_test(NAME formats_transform SOURCES test_transform.c LIBS svo_pack ZLIB::ZLIB TIMEOUT 60 LABELS formats)
 svo_test(NAME formats_atomic SOURCES test_atomic.c LIBS svo_pack TIMEOUT 60 LABELS formats)
 svo_test(NAME test_parallel_deflate SOURCES test_parallel_deflate.c LIBS svo_formats ZLIB::ZLIB LABELS formats)
+svo_test(NAME formats_claims SOURCES test_format_claims.c LIBS svo_pack ZLIB::ZLIB TIMEOUT 60 LABELS formats)

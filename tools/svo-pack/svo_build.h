@@ -16,8 +16,8 @@
  * the array (svo_build) or not even that (svo_build_write). The 64 subtrees two levels
  * below the root are built on threads (each takes the next), the levels above by the
  * caller; the array is made on threads too, in ranges. Densities are quantized with
- * value_scale = 2^(ceil(log2(max)) - 30),
- * a power of two, so q <= 2^30 and the relative error is below 1e-9 of the maximum.
+ * value_scale = 2^(e - 30) where max = m 2^e, 0.5 <= m < 1 (frexp), a power of two, so
+ * q <= 2^30 and the error is at most 2^(e-31), 2^-30 of the maximum (formats/FORMAT.md).
  */
 #ifndef SVO_BUILD_H
 #define SVO_BUILD_H
