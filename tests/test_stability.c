@@ -873,28 +873,6 @@ static const char *view_bin(void)
     return path;
 }
 
-static float *read_pfm(const char *path, int *w, int *h)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return NULL;
-    char magic[3] = {0};
-    double scale = 0;
-    float *img = NULL;
-    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && strcmp(magic, "Pf") == 0 &&
-        fgetc(fp) == '\n' && *w > 0 && *h > 0) {
-        img = malloc((size_t)*w * *h * sizeof(float));
-        for (int j = *h - 1; j >= 0; j--)
-            if (fread(img + (size_t)j * *w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
-                free(img);
-                img = NULL;
-                break;
-            }
-    }
-    fclose(fp);
-    return img;
-}
-
 static unsigned char *read_png(const char *path, int *w, int *h)
 {
     png_image im;
@@ -940,35 +918,11 @@ typedef struct fcam {
     int w, h;
 } fcam;
 
-/* docs/viewer.md's camera ray of pixel (i, j) in double. */
+/* docs/viewer.md's camera ray of pixel (i, j) in double, normalized. */
 static void cam_ray(const fcam *c, int i, int j, double d[3])
 {
-    double f[3], r[3], u[3];
-    for (int a = 0; a < 3; a++)
-        f[a] = c->target[a] - c->eye[a];
-    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-    for (int a = 0; a < 3; a++)
-        f[a] /= l;
-    r[0] = -f[2];
-    r[1] = 0.0;
-    r[2] = f[0];
-    l = sqrt(r[0] * r[0] + r[2] * r[2]);
-    if (l < 1e-12) {
-        r[0] = 1.0;
-        r[2] = 0.0;
-    } else {
-        r[0] /= l;
-        r[2] /= l;
-    }
-    u[0] = r[1] * f[2] - r[2] * f[1];
-    u[1] = r[2] * f[0] - r[0] * f[2];
-    u[2] = r[0] * f[1] - r[1] * f[0];
-    double th = tan(c->fov * M_PI / 360.0);
-    double sx = (double)(2 * i + 1 - c->w) / c->w * th * c->w / c->h;
-    double sy = (double)(c->h - 2 * j - 1) / c->h * th;
-    for (int a = 0; a < 3; a++)
-        d[a] = f[a] + r[a] * sx + u[a] * sy;
-    l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    svo_test_camera_ray(c->eye, c->target, c->fov, c->w, c->h, i, j, d);
+    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     for (int a = 0; a < 3; a++)
         d[a] /= l;
 }
@@ -1010,7 +964,7 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
     if (rc != 0)
         return;
     int w, h, pw, ph;
-    float *tau = read_pfm(pfm, &w, &h);
+    float *tau = svo_test_read_pfm(pfm, &w, &h);
     unsigned char *rgb = read_png(png, &pw, &ph);
     CHECKF(tau && rgb && w == cam->w && h == cam->h && pw == w && ph == h, "%s: bad outputs",
            cam->name);

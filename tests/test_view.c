@@ -294,32 +294,8 @@ typedef struct ref_camera {
  * fwd + right (2(i+0.5)/W - 1) tan(fov/2) W/H + up (1 - 2(j+0.5)/H) tan(fov/2). */
 static void ref_ray(const ref_camera *c, int i, int j, double d[3])
 {
-    double f[3], r[3], u[3];
-    for (int a = 0; a < 3; a++)
-        f[a] = c->target[a] - c->eye[a];
-    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-    for (int a = 0; a < 3; a++)
-        f[a] /= l;
-    r[0] = -f[2];
-    r[1] = 0.0;
-    r[2] = f[0];
-    l = sqrt(r[0] * r[0] + r[2] * r[2]);
-    if (l < 1e-12) {
-        r[0] = 1.0;
-        r[2] = 0.0;
-    } else {
-        r[0] /= l;
-        r[2] /= l;
-    }
-    u[0] = r[1] * f[2] - r[2] * f[1];
-    u[1] = r[2] * f[0] - r[0] * f[2];
-    u[2] = r[0] * f[1] - r[1] * f[0];
-    double th = tan(c->fov * M_PI / 360.0);
-    double sx = (2.0 * (i + 0.5) / c->w - 1.0) * th * c->w / c->h;
-    double sy = (1.0 - 2.0 * (j + 0.5) / c->h) * th;
-    for (int a = 0; a < 3; a++)
-        d[a] = f[a] + r[a] * sx + u[a] * sy;
-    l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    svo_test_camera_ray(c->eye, c->target, c->fov, c->w, c->h, i, j, d);
+    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     for (int a = 0; a < 3; a++)
         d[a] /= l;
 }
@@ -410,33 +386,6 @@ static const char *view_bin(void)
     return path;
 }
 
-/* Reads a PFM written by svo-view into a top-row-first image (allocates). */
-static float *read_pfm(const char *path, int *w, int *h)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return NULL;
-    char magic[3] = {0};
-    double scale = 0;
-    float *img = NULL;
-    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && strcmp(magic, "Pf") == 0 &&
-        scale == -1.0 && fgetc(fp) == '\n' && *w > 0 && *h > 0) {
-        img = malloc((size_t)*w * *h * sizeof(float));
-        for (int j = *h - 1; j >= 0; j--) /* bottom row first, as the standard says */
-            if (fread(img + (size_t)j * *w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
-                free(img);
-                img = NULL;
-                break;
-            }
-        if (img && fgetc(fp) != EOF) { /* nothing may follow the data */
-            free(img);
-            img = NULL;
-        }
-    }
-    fclose(fp);
-    return img;
-}
-
 static unsigned char *read_png(const char *path, int *w, int *h)
 {
     png_image im;
@@ -480,7 +429,7 @@ static float *run_tau(const fixture *f, double v, const ref_camera *c, double si
     if (rc != 0)
         return NULL;
     int w, h;
-    float *img = read_pfm(out, &w, &h);
+    float *img = svo_test_read_pfm(out, &w, &h);
     CHECKF(img && w == c->w && h == c->h, "%s: bad PFM", out);
     return img;
 }
@@ -1060,7 +1009,7 @@ static int run_both(const fixture *f, const char *opts, const char *tag, float *
             return 0;
         float **t = k ? tau_c : tau_g;
         unsigned char **p = k ? png_c : png_g;
-        *t = read_pfm(pfm, w, h);
+        *t = svo_test_read_pfm(pfm, w, h);
         *p = read_png(png, w, h);
         CHECK(*t && *p);
         if (!*t || !*p)
@@ -1270,7 +1219,7 @@ static int cmd_image(void)
         CHECKF(rc == 0, "%s: %s", cmd, log);
         int w = 0, h = 0;
         unsigned char *img = rc == 0 ? read_png(png, &w, &h) : NULL;
-        float *tau = rc == 0 ? read_pfm(pfm, &w, &h) : NULL;
+        float *tau = rc == 0 ? svo_test_read_pfm(pfm, &w, &h) : NULL;
         CHECK(img && tau);
         int checked = 0, bad = 0, partial = 0;
         const double bgc[3] = {0.18, 0.22, 0.30}, smoke[3] = {0.92, 0.92, 0.94};
@@ -1378,7 +1327,7 @@ static void *run_image(const fixture *f, const char *dev, const char *opts, int 
     if (rc != 0)
         return NULL;
     int gw = 0, gh = 0;
-    void *img = pfm ? (void *)read_pfm(out, &gw, &gh) : (void *)read_png(out, &gw, &gh);
+    void *img = pfm ? (void *)svo_test_read_pfm(out, &gw, &gh) : (void *)read_png(out, &gw, &gh);
     CHECKF(img && gw == w && gh == h, "%s: bad output", out);
     if (img && (gw != w || gh != h)) {
         free(img);
@@ -1770,7 +1719,7 @@ static int cmd_options(void)
                strstr(json, "\"screenshot\": ") && strstr(json, "\"optical_depth\": "),
            "stats: %s", json);
     int w, h;
-    float *t = read_pfm(svo_test_path("s.pfm"), &w, &h);
+    float *t = svo_test_read_pfm(svo_test_path("s.pfm"), &w, &h);
     CHECK(t && w == 20 && h == 10);
     free(t);
     free_fixture(&f);

@@ -1,10 +1,15 @@
 #include "testutil.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
 
 long svo_test_checks;
 long svo_test_failures;
@@ -80,4 +85,55 @@ int svo_test_run(const char *command, const char **output)
     if (st == -1 || !WIFEXITED(st))
         return -1;
     return WEXITSTATUS(st);
+}
+
+void svo_test_camera_ray(const double eye[3], const double target[3], double fov_degrees, int w,
+                         int h, int i, int j, double d[3])
+{
+    double f[3], r[3] = {0.0, 0.0, 0.0}, u[3];
+    for (int a = 0; a < 3; a++)
+        f[a] = target[a] - eye[a];
+    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    for (int a = 0; a < 3; a++)
+        f[a] /= l;
+    l = sqrt(f[2] * f[2] + f[0] * f[0]);
+    if (l < 1e-12) {
+        r[0] = 1.0;
+    } else {
+        r[0] = -f[2] / l;
+        r[2] = f[0] / l;
+    }
+    u[0] = r[1] * f[2] - r[2] * f[1];
+    u[1] = r[2] * f[0] - r[0] * f[2];
+    u[2] = r[0] * f[1] - r[1] * f[0];
+    double th = tan(fov_degrees * M_PI / 360.0);
+    double sx = (2.0 * (i + 0.5) / w - 1.0) * th * w / h;
+    double sy = (1.0 - 2.0 * (j + 0.5) / h) * th;
+    for (int a = 0; a < 3; a++)
+        d[a] = f[a] + r[a] * sx + u[a] * sy;
+}
+
+float *svo_test_read_pfm(const char *path, int *w, int *h)
+{
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return NULL;
+    char magic[3] = {0};
+    double scale = 0;
+    float *img = NULL;
+    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && strcmp(magic, "Pf") == 0 &&
+        scale == -1.0 && fgetc(fp) == '\n' && *w > 0 && *h > 0) {
+        img = malloc((size_t)*w * (size_t)*h * sizeof(float));
+        for (int j = *h - 1; img && j >= 0; j--)
+            if (fread(img + (size_t)j * (size_t)*w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
+                free(img);
+                img = NULL;
+            }
+        if (img && fgetc(fp) != EOF) {
+            free(img);
+            img = NULL;
+        }
+    }
+    fclose(fp);
+    return img;
 }

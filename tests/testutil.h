@@ -46,4 +46,17 @@ const char *svo_test_path(const char *name);
  * *output (static buffer, NUL-terminated, truncated at 64 KiB) when output is not NULL. */
 int svo_test_run(const char *command, const char **output);
 
+/* svo-view's camera (docs/viewer.md) in double: fwd = normalize(target - eye), right =
+ * normalize(fwd x +y) (+x when looking straight up or down), up = right x fwd; pixel (i, j)
+ * of a w x h image, j = 0 the top row, looks along
+ * fwd + right (2(i+0.5)/w - 1) tan(fov/2) w/h + up (1 - 2(j+0.5)/h) tan(fov/2), returned in d
+ * as it is (through the image plane at distance 1, not normalized). */
+void svo_test_camera_ray(const double eye[3], const double target[3], double fov_degrees, int w,
+                         int h, int i, int j, double d[3]);
+
+/* Reads a one-channel PFM as svo-view writes it ("Pf", scale -1: little-endian, bottom row
+ * first, nothing after the data) into a top-row-first image (malloc'd); NULL when it is not
+ * such a file. */
+float *svo_test_read_pfm(const char *path, int *w, int *h);
+
 #endif
