@@ -89,6 +89,49 @@ static void encode_next(encode_job *job, int threads, size_t b)
     svo_io_parallel(threads, encode_range, job);
 }
 
+/* A job of threads parts for v, each buffer sized for its share of the bricks; NULL when
+ * out of memory. */
+static encode_job *encode_job_new(const svo_volume *v, int threads, int crc)
+{
+    encode_job *job = calloc(1, sizeof *job);
+    if (!job)
+        return NULL;
+    job->v = v;
+    job->crc = crc;
+    /* A small volume's records need less room than a whole part. */
+    size_t bricks = v->brick_count < ENCODE_BRICKS ? (v->brick_count ? v->brick_count : 1) : ENCODE_BRICKS;
+    for (int t = 0; t < threads; t++) {
+        job->part[t].buf = malloc(bricks * RECORD_MAX);
+        job->part[t].mn = INFINITY;
+        if (!job->part[t].buf) {
+            for (int k = 0; k < t; k++)
+                free(job->part[k].buf);
+            free(job);
+            return NULL;
+        }
+        svo_advise_huge(job->part[t].buf, bricks * RECORD_MAX);
+    }
+    return job;
+}
+
+/* The header's active count, minimum and maximum over every part; frees job (may be NULL). */
+static void encode_job_free(encode_job *job, int threads, uint64_t *active, float *vmin,
+                            float *vmax)
+{
+    *active = 0;
+    *vmin = INFINITY;
+    *vmax = 0.0f;
+    for (int t = 0; job && t < threads; t++) {
+        *active += job->part[t].active;
+        *vmin = job->part[t].mn < *vmin ? job->part[t].mn : *vmin;
+        *vmax = job->part[t].mx > *vmax ? job->part[t].mx : *vmax;
+        free(job->part[t].buf);
+    }
+    free(job);
+    if (!*active)
+        *vmin = *vmax = 0.0f;
+}
+
 /* The 192-byte header (FORMAT.md), its CRC included. */
 static void fill_header(unsigned char *h, const svo_volume *v, uint64_t active, float vmin, float vmax,
                         uint32_t encoding, uint64_t payload, uint64_t decoded, uint32_t crc)
@@ -134,18 +177,10 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
     int threads = v->brick_count >= 2 * ENCODE_BRICKS ? svo_io_threads() : 1;
     if (opt->threads > 0 && opt->threads < threads)
         threads = opt->threads;
-    encode_job *job = calloc(1, sizeof *job);
+    encode_job *job = st == SVO_OK ? encode_job_new(v, threads, 0) : NULL;
     if (st == SVO_OK && !job)
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    for (int t = 0; st == SVO_OK && t < threads; t++) {
-        job->part[t].buf = malloc((size_t)ENCODE_BRICKS * RECORD_MAX);
-        job->part[t].mn = INFINITY;
-        if (!job->part[t].buf)
-            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    }
     uint64_t decoded = 0;
-    if (job)
-        job->v = v;
     for (size_t b = 0; st == SVO_OK && b < v->brick_count;) {
         encode_next(job, threads, b);
         for (int t = 0; st == SVO_OK && t < threads; t++) {
@@ -156,17 +191,9 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
         if (opt->progress)
             opt->progress((double)b / (double)v->brick_count, opt->user);
     }
-    uint64_t active = 0;
-    float vmin = INFINITY, vmax = 0.0f;
-    for (int t = 0; job && t < threads; t++) {
-        active += job->part[t].active;
-        vmin = job->part[t].mn < vmin ? job->part[t].mn : vmin;
-        vmax = job->part[t].mx > vmax ? job->part[t].mx : vmax;
-        free(job->part[t].buf);
-    }
-    free(job);
-    if (!active)
-        vmin = vmax = 0.0f;
+    uint64_t active;
+    float vmin, vmax;
+    encode_job_free(job, threads, &active, &vmin, &vmax);
     if (st == SVO_OK)
         st = svo_payload_writer_end(&pw, err);
     if (st == SVO_OK) {
@@ -209,21 +236,10 @@ svo_status svo_volume_write_stream(int fd, const char *name, const svo_volume *v
         threads = svo_io_threads();
     if (v->brick_count < 2 * ENCODE_BRICKS)
         threads = 1;
-    encode_job *job = calloc(1, sizeof *job);
-    svo_status st = SVO_OK;
+    encode_job *job = encode_job_new(v, threads, 1);
     if (!job)
         return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", name);
-    job->v = v;
-    job->crc = 1;
-    for (int t = 0; st == SVO_OK && t < threads; t++) {
-        /* A small volume's records need less room than a whole part. */
-        size_t bricks = v->brick_count < ENCODE_BRICKS ? (v->brick_count ? v->brick_count : 1) : ENCODE_BRICKS;
-        job->part[t].buf = malloc(bricks * RECORD_MAX);
-        svo_advise_huge(job->part[t].buf, bricks * RECORD_MAX);
-        job->part[t].mn = INFINITY;
-        if (!job->part[t].buf)
-            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", name);
-    }
+    svo_status st = SVO_OK;
     uint64_t payload = 0;
     uint32_t crc = (uint32_t)crc32(0L, Z_NULL, 0);
     for (size_t b = 0; st == SVO_OK && b < v->brick_count;) {
@@ -236,17 +252,9 @@ svo_status svo_volume_write_stream(int fd, const char *name, const svo_volume *v
         }
         b = job->part[threads - 1].hi;
     }
-    uint64_t active = 0;
-    float vmin = INFINITY, vmax = 0.0f;
-    for (int t = 0; t < threads; t++) {
-        active += job->part[t].active;
-        vmin = job->part[t].mn < vmin ? job->part[t].mn : vmin;
-        vmax = job->part[t].mx > vmax ? job->part[t].mx : vmax;
-        free(job->part[t].buf);
-    }
-    free(job);
-    if (!active)
-        vmin = vmax = 0.0f;
+    uint64_t active;
+    float vmin, vmax;
+    encode_job_free(job, threads, &active, &vmin, &vmax);
     if (st == SVO_OK) {
         unsigned char h[SVO_VOLUME_HEADER_SIZE] = {0};
         fill_header(h, v, active, vmin, vmax, SVO_ENCODING_RAW, payload, payload, crc);

@@ -77,6 +77,11 @@ int svo_tool_parse_size(const char *tool, const char *opt, const char *s, uint64
     return 1;
 }
 
+int svo_tool_parse_max_memory(const char *tool, const char *s, uint64_t *out)
+{
+    return svo_tool_parse_size(tool, "--max-memory", s, (uint64_t)64 << 20, (uint64_t)1 << 40, out);
+}
+
 int svo_tool_parse_double(const char *tool, const char *opt, const char *s, double lo, double hi,
                           double *out)
 {

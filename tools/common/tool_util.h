@@ -62,9 +62,9 @@ int svo_tool_getopt_error(const char *tool, int optopt_char, const char *arg);
  * per file. */
 void svo_tool_note_once(const char *tool, const char *message);
 
-/* --max-memory's range: below 64 MiB OpenVDB cannot start; 1 TiB is beyond any machine. */
-#define SVO_TOOL_MIN_SANDBOX_MEMORY ((uint64_t)64 << 20)
-#define SVO_TOOL_MAX_SANDBOX_MEMORY ((uint64_t)1 << 40)
+/* --max-memory SIZE, the VDB sandbox's limit, as svo_tool_parse_size in 64M..1024G (below
+ * 64 MiB OpenVDB cannot start; 1 TiB is beyond any machine). */
+int svo_tool_parse_max_memory(const char *tool, const char *s, uint64_t *out);
 
 /* Monotonic seconds. */
 double svo_tool_now(void);

@@ -503,8 +503,7 @@ int main(int argc, char **argv)
             ex.normalize = 1;
             break;
         case OPT_MAX_MEMORY:
-            if (!svo_tool_parse_size(TOOL, "--max-memory", optarg, SVO_TOOL_MIN_SANDBOX_MEMORY,
-                                     SVO_TOOL_MAX_SANDBOX_MEMORY, &in.max_memory))
+            if (!svo_tool_parse_max_memory(TOOL, optarg, &in.max_memory))
                 return SVO_EXIT_USAGE;
             break;
         case 'q':

@@ -264,8 +264,7 @@ int main(int argc, char **argv)
         case 'j': json = 1; break;
         case 'S': no_sandbox = 1; break;
         case 'M':
-            if (!svo_tool_parse_size(TOOL, "--max-memory", optarg, SVO_TOOL_MIN_SANDBOX_MEMORY,
-                                     SVO_TOOL_MAX_SANDBOX_MEMORY, &max_memory))
+            if (!svo_tool_parse_max_memory(TOOL, optarg, &max_memory))
                 return SVO_EXIT_USAGE;
             break;
         case 'h': usage(); return SVO_EXIT_OK;
