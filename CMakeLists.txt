@@ -43,9 +43,10 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 enable_testing()
 
+# Rooms in the order data flows (docs/ARCHITECTURE.md): each depends only on those before.
 add_subdirectory(formats)
-add_subdirectory(tools)
-if(SVO_WITH_VIEWER AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/CMakeLists.txt)
+if(SVO_WITH_VIEWER)
   add_subdirectory(runtime)
 endif()
+add_subdirectory(tools)
 add_subdirectory(tests)

@@ -1,3 +1,5 @@
+# The formats room: the files (.svol, .svo), their errors, transforms and atomic output. It
+# depends on nothing of ours; everything else depends on it (docs/ARCHITECTURE.md).
 add_library(svo_formats STATIC
   svo_error.c
   svo_atomic.c
@@ -7,8 +9,11 @@ add_library(svo_formats STATIC
   svo_volume_file.c
   svo_packed.c
   svo_packed_file.c)
-target_include_directories(svo_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Public headers only: internal/ (svo_io.h) is for this room and the VDB bridge.
+target_include_directories(svo_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/internal)
 target_link_libraries(svo_formats PUBLIC ZLIB::ZLIB Threads::Threads m)
+set(SVO_FORMATS_INTERNAL_DIR ${CMAKE_CURRENT_SOURCE_DIR}/internal CACHE INTERNAL "")
 
 # The OpenVDB bridge (the project's only C++) lives in formats/vdb.
 if(SVO_WITH_VDB AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vdb/CMakeLists.txt)

@@ -32,10 +32,10 @@ void svo_advise_huge(void *p, size_t n)
 #endif
 }
 
-int svo_io_threads(void)
+int svo_parallel_threads(void)
 {
     long n = sysconf(_SC_NPROCESSORS_ONLN);
-    return n < 1 ? 1 : n > SVO_IO_MAX_THREADS ? SVO_IO_MAX_THREADS : (int)n;
+    return n < 1 ? 1 : n > SVO_PARALLEL_MAX_THREADS ? SVO_PARALLEL_MAX_THREADS : (int)n;
 }
 
 typedef struct parallel_arg {
@@ -51,13 +51,13 @@ static void *parallel_main(void *p)
     return NULL;
 }
 
-void svo_io_parallel(int count, void (*fn)(void *ctx, int i), void *ctx)
+void svo_parallel_for(int count, void (*fn)(void *ctx, int i), void *ctx)
 {
-    pthread_t tid[SVO_IO_MAX_THREADS];
-    parallel_arg args[SVO_IO_MAX_THREADS];
-    int started[SVO_IO_MAX_THREADS] = {0};
-    if (count > SVO_IO_MAX_THREADS)
-        count = SVO_IO_MAX_THREADS;
+    pthread_t tid[SVO_PARALLEL_MAX_THREADS];
+    parallel_arg args[SVO_PARALLEL_MAX_THREADS];
+    int started[SVO_PARALLEL_MAX_THREADS] = {0};
+    if (count > SVO_PARALLEL_MAX_THREADS)
+        count = SVO_PARALLEL_MAX_THREADS;
     for (int i = 1; i < count; i++) {
         args[i] = (parallel_arg){fn, ctx, i};
         started[i] = pthread_create(&tid[i], NULL, parallel_main, &args[i]) == 0;

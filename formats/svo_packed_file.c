@@ -234,9 +234,9 @@ static void split_encode(void *ctx, int i)
     free(scratch);
 }
 
-/* Up to SVO_IO_MAX_THREADS chunks encoded at once, then walked in order. */
+/* Up to SVO_PARALLEL_MAX_THREADS chunks encoded at once, then walked in order. */
 typedef struct split_batch {
-    split_chunk chunk[SVO_IO_MAX_THREADS];
+    split_chunk chunk[SVO_PARALLEL_MAX_THREADS];
     int count;
     uint64_t first;   /* the batch's first slot */
     split_walk *walk;
@@ -248,7 +248,7 @@ typedef struct split_batch {
 static void *split_batch_run(void *arg)
 {
     split_batch *b = arg;
-    svo_io_parallel(b->count, split_encode, b->chunk);
+    svo_parallel_for(b->count, split_encode, b->chunk);
     b->st = SVO_OK;
     for (int c = 0; c < b->count && b->st == SVO_OK; c++) {
         const int32_t *ints = b->chunk[c].ints;
@@ -319,8 +319,8 @@ static svo_status split_write(svo_atomic *out, svo_packed *p, svo_packed_fill_fn
                               const int32_t *whole, const svo_write_options *opt, split_tally *t,
                               svo_error *err)
 {
-    int threads = opt->threads > 0 ? opt->threads : svo_io_threads();
-    threads = threads > SVO_IO_MAX_THREADS ? SVO_IO_MAX_THREADS : threads;
+    int threads = opt->threads > 0 ? opt->threads : svo_parallel_threads();
+    threads = threads > SVO_PARALLEL_MAX_THREADS ? SVO_PARALLEL_MAX_THREADS : threads;
     const size_t step = (size_t)threads * SPLIT_CHUNK, N = p->int_count;
     split_walk walk;
     walk_init(&walk, p->depth);

@@ -52,7 +52,7 @@ typedef struct encode_part {
 typedef struct encode_job {
     const svo_volume *v;
     int crc;                  /* 1: each part also takes its CRC-32 (raw output to a descriptor) */
-    encode_part part[SVO_IO_MAX_THREADS];
+    encode_part part[SVO_PARALLEL_MAX_THREADS];
 } encode_job;
 
 static void encode_range(void *ctx, int t)
@@ -86,7 +86,7 @@ static void encode_next(encode_job *job, int threads, size_t b)
         job->part[t].lo = lo < n ? lo : n;
         job->part[t].hi = lo + ENCODE_BRICKS < n ? lo + ENCODE_BRICKS : n;
     }
-    svo_io_parallel(threads, encode_range, job);
+    svo_parallel_for(threads, encode_range, job);
 }
 
 /* A job of threads parts for v, each buffer sized for its share of the bricks; NULL when
@@ -174,7 +174,7 @@ svo_status svo_volume_write(const char *path, const svo_volume *v, const svo_wri
     st = svo_atomic_write(&out, h, sizeof h, err); /* placeholder; filled in below */
     if (st == SVO_OK)
         st = svo_payload_writer_begin(&pw, &out, opt->zlib_level, opt->threads, err);
-    int threads = v->brick_count >= 2 * ENCODE_BRICKS ? svo_io_threads() : 1;
+    int threads = v->brick_count >= 2 * ENCODE_BRICKS ? svo_parallel_threads() : 1;
     if (opt->threads > 0 && opt->threads < threads)
         threads = opt->threads;
     encode_job *job = st == SVO_OK ? encode_job_new(v, threads, 0) : NULL;
@@ -232,8 +232,8 @@ svo_status svo_volume_write_stream(int fd, const char *name, const svo_volume *v
 {
     if (!name)
         name = "(stream)";
-    if (threads <= 0 || threads > SVO_IO_MAX_THREADS)
-        threads = svo_io_threads();
+    if (threads <= 0 || threads > SVO_PARALLEL_MAX_THREADS)
+        threads = svo_parallel_threads();
     if (v->brick_count < 2 * ENCODE_BRICKS)
         threads = 1;
     encode_job *job = encode_job_new(v, threads, 1);
@@ -364,7 +364,7 @@ typedef struct values_job {
     const unsigned char *buf;
     const uint64_t *offs; /* record start per brick, within buf */
     svo_volume *v;
-    values_part part[SVO_IO_MAX_THREADS];
+    values_part part[SVO_PARALLEL_MAX_THREADS];
 } values_job;
 
 static void values_range(void *ctx, int t)
@@ -437,7 +437,7 @@ typedef struct crc_job {
     const unsigned char *p;
     size_t n;
     int parts;
-    uint32_t crc[SVO_IO_MAX_THREADS];
+    uint32_t crc[SVO_PARALLEL_MAX_THREADS];
 } crc_job;
 
 static void crc_range(void *ctx, int t)
@@ -458,8 +458,8 @@ static uint32_t parallel_crc(const unsigned char *p, size_t n)
     crc_job j;
     j.p = p;
     j.n = n;
-    j.parts = n >= (16u << 20) ? svo_io_threads() : 1;
-    svo_io_parallel(j.parts, crc_range, &j);
+    j.parts = n >= (16u << 20) ? svo_parallel_threads() : 1;
+    svo_parallel_for(j.parts, crc_range, &j);
     uint32_t c = j.crc[0];
     for (int t = 1; t < j.parts; t++) {
         size_t len = n * (size_t)(t + 1) / (size_t)j.parts - n * (size_t)t / (size_t)j.parts;
@@ -633,7 +633,7 @@ static svo_status read_svol(const char *path, const void *data, size_t size, con
         if (!job) {
             st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
         } else {
-            int threads = n < 2048 ? 1 : svo_io_threads();
+            int threads = n < 2048 ? 1 : svo_parallel_threads();
             job->path = path;
             job->encoding = encoding;
             job->header_size = header_size;
@@ -644,7 +644,7 @@ static svo_status read_svol(const char *path, const void *data, size_t size, con
                 job->part[t].lo = n * (size_t)t / (size_t)threads;
                 job->part[t].hi = n * (size_t)(t + 1) / (size_t)threads;
             }
-            svo_io_parallel(threads, values_range, job);
+            svo_parallel_for(threads, values_range, job);
             for (int t = 0; t < threads; t++) {
                 values_part *p = &job->part[t];
                 if (p->st != SVO_OK) {

@@ -1,5 +1,5 @@
-# svo-view: the OpenGL compute viewer, and svo_view (its library: scene placement, the CPU
-# path, outputs, GL context and renderer) that the tests link.
+# The viewer's libraries (svo-view's main is tools/svo-view): svo_view_cpu (scene placement,
+# the CPU path, outputs) and svo_view (GL context and renderer), which the tests link too.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
@@ -26,7 +26,3 @@ target_link_libraries(svo_view_cpu PUBLIC svo_formats PNG::PNG Threads::Threads 
 add_library(svo_view STATIC shader_source.c ${SVO_SHADERS_C} gl_context.c gl_render.c view_app.c)
 target_include_directories(svo_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svo_view PUBLIC svo_view_cpu PkgConfig::EPOXY PkgConfig::GLFW)
-
-add_executable(svo-view main.c)
-target_link_libraries(svo-view PRIVATE svo_view svo_toolutil)
-install(TARGETS svo-view RUNTIME DESTINATION bin)

@@ -19,6 +19,13 @@ endfunction()
 add_library(svo_testutil STATIC testutil.c)
 target_include_directories(svo_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# The test oracles: independent computations the code under test is compared with. The
+# reference pack (svo_reference.h) is the thesis's naive build, which svo_build's array
+# must equal (test_pack); svo-pack-reference (tools/bench) times it.
+add_library(svo_reference STATIC oracles/svo_reference.c)
+target_include_directories(svo_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/oracles)
+target_link_libraries(svo_reference PUBLIC svo_formats m)
+
 file(GLOB SVO_TEST_FRAGMENTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 list(SORT SVO_TEST_FRAGMENTS)
 foreach(fragment ${SVO_TEST_FRAGMENTS})

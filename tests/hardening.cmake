@@ -54,7 +54,7 @@ endforeach()
 
 # Hostile node arrays through the CPU path and the compute shader.
 if(TARGET svo_view)
-  svo_test(NAME test_gpu_hostile SOURCES test_gpu_hostile.c LIBS svo_view svo_pack ARGS cpu
+  svo_test(NAME test_gpu_hostile SOURCES test_gpu_hostile.c LIBS svo_view svo_octree ARGS cpu
            TIMEOUT 300 LABELS hardening)
   add_test(NAME test_gpu_hostile_gl COMMAND test_gpu_hostile gl)
   set_tests_properties(test_gpu_hostile_gl PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS hardening)

@@ -1,5 +1,5 @@
 # The benchmark peers (NanoVDB's HDDA in C++ and PNanoVDB's in GLSL) against svo-view: the
-# same per-pixel optical depth, so tools/bench.sh peers times equal work. Only when the
+# same per-pixel optical depth, so tools/bench/bench.sh peers times equal work. Only when the
 # peers are built (libnanovdb-dev installed).
 if(TARGET bench_nanovdb AND TARGET bench_pnanovdb AND TARGET svo-view)
   add_test(NAME test_peers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_peers.sh)

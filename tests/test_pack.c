@@ -1,5 +1,5 @@
 /* Octree builder tests. References, independent of the builder:
- *  - the reference pack (tools/svo-bench/svo_reference.h: the thesis's naive build, every
+ *  - the reference pack (tests/oracles/svo_reference.h: the thesis's naive build, every
  *    voxel inserted from the root, equal leaf siblings merged, flattened depth first),
  *    which must make the same array, byte for byte;
  *  - a point-query decoder for the packed array;

@@ -1,5 +1,5 @@
 #!/bin/sh
-# test_peers.sh - equal work for tools/bench.sh peers: NanoVDB's own DDA against our octree.
+# test_peers.sh - equal work for tools/bench/bench.sh peers: NanoVDB's own DDA against our octree.
 #
 # The benchmark peers (bench_nanovdb: nanovdb::HDDA in double; bench_pnanovdb: PNanoVDB.h's
 # HDDA in a GLSL compute shader) and svo-view --volume-only --world-units render the same

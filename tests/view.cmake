@@ -2,7 +2,7 @@
 # The GL ones need headless OpenGL 4.3 (Mesa's llvmpipe through EGL in CI); they fail
 # without it unless SVO_TEST_ALLOW_NO_GL=1, which turns that into a skip.
 if(TARGET svo_view)
-  svo_test(NAME test_view SOURCES test_view.c LIBS svo_view svo_pack ARGS traverse
+  svo_test(NAME test_view SOURCES test_view.c LIBS svo_view svo_octree ARGS traverse
            TIMEOUT 300 LABELS view)
   foreach(what cpu units octree texture agree image frame hostile options limits)
     add_test(NAME test_view_${what} COMMAND test_view ${what}

@@ -19,7 +19,8 @@ find_path(SVO_SECCOMP_INCLUDE_DIR seccomp.h)
 find_library(SVO_SECCOMP_LIBRARY seccomp)
 add_library(svo_vdb STATIC svo_vdb.cpp svo_vdb_fd.cpp svo_vdb_sandbox.c)
 target_compile_features(svo_vdb PRIVATE cxx_std_17)
-target_include_directories(svo_vdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(svo_vdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  PRIVATE ${SVO_FORMATS_INTERNAL_DIR})
 target_link_libraries(svo_vdb PUBLIC svo_formats PRIVATE OpenVDB::openvdb)
 if(SVO_SECCOMP_INCLUDE_DIR AND SVO_SECCOMP_LIBRARY)
   message(STATUS "libseccomp: ${SVO_SECCOMP_LIBRARY} (the OpenVDB sandbox's filter)")
@@ -38,33 +39,31 @@ endif()
 # linker language from the static libraries too, and this makes it explicit.
 set_target_properties(svo_vdb PROPERTIES LINKER_LANGUAGE CXX)
 
-# For C++ code that builds fixtures with the OpenVDB API (tests, the benchmark): the
+# For C++ code that builds fixtures with the OpenVDB API (tests, the benchmarks): the
 # imported target is local to this directory, an interface target is visible everywhere.
 add_library(svo_vdb_openvdb INTERFACE)
 target_link_libraries(svo_vdb_openvdb INTERFACE svo_vdb OpenVDB::openvdb)
 
-# Not a test: timings for tools/dev bench.
-add_executable(bench_vdb bench_vdb.cpp)
-target_link_libraries(bench_vdb PRIVATE svo_vdb_openvdb)
-# Where ../shared/testdata/vdb is looked for when SVO_SOURCE_DIR is not set.
-target_compile_definitions(bench_vdb PRIVATE SVO_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-
-# The benchmark peers (tools/bench.sh peers): NanoVDB's HDDA over the same grid. Only when
-# Debian's libnanovdb-dev is installed (a benchmark-only dependency: header-only).
-if(SVO_WITH_PEERS)
-  find_path(SVO_NANOVDB_INCLUDE_DIR nanovdb/NanoVDB.h)
+# The libraries a program linking the installed static libsvo_vdb needs (tools/sdk): the
+# files behind OpenVDB's imported targets, which only this directory sees.
+set(_svo_vdb_link "")
+foreach(t OpenVDB::openvdb Imath::Imath IlmBase::Half TBB::tbb Boost::iostreams)
+  if(TARGET ${t})
+    get_target_property(_cfgs ${t} IMPORTED_CONFIGURATIONS)
+    set(_props IMPORTED_LOCATION)
+    foreach(c ${_cfgs})
+      list(APPEND _props IMPORTED_LOCATION_${c})
+    endforeach()
+    foreach(p ${_props})
+      get_target_property(_loc ${t} ${p})
+      if(_loc)
+        list(APPEND _svo_vdb_link ${_loc})
+        break()
+      endif()
+    endforeach()
+  endif()
+endforeach()
+if(SVO_SECCOMP_INCLUDE_DIR AND SVO_SECCOMP_LIBRARY)
+  list(APPEND _svo_vdb_link ${SVO_SECCOMP_LIBRARY})
 endif()
-if(SVO_WITH_PEERS AND SVO_NANOVDB_INCLUDE_DIR)
-  message(STATUS "NanoVDB in ${SVO_NANOVDB_INCLUDE_DIR}: building the benchmark peers")
-  add_library(svo_nanovdb STATIC svo_nanovdb.cpp)
-  target_include_directories(svo_nanovdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-    SYSTEM PRIVATE ${SVO_NANOVDB_INCLUDE_DIR})
-  target_link_libraries(svo_nanovdb PUBLIC svo_formats Threads::Threads PRIVATE OpenVDB::openvdb)
-  set_target_properties(svo_nanovdb PROPERTIES LINKER_LANGUAGE CXX)
-  # PNanoVDB.h is read at run time by the GLSL peer (never copied into this repository).
-  set(SVO_PNANOVDB_HEADER ${SVO_NANOVDB_INCLUDE_DIR}/nanovdb/PNanoVDB.h CACHE INTERNAL "")
-  add_executable(bench_nanovdb bench_nanovdb.cpp)
-  target_link_libraries(bench_nanovdb PRIVATE svo_nanovdb)
-else()
-  message(STATUS "No benchmark peers (SVO_WITH_PEERS is OFF, or no nanovdb/NanoVDB.h: libnanovdb-dev)")
-endif()
+set(SVO_VDB_LINK_FILES "${_svo_vdb_link}" CACHE INTERNAL "")

@@ -15,21 +15,9 @@
 #include <zlib.h>
 
 #include "svo_atomic.h"
+#include "svo_bytes.h"
 #include "svo_common.h"
-
-static inline void svo_put_u16(unsigned char *p, uint16_t v) { p[0] = (unsigned char)v; p[1] = (unsigned char)(v >> 8); }
-static inline void svo_put_u32(unsigned char *p, uint32_t v) { for (int i = 0; i < 4; i++) p[i] = (unsigned char)(v >> (8 * i)); }
-static inline void svo_put_u64(unsigned char *p, uint64_t v) { for (int i = 0; i < 8; i++) p[i] = (unsigned char)(v >> (8 * i)); }
-static inline uint16_t svo_get_u16(const unsigned char *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
-static inline uint32_t svo_get_u32(const unsigned char *p) { uint32_t v = 0; for (int i = 3; i >= 0; i--) v = (v << 8) | p[i]; return v; }
-static inline uint64_t svo_get_u64(const unsigned char *p) { uint64_t v = 0; for (int i = 7; i >= 0; i--) v = (v << 8) | p[i]; return v; }
-static inline void svo_put_i32(unsigned char *p, int32_t v) { svo_put_u32(p, (uint32_t)v); }
-static inline int32_t svo_get_i32(const unsigned char *p) { return (int32_t)svo_get_u32(p); }
-void svo_put_f64(unsigned char *p, double v);
-double svo_get_f64(const unsigned char *p);
-/* Inline: the .svol reader and svo-pack's builder call these once per stored voxel. */
-static inline void svo_put_f32(unsigned char *p, float v) { uint32_t u; memcpy(&u, &v, 4); svo_put_u32(p, u); }
-static inline float svo_get_f32(const unsigned char *p) { uint32_t u = svo_get_u32(p); float v; memcpy(&v, &u, 4); return v; }
+#include "svo_parallel.h"
 
 /* 1 when this machine stores int32/float in little-endian order (then arrays are copied
  * as they are). */
@@ -45,19 +33,6 @@ typedef struct svo_reader {
 svo_status svo_reader_open(svo_reader *r, const char *path, svo_error *err);
 svo_status svo_reader_read(svo_reader *r, void *buf, size_t n, svo_error *err);
 void svo_reader_close(svo_reader *r);
-
-/* Asks the kernel to back [p, p + n) with transparent huge pages where it can (Linux,
- * THP in "madvise" mode): a large buffer then takes 512x fewer page faults. A hint only. */
-void svo_advise_huge(void *p, size_t n);
-
-/* Threads for parallel work: online CPUs, at most SVO_IO_MAX_THREADS. */
-enum { SVO_IO_MAX_THREADS = 8 };
-int svo_io_threads(void);
-
-/* Runs fn(ctx, i) for i = 0..count-1 (count <= SVO_IO_MAX_THREADS), i = 0 on the calling
- * thread and the others on threads of their own (or on the calling thread, in turn, where
- * a thread cannot be had). Returns when all are done. */
-void svo_io_parallel(int count, void (*fn)(void *ctx, int i), void *ctx);
 
 /* zlib cannot expand data by more than about 1032:1; a declared decoded size beyond that
  * for the payload's length is a forgery (a zlib bomb is stopped by the declared size). */

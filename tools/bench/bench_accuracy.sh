@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench_accuracy.sh BUILD_DIR [--full] [--cpu] - speed against accuracy (`tools/dev bench accuracy`).
+# tools/bench/bench_accuracy.sh BUILD_DIR [--full] [--cpu] - speed against accuracy (`tools/dev bench accuracy`).
 #
 # For each asset (the thesis's noise at 64, 128 and 256^3; 512^3 with --full; the shared
 # smoke_000002.vdb through svo-pack when ../shared/testdata/vdb has it) and each setting
@@ -40,7 +40,7 @@ jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" | head -n 1; }
 
 assets="noise64 noise128 noise256"
 [ $full = 1 ] && assets="$assets noise512"
-vdb="$(dirname "$0")/../../shared/testdata/vdb/smoke_000002.vdb"
+vdb="$(dirname "$0")/../../../shared/testdata/vdb/smoke_000002.vdb"
 [ -f "$vdb" ] && assets="$assets smoke2"
 
 make_asset() { # NAME -> $work/NAME.svo

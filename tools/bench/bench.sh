@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench.sh BUILD_DIR [core|noise|vdb|view|traversal|peers|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
+# tools/bench/bench.sh BUILD_DIR [core|noise|vdb|view|traversal|peers|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -133,7 +133,7 @@ peers() {
     "$bin/svo-pack" "$p/noise$res.svol" -q -o "$p/noise$res.svo" >/dev/null
     rm -f "$p/noise$res.svol"
     assets="noise$res:$p/noise$res.vdb"
-    smoke="$(dirname "$0")/../../shared/testdata/vdb/smoke_000002.vdb"
+    smoke="$(dirname "$0")/../../../shared/testdata/vdb/smoke_000002.vdb"
     if [ -f "$smoke" ]; then
         "$bin/svo-pack" "$smoke" -q -o "$p/smoke2.svo" >/dev/null
         assets="$assets smoke2:$smoke"
@@ -200,12 +200,12 @@ peers) peers ;;
 vdb) vdb ;;
 noise) noise ;;
 batch) sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
-# Speed against accuracy (tools/bench_accuracy.sh; not part of all: minutes): --full adds 512^3.
+# Speed against accuracy (tools/bench/bench_accuracy.sh; not part of all: minutes): --full adds 512^3.
 accuracy) sh "$(dirname "$0")/bench_accuracy.sh" "$build" $([ $full -eq 1 ] && echo --full) ;;
 view)
     if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
     ;;
-# The traversals against the texture on issue 7's default asset (tools/bench_traversal.sh).
+# The traversals against the texture on issue 7's default asset (tools/bench/bench_traversal.sh).
 traversal) sh "$(dirname "$0")/bench_traversal.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
 all)
     core

@@ -1,4 +1,4 @@
-/* bench_pnanovdb: the GLSL peer of tools/bench.sh peers. PNanoVDB.h's HDDA (pnanovdb_hdda_*)
+/* bench_pnanovdb: the GLSL peer of tools/bench/bench.sh peers. PNanoVDB.h's HDDA (pnanovdb_hdda_*)
  * in a GLSL 4.50 compute shader renders the optical depth of svo-view --volume-only's
  * primary rays through the NanoVDB grid of a .vdb, headless (runtime/gl_context.c: Mesa's
  * llvmpipe here), timed like svo-view --stats: the frame's tiles dispatched, then glFinish.

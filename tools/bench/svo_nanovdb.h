@@ -13,10 +13,10 @@
  *   svo_nanovdb_free(g);
  *
  * Not part of svo: built only when Debian's libnanovdb-dev (nanovdb/NanoVDB.h) is found, for
- * tools/bench.sh peers and the agreement test, which compare svo-view with the strongest
+ * tools/bench/bench.sh peers and the agreement test, which compare svo-view with the strongest
  * public renderer of the same data: nanovdb::HDDA (nanovdb/util/HDDA.h) over the NanoVDB
  * tree in double precision here, and PNanoVDB.h's pnanovdb_hdda_* in a GLSL compute shader
- * (tools/svo-bench/bench_pnanovdb.c), on the grid buffer svo_nanovdb_buffer() returns.
+ * (tools/bench/bench_pnanovdb.c), on the grid buffer svo_nanovdb_buffer() returns.
  *
  * The work is svo-view's --volume-only frame: for each pixel the optical depth
  *   tau = sigma_scale * sum over the voxels the primary ray crosses of density * chord,
@@ -99,7 +99,7 @@ svo_status svo_nanovdb_write_pfm(const char *path, const float *tau, int width, 
                                  svo_error *err);
 
 /* Writes {"device", "width", "height", "frames", "frame_ms": {"median", "min", "max",
- * "all"}} in the layout of svo-view --stats (tools/bench.sh reads the median). */
+ * "all"}} in the layout of svo-view --stats (tools/bench/bench.sh reads the median). */
 svo_status svo_nanovdb_write_stats(const char *path, const char *device, int width, int height,
                                    const double *frame_ms, int frames, svo_error *err);
 

@@ -18,7 +18,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "svo_io.h"
+#include "svo_bytes.h"
+#include "svo_parallel.h"
 
 enum { NODE_EMPTY = 0, NODE_LEAF = 1, NODE_PARENT = 2 };
 
@@ -442,8 +443,8 @@ typedef struct scan_job {
     float floor_value;
     size_t n;
     int parts;
-    float vmax[SVO_IO_MAX_THREADS];
-    uint64_t active[SVO_IO_MAX_THREADS];
+    float vmax[SVO_PARALLEL_MAX_THREADS];
+    uint64_t active[SVO_PARALLEL_MAX_THREADS];
 } scan_job;
 
 static void scan_range(void *ctx, int t)
@@ -454,10 +455,13 @@ static void scan_range(void *ctx, int t)
     uint64_t active = 0;
     if (j->recs) {
         for (size_t b = lo; b < hi; b++) {
-            const unsigned char *rec = j->recs->data + j->recs->offsets[b];
-            uint32_t count = svo_get_u32(rec + 12);
-            for (uint32_t k = 0; k < count; k++) {
-                float d = svo_get_f32(rec + 80 + 4 * (size_t)k);
+            uint64_t mask[8];
+            const unsigned char *values = svo_volume_records_active(j->recs, b, mask);
+            unsigned count = 0;
+            for (int w = 0; w < 8; w++)
+                count += (unsigned)__builtin_popcountll(mask[w]);
+            for (unsigned k = 0; k < count; k++) {
+                float d = svo_get_f32(values + 4 * (size_t)k);
                 int on = d > floor_value;
                 float kept = on ? d : 0.0f;
                 active += (uint64_t)on;
@@ -546,7 +550,7 @@ static node build_parallel(builder *bs, int threads, svo_error *errs)
         bs[t].reports = 0;
         bs[t].err = &errs[t];
     }
-    svo_io_parallel(threads, task_run, &job);
+    svo_parallel_for(threads, task_run, &job);
     for (int t = 1; t < threads; t++)
         if (bs[t].st != SVO_OK && b->st == SVO_OK) {
             b->st = bs[t].st;
@@ -643,16 +647,16 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
         return svo_error_set(err, SVO_ERR_LIMIT, "pack: %zu bricks are more than the builder indexes (2^31 - 1)", n);
     *depth_out = depth;
     tr->t0 = now_seconds();
-    int threads = opt->threads > 0 ? opt->threads : n >= 256 ? svo_io_threads() : 1;
-    if (threads > SVO_IO_MAX_THREADS)
-        threads = SVO_IO_MAX_THREADS;
+    int threads = opt->threads > 0 ? opt->threads : n >= 256 ? svo_parallel_threads() : 1;
+    if (threads > SVO_PARALLEL_MAX_THREADS)
+        threads = SVO_PARALLEL_MAX_THREADS;
     tr->threads = threads;
 
     pool *pl = &tr->pl;
     atomic_init(&pl->segs_used, 0);
     atomic_init(&pl->bricks_done, 0);
-    builder bs[SVO_IO_MAX_THREADS];
-    svo_error errs[SVO_IO_MAX_THREADS];
+    builder bs[SVO_PARALLEL_MAX_THREADS];
+    svo_error errs[SVO_PARALLEL_MAX_THREADS];
     builder *bp = &bs[0];
     memset(bs, 0, sizeof bs);
     bp->opt = opt;
@@ -680,7 +684,7 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
         sj.floor_value = floor_value;
         sj.n = n;
         sj.parts = threads;
-        svo_io_parallel(threads, scan_range, &sj);
+        svo_parallel_for(threads, scan_range, &sj);
         for (int t = 0; t < threads; t++) {
             vmax = sj.vmax[t] > vmax ? sj.vmax[t] : vmax;
             active += sj.active[t];
@@ -855,8 +859,8 @@ typedef struct fill_job {
     int32_t *dst;
     size_t g0, gn;
     int parts;
-    svo_status st[SVO_IO_MAX_THREADS];
-    svo_error err[SVO_IO_MAX_THREADS];
+    svo_status st[SVO_PARALLEL_MAX_THREADS];
+    svo_error err[SVO_PARALLEL_MAX_THREADS];
 } fill_job;
 
 static void fill_part(void *ctx, int p)
@@ -925,7 +929,7 @@ static svo_status tree_fill(void *user, int32_t *dst, size_t first, size_t count
      * it saves. */
     size_t most = j->gn / 65536 + 1;
     j->parts = (size_t)t->threads < most ? t->threads : (int)most;
-    svo_io_parallel(j->parts, fill_part, j);
+    svo_parallel_for(j->parts, fill_part, j);
     svo_status st = SVO_OK;
     for (int p = 0; p < j->parts && st == SVO_OK; p++)
         if (j->st[p] != SVO_OK) {

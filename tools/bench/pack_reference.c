@@ -1,4 +1,4 @@
-/* svo-pack-reference: the reference pack (svo_reference.h) as a tool, for tools/bench.sh
+/* svo-pack-reference: the reference pack (svo_reference.h) as a tool, for tools/bench/bench.sh
  * core to time and measure beside svo-pack in the same run. It reads what svo-pack reads
  * (the same reader table, so the same libraries are mapped) and writes the same .svo bytes
  * as svo-pack for a lossless, full-depth pack; the build and the flattening run on one

@@ -1,4 +1,4 @@
-/* svo-accuracy: the exact reference of tools/bench_accuracy.sh, and the error of a render
+/* svo-accuracy: the exact reference of tools/bench/bench_accuracy.sh, and the error of a render
  * against it. Independent of the renderer's integration: its own double-precision rays,
  * slab tests and cell walks; only the placement (svo_view_place), default camera and
  * default sigma are svo-view's, so both look at the same scene.
@@ -23,7 +23,7 @@
  *       |got - ref| / max(ref, got) over the pixels where max(ref, got) > 1e-3 of the image's
  *       largest tau (fainter ones are corner clips of a voxel, all rounding), its maximum
  *       (and where) and mean, and the largest |got - ref| over all pixels; exit 1 when
- *       max_rel > R or mean_rel > R (tools/bench.sh peers and the peers test: equal work).
+ *       max_rel > R or mean_rel > R (tools/bench/bench.sh peers and the peers test: equal work).
  *       --clamp T compares min(tau, T): with rays that stop once tau > T, how far past T a
  *       ray got depends on which voxel float rounding puts the crossing in.
  */

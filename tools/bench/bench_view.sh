@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench_view.sh BUILD_DIR [--quick | --full] [--cpu]
+# tools/bench/bench_view.sh BUILD_DIR [--quick | --full] [--cpu]
 #
 # svo-view frame times, both modes, beside the thesis's Table 3.2 (Radeon HD 7970,
 # 1024x768). Volumes are the thesis's noise (svo-gen --res N, then svo-pack), made once

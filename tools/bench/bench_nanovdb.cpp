@@ -1,4 +1,4 @@
-/* bench_nanovdb.cpp - the C++ peer of tools/bench.sh peers: NanoVDB's own HDDA, in double
+/* bench_nanovdb.cpp - the C++ peer of tools/bench/bench.sh peers: NanoVDB's own HDDA, in double
  * precision, renders the optical depth of svo-view --volume-only's primary rays.
  *
  *   bench_nanovdb smoke.vdb --eye 60,40,90 --target 0,0,0 --size 512x384 --threads 2 \

@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench_batch.sh BUILD_DIR [--quick] - called by `tools/bench.sh BUILD_DIR batch`.
+# tools/bench/bench_batch.sh BUILD_DIR [--quick] - called by `tools/bench/bench.sh BUILD_DIR batch`.
 # tools/batch.mk on 16 thesis-smoke assets at 128^3 (seeds 1..16, gen -> pack -> CPU
 # thumbnail), from scratch each time: wall time with make -j1 against -j2. Two -j2 rows:
 # the tools' own threads left at their default (every core) and pinned to 1 (THREADS=1),

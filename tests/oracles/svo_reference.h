@@ -1,6 +1,6 @@
 /* svo_reference.h - the reference pack: the thesis's naive octree build, plain and single
  * threaded, kept to check svo_build against (tests/test_pack.c) and to time it against
- * (svo-pack-reference, tools/bench.sh core).
+ * (svo-pack-reference, tools/bench/bench.sh core).
  *
  *   svo_reference_options opt = {0};            // only 0 is empty
  *   svo_packed p;

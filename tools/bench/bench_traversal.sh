@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench_traversal.sh BUILD_DIR [--quick] [--rounds N] - the octree traversals against the
+# tools/bench/bench_traversal.sh BUILD_DIR [--quick] [--rounds N] - the octree traversals against the
 # texture on issue 7's default asset (`tools/dev bench traversal`).
 #
 # 256^3 thesis noise (svo-gen --res 256, svo-pack), volume size 8, 512x384, the default
@@ -13,7 +13,7 @@
 #     octree's; when even the finest step is less accurate, the ratio against it is an
 #     upper bound (a finer step only costs more), printed with "<".
 # Tau errors are of the primary rays' optical depth against svo-accuracy's exact reference
-# (double precision, its own cell walk), as in tools/bench_accuracy.sh.
+# (double precision, its own cell walk), as in tools/bench/bench_accuracy.sh.
 # --quick: 64^3 instead of 256^3, one round.
 set -eu
 if [ $# -lt 1 ]; then sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
