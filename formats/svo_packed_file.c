@@ -581,6 +581,121 @@ svo_status svo_packed_write(const char *path, const svo_packed *p, const svo_wri
     return svo_packed_write_fill(path, &copy, fill_from_array, &af, opt, err);
 }
 
+/* An array in memory on a little-endian host: its ints are the payload's bytes, compressed
+ * where they lie, 4 blocks at a time. */
+static svo_status write_array(svo_payload_writer *pw, const svo_packed *p, const int32_t *whole,
+                              const svo_write_options *opt, svo_error *err)
+{
+    svo_status st = SVO_OK;
+    const size_t step = 4 * (size_t)SVO_DEFLATE_BLOCK / 4; /* ints: 4 blocks */
+    for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
+        size_t n = p->int_count - i < step ? p->int_count - i : step;
+        st = svo_payload_writer_write(pw, whole + i, 4 * n, err);
+        if (opt->progress)
+            opt->progress((double)i / (double)p->int_count, opt->user);
+    }
+    return st;
+}
+
+/* A fill on a little-endian host: two buffers in turn, one filled while the other is
+ * compressed, each of one block, or two from 4 compression threads on (a fill is on
+ * threads of its own, and the buffers are the write's memory: with 2 threads, 8 MiB less
+ * at the peak of svo-pack 512^3). */
+static svo_status write_filled(svo_payload_writer *pw, const char *path, const svo_packed *p,
+                               svo_packed_fill_fn fill, void *user, const svo_write_options *opt,
+                               svo_error *err)
+{
+    svo_status st = SVO_OK;
+    const size_t step = (size_t)(pw->threads >= 4 ? 2 : 1) * SVO_DEFLATE_BLOCK / 4;
+    int32_t *buf[2] = {malloc(step * sizeof(int32_t)), malloc(step * sizeof(int32_t))};
+    if (!buf[0] || !buf[1])
+        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+    size_t n = p->int_count < step ? p->int_count : step;
+    if (st == SVO_OK)
+        st = fill(user, buf[0], 0, n, err);
+    for (size_t i = 0, k = 0; st == SVO_OK && i < p->int_count; k ^= 1) {
+        size_t next = i + n, m = p->int_count - next < step ? p->int_count - next : step;
+        compress_job job = {pw, buf[k], 4 * n, SVO_OK, {0}};
+        pthread_t tid;
+        int threaded = next < p->int_count && pthread_create(&tid, NULL, compress_run, &job) == 0;
+        if (!threaded)
+            compress_run(&job);
+        svo_status fst = next < p->int_count ? fill(user, buf[k ^ 1], next, m, err) : SVO_OK;
+        if (threaded)
+            pthread_join(tid, NULL);
+        if (job.st != SVO_OK) {
+            st = job.st;
+            if (err)
+                *err = job.err;
+        } else {
+            st = fst;
+        }
+        i = next;
+        n = m;
+        if (opt->progress)
+            opt->progress((double)next / (double)p->int_count, opt->user);
+    }
+    free(buf[0]);
+    free(buf[1]);
+    return st;
+}
+
+/* Elsewhere (a big-endian host): the ints made, then converted to little-endian, a chunk
+ * at a time. */
+static svo_status write_converted(svo_payload_writer *pw, const char *path, const svo_packed *p,
+                                  svo_packed_fill_fn fill, void *user, const svo_write_options *opt,
+                                  svo_error *err)
+{
+    svo_status st = SVO_OK;
+    const size_t step = CHUNK_INTS;
+    int32_t *ints = malloc(step * sizeof *ints);
+    unsigned char *chunk = malloc(step * 4);
+    if (!ints || !chunk)
+        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+    for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
+        size_t n = p->int_count - i < step ? p->int_count - i : step;
+        if ((st = fill(user, ints, i, n, err)) != SVO_OK)
+            break;
+        for (size_t k = 0; k < n; k++)
+            svo_put_i32(chunk + 4 * k, ints[k]);
+        st = svo_payload_writer_write(pw, chunk, 4 * n, err);
+        if (opt->progress)
+            opt->progress((double)i / (double)p->int_count, opt->user);
+    }
+    free(ints);
+    free(chunk);
+    return st;
+}
+
+/* The 256-byte header (FORMAT.md), its CRC included; split says version 1.1. */
+static void put_header(unsigned char *h, const svo_packed *p, int split, uint32_t encoding,
+                       uint64_t payload, uint32_t crc)
+{
+    memcpy(h, SVOP_MAGIC, 8);
+    svo_put_u16(h + 8, SVO_PACKED_VERSION_MAJOR);
+    svo_put_u16(h + 10, split ? SVO_PACKED_VERSION_MINOR : 0); /* 1.0 readers read raw and zlib */
+    svo_put_u32(h + 12, SVO_PACKED_HEADER_SIZE);
+    svo_put_u32(h + 16, p->depth);
+    svo_put_u32(h + 20, 1u << p->depth);
+    for (int a = 0; a < 3; a++) {
+        svo_put_i32(h + 24 + 4 * a, p->dims[a]);
+        svo_put_i32(h + 36 + 4 * a, p->index_min[a]);
+        svo_put_f64(h + 144 + 8 * a, p->world_min[a]);
+        svo_put_f64(h + 168 + 8 * a, p->world_max[a]);
+    }
+    for (int i = 0; i < 12; i++)
+        svo_put_f64(h + 48 + 8 * i, p->index_to_world[i]);
+    svo_put_f64(h + 192, p->value_scale);
+    svo_put_u64(h + 200, p->int_count);
+    svo_put_u64(h + 208, p->parent_count);
+    svo_put_u64(h + 216, p->leaf_count);
+    svo_put_u64(h + 224, p->empty_count);
+    svo_put_u32(h + 232, encoding);
+    svo_put_u64(h + 240, payload);
+    svo_put_u32(h + 248, crc);
+    svo_put_u32(h + 252, (uint32_t)crc32(0L, h, 252));
+}
+
 svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fill_fn fill,
                                  void *user, const svo_write_options *opt, svo_error *err)
 {
@@ -604,103 +719,22 @@ svo_status svo_packed_write_fill(const char *path, svo_packed *p, svo_packed_fil
         st = svo_payload_writer_begin(&pw, &out, opt->zlib_level == SVO_PACKED_ZLIB ? 0 : opt->zlib_level,
                                       opt->threads, err);
     /* On a little-endian host the ints are the payload's bytes: an array is compressed
-     * where it lies; a fill goes to two buffers in turn, one filled while the other is
-     * compressed, each of one block, or two from 4 compression threads on (a fill is on
-     * threads of its own, and the buffers are the write's memory: with 2 threads, 8 MiB
-     * less at the peak of svo-pack 512^3).
-     * Elsewhere the ints are converted to little-endian first. */
+     * where it lies, a fill as it is made. Elsewhere they are converted first. */
     const int as_is = svo_host_is_little_endian();
     const int32_t *array = fill == fill_from_array ? ((const array_fill *)user)->nodes : NULL;
-    const int32_t *whole = as_is ? array : NULL;
-    if (split) {
-        if (st == SVO_OK)
-            st = split_write(&out, p, fill, user, array, opt, &tally, err);
-    } else if (whole) {
-        const size_t step = 4 * (size_t)SVO_DEFLATE_BLOCK / 4; /* ints: 4 blocks */
-        for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
-            size_t n = p->int_count - i < step ? p->int_count - i : step;
-            st = svo_payload_writer_write(&pw, whole + i, 4 * n, err);
-            if (opt->progress)
-                opt->progress((double)i / (double)p->int_count, opt->user);
-        }
-    } else if (as_is) {
-        const size_t step = (size_t)(pw.threads >= 4 ? 2 : 1) * SVO_DEFLATE_BLOCK / 4;
-        int32_t *buf[2] = {malloc(step * sizeof(int32_t)), malloc(step * sizeof(int32_t))};
-        if (st == SVO_OK && (!buf[0] || !buf[1]))
-            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-        size_t n = p->int_count < step ? p->int_count : step;
-        if (st == SVO_OK)
-            st = fill(user, buf[0], 0, n, err);
-        for (size_t i = 0, k = 0; st == SVO_OK && i < p->int_count; k ^= 1) {
-            size_t next = i + n, m = p->int_count - next < step ? p->int_count - next : step;
-            compress_job job = {&pw, buf[k], 4 * n, SVO_OK, {0}};
-            pthread_t tid;
-            int threaded = next < p->int_count && pthread_create(&tid, NULL, compress_run, &job) == 0;
-            if (!threaded)
-                compress_run(&job);
-            svo_status fst = next < p->int_count ? fill(user, buf[k ^ 1], next, m, err) : SVO_OK;
-            if (threaded)
-                pthread_join(tid, NULL);
-            if (job.st != SVO_OK) {
-                st = job.st;
-                if (err)
-                    *err = job.err;
-            } else {
-                st = fst;
-            }
-            i = next;
-            n = m;
-            if (opt->progress)
-                opt->progress((double)next / (double)p->int_count, opt->user);
-        }
-        free(buf[0]);
-        free(buf[1]);
-    } else {
-        const size_t step = CHUNK_INTS;
-        int32_t *ints = malloc(step * sizeof *ints);
-        unsigned char *chunk = malloc(step * 4);
-        if (st == SVO_OK && (!ints || !chunk))
-            st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-        for (size_t i = 0; st == SVO_OK && i < p->int_count; i += step) {
-            size_t n = p->int_count - i < step ? p->int_count - i : step;
-            const int32_t *src = whole ? whole + i : ints;
-            if (!whole && (st = fill(user, ints, i, n, err)) != SVO_OK)
-                break;
-            for (size_t k = 0; k < n; k++)
-                svo_put_i32(chunk + 4 * k, src[k]);
-            st = svo_payload_writer_write(&pw, chunk, 4 * n, err);
-            if (opt->progress)
-                opt->progress((double)i / (double)p->int_count, opt->user);
-        }
-        free(ints);
-        free(chunk);
-    }
+    if (st == SVO_OK && split)
+        st = split_write(&out, p, fill, user, array, opt, &tally, err);
+    else if (st == SVO_OK && as_is && array)
+        st = write_array(&pw, p, array, opt, err);
+    else if (st == SVO_OK && as_is)
+        st = write_filled(&pw, path, p, fill, user, opt, err);
+    else if (st == SVO_OK)
+        st = write_converted(&pw, path, p, fill, user, opt, err);
     if (st == SVO_OK && !split)
         st = svo_payload_writer_end(&pw, err);
     if (st == SVO_OK) {
-        memcpy(h, SVOP_MAGIC, 8);
-        svo_put_u16(h + 8, SVO_PACKED_VERSION_MAJOR);
-        svo_put_u16(h + 10, split ? SVO_PACKED_VERSION_MINOR : 0); /* 1.0 readers read raw and zlib */
-        svo_put_u32(h + 12, SVO_PACKED_HEADER_SIZE);
-        svo_put_u32(h + 16, p->depth);
-        svo_put_u32(h + 20, 1u << p->depth);
-        for (int a = 0; a < 3; a++) {
-            svo_put_i32(h + 24 + 4 * a, p->dims[a]);
-            svo_put_i32(h + 36 + 4 * a, p->index_min[a]);
-            svo_put_f64(h + 144 + 8 * a, p->world_min[a]);
-            svo_put_f64(h + 168 + 8 * a, p->world_max[a]);
-        }
-        for (int i = 0; i < 12; i++)
-            svo_put_f64(h + 48 + 8 * i, p->index_to_world[i]);
-        svo_put_f64(h + 192, p->value_scale);
-        svo_put_u64(h + 200, p->int_count);
-        svo_put_u64(h + 208, p->parent_count);
-        svo_put_u64(h + 216, p->leaf_count);
-        svo_put_u64(h + 224, p->empty_count);
-        svo_put_u32(h + 232, split ? SVO_ENCODING_SPLIT : pw.encoding);
-        svo_put_u64(h + 240, split ? tally.size : pw.payload_size);
-        svo_put_u32(h + 248, split ? tally.crc : pw.crc);
-        svo_put_u32(h + 252, (uint32_t)crc32(0L, h, 252));
+        put_header(h, p, split, split ? SVO_ENCODING_SPLIT : pw.encoding, split ? tally.size : pw.payload_size,
+                   split ? tally.crc : pw.crc);
         st = svo_atomic_write_at(&out, 0, h, sizeof h, err);
     }
     svo_payload_writer_free(&pw);

@@ -468,25 +468,32 @@ static uint32_t parallel_crc(const unsigned char *p, size_t n)
     return c;
 }
 
-/* Reads and checks a .svol file; with expand, into whole bricks (*out's volume), else
- * keeping the decoded records (out->data, out->offsets; out->vol.brick_values NULL). */
-static svo_status read_svol(const char *path, const void *data, size_t size, const svo_read_options *opt,
-                            int expand, svo_volume_records *out, svo_file_info *info, svo_error *err)
-{
-    svo_read_options defaults = {0};
-    if (!opt)
-        opt = &defaults;
-    memset(out, 0, sizeof *out);
+/* One .svol read under way: what the header says, then the decoded payload, where each
+ * record starts in it and what its values add up to. */
+typedef struct svol_read {
+    const char *path;
     svo_reader r;
-    svo_status st = data ? reader_from_memory(&r, data, size, path, err) : svo_reader_open(&r, path, err);
-    if (st != SVO_OK)
-        return st;
+    uint16_t major, minor;
+    uint32_t header_size, encoding, crc;
+    uint64_t bricks, active, payload, decoded;
+    float vmin, vmax;
+    svo_volume v;             /* the header's dims and placement, then the bricks */
+    svo_payload_reader *pr;   /* NULL when the payload is borrowed */
+    unsigned char *buf;       /* the decoded payload */
+    int borrowed;             /* buf lies in the caller's image: not ours to free */
+    uint32_t borrowed_crc;
+    uint64_t *offs;           /* record start per brick, within buf */
+    size_t n;                 /* records */
+    uint64_t seen_active;
+    float seen_min, seen_max;
+} svol_read;
+
+/* The fixed fields (magic, version, header size), then the whole header, checked. */
+static svo_status read_header(svol_read *s, svo_error *err)
+{
+    const char *path = s->path;
     unsigned char fixed[16] = {0}; /* read below even when the file is shorter */
-    unsigned char *h = NULL, *buf = NULL;
-    uint64_t *offs = NULL;
-    svo_payload_reader *pr = NULL;
-    svo_volume v = {0};
-    st = svo_reader_read(&r, fixed, sizeof fixed, err);
+    svo_status st = svo_reader_read(&s->r, fixed, sizeof fixed, err);
     if (st == SVO_OK && memcmp(fixed, SVOL_MAGIC, 8) != 0)
         st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 0: not a .svol volume file (bad magic)", path);
     uint16_t major = svo_get_u16(fixed + 8), minor = svo_get_u16(fixed + 10);
@@ -500,66 +507,83 @@ static svo_status read_svol(const char *path, const void *data, size_t size, con
     if (st == SVO_OK && (header_size < SVO_VOLUME_HEADER_SIZE || header_size > MAX_HEADER))
         st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 12: header size %u is not in %d..%d", path,
                            header_size, SVO_VOLUME_HEADER_SIZE, MAX_HEADER);
+    unsigned char *h = NULL;
     if (st == SVO_OK && !(h = malloc(header_size)))
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
     if (st == SVO_OK) {
         memcpy(h, fixed, sizeof fixed);
-        st = svo_reader_read(&r, h + 16, header_size - 16, err);
+        st = svo_reader_read(&s->r, h + 16, header_size - 16, err);
     }
-    uint64_t bricks = 0, active = 0, payload = 0, decoded = 0;
-    uint32_t encoding = 0, crc = 0;
-    float vmin = 0, vmax = 0;
     if (st == SVO_OK)
-        st = parse_header(path, h, header_size, r.size, &v, &bricks, &active, &vmin, &vmax,
-                          &encoding, &payload, &decoded, &crc, err);
-    /* 1. The whole decoded payload into memory (about 1/6 of the bricks it describes), in
-     *    pieces, grown as bytes actually arrive: a forged size allocates no more than the
-     *    data holds. A raw payload already in memory is checked where it is (its size is
-     *    the image's, as parse_header checked): no copy, its CRC-32 taken on threads. */
-    const int borrowed = st == SVO_OK && data && expand && encoding == SVO_ENCODING_RAW;
-    uint32_t borrowed_crc = 0;
-    if (borrowed) {
-        buf = (unsigned char *)data + header_size;
-        borrowed_crc = parallel_crc(buf, (size_t)decoded);
+        st = parse_header(path, h, header_size, s->r.size, &s->v, &s->bricks, &s->active, &s->vmin,
+                          &s->vmax, &s->encoding, &s->payload, &s->decoded, &s->crc, err);
+    free(h);
+    s->major = major;
+    s->minor = minor;
+    s->header_size = header_size;
+    return st;
+}
+
+/* 1. The whole decoded payload into memory (about 1/6 of the bricks it describes), in
+ *    pieces, grown as bytes actually arrive: a forged size allocates no more than the data
+ *    holds. A raw payload already in memory (data, the image) is checked where it is (its
+ *    size is the image's, as parse_header checked): no copy, its CRC-32 taken on threads. */
+static svo_status read_payload(svol_read *s, const void *data, int expand, const svo_read_options *opt,
+                               svo_error *err)
+{
+    const char *path = s->path;
+    const uint64_t decoded = s->decoded;
+    s->borrowed = data && expand && s->encoding == SVO_ENCODING_RAW;
+    if (s->borrowed) {
+        s->buf = (unsigned char *)data + s->header_size;
+        s->borrowed_crc = parallel_crc(s->buf, (size_t)decoded);
+        return SVO_OK;
     }
-    if (st == SVO_OK && !borrowed && !(pr = malloc(sizeof *pr)))
-        st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-    if (st == SVO_OK && !borrowed)
-        st = svo_payload_reader_begin(pr, &r, encoding, payload, decoded, err);
-    size_t have = borrowed ? (size_t)decoded : 0, cap = 0;
+    if (!(s->pr = malloc(sizeof *s->pr)))
+        return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+    svo_status st = svo_payload_reader_begin(s->pr, &s->r, s->encoding, s->payload, decoded, err);
+    size_t have = 0, cap = 0;
     /* The first allocation: all of it where the file's bytes make that plausible (zlib's
      * 1032:1 would allow a forged size 1000 times the file). */
-    uint64_t first = encoding == SVO_ENCODING_RAW ? decoded : 16 * payload + (1u << 20);
+    uint64_t first = s->encoding == SVO_ENCODING_RAW ? decoded : 16 * s->payload + (1u << 20);
     while (st == SVO_OK && have < decoded) {
         size_t piece = decoded - have < (4u << 20) ? (size_t)(decoded - have) : (4u << 20);
         if (have + piece > cap) {
             size_t want = cap ? 2 * cap : first > (8u << 20) ? (size_t)first : (8u << 20);
             if (want > decoded)
                 want = (size_t)decoded;
-            unsigned char *grown = realloc(buf, want);
-            if (!grown) {
-                st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu decoded bytes", path, want);
-                break;
-            }
-            buf = grown;
+            unsigned char *grown = realloc(s->buf, want);
+            if (!grown)
+                return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu decoded bytes", path, want);
+            s->buf = grown;
             cap = want;
-            svo_advise_huge(buf, cap);
+            svo_advise_huge(s->buf, cap);
         }
-        st = svo_payload_reader_read(pr, buf + have, piece, err);
+        st = svo_payload_reader_read(s->pr, s->buf + have, piece, err);
         have += piece;
         if (st == SVO_OK && opt->progress)
             opt->progress(0.5 * (double)have / (double)decoded, opt->user);
     }
-    /* 2. The records' shape, in order: counts, masks, positions, ascending order. */
+    return st;
+}
+
+/* 2. The records' shape, in order: counts, masks, positions, ascending order; s->offs gets
+ *    where each starts. */
+static svo_status check_records(svol_read *s, svo_error *err)
+{
+    const char *path = s->path;
+    const unsigned char *buf = s->buf;
+    const uint64_t decoded = s->decoded;
+    const uint32_t encoding = s->encoding, header_size = s->header_size;
+    const svo_volume *v = &s->v;
     size_t n = 0, offs_cap = 0;
     uint64_t at = 0, prev_key = 0;
+    uint64_t *offs = NULL;
     char where[64];
-    for (uint64_t b = 0; st == SVO_OK && b < bricks; b++) {
-        if (decoded - at < RECORD_FIXED) {
-            st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
-                               path, (unsigned long long)(encoding ? r.pos : header_size + at));
-            break;
-        }
+    for (uint64_t b = 0; b < s->bricks; b++) {
+        if (decoded - at < RECORD_FIXED)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
+                                 path, (unsigned long long)(encoding ? s->r.pos : header_size + at));
         const unsigned char *rec = buf + at;
         int32_t c[3];
         for (int a = 0; a < 3; a++)
@@ -567,142 +591,176 @@ static svo_status read_svol(const char *path, const void *data, size_t size, con
         uint32_t count = svo_get_u32(rec + 12), bits = 0;
         for (int w = 0; w < 8; w++)
             bits += (uint32_t)__builtin_popcountll(svo_get_u64(rec + 16 + 8 * w));
-        if (count != bits || count == 0) {
-            st = svo_error_set(err, SVO_ERR_FORMAT,
-                               "%s: %s: brick %d,%d,%d says %u active voxels, its mask holds %u", path,
-                               record_place(where, sizeof where, encoding, header_size, at),
-                               c[0], c[1], c[2], count, bits);
-            break;
-        }
-        for (int a = 0; a < 3 && st == SVO_OK; a++)
-            if (c[a] < 0 || c[a] >= bricks_along(v.dims[a]))
-                st = svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: brick %d,%d,%d lies outside the grid",
-                                   path, record_place(where, sizeof where, encoding, header_size, at),
-                                   c[0], c[1], c[2]);
-        if (st != SVO_OK)
-            break;
-        uint64_t key = svo_volume_brick_key(&v, c);
-        if (n > 0 && prev_key >= key) {
-            st = svo_error_set(err, SVO_ERR_FORMAT,
-                               "%s: %s: brick %d,%d,%d is out of ascending order or repeated", path,
-                               record_place(where, sizeof where, encoding, header_size, at), c[0], c[1], c[2]);
-            break;
-        }
+        if (count != bits || count == 0)
+            return svo_error_set(err, SVO_ERR_FORMAT,
+                                 "%s: %s: brick %d,%d,%d says %u active voxels, its mask holds %u", path,
+                                 record_place(where, sizeof where, encoding, header_size, at),
+                                 c[0], c[1], c[2], count, bits);
+        for (int a = 0; a < 3; a++)
+            if (c[a] < 0 || c[a] >= bricks_along(v->dims[a]))
+                return svo_error_set(err, SVO_ERR_FORMAT, "%s: %s: brick %d,%d,%d lies outside the grid",
+                                     path, record_place(where, sizeof where, encoding, header_size, at),
+                                     c[0], c[1], c[2]);
+        uint64_t key = svo_volume_brick_key(v, c);
+        if (n > 0 && prev_key >= key)
+            return svo_error_set(err, SVO_ERR_FORMAT,
+                                 "%s: %s: brick %d,%d,%d is out of ascending order or repeated", path,
+                                 record_place(where, sizeof where, encoding, header_size, at), c[0], c[1], c[2]);
         prev_key = key;
-        if (decoded - at - RECORD_FIXED < 4 * (uint64_t)count) {
-            st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
-                               path, (unsigned long long)(encoding ? r.pos : header_size + at + RECORD_FIXED));
-            break;
-        }
+        if (decoded - at - RECORD_FIXED < 4 * (uint64_t)count)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
+                                 path, (unsigned long long)(encoding ? s->r.pos : header_size + at + RECORD_FIXED));
         if (n == offs_cap) {
             size_t want = offs_cap ? 2 * offs_cap : 1024;
             uint64_t *grown = realloc(offs, want * sizeof *offs);
-            if (!grown) {
-                st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-                break;
-            }
-            offs = grown;
+            if (!grown)
+                return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
+            s->offs = offs = grown;
             offs_cap = want;
         }
         offs[n++] = at;
         at += RECORD_FIXED + 4 * (uint64_t)count;
     }
-    if (st == SVO_OK && decoded != at)
-        st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 176: %llu decoded bytes follow the last brick",
-                           path, (unsigned long long)(decoded - at));
-    /* 3. The bricks, exactly as many as the records, zeroed by the allocator; the values on
-     *    threads, each brick independent of the others. */
-    if (st == SVO_OK && n > 0) {
-        v.brick_coords = malloc(n * 3 * sizeof *v.brick_coords);
-        v.brick_values = expand ? calloc(n * SVO_BRICK_VOXELS, sizeof *v.brick_values) : NULL;
-        if (!v.brick_coords || (expand && !v.brick_values))
+    s->n = n;
+    if (decoded != at)
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte 176: %llu decoded bytes follow the last brick",
+                             path, (unsigned long long)(decoded - at));
+    return SVO_OK;
+}
+
+/* 3. The bricks, exactly as many as the records, zeroed by the allocator (with expand; else
+ *    their coordinates only); the values checked (and with expand, stored) on threads, each
+ *    brick independent of the others. */
+static svo_status read_values(svol_read *s, int expand, svo_error *err)
+{
+    const char *path = s->path;
+    size_t n = s->n;
+    svo_volume *v = &s->v;
+    s->seen_active = 0;
+    s->seen_min = INFINITY;
+    s->seen_max = 0.0f;
+    svo_status st = SVO_OK;
+    if (n > 0) {
+        v->brick_coords = malloc(n * 3 * sizeof *v->brick_coords);
+        v->brick_values = expand ? calloc(n * SVO_BRICK_VOXELS, sizeof *v->brick_values) : NULL;
+        if (!v->brick_coords || (expand && !v->brick_values))
             st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu bricks (%zu MiB)", path, n,
                                expand ? n * SVO_BRICK_VOXELS * sizeof(float) >> 20 : n * 12 >> 20);
-        v.brick_capacity = st == SVO_OK ? n : 0;
+        v->brick_capacity = st == SVO_OK ? n : 0;
     }
-    uint64_t seen_active = 0;
-    float seen_min = INFINITY, seen_max = 0.0f;
+    values_job *job = NULL;
     if (st == SVO_OK && n > 0) {
         if (expand)
-            svo_advise_huge(v.brick_values, n * SVO_BRICK_VOXELS * sizeof *v.brick_values);
-        v.brick_count = n;
+            svo_advise_huge(v->brick_values, n * SVO_BRICK_VOXELS * sizeof *v->brick_values);
+        v->brick_count = n;
         for (size_t b = 0; b < n; b++)
             for (int a = 0; a < 3; a++)
-                v.brick_coords[3 * b + a] = svo_get_i32(buf + offs[b] + 4 * a);
-        values_job *job = malloc(sizeof *job);
-        if (!job) {
+                v->brick_coords[3 * b + a] = svo_get_i32(s->buf + s->offs[b] + 4 * a);
+        if (!(job = malloc(sizeof *job)))
             st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
-        } else {
-            int threads = n < 2048 ? 1 : svo_parallel_threads();
-            job->path = path;
-            job->encoding = encoding;
-            job->header_size = header_size;
-            job->buf = buf;
-            job->offs = offs;
-            job->v = &v;
-            for (int t = 0; t < threads; t++) {
-                job->part[t].lo = n * (size_t)t / (size_t)threads;
-                job->part[t].hi = n * (size_t)(t + 1) / (size_t)threads;
-            }
-            svo_parallel_for(threads, values_range, job);
-            for (int t = 0; t < threads; t++) {
-                values_part *p = &job->part[t];
-                if (p->st != SVO_OK) {
-                    st = p->st;
-                    if (err)
-                        *err = p->err;
-                    break;
-                }
-                seen_active += p->active;
-                seen_min = p->mn < seen_min ? p->mn : seen_min;
-                seen_max = p->mx > seen_max ? p->mx : seen_max;
-            }
-            free(job);
-        }
     }
-    if (!seen_active)
-        seen_min = 0.0f;
-    uint32_t got_crc = borrowed_crc;
-    if (st == SVO_OK && !borrowed)
-        st = svo_payload_reader_end(pr, &got_crc, err);
-    if (st == SVO_OK && got_crc != crc)
+    if (job) {
+        int threads = n < 2048 ? 1 : svo_parallel_threads();
+        job->path = path;
+        job->encoding = s->encoding;
+        job->header_size = s->header_size;
+        job->buf = s->buf;
+        job->offs = s->offs;
+        job->v = v;
+        for (int t = 0; t < threads; t++) {
+            job->part[t].lo = n * (size_t)t / (size_t)threads;
+            job->part[t].hi = n * (size_t)(t + 1) / (size_t)threads;
+        }
+        svo_parallel_for(threads, values_range, job);
+        for (int t = 0; t < threads; t++) {
+            values_part *p = &job->part[t];
+            if (p->st != SVO_OK) {
+                st = p->st;
+                if (err)
+                    *err = p->err;
+                break;
+            }
+            s->seen_active += p->active;
+            s->seen_min = p->mn < s->seen_min ? p->mn : s->seen_min;
+            s->seen_max = p->mx > s->seen_max ? p->mx : s->seen_max;
+        }
+        free(job);
+    }
+    if (!s->seen_active)
+        s->seen_min = 0.0f;
+    return st;
+}
+
+/* The payload's CRC-32 (and nothing after its end), then the header's count and range
+ * against what the bricks hold. */
+static svo_status check_totals(svol_read *s, svo_error *err)
+{
+    uint32_t got_crc = s->borrowed_crc;
+    svo_status st = s->borrowed ? SVO_OK : svo_payload_reader_end(s->pr, &got_crc, err);
+    if (st == SVO_OK && got_crc != s->crc)
         st = svo_error_set(err, SVO_ERR_CHECKSUM,
-                           "%s: byte 184: payload CRC-32 is %08x, the data gives %08x", path, crc, got_crc);
-    if (st == SVO_OK && (seen_active != active || seen_min != vmin || seen_max != vmax))
+                           "%s: byte 184: payload CRC-32 is %08x, the data gives %08x", s->path, s->crc, got_crc);
+    if (st == SVO_OK && (s->seen_active != s->active || s->seen_min != s->vmin || s->seen_max != s->vmax))
         st = svo_error_set(err, SVO_ERR_FORMAT,
                            "%s: byte 144: header says %llu active voxels in %g..%g, the bricks hold %llu in %g..%g",
-                           path, (unsigned long long)active, (double)vmin, (double)vmax,
-                           (unsigned long long)seen_active, (double)seen_min, (double)seen_max);
-    if (pr)
-        svo_payload_reader_free(pr);
-    free(pr);
+                           s->path, (unsigned long long)s->active, (double)s->vmin, (double)s->vmax,
+                           (unsigned long long)s->seen_active, (double)s->seen_min, (double)s->seen_max);
+    return st;
+}
+
+/* Reads and checks a .svol file; with expand, into whole bricks (*out's volume), else
+ * keeping the decoded records (out->data, out->offsets; out->vol.brick_values NULL). */
+static svo_status read_svol(const char *path, const void *data, size_t size, const svo_read_options *opt,
+                            int expand, svo_volume_records *out, svo_file_info *info, svo_error *err)
+{
+    svo_read_options defaults = {0};
+    if (!opt)
+        opt = &defaults;
+    memset(out, 0, sizeof *out);
+    svol_read s;
+    memset(&s, 0, sizeof s);
+    s.path = path;
+    svo_status st = data ? reader_from_memory(&s.r, data, size, path, err) : svo_reader_open(&s.r, path, err);
+    if (st != SVO_OK)
+        return st;
+    st = read_header(&s, err);
+    if (st == SVO_OK)
+        st = read_payload(&s, data, expand, opt, err);
+    if (st == SVO_OK)
+        st = check_records(&s, err);
+    if (st == SVO_OK)
+        st = read_values(&s, expand, err);
+    if (st == SVO_OK)
+        st = check_totals(&s, err);
+    if (s.pr)
+        svo_payload_reader_free(s.pr);
+    free(s.pr);
     if (expand || st != SVO_OK) {
-        if (!borrowed)
-            free(buf);
-        free(offs);
-        buf = NULL;
-        offs = NULL;
+        if (!s.borrowed)
+            free(s.buf);
+        free(s.offs);
+        s.buf = NULL;
+        s.offs = NULL;
     }
     if (st == SVO_OK && info) {
-        info->major = major;
-        info->minor = minor;
-        info->header_size = header_size;
-        info->encoding = encoding;
-        info->payload_size = payload;
-        info->file_size = r.size;
+        info->major = s.major;
+        info->minor = s.minor;
+        info->header_size = s.header_size;
+        info->encoding = s.encoding;
+        info->payload_size = s.payload;
+        info->file_size = s.r.size;
     }
-    free(h);
-    svo_reader_close(&r);
+    svo_reader_close(&s.r);
     if (st != SVO_OK) {
-        svo_volume_free(&v);
+        svo_volume_free(&s.v);
         return st;
     }
-    out->vol = v;
-    out->data = buf;
-    out->offsets = offs;
-    out->active = seen_active;
-    out->min = seen_min;
-    out->max = seen_max;
+    out->vol = s.v;
+    out->data = s.buf;
+    out->offsets = s.offs;
+    out->active = s.seen_active;
+    out->min = s.seen_min;
+    out->max = s.seen_max;
     if (opt->progress)
         opt->progress(1.0, opt->user);
     return SVO_OK;

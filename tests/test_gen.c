@@ -1,11 +1,13 @@
 /* test_gen.c - svo_gen_volume: the same bytes for any thread count, threshold semantics
  * against the double reference noise (itself checked against an independent
- * implementation in test_noise.c), edge bricks of odd dims, seeds, offsets, limits. */
+ * implementation in test_noise.c), edge bricks of odd dims, seeds, offsets, limits, and a
+ * zero-initialised svo_gen_options as the defaults. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "svo_gen.h"
+#include "svo_gen_internal.h"
 #include "testutil.h"
 
 static int same_volume(const svo_volume *a, const svo_volume *b)
@@ -17,14 +19,30 @@ static int same_volume(const svo_volume *a, const svo_volume *b)
                   a->brick_count * SVO_BRICK_VOXELS * sizeof(float)) == 0;
 }
 
+/* The defaults (threshold 230 included): only the dims set. */
 static svo_gen_options thesis(int x, int y, int z)
 {
     svo_gen_options o = {0};
     o.dims[0] = x;
     o.dims[1] = y;
     o.dims[2] = z;
-    o.threshold = SVO_GEN_DEFAULT_THRESHOLD;
     return o;
+}
+
+/* The threshold o asks for, by the header's rule (not through svo_gen_options_resolve). */
+static double threshold_of(const svo_gen_options *o)
+{
+    return o->threshold == 0.0 && !o->threshold_set ? SVO_GEN_DEFAULT_THRESHOLD : o->threshold;
+}
+
+static int gen_knobs(const svo_gen_options *o, const svo_gen_knobs *k, svo_volume *v,
+                     svo_gen_stats *st)
+{
+    svo_error err = {0};
+    memset(v, 0, sizeof *v);
+    svo_status s = svo_gen_volume_knobs(o, k, v, st, &err);
+    CHECKF(s == SVO_OK, "svo_gen_volume: %s", err.message);
+    return s == SVO_OK;
 }
 
 static int gen(const svo_gen_options *o, svo_volume *v, svo_gen_stats *st)
@@ -76,9 +94,11 @@ static void test_threads(void)
         svo_volume_free(&vols[i]);
 }
 
-/* Every voxel of the grid against the double reference: stored iff above the threshold. */
-static void check_against_reference(const svo_gen_options *o, const svo_volume *v)
+/* Every voxel of the grid against the double reference: stored iff above the threshold;
+ * exactly the reference's value when v came from the reference path. */
+static void check_against_reference(const svo_gen_options *o, int reference, const svo_volume *v)
 {
+    double thr = threshold_of(o);
     svo_noise n;
     svo_noise_init(&n, o->seed);
     int oct = o->octaves ? o->octaves : SVO_GEN_DEFAULT_OCTAVES;
@@ -95,18 +115,18 @@ static void check_against_reference(const svo_gen_options *o, const svo_volume *
                                                      j + o->offset[1], k + o->offset[2]);
                 float got = svo_volume_get(v, i, j, k);
                 n_vox++;
-                if (got != 0.0f && !((double)got > o->threshold))
+                if (got != 0.0f && !((double)got > thr))
                     bad_stored++;
-                if (o->reference) {
-                    float want = (double)(float)ref > o->threshold ? (float)ref : 0.0f;
+                if (reference) {
+                    float want = (double)(float)ref > thr ? (float)ref : 0.0f;
                     bad_value += got != want;
                     continue;
                 }
-                if (fabs(ref - o->threshold) <= 1e-3 * (hi - lo)) {
+                if (fabs(ref - thr) <= 1e-3 * (hi - lo)) {
                     ambiguous++;
                     continue;
                 }
-                if (ref > o->threshold) {
+                if (ref > thr) {
                     if (got == 0.0f)
                         bad_empty++;
                     else if (fabs(got - ref) > tol)
@@ -115,8 +135,7 @@ static void check_against_reference(const svo_gen_options *o, const svo_volume *
                     bad_stored++;
                 }
             }
-    CHECKF(bad_stored == 0, "%ld voxels stored at or below the threshold %g", bad_stored,
-           o->threshold);
+    CHECKF(bad_stored == 0, "%ld voxels stored at or below the threshold %g", bad_stored, thr);
     CHECKF(bad_empty == 0, "%ld voxels above the threshold are empty", bad_empty);
     CHECKF(bad_value == 0, "%ld reference-path voxels differ from the reference", bad_value);
     CHECKF(jumps * 1000 < n_vox, "%ld voxels off the reference by > 1e-5 of the range", jumps);
@@ -133,21 +152,23 @@ static void test_threshold(void)
     svo_volume v;
     svo_gen_stats st;
     for (int ref = 0; ref < 2; ref++) {
-        o.reference = ref;
-        if (!gen(&o, &v, &st))
+        svo_gen_knobs k = {0};
+        k.reference = ref;
+        if (!gen_knobs(&o, &k, &v, &st))
             return;
         CHECKF(st.active_voxels > 0 && st.empty_voxels > 0, "%llu active: not a useful case",
                (unsigned long long)st.active_voxels);
-        CHECK(st.min > o.threshold);
-        check_against_reference(&o, &v);
+        CHECK(st.min > SVO_GEN_DEFAULT_THRESHOLD);
+        check_against_reference(&o, ref, &v);
         svo_volume_free(&v);
     }
-    /* Threshold 0 is literal: every positive voxel kept (thesis values are all > 0 here). */
+    /* Threshold 0 asked for: every positive voxel kept (thesis values are all > 0 here). */
     o = thesis(16, 16, 16);
     o.threshold = 0.0;
+    o.threshold_set = 1;
     if (gen(&o, &v, &st)) {
         CHECK(st.active_voxels == 16 * 16 * 16 && v.brick_count == 8);
-        check_against_reference(&o, &v);
+        check_against_reference(&o, 0, &v);
         svo_volume_free(&v);
     }
     /* A different range, persistence and octave count. */
@@ -160,7 +181,7 @@ static void test_threshold(void)
     o.threshold = 0.1;
     if (gen(&o, &v, &st)) {
         CHECK(st.active_voxels > 0 && st.empty_voxels > 0);
-        check_against_reference(&o, &v);
+        check_against_reference(&o, 0, &v);
         svo_volume_free(&v);
     }
 }
@@ -169,6 +190,7 @@ static void test_odd_dims(void)
 {
     svo_gen_options o = thesis(37, 20, 9);
     o.threshold = 0.0; /* every voxel inside dims is stored */
+    o.threshold_set = 1;
     o.voxel_size[0] = 0.5;
     o.voxel_size[1] = 0.25;
     o.voxel_size[2] = 2.0;
@@ -203,12 +225,13 @@ static void test_odd_dims(void)
     CHECK(order_bad == 0);
     CHECKF(outside_nonzero == 0, "%ld voxels outside dims are not 0", outside_nonzero);
     CHECK(inside_zero == 0);
-    check_against_reference(&o, &v);
+    check_against_reference(&o, 0, &v);
     svo_volume_free(&v);
 
     /* 1x1x1 and a long thin row. */
     o = thesis(1, 1, 1);
     o.threshold = 0.0;
+    o.threshold_set = 1;
     if (gen(&o, &v, &st)) {
         CHECK(v.brick_count == 1 && st.active_voxels == 1);
         svo_volume_free(&v);
@@ -216,7 +239,7 @@ static void test_odd_dims(void)
     o = thesis(1000, 1, 3);
     o.threads = 3;
     if (gen(&o, &v, &st)) {
-        check_against_reference(&o, &v);
+        check_against_reference(&o, 0, &v);
         svo_volume_free(&v);
     }
 }
@@ -237,13 +260,13 @@ static void test_seeds(void)
     if (!gen(&o, &c, NULL))
         return;
     CHECK(!same_volume(&a, &c));
-    check_against_reference(&o, &c);
+    check_against_reference(&o, 0, &c);
     svo_volume_free(&c);
     /* Seed 0 is Perlin's table: the reference with the unshuffled table. */
     o.seed = 0;
     if (gen(&o, &c, NULL)) {
         CHECK(!same_volume(&a, &c));
-        check_against_reference(&o, &c);
+        check_against_reference(&o, 0, &c);
         svo_noise n;
         svo_noise_init(&n, 0);
         CHECK(memcmp(n.perm, svo_noise_perlin_table, 256) == 0);
@@ -290,12 +313,13 @@ static void test_errors(void)
     o = thesis(8, 8, 8);
     CHECK(svo_gen_options_resolve(&o, &r, &err) == SVO_OK);
     CHECK(r.octaves == 8 && r.persistence == 1.0 && r.scale == 0.0015 && r.low == -70.0 &&
-          r.high == 400.0 && r.threads >= 1 && r.voxel_size[2] == 1.0 &&
-          r.max_bytes == SVO_GEN_DEFAULT_MAX_BYTES);
+          r.high == 400.0 && r.threshold == 230.0 && r.threshold_set && r.threads >= 1 &&
+          r.voxel_size[2] == 1.0 && r.max_bytes == SVO_GEN_DEFAULT_MAX_BYTES);
 
     /* Too big: all bricks non-empty with threshold 0, refused up front naming the bytes. */
     o = thesis(4096, 4096, 4096);
     o.threshold = 0.0;
+    o.threshold_set = 1;
     double t = 0;
     (void)t;
     CHECK(svo_gen_volume(&o, &v, NULL, &err) == SVO_ERR_LIMIT && strstr(err.message, "bytes"));
@@ -313,6 +337,7 @@ static void test_errors(void)
     }
     /* And a dense one over a small limit. */
     o.threshold = 0.0;
+    o.threshold_set = 1;
     CHECK(svo_gen_volume(&o, &v, &st, &err) == SVO_ERR_LIMIT);
 }
 
@@ -336,6 +361,61 @@ static void test_progress(void)
         CHECK(progress_calls == 9 && progress_last == 1.0);
         svo_volume_free(&v);
     }
+}
+
+/* Zero means default, threshold included; threshold_set asks for a literal 0; a resolved
+ * struct resolves to itself; the old spelling (every default written out) still works. */
+static void test_zero_defaults(void)
+{
+    svo_error err = {0};
+    svo_gen_options zero = thesis(24, 24, 24), r, rr;
+    CHECKF(svo_gen_options_resolve(&zero, &r, &err) == SVO_OK, "%s", err.message);
+    CHECK(r.threshold == SVO_GEN_DEFAULT_THRESHOLD && r.threshold_set);
+    CHECKF(svo_gen_options_resolve(&r, &rr, &err) == SVO_OK, "%s", err.message);
+    CHECK(rr.threshold == r.threshold && rr.threshold_set && rr.octaves == r.octaves &&
+          rr.persistence == r.persistence && rr.scale == r.scale && rr.low == r.low &&
+          rr.high == r.high && rr.threads == r.threads && rr.max_bytes == r.max_bytes &&
+          memcmp(rr.voxel_size, r.voxel_size, sizeof r.voxel_size) == 0);
+
+    svo_gen_options old = thesis(24, 24, 24);
+    old.threshold = SVO_GEN_DEFAULT_THRESHOLD;
+    old.octaves = SVO_GEN_DEFAULT_OCTAVES;
+    old.persistence = SVO_GEN_DEFAULT_PERSISTENCE;
+    old.scale = SVO_GEN_DEFAULT_SCALE;
+    old.low = SVO_GEN_DEFAULT_LOW;
+    old.high = SVO_GEN_DEFAULT_HIGH;
+    svo_volume a, b, c, d;
+    svo_gen_stats sa, sb;
+    if (!gen(&zero, &a, &sa))
+        return;
+    if (gen(&old, &b, &sb)) {
+        CHECK(same_volume(&a, &b) && sa.active_voxels == sb.active_voxels);
+        svo_volume_free(&b);
+    }
+    if (gen(&r, &b, NULL)) {
+        CHECK(same_volume(&a, &b));
+        svo_volume_free(&b);
+    }
+    CHECKF(sa.active_voxels > 0 && sa.empty_voxels > 0, "%llu active: not a useful case",
+           (unsigned long long)sa.active_voxels);
+
+    /* A literal 0 keeps every voxel here (all > 0); 150 is 150 with or without the flag. */
+    svo_gen_options lit = zero;
+    lit.threshold_set = 1;
+    if (gen(&lit, &b, &sb)) {
+        CHECK(sb.active_voxels == sb.voxels && sb.active_voxels > sa.active_voxels);
+        svo_volume_free(&b);
+    }
+    lit.threshold = 150.0;
+    zero.threshold = 150.0;
+    if (gen(&lit, &c, NULL) && gen(&zero, &d, NULL)) {
+        CHECK(same_volume(&c, &d) && !same_volume(&a, &c));
+        svo_volume_free(&c);
+        svo_volume_free(&d);
+    }
+    lit.threshold = -1.0;
+    CHECK(svo_gen_options_resolve(&lit, &r, &err) == SVO_ERR_ARG && strstr(err.message, "threshold"));
+    svo_volume_free(&a);
 }
 
 /* A generated volume survives svo_volume_write / svo_volume_read unchanged. */
@@ -385,5 +465,6 @@ int main(int argc, char **argv)
     test_seeds();
     test_errors();
     test_progress();
+    test_zero_defaults();
     return svo_test_finish("test_gen");
 }

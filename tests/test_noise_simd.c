@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "svo_gen.h"
+#include "svo_gen_internal.h"
 #include "svo_noise_simd.h"
 #include "testutil.h"
 
@@ -225,8 +226,7 @@ static void test_gen_identity(void)
     o.dims[2] = 33;
     o.offset[0] = 90.5;
     o.offset[1] = -3.0;
-    o.offset[2] = 12.0;
-    o.threshold = SVO_GEN_DEFAULT_THRESHOLD;
+    o.offset[2] = 12.0; /* threshold 0: SVO_GEN_DEFAULT_THRESHOLD */
     svo_volume first = {0};
     svo_gen_stats st0;
     int have = 0;
@@ -234,13 +234,14 @@ static void test_gen_identity(void)
     for (int k = 0; k < n_kernels; k++)
         for (int ee = 0; ee < 2; ee++)
             for (int t = 0; t < 3; t++) {
-                o.kernel = (int)kernels[k];
-                o.no_early_exit = !ee;
+                svo_gen_knobs knobs = {0};
+                knobs.kernel = (int)kernels[k];
+                knobs.no_early_exit = !ee;
                 o.threads = threads[t];
                 svo_volume v = {0};
                 svo_gen_stats st;
                 svo_error err = {0};
-                if (svo_gen_volume(&o, &v, &st, &err) != SVO_OK) {
+                if (svo_gen_volume_knobs(&o, &knobs, &v, &st, &err) != SVO_OK) {
                     CHECKF(0, "%s", err.message);
                     continue;
                 }
@@ -265,8 +266,13 @@ static void test_gen_identity(void)
 
     svo_error err;
     svo_gen_options r;
-    o.kernel = 99;
-    CHECK(svo_gen_options_resolve(&o, &r, &err) == SVO_ERR_ARG && strstr(err.message, "kernel"));
+    svo_gen_knobs bad = {0}, rk;
+    bad.kernel = 99;
+    CHECK(svo_gen_options_resolve_knobs(&o, &bad, &r, &rk, &err) == SVO_ERR_ARG &&
+          strstr(err.message, "kernel"));
+    /* No knobs: the best kernel, early exit on. */
+    CHECK(svo_gen_options_resolve_knobs(&o, NULL, &r, &rk, &err) == SVO_OK &&
+          rk.kernel == (int)svo_noise_kernel_best() && !rk.reference && !rk.no_early_exit);
 }
 
 /* Re-proves SVO_NOISE_BOUND (see svo_noise_simd.h): a branch and bound over the skewed

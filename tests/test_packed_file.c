@@ -784,6 +784,153 @@ static void test_bit_flips(void)
     svo_volume_free(&vol);
 }
 
+/* One forged header's session: the good file, its copy f to forge (with 16 bytes of room
+ * after it) and the path both are written to. */
+typedef struct forge {
+    const unsigned char *good;
+    unsigned char *f;
+    size_t size;
+    const char *path;
+    int zlib;
+} forge;
+
+#define RESET() memcpy(f, good, size)
+#define FAIL_FIXED(want, needle, what) (fx_fix_crc(f, SVOP_HEADER), write_bytes(path, f, size), \
+                                         expect_read_fail(path, want, needle, what))
+
+/* The unforged file, then the magic, the version and the header's size. */
+static void forge_versions(const forge *g, const svo_packed *p)
+{
+    const unsigned char *good = g->good;
+    unsigned char *f = g->f;
+    size_t size = g->size;
+    const char *path = g->path;
+    int zlib = g->zlib;
+
+    RESET();
+    write_bytes(path, f, size);
+    svo_packed ok = {0};
+    svo_error err = {0};
+    CHECKF(svo_packed_read(path, NULL, &ok, NULL, &err) == SVO_OK, "unforged: %s", err.message);
+    svo_packed_free(&ok);
+
+    RESET(); f[0] = 'Z'; write_bytes(path, f, size);
+    expect_read_fail(path, SVO_ERR_FORMAT, "byte 0:", "wrong magic");
+    RESET(); memcpy(f, FX_SVOL_MAGIC, 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 0:", ".svol magic");
+    RESET(); fx_put_u16(f + SVOP_MAJOR, 2); write_bytes(path, f, size);
+    expect_read_fail(path, SVO_ERR_VERSION,
+                     zlib == 2 ? "byte 8: file version 2.1 is newer than this build (supports up to 1.1)"
+                               : "byte 8: file version 2.0 is newer than this build (supports up to 1.1)",
+                     "version 2.0, stale CRC");
+    RESET(); fx_put_u16(f + SVOP_MAJOR, 2);
+    FAIL_FIXED(SVO_ERR_VERSION, "is newer than this build (supports up to 1.1)",
+               "version 2.0, CRC fixed");
+    RESET(); fx_put_u16(f + SVOP_MAJOR, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 8:", "version 0");
+    RESET(); fx_put_u16(f + SVOP_MINOR, 9); fx_fix_crc(f, SVOP_HEADER); write_bytes(path, f, size);
+    {
+        svo_packed m = {0};
+        svo_file_info info = {0};
+        CHECKF(svo_packed_read(path, NULL, &m, &info, &err) == SVO_OK, "minor 1.9: %s", err.message);
+        CHECK(info.minor == 9 && packed_identical(p, &m));
+        svo_packed_free(&m);
+    }
+    RESET(); fx_put_u32(f + 236, 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte 236:", "reserved field set");
+    {
+        /* A newer minor appends header fields before the CRC (FORMAT.md): a 264-byte
+         * header with its CRC at 260 reads. */
+        unsigned char *big = malloc(size + 8);
+        memcpy(big, good, 252);
+        memset(big + 252, 0x5a, 8);
+        fx_put_u16(big + SVOP_MINOR, 1);
+        fx_put_u32(big + SVOP_HSIZE, 264);
+        fx_put_u64(big + SVOP_PAYLOAD, size - SVOP_HEADER);
+        memcpy(big + 264, good + SVOP_HEADER, size - SVOP_HEADER);
+        fx_fix_crc(big, 264);
+        write_bytes(path, big, size + 8);
+        svo_packed m = {0};
+        svo_file_info info = {0};
+        CHECKF(svo_packed_read(path, NULL, &m, &info, &err) == SVO_OK, "264-byte header: %s", err.message);
+        CHECK(info.header_size == 264 && info.minor == 1 && packed_identical(p, &m));
+        svo_packed_free(&m);
+        fx_fix_crc(big, SVOP_HEADER); /* the CRC in the old place only */
+        write_bytes(path, big, size + 8);
+        expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 260:", "264-byte header, CRC at 252");
+        free(big);
+    }
+    RESET(); fx_put_u32(f + SVOP_HSIZE, 255); FAIL_FIXED(SVO_ERR_FORMAT, "byte 12:", "header size 255");
+    RESET(); fx_put_u32(f + SVOP_HSIZE, 4097); FAIL_FIXED(SVO_ERR_FORMAT, "byte 12:", "header size 4097");
+}
+
+/* The tree's fields: depth, resolution, dims, transform, world box, scale and counts. */
+static void forge_tree_fields(const forge *g, const svo_packed *p, fx_svo_fields fields)
+{
+    const unsigned char *good = g->good;
+    unsigned char *f = g->f;
+    size_t size = g->size;
+    const char *path = g->path;
+    uint64_t ints = p->int_count;
+
+    RESET(); fx_put_u32(f + SVOP_DEPTH, 17); write_bytes(path, f, size);
+    expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 252:", "depth 17, stale CRC");
+    RESET(); fx_put_u32(f + SVOP_DEPTH, 17); fx_put_u32(f + SVOP_RES, 1u << 17);
+    FAIL_FIXED(SVO_ERR_LIMIT, "byte 16:", "depth 17");
+    RESET(); fx_put_u32(f + SVOP_DEPTH, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 16:", "depth 0");
+    RESET(); fx_put_u32(f + SVOP_RES, 33); FAIL_FIXED(SVO_ERR_FORMAT, "byte 20:", "resolution");
+    RESET(); fx_put_i32(f + SVOP_DIMS, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 24:", "dims 0");
+    RESET(); fx_put_i32(f + SVOP_DIMS + 8, 65); FAIL_FIXED(SVO_ERR_FORMAT, "byte 32:", "dims beyond the root");
+    RESET(); fx_put_f64(f + SVOP_XFORM + 16, NAN); FAIL_FIXED(SVO_ERR_FORMAT, "byte 64:", "NaN transform");
+    RESET(); for (int i = 0; i < 4; i++) fx_put_f64(f + SVOP_XFORM + 8 * i, 0.0);
+    FAIL_FIXED(SVO_ERR_FORMAT, "byte 48:", "singular transform");
+    RESET(); fx_put_f64(f + SVOP_WMIN + 8, INFINITY); FAIL_FIXED(SVO_ERR_FORMAT, "byte 152:", "world box inf");
+    RESET(); fx_put_f64(f + SVOP_WMAX, p->world_min[0]); FAIL_FIXED(SVO_ERR_FORMAT, "byte 144:", "world box empty");
+    RESET(); fx_put_f64(f + SVOP_SCALE, 0.0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale 0");
+    RESET(); fx_put_f64(f + SVOP_SCALE, -1.0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale -1");
+    RESET(); fx_put_f64(f + SVOP_SCALE, INFINITY); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale inf");
+    RESET(); fx_put_f64(f + SVOP_SCALE, 0.3); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale 0.3");
+    RESET(); fx_put_u64(f + SVOP_INT_COUNT, ints + 4); FAIL_FIXED(SVO_ERR_FORMAT, "byte 200:", "int count +4");
+    RESET(); fx_put_u64(f + SVOP_INT_COUNT, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 200:", "int count 0");
+    RESET(); fx_put_u64(f + SVOP_INT_COUNT, 1ull << 40); FAIL_FIXED(SVO_ERR_FORMAT, "byte 200:", "int count 2^40");
+    RESET(); fx_put_u64(f + SVOP_INT_COUNT, ints + 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "int count +8");
+    RESET(); fx_put_u64(f + SVOP_INT_COUNT, ints + 8); fx_put_u64(f + SVOP_EMPTIES, fields.empties + 7);
+    fx_put_u64(f + SVOP_PARENTS, fields.parents + 1);
+    FAIL_FIXED(SVO_ERR_FORMAT, "byte ", "int count +8 with counts to match");
+    RESET(); fx_put_u64(f + SVOP_PARENTS, fields.parents + 1); fx_put_u64(f + SVOP_LEAVES, fields.leaves - 1);
+    FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "parents +1, leaves -1");
+    RESET(); fx_put_u64(f + SVOP_LEAVES, fields.leaves + 1); fx_put_u64(f + SVOP_EMPTIES, fields.empties - 1);
+    FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "leaves +1, empties -1");
+    RESET(); fx_put_u64(f + SVOP_LEAVES, UINT64_MAX); fx_put_u64(f + SVOP_EMPTIES, fields.empties + fields.leaves + 1);
+    FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "leaf count wrapping around");
+}
+
+/* The payload's fields: encoding, size and CRC, the header's CRC, bytes after the payload. */
+static void forge_payload_fields(const forge *g)
+{
+    const unsigned char *good = g->good;
+    unsigned char *f = g->f;
+    size_t size = g->size;
+    const char *path = g->path;
+    int zlib = g->zlib;
+
+    RESET(); fx_put_u32(f + SVOP_ENCODING, 7); FAIL_FIXED(SVO_ERR_FORMAT, "byte 232:", "encoding 7");
+    RESET(); fx_put_u32(f + SVOP_ENCODING, 2); fx_put_u16(f + SVOP_MINOR, 0);
+    FAIL_FIXED(SVO_ERR_FORMAT, "byte 232: payload encoding 2 (split) needs version 1.1", "split in a 1.0 file");
+    RESET(); fx_put_u32(f + SVOP_ENCODING, zlib ? 0 : 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte ", "encoding swapped");
+    RESET(); fx_put_u64(f + SVOP_PAYLOAD, size - SVOP_HEADER - 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload -1");
+    RESET(); fx_put_u64(f + SVOP_PAYLOAD, UINT64_MAX); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload 2^64-1");
+    RESET(); fx_put_u32(f + SVOP_DATA_CRC, fx_get_u32(good + SVOP_DATA_CRC) + 1);
+    FAIL_FIXED(SVO_ERR_CHECKSUM, "byte 248:", "array CRC");
+    RESET(); f[SVOP_HEADER_CRC + 2] ^= 0x10; write_bytes(path, f, size);
+    expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 252:", "header CRC");
+
+    RESET(); memset(f + size, 0, 12); write_bytes(path, f, size + 12);
+    expect_read_fail(path, SVO_ERR_FORMAT, "byte 240:", "trailing zeros");
+    fx_put_u64(f + SVOP_PAYLOAD, size + 12 - SVOP_HEADER); fx_fix_crc(f, SVOP_HEADER);
+    write_bytes(path, f, size + 12);
+    expect_read_fail(path, SVO_ERR_FORMAT, "byte ", "trailing zeros inside the payload size");
+}
+#undef RESET
+#undef FAIL_FIXED
+
 static void test_header_forgeries(void)
 {
     svo_volume vol = {0};
@@ -795,114 +942,11 @@ static void test_header_forgeries(void)
     for (int zlib = 0; zlib < 3; zlib++) {
         size_t size = 0;
         unsigned char *good = svo_file(&fields, p.nodes, p.int_count, zlib, &size);
-        unsigned char *f = malloc(size + 16);
-        const char *path = svo_test_path("forge.svo");
-        uint64_t ints = p.int_count;
-#define RESET() memcpy(f, good, size)
-#define FAIL_FIXED(want, needle, what) (fx_fix_crc(f, SVOP_HEADER), write_bytes(path, f, size), \
-                                         expect_read_fail(path, want, needle, what))
-        RESET();
-        write_bytes(path, f, size);
-        svo_packed ok = {0};
-        svo_error err = {0};
-        CHECKF(svo_packed_read(path, NULL, &ok, NULL, &err) == SVO_OK, "unforged: %s", err.message);
-        svo_packed_free(&ok);
-
-        RESET(); f[0] = 'Z'; write_bytes(path, f, size);
-        expect_read_fail(path, SVO_ERR_FORMAT, "byte 0:", "wrong magic");
-        RESET(); memcpy(f, FX_SVOL_MAGIC, 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 0:", ".svol magic");
-        RESET(); fx_put_u16(f + SVOP_MAJOR, 2); write_bytes(path, f, size);
-        expect_read_fail(path, SVO_ERR_VERSION,
-                         zlib == 2 ? "byte 8: file version 2.1 is newer than this build (supports up to 1.1)"
-                                   : "byte 8: file version 2.0 is newer than this build (supports up to 1.1)",
-                         "version 2.0, stale CRC");
-        RESET(); fx_put_u16(f + SVOP_MAJOR, 2);
-        FAIL_FIXED(SVO_ERR_VERSION, "is newer than this build (supports up to 1.1)",
-                   "version 2.0, CRC fixed");
-        RESET(); fx_put_u16(f + SVOP_MAJOR, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 8:", "version 0");
-        RESET(); fx_put_u16(f + SVOP_MINOR, 9); fx_fix_crc(f, SVOP_HEADER); write_bytes(path, f, size);
-        {
-            svo_packed m = {0};
-            svo_file_info info = {0};
-            CHECKF(svo_packed_read(path, NULL, &m, &info, &err) == SVO_OK, "minor 1.9: %s", err.message);
-            CHECK(info.minor == 9 && packed_identical(&p, &m));
-            svo_packed_free(&m);
-        }
-        RESET(); fx_put_u32(f + 236, 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte 236:", "reserved field set");
-        {
-            /* A newer minor appends header fields before the CRC (FORMAT.md): a 264-byte
-             * header with its CRC at 260 reads. */
-            unsigned char *big = malloc(size + 8);
-            memcpy(big, good, 252);
-            memset(big + 252, 0x5a, 8);
-            fx_put_u16(big + SVOP_MINOR, 1);
-            fx_put_u32(big + SVOP_HSIZE, 264);
-            fx_put_u64(big + SVOP_PAYLOAD, size - SVOP_HEADER);
-            memcpy(big + 264, good + SVOP_HEADER, size - SVOP_HEADER);
-            fx_fix_crc(big, 264);
-            write_bytes(path, big, size + 8);
-            svo_packed m = {0};
-            svo_file_info info = {0};
-            CHECKF(svo_packed_read(path, NULL, &m, &info, &err) == SVO_OK, "264-byte header: %s", err.message);
-            CHECK(info.header_size == 264 && info.minor == 1 && packed_identical(&p, &m));
-            svo_packed_free(&m);
-            fx_fix_crc(big, SVOP_HEADER); /* the CRC in the old place only */
-            write_bytes(path, big, size + 8);
-            expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 260:", "264-byte header, CRC at 252");
-            free(big);
-        }
-        RESET(); fx_put_u32(f + SVOP_HSIZE, 255); FAIL_FIXED(SVO_ERR_FORMAT, "byte 12:", "header size 255");
-        RESET(); fx_put_u32(f + SVOP_HSIZE, 4097); FAIL_FIXED(SVO_ERR_FORMAT, "byte 12:", "header size 4097");
-
-        RESET(); fx_put_u32(f + SVOP_DEPTH, 17); write_bytes(path, f, size);
-        expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 252:", "depth 17, stale CRC");
-        RESET(); fx_put_u32(f + SVOP_DEPTH, 17); fx_put_u32(f + SVOP_RES, 1u << 17);
-        FAIL_FIXED(SVO_ERR_LIMIT, "byte 16:", "depth 17");
-        RESET(); fx_put_u32(f + SVOP_DEPTH, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 16:", "depth 0");
-        RESET(); fx_put_u32(f + SVOP_RES, 33); FAIL_FIXED(SVO_ERR_FORMAT, "byte 20:", "resolution");
-        RESET(); fx_put_i32(f + SVOP_DIMS, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 24:", "dims 0");
-        RESET(); fx_put_i32(f + SVOP_DIMS + 8, 65); FAIL_FIXED(SVO_ERR_FORMAT, "byte 32:", "dims beyond the root");
-        RESET(); fx_put_f64(f + SVOP_XFORM + 16, NAN); FAIL_FIXED(SVO_ERR_FORMAT, "byte 64:", "NaN transform");
-        RESET(); for (int i = 0; i < 4; i++) fx_put_f64(f + SVOP_XFORM + 8 * i, 0.0);
-        FAIL_FIXED(SVO_ERR_FORMAT, "byte 48:", "singular transform");
-        RESET(); fx_put_f64(f + SVOP_WMIN + 8, INFINITY); FAIL_FIXED(SVO_ERR_FORMAT, "byte 152:", "world box inf");
-        RESET(); fx_put_f64(f + SVOP_WMAX, p.world_min[0]); FAIL_FIXED(SVO_ERR_FORMAT, "byte 144:", "world box empty");
-        RESET(); fx_put_f64(f + SVOP_SCALE, 0.0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale 0");
-        RESET(); fx_put_f64(f + SVOP_SCALE, -1.0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale -1");
-        RESET(); fx_put_f64(f + SVOP_SCALE, INFINITY); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale inf");
-        RESET(); fx_put_f64(f + SVOP_SCALE, 0.3); FAIL_FIXED(SVO_ERR_FORMAT, "byte 192:", "scale 0.3");
-        RESET(); fx_put_u64(f + SVOP_INT_COUNT, ints + 4); FAIL_FIXED(SVO_ERR_FORMAT, "byte 200:", "int count +4");
-        RESET(); fx_put_u64(f + SVOP_INT_COUNT, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 200:", "int count 0");
-        RESET(); fx_put_u64(f + SVOP_INT_COUNT, 1ull << 40); FAIL_FIXED(SVO_ERR_FORMAT, "byte 200:", "int count 2^40");
-        RESET(); fx_put_u64(f + SVOP_INT_COUNT, ints + 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "int count +8");
-        RESET(); fx_put_u64(f + SVOP_INT_COUNT, ints + 8); fx_put_u64(f + SVOP_EMPTIES, fields.empties + 7);
-        fx_put_u64(f + SVOP_PARENTS, fields.parents + 1);
-        FAIL_FIXED(SVO_ERR_FORMAT, "byte ", "int count +8 with counts to match");
-        RESET(); fx_put_u64(f + SVOP_PARENTS, fields.parents + 1); fx_put_u64(f + SVOP_LEAVES, fields.leaves - 1);
-        FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "parents +1, leaves -1");
-        RESET(); fx_put_u64(f + SVOP_LEAVES, fields.leaves + 1); fx_put_u64(f + SVOP_EMPTIES, fields.empties - 1);
-        FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "leaves +1, empties -1");
-        RESET(); fx_put_u64(f + SVOP_LEAVES, UINT64_MAX); fx_put_u64(f + SVOP_EMPTIES, fields.empties + fields.leaves + 1);
-        FAIL_FIXED(SVO_ERR_FORMAT, "byte 208:", "leaf count wrapping around");
-        RESET(); fx_put_u32(f + SVOP_ENCODING, 7); FAIL_FIXED(SVO_ERR_FORMAT, "byte 232:", "encoding 7");
-        RESET(); fx_put_u32(f + SVOP_ENCODING, 2); fx_put_u16(f + SVOP_MINOR, 0);
-        FAIL_FIXED(SVO_ERR_FORMAT, "byte 232: payload encoding 2 (split) needs version 1.1", "split in a 1.0 file");
-        RESET(); fx_put_u32(f + SVOP_ENCODING, zlib ? 0 : 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte ", "encoding swapped");
-        RESET(); fx_put_u64(f + SVOP_PAYLOAD, size - SVOP_HEADER - 1); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload -1");
-        RESET(); fx_put_u64(f + SVOP_PAYLOAD, UINT64_MAX); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload 2^64-1");
-        RESET(); fx_put_u32(f + SVOP_DATA_CRC, fx_get_u32(good + SVOP_DATA_CRC) + 1);
-        FAIL_FIXED(SVO_ERR_CHECKSUM, "byte 248:", "array CRC");
-        RESET(); f[SVOP_HEADER_CRC + 2] ^= 0x10; write_bytes(path, f, size);
-        expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 252:", "header CRC");
-
-        RESET(); memset(f + size, 0, 12); write_bytes(path, f, size + 12);
-        expect_read_fail(path, SVO_ERR_FORMAT, "byte 240:", "trailing zeros");
-        fx_put_u64(f + SVOP_PAYLOAD, size + 12 - SVOP_HEADER); fx_fix_crc(f, SVOP_HEADER);
-        write_bytes(path, f, size + 12);
-        expect_read_fail(path, SVO_ERR_FORMAT, "byte ", "trailing zeros inside the payload size");
-#undef RESET
-#undef FAIL_FIXED
-        free(f);
+        forge g = {good, malloc(size + 16), size, svo_test_path("forge.svo"), zlib};
+        forge_versions(&g, &p);
+        forge_tree_fields(&g, &p, fields);
+        forge_payload_fields(&g);
+        free(g.f);
         free(good);
     }
     svo_packed_free(&p);

@@ -4,6 +4,7 @@
 # Evaluations/s per noise kernel and thread count.
 add_executable(bench_noise bench_noise.c)
 target_link_libraries(bench_noise PRIVATE svo_noise)
+target_include_directories(bench_noise PRIVATE ${SVO_NOISE_INTERNAL_DIR})
 
 # svo-pack-reference: the thesis's naive build (tests/oracles/svo_reference.h) as a tool,
 # which `tools/bench/bench.sh core` times against svo-pack.

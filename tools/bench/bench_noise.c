@@ -27,6 +27,7 @@
 #include <unistd.h>
 
 #include "svo_gen.h"
+#include "svo_gen_internal.h"
 #include "svo_noise_simd.h"
 
 static double now(void)
@@ -234,17 +235,17 @@ int main(int argc, char **argv)
             continue;
         for (int early = 1; early >= 0; early--)
             for (int t = 1; t <= max_threads; t *= 2) {
-                svo_gen_options o = {0};
+                svo_gen_options o = {0}; /* threshold 0: SVO_GEN_DEFAULT_THRESHOLD */
                 o.dims[0] = o.dims[1] = o.dims[2] = gen_res;
-                o.threshold = SVO_GEN_DEFAULT_THRESHOLD;
                 o.threads = t;
-                o.kernel = (int)kernels[k];
-                o.no_early_exit = !early;
+                svo_gen_knobs knobs = {0};
+                knobs.kernel = (int)kernels[k];
+                knobs.no_early_exit = !early;
                 svo_volume v = {0};
                 svo_gen_stats st;
                 svo_error err = {0};
                 double c0 = cpu_now(), t0 = now();
-                if (svo_gen_volume(&o, &v, &st, &err) != SVO_OK) {
+                if (svo_gen_volume_knobs(&o, &knobs, &v, &st, &err) != SVO_OK) {
                     printf("gen: %s\n", err.message);
                     continue;
                 }

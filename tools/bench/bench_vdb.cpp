@@ -203,78 +203,56 @@ std::vector<std::string> shared_files(const std::string &dir)
     return files;
 }
 
-} // namespace
-
-int main(int argc, char **argv)
-{
-    /* The spawned half of the sandbox comparison: one import, exit status only. */
-    if (argc == 4 && !strcmp(argv[1], "--import-once")) {
-        svo_vdb_import_options opt = {};
-        opt.no_sandbox = strcmp(argv[3], "sandbox") != 0;
-        svo_volume v = {};
-        svo_error err = {};
-        svo_status st = svo_vdb_import(argv[2], &opt, &v, nullptr, &err);
-        svo_volume_free(&v);
-        return st == SVO_OK ? 0 : 1;
-    }
+struct Args {
     int n = 256, reps = 3, sandbox_reps = 5;
     bool json = false;
     const char *in = nullptr;
+    std::string shared;
+};
+
+/* Returns -1 to go on, else the exit status. */
+int parse_args(int argc, char **argv, Args *a)
+{
     const char *src = getenv("SVO_SOURCE_DIR");
-    std::string shared = std::string(src && *src ? src : SVO_BENCH_SOURCE_DIR) + "/../shared/testdata/vdb";
+    a->shared = std::string(src && *src ? src : SVO_BENCH_SOURCE_DIR) + "/../shared/testdata/vdb";
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--size") && i + 1 < argc) n = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--reps") && i + 1 < argc) reps = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--sandbox-reps") && i + 1 < argc) sandbox_reps = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--shared") && i + 1 < argc) shared = argv[++i];
-        else if (!strcmp(argv[i], "--json")) json = true;
+        if (!strcmp(argv[i], "--size") && i + 1 < argc) a->n = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--reps") && i + 1 < argc) a->reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--sandbox-reps") && i + 1 < argc) a->sandbox_reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--shared") && i + 1 < argc) a->shared = argv[++i];
+        else if (!strcmp(argv[i], "--json")) a->json = true;
         else if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
             usage(argv[0]);
             return 0;
-        } else if (argv[i][0] != '-' && !in) in = argv[i];
+        } else if (argv[i][0] != '-' && !a->in) a->in = argv[i];
         else {
             usage(argv[0]);
             return 2;
         }
     }
-    if (n < 8 || n > 2048 || reps < 1 || sandbox_reps < 0) {
+    if (a->n < 8 || a->n > 2048 || a->reps < 1 || a->sandbox_reps < 0) {
         usage(argv[0]);
         return 2;
     }
+    return -1;
+}
 
-    svo_error err = {};
-    svo_volume vol = {};
-    double t0 = now();
-    if (in ? svo_volume_read(in, nullptr, &vol, nullptr, &err) != SVO_OK
-           : !build_volume(n, &vol, &err)) {
-        fprintf(stderr, "bench_vdb: %s\n", err.message);
-        return 1;
-    }
-    double t_build = now() - t0;
-    svo_volume_stats st;
-    svo_volume_stats_compute(&vol, &st);
-
-    const char *tmp = getenv("TMPDIR");
-    std::string base = std::string(tmp && *tmp ? tmp : "/tmp") + "/bench_vdb." +
-                       std::to_string((long)getpid());
-    std::string ours = base + ".svo.vdb", theirs = base + ".openvdb.vdb";
-
+/* The best of reps round trips: ours (export, import) and OpenVDB's alone (read, write). */
+bool time_round_trips(const svo_volume &vol, const std::string &ours, const std::string &theirs,
+                      int reps, Row rows[4], svo_error *err)
+{
     double best_export = 1e30, best_import = 1e30, best_write = 1e30, best_read = 1e30;
     svo_vdb_import_report rep = {};
     for (int r = 0; r < reps; r++) {
         double a = now();
-        if (svo_vdb_export(ours.c_str(), &vol, nullptr, &err) != SVO_OK) {
-            fprintf(stderr, "bench_vdb: %s\n", err.message);
-            return 1;
-        }
+        if (svo_vdb_export(ours.c_str(), &vol, nullptr, err) != SVO_OK)
+            return false;
         best_export = std::min(best_export, now() - a);
 
         svo_volume back = {};
         a = now();
-        if (svo_vdb_import(ours.c_str(), nullptr, &back, &rep, &err) != SVO_OK) {
-            fprintf(stderr, "bench_vdb: %s\n", err.message);
-            return 1;
-        }
+        if (svo_vdb_import(ours.c_str(), nullptr, &back, &rep, err) != SVO_OK)
+            return false;
         best_import = std::min(best_import, now() - a);
         svo_volume_free(&back);
 
@@ -292,87 +270,159 @@ int main(int argc, char **argv)
             o.close();
             best_write = std::min(best_write, now() - a);
         } catch (const std::exception &e) {
-            fprintf(stderr, "bench_vdb: OpenVDB: %s\n", e.what());
-            return 1;
+            svo_error_set(err, SVO_ERR_IO, "OpenVDB: %s", e.what());
+            return false;
         }
     }
-    /* The sandbox's cost: the export, then the shared files. */
+    rows[0] = {"svo_vdb_export", best_export};
+    rows[1] = {"svo_vdb_import", best_import};
+    rows[2] = {"openvdb_write", best_write};
+    rows[3] = {"openvdb_read", best_read};
+    return true;
+}
+
+struct Result {
+    const Args *args;
+    const svo_volume *vol;
+    svo_volume_stats st;
+    long file_bytes;
+    double t_build;
+    Row rows[4];
     std::vector<SandboxRow> sandbox;
-    if (sandbox_reps > 0) {
-        char label[64];
-        snprintf(label, sizeof label, "%s %dx%dx%d export", in ? "input" : "analytic", vol.dims[0],
-                 vol.dims[1], vol.dims[2]);
-        sandbox.push_back(sandbox_compare(ours, label, sandbox_reps));
-        for (const std::string &f : shared_files(shared))
-            sandbox.push_back(sandbox_compare(shared + "/" + f, f, sandbox_reps));
+};
+
+void print_json(const Result &r)
+{
+    const Args &a = *r.args;
+    const double voxels = (double)r.st.active_voxels;
+    printf("{\"bench\": \"vdb\", \"openvdb\": \"%s\", \"source\": \"%s\", \"dims\": [%d, %d, %d], "
+           "\"active_voxels\": %llu, \"bricks\": %zu, \"file_bytes\": %ld, \"reps\": %d, "
+           "\"results\": [",
+           svo_vdb_library_version(), a.in ? a.in : "analytic", r.vol->dims[0], r.vol->dims[1],
+           r.vol->dims[2], (unsigned long long)r.st.active_voxels, r.vol->brick_count, r.file_bytes,
+           a.reps);
+    for (size_t i = 0; i < 4; i++)
+        printf("%s{\"name\": \"%s\", \"seconds\": %.6f, \"voxels_per_second\": %.0f}",
+               i ? ", " : "", r.rows[i].name, r.rows[i].seconds, voxels / r.rows[i].seconds);
+    printf("], \"sandbox\": [");
+    for (size_t i = 0; i < r.sandbox.size(); i++) {
+        const SandboxRow &s = r.sandbox[i];
+        printf("%s{\"file\": \"%s\", \"bytes\": %ld, \"ok\": %s, \"reps\": %d, "
+               "\"in_process_median_s\": %.6f, \"sandboxed_median_s\": %.6f, "
+               "\"in_process_best_s\": %.6f, \"sandboxed_best_s\": %.6f, "
+               "\"in_process_cpu_s\": %.6f, \"sandboxed_cpu_s\": %.6f, \"ratio\": %.4f, "
+               "\"per_process_in_process_median_s\": %.6f, \"per_process_sandboxed_median_s\": %.6f, "
+               "\"per_process_ratio\": %.4f}",
+               i ? ", " : "", s.file.c_str(), s.bytes, s.ok ? "true" : "false", (int)s.wall[1].size(),
+               median(s.wall[0]), median(s.wall[1]), best(s.wall[0]), best(s.wall[1]),
+               median(s.cpu[0]), median(s.cpu[1]),
+               median(s.wall[0]) > 0 ? median(s.wall[1]) / median(s.wall[0]) : 0.0,
+               median(s.wall[2]), median(s.wall[3]),
+               median(s.wall[2]) > 0 ? median(s.wall[3]) / median(s.wall[2]) : 0.0);
     }
-    long file_bytes = 0;
-    if (FILE *f = fopen(ours.c_str(), "rb")) {
+    printf("]}\n");
+}
+
+void print_text(const Result &r)
+{
+    const Args &a = *r.args;
+    const double voxels = (double)r.st.active_voxels;
+    printf("bench_vdb: OpenVDB %s; %s %dx%dx%d, %llu active voxels (%.1f%%), %zu bricks, "
+           "file %.1f MiB, best of %d (built in %.2f s)\n",
+           svo_vdb_library_version(), a.in ? a.in : "analytic", r.vol->dims[0], r.vol->dims[1],
+           r.vol->dims[2], (unsigned long long)r.st.active_voxels,
+           100.0 * voxels / (double)r.st.voxels, r.vol->brick_count, r.file_bytes / 1048576.0,
+           a.reps, r.t_build);
+    printf("%-16s %10s %14s\n", "step", "seconds", "Mvoxels/s");
+    for (const Row &row : r.rows)
+        printf("%-16s %10.4f %14.1f\n", row.name, row.seconds, voxels / row.seconds / 1e6);
+    if (r.sandbox.empty())
+        return;
+    for (int k = 0; k < 2; k++) {
+        printf("\nsvo_vdb_import in process vs sandboxed, alternated, %d each, %s (seconds: "
+               "median, best; cpu: median, with children); goal: ratio <= 1.10\n",
+               a.sandbox_reps, k ? "a new process per import" : "all in this process");
+        printf("%-26s %9s %17s %17s %12s %12s %6s %8s\n", "file", "bytes", "in process",
+               "sandboxed", "cpu in proc", "cpu sandbox", "ratio", "+ms");
+        for (const SandboxRow &s : r.sandbox) {
+            const int i = 2 * k, j = 2 * k + 1;
+            double x = median(s.wall[i]), y = median(s.wall[j]);
+            printf("%-26s %9ld %8.4f %8.4f %8.4f %8.4f %12.4f %12.4f %6.2f %8.1f%s\n",
+                   s.file.c_str(), s.bytes, x, best(s.wall[i]), y, best(s.wall[j]), median(s.cpu[i]),
+                   median(s.cpu[j]), x > 0 ? y / x : 0.0, 1e3 * (y - x),
+                   s.ok ? "" : "  (fails: its error's cost)");
+        }
+    }
+}
+
+long file_size(const std::string &path)
+{
+    long bytes = 0;
+    if (FILE *f = fopen(path.c_str(), "rb")) {
         fseek(f, 0, SEEK_END);
-        file_bytes = ftell(f);
+        bytes = ftell(f);
         fclose(f);
     }
+    return bytes;
+}
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+    /* The spawned half of the sandbox comparison: one import, exit status only. */
+    if (argc == 4 && !strcmp(argv[1], "--import-once")) {
+        svo_vdb_import_options opt = {};
+        opt.no_sandbox = strcmp(argv[3], "sandbox") != 0;
+        svo_volume v = {};
+        svo_error err = {};
+        svo_status st = svo_vdb_import(argv[2], &opt, &v, nullptr, &err);
+        svo_volume_free(&v);
+        return st == SVO_OK ? 0 : 1;
+    }
+    Args args;
+    int rc = parse_args(argc, argv, &args);
+    if (rc >= 0)
+        return rc;
+
+    svo_error err = {};
+    svo_volume vol = {};
+    Result res;
+    res.args = &args;
+    res.vol = &vol;
+    double t0 = now();
+    if (args.in ? svo_volume_read(args.in, nullptr, &vol, nullptr, &err) != SVO_OK
+                : !build_volume(args.n, &vol, &err)) {
+        fprintf(stderr, "bench_vdb: %s\n", err.message);
+        return 1;
+    }
+    res.t_build = now() - t0;
+    svo_volume_stats_compute(&vol, &res.st);
+
+    const char *tmp = getenv("TMPDIR");
+    std::string base = std::string(tmp && *tmp ? tmp : "/tmp") + "/bench_vdb." +
+                       std::to_string((long)getpid());
+    std::string ours = base + ".svo.vdb", theirs = base + ".openvdb.vdb";
+    if (!time_round_trips(vol, ours, theirs, args.reps, res.rows, &err)) {
+        fprintf(stderr, "bench_vdb: %s\n", err.message);
+        return 1;
+    }
+    /* The sandbox's cost: the export, then the shared files. */
+    if (args.sandbox_reps > 0) {
+        char label[64];
+        snprintf(label, sizeof label, "%s %dx%dx%d export", args.in ? "input" : "analytic",
+                 vol.dims[0], vol.dims[1], vol.dims[2]);
+        res.sandbox.push_back(sandbox_compare(ours, label, args.sandbox_reps));
+        for (const std::string &f : shared_files(args.shared))
+            res.sandbox.push_back(sandbox_compare(args.shared + "/" + f, f, args.sandbox_reps));
+    }
+    res.file_bytes = file_size(ours);
     remove(ours.c_str());
     remove(theirs.c_str());
-
-    const double voxels = (double)st.active_voxels;
-    Row rows[] = {{"svo_vdb_export", best_export}, {"svo_vdb_import", best_import},
-                  {"openvdb_write", best_write},    {"openvdb_read", best_read}};
-    if (json) {
-        printf("{\"bench\": \"vdb\", \"openvdb\": \"%s\", \"source\": \"%s\", \"dims\": [%d, %d, %d], "
-               "\"active_voxels\": %llu, \"bricks\": %zu, \"file_bytes\": %ld, \"reps\": %d, "
-               "\"results\": [",
-               svo_vdb_library_version(), in ? in : "analytic", vol.dims[0], vol.dims[1],
-               vol.dims[2], (unsigned long long)st.active_voxels, vol.brick_count, file_bytes,
-               reps);
-        for (size_t i = 0; i < sizeof rows / sizeof rows[0]; i++)
-            printf("%s{\"name\": \"%s\", \"seconds\": %.6f, \"voxels_per_second\": %.0f}",
-                   i ? ", " : "", rows[i].name, rows[i].seconds, voxels / rows[i].seconds);
-        printf("], \"sandbox\": [");
-        for (size_t i = 0; i < sandbox.size(); i++) {
-            const SandboxRow &r = sandbox[i];
-            printf("%s{\"file\": \"%s\", \"bytes\": %ld, \"ok\": %s, \"reps\": %d, "
-                   "\"in_process_median_s\": %.6f, \"sandboxed_median_s\": %.6f, "
-                   "\"in_process_best_s\": %.6f, \"sandboxed_best_s\": %.6f, "
-                   "\"in_process_cpu_s\": %.6f, \"sandboxed_cpu_s\": %.6f, \"ratio\": %.4f, "
-                   "\"per_process_in_process_median_s\": %.6f, \"per_process_sandboxed_median_s\": %.6f, "
-                   "\"per_process_ratio\": %.4f}",
-                   i ? ", " : "", r.file.c_str(), r.bytes, r.ok ? "true" : "false", (int)r.wall[1].size(),
-                   median(r.wall[0]), median(r.wall[1]), best(r.wall[0]), best(r.wall[1]),
-                   median(r.cpu[0]), median(r.cpu[1]),
-                   median(r.wall[0]) > 0 ? median(r.wall[1]) / median(r.wall[0]) : 0.0,
-                   median(r.wall[2]), median(r.wall[3]),
-                   median(r.wall[2]) > 0 ? median(r.wall[3]) / median(r.wall[2]) : 0.0);
-        }
-        printf("]}\n");
-    } else {
-        printf("bench_vdb: OpenVDB %s; %s %dx%dx%d, %llu active voxels (%.1f%%), %zu bricks, "
-               "file %.1f MiB, best of %d (built in %.2f s)\n",
-               svo_vdb_library_version(), in ? in : "analytic", vol.dims[0], vol.dims[1],
-               vol.dims[2], (unsigned long long)st.active_voxels,
-               100.0 * voxels / (double)st.voxels, vol.brick_count, file_bytes / 1048576.0, reps,
-               t_build);
-        printf("%-16s %10s %14s\n", "step", "seconds", "Mvoxels/s");
-        for (const Row &r : rows)
-            printf("%-16s %10.4f %14.1f\n", r.name, r.seconds, voxels / r.seconds / 1e6);
-        if (!sandbox.empty()) {
-            for (int k = 0; k < 2; k++) {
-                printf("\nsvo_vdb_import in process vs sandboxed, alternated, %d each, %s (seconds: "
-                       "median, best; cpu: median, with children); goal: ratio <= 1.10\n",
-                       sandbox_reps, k ? "a new process per import" : "all in this process");
-                printf("%-26s %9s %17s %17s %12s %12s %6s %8s\n", "file", "bytes", "in process",
-                       "sandboxed", "cpu in proc", "cpu sandbox", "ratio", "+ms");
-                for (const SandboxRow &r : sandbox) {
-                    const int i = 2 * k, j = 2 * k + 1;
-                    double a = median(r.wall[i]), b = median(r.wall[j]);
-                    printf("%-26s %9ld %8.4f %8.4f %8.4f %8.4f %12.4f %12.4f %6.2f %8.1f%s\n",
-                           r.file.c_str(), r.bytes, a, best(r.wall[i]), b, best(r.wall[j]), median(r.cpu[i]),
-                           median(r.cpu[j]), a > 0 ? b / a : 0.0, 1e3 * (b - a),
-                           r.ok ? "" : "  (fails: its error's cost)");
-                }
-            }
-        }
-    }
+    if (args.json)
+        print_json(res);
+    else
+        print_text(res);
     svo_volume_free(&vol);
     return 0;
 }

@@ -23,7 +23,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 endif()
 
 add_library(svo_noise STATIC ${SVO_NOISE_SOURCES})
-target_include_directories(svo_noise PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# internal/ (svo_gen_internal.h: test knobs) is for svo-gen, its tests and benchmarks only.
+target_include_directories(svo_noise PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/internal)
+set(SVO_NOISE_INTERNAL_DIR ${CMAKE_CURRENT_SOURCE_DIR}/internal CACHE INTERNAL "")
 target_compile_definitions(svo_noise PRIVATE ${SVO_NOISE_DEFS})
 check_c_compiler_flag("-ffp-contract=off" SVO_CC_FP_CONTRACT)
 if(SVO_CC_FP_CONTRACT)

@@ -1,4 +1,5 @@
 #include "svo_gen.h"
+#include "svo_gen_internal.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -21,10 +22,14 @@
 
 static int finite_pos(double v) { return isfinite(v) && v > 0.0; }
 
-svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *out,
-                                   svo_error *err)
+svo_status svo_gen_options_resolve_knobs(const svo_gen_options *in, const svo_gen_knobs *knobs,
+                                         svo_gen_options *out, svo_gen_knobs *knobs_out,
+                                         svo_error *err)
 {
     svo_gen_options o = *in;
+    svo_gen_knobs k = {0};
+    if (knobs)
+        k = *knobs;
     for (int a = 0; a < 3; a++)
         if (o.dims[a] < 1 || o.dims[a] > SVO_MAX_DIM)
             return svo_error_set(err, SVO_ERR_ARG, "dims: %ld is out of range (allowed: 1..%d)",
@@ -54,6 +59,10 @@ svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *o
     if (!(o.low < o.high))
         return svo_error_set(err, SVO_ERR_ARG, "--low %g must be below --high %g", o.low,
                              o.high);
+    /* Set in *out: its threshold is final, a 0 there included. */
+    if (o.threshold == 0.0 && !o.threshold_set)
+        o.threshold = SVO_GEN_DEFAULT_THRESHOLD;
+    o.threshold_set = 1;
     if (!isfinite(o.threshold) || o.threshold < 0.0)
         return svo_error_set(err, SVO_ERR_ARG,
                              "threshold: %g is not allowed: volumes hold densities >= 0, so the "
@@ -74,13 +83,13 @@ svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *o
                              o.threads, MAX_THREADS);
     if (o.max_bytes == 0)
         o.max_bytes = SVO_GEN_DEFAULT_MAX_BYTES;
-    if (o.kernel < SVO_NOISE_KERNEL_AUTO || o.kernel > SVO_NOISE_KERNEL_AVX512)
-        return svo_error_set(err, SVO_ERR_ARG, "kernel: %d is not a kernel", o.kernel);
-    if (o.kernel == SVO_NOISE_KERNEL_AUTO)
-        o.kernel = (int)svo_noise_kernel_best();
-    if (!svo_noise_kernel_supported((svo_noise_kernel)o.kernel))
+    if (k.kernel < SVO_NOISE_KERNEL_AUTO || k.kernel > SVO_NOISE_KERNEL_AVX512)
+        return svo_error_set(err, SVO_ERR_ARG, "kernel: %d is not a kernel", k.kernel);
+    if (k.kernel == SVO_NOISE_KERNEL_AUTO)
+        k.kernel = (int)svo_noise_kernel_best();
+    if (!svo_noise_kernel_supported((svo_noise_kernel)k.kernel))
         return svo_error_set(err, SVO_ERR_ARG, "kernel: %s is not supported on this CPU (best: %s)",
-                             svo_noise_kernel_name((svo_noise_kernel)o.kernel),
+                             svo_noise_kernel_name((svo_noise_kernel)k.kernel),
                              svo_noise_kernel_name(svo_noise_kernel_best()));
     /* The finest octave samples at 2^(octaves-1) * scale * (voxel + offset); the lattice
      * (int32 cells) has to hold it. */
@@ -99,7 +108,15 @@ svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *o
                              "%.3g, beyond the lattice's %.3g",
                              coord, SVO_NOISE_MAX_COORD);
     *out = o;
+    if (knobs_out)
+        *knobs_out = k;
     return SVO_OK;
+}
+
+svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *out,
+                                   svo_error *err)
+{
+    return svo_gen_options_resolve_knobs(in, NULL, out, NULL, err);
 }
 
 /* Everything the threads share. Rows are claimed in order; row r lives in slot
@@ -117,11 +134,15 @@ typedef struct row_slot {
 
 typedef struct gen_shared {
     svo_gen_options opt;      /* resolved */
+    svo_gen_knobs knobs;      /* resolved */
+    double t0;                /* when generation started (seconds, monotonic) */
     svo_noise noise;
     svo_noise_octaves oct;
     svo_noise_rows kern;      /* the fast path's row kernel, with the threshold folded in */
     int32_t nb[3];            /* bricks per axis */
+    uint64_t total;           /* bricks covering dims */
     uint64_t rows;            /* nb[1] * nb[2] */
+    int threads;              /* workers: at most one per row */
     uint64_t window;
     row_slot *slots;
 
@@ -139,7 +160,7 @@ static void eval_line(const gen_shared *g, int32_t x0, int n, int32_t y, int32_t
 {
     const svo_gen_options *o = &g->opt;
     double py = (double)y + o->offset[1], pz = (double)z + o->offset[2];
-    if (!o->reference) {
+    if (!g->knobs.reference) {
         svo_noise_rows_eval(&g->kern, x0, n, o->offset[0], py, pz, line);
         return;
     }
@@ -351,89 +372,115 @@ static void free_slots(row_slot *slots, uint64_t n)
     free(slots);
 }
 
-svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_stats *stats,
-                          svo_error *err)
+static double now_seconds(void)
 {
-    if (!opt || !out)
-        return svo_error_set(err, SVO_ERR_ARG, "svo_gen_volume: NULL argument");
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void gen_free(gen_shared *g)
+{
+    free_slots(g->slots, g->window);
+    free(g);
+}
+
+/* Resolves the options and knobs, seeds the noise, picks the row kernel and sizes the work
+ * into *out (allocated; gen_free). */
+static svo_status gen_new(const svo_gen_options *opt, const svo_gen_knobs *knobs,
+                          gen_shared **out, svo_error *err)
+{
     gen_shared *g = calloc(1, sizeof *g);
     if (!g)
         return svo_error_set(err, SVO_ERR_NOMEM, "out of memory");
-    svo_status st = svo_gen_options_resolve(opt, &g->opt, err);
+    svo_status st = svo_gen_options_resolve_knobs(opt, knobs, &g->opt, &g->knobs, err);
     if (st != SVO_OK) {
         free(g);
         return st;
     }
     const svo_gen_options *o = &g->opt;
-    double t0 = 0.0;
-    {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-    }
+    g->t0 = now_seconds();
     svo_noise_init(&g->noise, o->seed);
     svo_noise_octaves_init(&g->oct, o->octaves, o->persistence, o->scale, o->low, o->high);
-    st = svo_noise_rows_init(&g->kern, &g->noise, &g->oct, (svo_noise_kernel)o->kernel,
-                             o->threshold, !o->no_early_exit, err);
+    st = svo_noise_rows_init(&g->kern, &g->noise, &g->oct, (svo_noise_kernel)g->knobs.kernel,
+                             o->threshold, !g->knobs.no_early_exit, err);
     if (st != SVO_OK) {
         free(g);
         return st;
     }
     for (int a = 0; a < 3; a++)
         g->nb[a] = (o->dims[a] + SVO_BRICK - 1) / SVO_BRICK;
-    uint64_t total = (uint64_t)g->nb[0] * (uint64_t)g->nb[1] * (uint64_t)g->nb[2];
+    g->total = (uint64_t)g->nb[0] * (uint64_t)g->nb[1] * (uint64_t)g->nb[2];
     g->rows = (uint64_t)g->nb[1] * (uint64_t)g->nb[2];
-
-    uint64_t worst = total * BRICK_BYTES;
-    if (worst > o->max_bytes) {
-        uint64_t sampled = 0, est = estimate_bytes(g, total, &sampled);
-        if (est > o->max_bytes) {
-            st = svo_error_set(err, SVO_ERR_LIMIT,
-                               "dims %dx%dx%d: the stored bricks would need about %llu bytes "
-                               "(estimated from %llu sampled bricks; worst case %llu), over the "
-                               "limit of %llu bytes",
-                               (int)o->dims[0], (int)o->dims[1], (int)o->dims[2],
-                               (unsigned long long)est, (unsigned long long)sampled,
-                               (unsigned long long)worst, (unsigned long long)o->max_bytes);
-            free(g);
-            return st;
-        }
-    }
-
-    int threads = o->threads;
-    if ((uint64_t)threads > g->rows)
-        threads = (int)g->rows;
-    g->window = 2 * (uint64_t)threads;
+    g->threads = o->threads;
+    if ((uint64_t)g->threads > g->rows)
+        g->threads = (int)g->rows;
+    g->window = 2 * (uint64_t)g->threads;
     if (g->window > g->rows)
         g->window = g->rows;
-    g->slots = calloc(g->window, sizeof *g->slots);
-    pthread_t *tid = calloc((size_t)threads, sizeof *tid);
-    svo_volume vol = {0};
-    if (!g->slots || !tid) {
-        st = svo_error_set(err, SVO_ERR_NOMEM, "out of memory");
-        goto fail_early;
-    }
-    if ((st = svo_volume_init(&vol, o->dims, err)) != SVO_OK)
-        goto fail_early;
-    if ((st = svo_volume_set_voxel_size(&vol, o->voxel_size, NULL, err)) != SVO_OK)
-        goto fail_early;
+    *out = g;
+    return SVO_OK;
+}
 
-    pthread_mutex_init(&g->mutex, NULL);
-    pthread_cond_init(&g->row_free, NULL);
-    pthread_cond_init(&g->row_done, NULL);
-    int started = 0;
-    for (; started < threads; started++)
-        if (pthread_create(&tid[started], NULL, worker, g) != 0)
-            break;
-    if (started == 0) {
-        st = svo_error_set(err, SVO_ERR_NOMEM, "could not start a worker thread");
-        goto fail_threads;
-    }
+/* Refuses (SVO_ERR_LIMIT) a request whose stored bricks would exceed max_bytes, estimated
+ * from a sample only when the worst case is over it. */
+static svo_status check_size(const gen_shared *g, svo_error *err)
+{
+    const svo_gen_options *o = &g->opt;
+    uint64_t worst = g->total * BRICK_BYTES;
+    if (worst <= o->max_bytes)
+        return SVO_OK;
+    uint64_t sampled = 0, est = estimate_bytes(g, g->total, &sampled);
+    if (est <= o->max_bytes)
+        return SVO_OK;
+    return svo_error_set(err, SVO_ERR_LIMIT,
+                         "dims %dx%dx%d: the stored bricks would need about %llu bytes "
+                         "(estimated from %llu sampled bricks; worst case %llu), over the "
+                         "limit of %llu bytes",
+                         (int)o->dims[0], (int)o->dims[1], (int)o->dims[2],
+                         (unsigned long long)est, (unsigned long long)sampled,
+                         (unsigned long long)worst, (unsigned long long)o->max_bytes);
+}
 
-    uint64_t active = 0, bricks_limit = o->max_bytes / BRICK_BYTES;
+/* Statistics of the rows appended so far, combined in row order. */
+typedef struct row_totals {
+    uint64_t active;
+    double sum;
+    float min, max;
+} row_totals;
+
+/* Appends a finished row's bricks to vol. The workers' bricks are valid by construction
+ * (ascending, non-empty, values finite and > threshold >= 0, zero outside dims), so they
+ * are copied directly: svo_volume_add_brick's per-voxel checks were a tenth of the time,
+ * serial here. */
+static svo_status append_row(svo_volume *vol, const row_slot *s, size_t *prefaulted,
+                             svo_error *err)
+{
+    if (!s->count)
+        return SVO_OK;
+    if (vol->brick_count + s->count > vol->brick_capacity) {
+        size_t want = vol->brick_capacity ? 2 * vol->brick_capacity : 1024;
+        if (want < vol->brick_count + s->count)
+            want = vol->brick_count + s->count;
+        svo_status st = svo_volume_reserve(vol, want, err);
+        if (st != SVO_OK)
+            return st;
+    }
+    prefault(vol, prefaulted, (vol->brick_count + s->count) * SVO_BRICK_VOXELS * sizeof(float));
+    memcpy(vol->brick_coords + 3 * vol->brick_count, s->coords, s->count * 3 * sizeof(int32_t));
+    memcpy(vol->brick_values + (size_t)SVO_BRICK_VOXELS * vol->brick_count, s->values,
+           s->count * SVO_BRICK_VOXELS * sizeof(float));
+    vol->brick_count += s->count;
+    return SVO_OK;
+}
+
+/* The calling thread's part: takes the rows in order as the workers finish them, appends
+ * them to vol and frees their slots; stops the workers on the first failure. */
+static svo_status collect_rows(gen_shared *g, svo_volume *vol, row_totals *tot, svo_error *err)
+{
+    const svo_gen_options *o = &g->opt;
+    uint64_t bricks_limit = o->max_bytes / BRICK_BYTES;
     size_t prefaulted = 0;
-    double sum = 0.0;
-    float mn = INFINITY, mx = -INFINITY;
     for (uint64_t r = 0; r < g->rows; r++) {
         row_slot *s = &g->slots[r % g->window];
         pthread_mutex_lock(&g->mutex);
@@ -442,29 +489,10 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
         int stopped = g->stop;
         svo_status wst = g->status;
         pthread_mutex_unlock(&g->mutex);
-        if (stopped) {
-            st = svo_error_set(err, wst ? wst : SVO_ERR_NOMEM, "out of memory in a worker");
-            break;
-        }
-        /* The workers' bricks are valid by construction (ascending, non-empty, values
-         * finite and > threshold >= 0, zero outside dims), so they are appended directly:
-         * svo_volume_add_brick's per-voxel checks were a tenth of the time, serial here. */
-        if (s->count && vol.brick_count + s->count > vol.brick_capacity) {
-            size_t want = vol.brick_capacity ? 2 * vol.brick_capacity : 1024;
-            if (want < vol.brick_count + s->count)
-                want = vol.brick_count + s->count;
-            st = svo_volume_reserve(&vol, want, err);
-        }
-        if (st == SVO_OK && s->count) {
-            prefault(&vol, &prefaulted,
-                     (vol.brick_count + s->count) * SVO_BRICK_VOXELS * sizeof(float));
-            memcpy(vol.brick_coords + 3 * vol.brick_count, s->coords,
-                   s->count * 3 * sizeof(int32_t));
-            memcpy(vol.brick_values + (size_t)SVO_BRICK_VOXELS * vol.brick_count, s->values,
-                   s->count * SVO_BRICK_VOXELS * sizeof(float));
-            vol.brick_count += s->count;
-        }
-        if (st == SVO_OK && vol.brick_count > bricks_limit)
+        if (stopped)
+            return svo_error_set(err, wst ? wst : SVO_ERR_NOMEM, "out of memory in a worker");
+        svo_status st = append_row(vol, s, &prefaulted, err);
+        if (st == SVO_OK && vol->brick_count > bricks_limit)
             st = svo_error_set(err, SVO_ERR_LIMIT,
                                "dims %dx%dx%d: the stored bricks outgrew the limit of %llu bytes "
                                "at row %llu of %llu",
@@ -472,12 +500,12 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
                                (unsigned long long)o->max_bytes, (unsigned long long)r,
                                (unsigned long long)g->rows);
         /* Row order, so the floating-point sums are the same for any thread count. */
-        active += s->active;
-        sum += s->sum;
-        if (s->min < mn)
-            mn = s->min;
-        if (s->max > mx)
-            mx = s->max;
+        tot->active += s->active;
+        tot->sum += s->sum;
+        if (s->min < tot->min)
+            tot->min = s->min;
+        if (s->max > tot->max)
+            tot->max = s->max;
         pthread_mutex_lock(&g->mutex);
         s->done = 0;
         g->committed = r + 1;
@@ -486,51 +514,95 @@ svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_s
         pthread_cond_broadcast(&g->row_free);
         pthread_mutex_unlock(&g->mutex);
         if (st != SVO_OK)
-            break;
+            return st;
         if (o->progress)
             o->progress((double)(r + 1) / (double)g->rows, o->user);
     }
+    return SVO_OK;
+}
+
+/* Starts the workers, collects their rows into vol and joins them. */
+static svo_status run_workers(gen_shared *g, svo_volume *vol, row_totals *tot, svo_error *err)
+{
+    pthread_t *tid = calloc((size_t)g->threads, sizeof *tid);
+    if (!tid)
+        return svo_error_set(err, SVO_ERR_NOMEM, "out of memory");
+    pthread_mutex_init(&g->mutex, NULL);
+    pthread_cond_init(&g->row_free, NULL);
+    pthread_cond_init(&g->row_done, NULL);
+    int started = 0;
+    for (; started < g->threads; started++)
+        if (pthread_create(&tid[started], NULL, worker, g) != 0)
+            break;
+    svo_status st;
+    if (started == 0)
+        st = svo_error_set(err, SVO_ERR_NOMEM, "could not start a worker thread");
+    else
+        st = collect_rows(g, vol, tot, err);
     for (int i = 0; i < started; i++)
         pthread_join(tid[i], NULL);
-    if (st != SVO_OK)
-        goto fail_threads;
-
-    if (stats) {
-        memset(stats, 0, sizeof *stats);
-        stats->voxels = (uint64_t)o->dims[0] * (uint64_t)o->dims[1] * (uint64_t)o->dims[2];
-        stats->active_voxels = active;
-        stats->empty_voxels = stats->voxels - active;
-        stats->min = active ? mn : 0.0f;
-        stats->max = active ? mx : 0.0f;
-        stats->sum = sum;
-        stats->mean = active ? sum / (double)active : 0.0;
-        stats->bricks = vol.brick_count;
-        stats->bricks_total = total;
-        stats->evaluations = stats->voxels * (uint64_t)o->octaves;
-        stats->threads = threads;
-        stats->kernel = (int)g->kern.kernel;
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        stats->seconds = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
-    }
     pthread_cond_destroy(&g->row_done);
     pthread_cond_destroy(&g->row_free);
     pthread_mutex_destroy(&g->mutex);
-    free_slots(g->slots, g->window);
     free(tid);
-    free(g);
+    return st;
+}
+
+static void fill_stats(const gen_shared *g, const row_totals *tot, const svo_volume *vol,
+                       svo_gen_stats *stats)
+{
+    const svo_gen_options *o = &g->opt;
+    memset(stats, 0, sizeof *stats);
+    stats->voxels = (uint64_t)o->dims[0] * (uint64_t)o->dims[1] * (uint64_t)o->dims[2];
+    stats->active_voxels = tot->active;
+    stats->empty_voxels = stats->voxels - tot->active;
+    stats->min = tot->active ? tot->min : 0.0f;
+    stats->max = tot->active ? tot->max : 0.0f;
+    stats->sum = tot->sum;
+    stats->mean = tot->active ? tot->sum / (double)tot->active : 0.0;
+    stats->bricks = vol->brick_count;
+    stats->bricks_total = g->total;
+    stats->evaluations = stats->voxels * (uint64_t)o->octaves;
+    stats->threads = g->threads;
+    stats->kernel = (int)g->kern.kernel;
+    stats->seconds = now_seconds() - g->t0;
+}
+
+svo_status svo_gen_volume_knobs(const svo_gen_options *opt, const svo_gen_knobs *knobs,
+                                svo_volume *out, svo_gen_stats *stats, svo_error *err)
+{
+    if (!opt || !out)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_gen_volume: NULL argument");
+    gen_shared *g = NULL;
+    svo_status st = gen_new(opt, knobs, &g, err);
+    if (st != SVO_OK)
+        return st;
+    if ((st = check_size(g, err)) != SVO_OK) {
+        gen_free(g);
+        return st;
+    }
+    svo_volume vol = {0};
+    row_totals tot = {0, 0.0, INFINITY, -INFINITY};
+    g->slots = calloc(g->window, sizeof *g->slots);
+    if (!g->slots)
+        st = svo_error_set(err, SVO_ERR_NOMEM, "out of memory");
+    else if ((st = svo_volume_init(&vol, g->opt.dims, err)) == SVO_OK &&
+             (st = svo_volume_set_voxel_size(&vol, g->opt.voxel_size, NULL, err)) == SVO_OK)
+        st = run_workers(g, &vol, &tot, err);
+    if (st == SVO_OK && stats)
+        fill_stats(g, &tot, &vol, stats);
+    gen_free(g);
+    if (st != SVO_OK) {
+        svo_volume_free(&vol);
+        memset(out, 0, sizeof *out);
+        return st;
+    }
     *out = vol;
     return SVO_OK;
+}
 
-fail_threads:
-    pthread_cond_destroy(&g->row_done);
-    pthread_cond_destroy(&g->row_free);
-    pthread_mutex_destroy(&g->mutex);
-fail_early:
-    svo_volume_free(&vol);
-    free_slots(g->slots, g->window);
-    free(tid);
-    free(g);
-    memset(out, 0, sizeof *out);
-    return st;
+svo_status svo_gen_volume(const svo_gen_options *opt, svo_volume *out, svo_gen_stats *stats,
+                          svo_error *err)
+{
+    return svo_gen_volume_knobs(opt, NULL, out, stats, err);
 }

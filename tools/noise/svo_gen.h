@@ -1,8 +1,7 @@
 /* svo_gen.h - fills a sparse volume with thresholded simplex-noise smoke, multi-threaded.
  *
- *   svo_gen_options opt = {0};           // thesis noise: 8 octaves, p 1, scale 0.0015, -70..400
+ *   svo_gen_options opt = {0};           // the defaults: the thesis's noise, threshold 230
  *   opt.dims[0] = opt.dims[1] = opt.dims[2] = 256;
- *   opt.threshold = SVO_GEN_DEFAULT_THRESHOLD;
  *   svo_volume vol = {0};
  *   svo_gen_stats st;
  *   if (svo_gen_volume(&opt, &vol, &st, &err) != SVO_OK) ...
@@ -16,6 +15,15 @@
  * volume in ascending brick order. Every voxel is computed independently and statistics
  * are combined in row order, so the volume and the stats are the same bytes for any thread
  * count. No dense grid is ever held: the peak is the volume plus at most 2 * threads rows.
+ *
+ * A zero-initialised svo_gen_options means every default. A threshold of 0 (store every
+ * voxel > 0) is asked for with threshold_set:
+ *
+ *   opt.threshold = 0.0;
+ *   opt.threshold_set = 1;
+ *
+ * Knobs for tests and benchmarks (the kernel, the reference path, the early exit) are in
+ * svo_gen_internal.h.
  */
 #ifndef SVO_GEN_H
 #define SVO_GEN_H
@@ -34,7 +42,7 @@ extern "C" {
 #define SVO_GEN_DEFAULT_SCALE 0.0015
 #define SVO_GEN_DEFAULT_LOW -70.0
 #define SVO_GEN_DEFAULT_HIGH 400.0
-/* svo-gen's default threshold. With the defaults above and offset 0 it leaves 87.4% of a
+/* The default threshold. With the defaults above and offset 0 it leaves 87.4% of a
  * 256^3 volume empty (the thesis's Table 3.1 has 80-95%); 128^3: 73.9%, 64^3: 61.1%, since
  * the noise is higher near the origin. Measured with svo-gen --res N --json. */
 #define SVO_GEN_DEFAULT_THRESHOLD 230.0
@@ -46,18 +54,15 @@ typedef struct svo_gen_options {
     int octaves;            /* 0: 8; else 1..SVO_NOISE_MAX_OCTAVES */
     double persistence;     /* 0: 1 (use octaves = 1 for a single octave) */
     double scale;           /* 0: 0.0015 */
-    double low, high;       /* both 0: -70, 400; else low < high */
-    double threshold;       /* >= 0; values <= threshold are empty. 0 is taken literally
-                               (keep every positive voxel): the tool's default is
-                               SVO_GEN_DEFAULT_THRESHOLD */
+    double low, high;       /* both 0: -70, 400; else low < high (setting one leaves the
+                               other at 0, not at its default) */
+    double threshold;       /* values <= threshold are empty; 0: SVO_GEN_DEFAULT_THRESHOLD
+                               unless threshold_set; else a finite number > 0 */
+    int threshold_set;      /* non-zero: threshold as given, 0 included (every voxel > 0 kept) */
     double offset[3];       /* voxel (i,j,k) samples the noise at (i,j,k) + offset */
     uint64_t seed;          /* 0: Perlin's table (svo_noise_init) */
     double voxel_size[3];   /* all 0: 1; else each > 0 */
     int threads;            /* 0: online CPUs; at most 1024 */
-    int reference;          /* non-zero: the double-precision reference path (slower) */
-    int kernel;             /* svo_noise_kernel (svo_noise_simd.h); 0: the best this CPU has.
-                               Every kernel gives the same bytes; this is for tests/benches */
-    int no_early_exit;      /* non-zero: every octave of every voxel (same bytes, slower) */
     uint64_t max_bytes;     /* 0: SVO_GEN_DEFAULT_MAX_BYTES */
     svo_progress_fn progress; /* called from the calling thread, fraction of rows done */
     void *user;
@@ -74,13 +79,15 @@ typedef struct svo_gen_stats {
     uint64_t bricks_total;  /* bricks covering dims */
     uint64_t evaluations;   /* 3D noise evaluations: voxels * octaves */
     int threads;            /* worker threads used */
-    int kernel;             /* svo_noise_kernel that ran (not meaningful with reference) */
+    int kernel;             /* svo_noise_kernel (svo_noise_simd.h) that ran: the best this
+                               CPU has */
     double seconds;         /* generation wall time */
 } svo_gen_stats;
 
-/* Copies *in to *out with every default filled in, and checks it: ranges, low < high,
- * threshold >= 0, and that the noise coordinates stay within SVO_NOISE_MAX_COORD. The
- * message names the option ("octaves: -1 is out of range (allowed: 1..32)"). */
+/* Copies *in to *out with every default filled in (threshold_set then 1, so *out resolves to
+ * itself), and checks it: ranges, low < high, threshold >= 0, and that the noise
+ * coordinates stay within SVO_NOISE_MAX_COORD. The message names the option ("octaves: -1
+ * is out of range (allowed: 1..32)"). */
 svo_status svo_gen_options_resolve(const svo_gen_options *in, svo_gen_options *out,
                                    svo_error *err);
 

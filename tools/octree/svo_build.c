@@ -620,12 +620,10 @@ static void tree_free(tree *t)
     memset(t, 0, sizeof *t);
 }
 
-/* Pass 1: the node of every brick and the groups above them. */
-static svo_status build_tree(const svo_volume *vol, const svo_volume_records *recs,
-                             const svo_build_options *opt, uint32_t *depth_out, tree *tr,
-                             svo_build_stats *s, svo_error *err)
+/* The options and the volume's size checked; *depth gets the root's depth. */
+static svo_status check_build(const svo_volume *vol, const svo_build_options *opt, uint32_t *depth_out,
+                              svo_error *err)
 {
-    memset(tr, 0, sizeof *tr);
     if (!isfinite(opt->threshold) || !isfinite(opt->tolerance) || opt->tolerance < 0.0f)
         return svo_error_set(err, SVO_ERR_ARG, "pack: threshold and tolerance must be finite, tolerance >= 0");
     uint32_t depth = 1;
@@ -645,6 +643,113 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
     /* A brick's sorted position + 1 is a pool slot. */
     if (n >= (size_t)INT32_MAX)
         return svo_error_set(err, SVO_ERR_LIMIT, "pack: %zu bricks are more than the builder indexes (2^31 - 1)", n);
+    *depth_out = depth;
+    return SVO_OK;
+}
+
+/* Quantization: a power-of-two scale with max / scale <= 2^30, from the largest kept
+ * density (on threads); the tolerance in quantized steps. s gets the kept voxel count. */
+static void set_scale(builder *bp, int threads, svo_build_stats *s)
+{
+    const svo_build_options *opt = bp->opt;
+    const svo_volume_records *recs = bp->recs;
+    size_t n = bp->brick_count;
+    float vmax = 0.0f, floor_value = opt->threshold > 0.0f ? opt->threshold : 0.0f;
+    uint64_t active = 0;
+    if (recs && floor_value == 0.0f) {
+        vmax = recs->max; /* every stored value is > 0: the reader counted them */
+        active = recs->active;
+    } else if (n) {
+        scan_job sj;
+        sj.vol = bp->vol;
+        sj.recs = recs;
+        sj.floor_value = floor_value;
+        sj.n = n;
+        sj.parts = threads;
+        svo_parallel_for(threads, scan_range, &sj);
+        for (int t = 0; t < threads; t++) {
+            vmax = sj.vmax[t] > vmax ? sj.vmax[t] : vmax;
+            active += sj.active[t];
+        }
+    }
+    s->voxels_active = active;
+    int e2 = 0;
+    if (vmax > 0.0f)
+        frexp((double)vmax, &e2);
+    bp->scale = vmax > 0.0f ? ldexp(1.0, e2 - 30) : 1.0;
+    bp->inv_scale = 1.0 / bp->scale;
+    double tq = floor((double)opt->tolerance * bp->inv_scale);
+    bp->tol_q = tq > (double)INT32_MAX ? INT32_MAX : (int64_t)tq;
+}
+
+/* The bricks in Morton order (bp->codes, bp->order), their group counts and the pool's
+ * segment table, sized for the worst case; *sort_bytes gets what the sort held. On failure
+ * everything is freed. */
+static svo_status sort_bricks(builder *bp, tree *tr, int threads, uint64_t *sort_bytes, svo_error *err)
+{
+    size_t n = bp->brick_count;
+    pool *pl = &tr->pl;
+    coded *cd = n ? malloc(n * sizeof *cd) : NULL;
+    bp->codes = n ? malloc(n * sizeof *bp->codes) : NULL;
+    bp->order = n ? malloc(n * sizeof *bp->order) : NULL;
+    bp->brick_groups = n ? calloc(n, sizeof *bp->brick_groups) : NULL;
+    tr->order = bp->order;
+    tr->brick_groups = bp->brick_groups;
+    /* The worst case above the bricks: one group per level above each brick, and a partly
+     * used segment per thread. */
+    size_t worst = n * ((size_t)bp->depth + 1) + 1;
+    pl->seg_capacity = worst / SEG_GROUPS + (size_t)threads + 1;
+    pl->segs = calloc(pl->seg_capacity, sizeof *pl->segs);
+    pl->sizes = calloc(pl->seg_capacity, sizeof *pl->sizes);
+    if ((n && (!cd || !bp->codes || !bp->order || !bp->brick_groups)) || !pl->segs || !pl->sizes) {
+        free(cd);
+        free(bp->codes);
+        tree_free(tr);
+        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu bricks", n);
+    }
+    for (size_t i = 0; i < n; i++) {
+        cd[i].code = morton3(&bp->vol->brick_coords[3 * i]);
+        cd[i].index = i;
+    }
+    if (n)
+        qsort(cd, n, sizeof *cd, compare_coded);
+    for (size_t i = 0; i < n; i++) {
+        bp->codes[i] = cd[i].code;
+        bp->order[i] = cd[i].index;
+    }
+    free(cd);
+    *sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t) + sizeof(uint32_t));
+    return SVO_OK;
+}
+
+/* The threads' slot counts and groups, summed into tr. */
+static void sum_counts(tree *tr, const builder *bs, int threads)
+{
+    for (int t = 0; t < threads; t++) {
+        const counts *c = &bs[t].c;
+        tr->c.parents += c->parents;
+        tr->c.leaves += c->leaves;
+        tr->c.empties += c->empties;
+        for (int lv = 0; lv <= SVO_MAX_DEPTH; lv++) {
+            tr->c.parents_at_level[lv] += c->parents_at_level[lv];
+            tr->c.leaves_at_level[lv] += c->leaves_at_level[lv];
+        }
+        tr->pool_groups += bs[t].groups;
+        tr->parent_bricks += bs[t].parent_bricks;
+    }
+}
+
+/* Pass 1: the node of every brick and the groups above them. */
+static svo_status build_tree(const svo_volume *vol, const svo_volume_records *recs,
+                             const svo_build_options *opt, uint32_t *depth_out, tree *tr,
+                             svo_build_stats *s, svo_error *err)
+{
+    memset(tr, 0, sizeof *tr);
+    uint32_t depth = 0;
+    svo_status st = check_build(vol, opt, &depth, err);
+    if (st != SVO_OK)
+        return st;
+    size_t n = vol->brick_count;
     *depth_out = depth;
     tr->t0 = now_seconds();
     int threads = opt->threads > 0 ? opt->threads : n >= 256 ? svo_parallel_threads() : 1;
@@ -670,67 +775,11 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
     bp->reports = 1;
     bp->st = SVO_OK;
     bp->err = err;
-
-    /* Quantization: a power-of-two scale with max / scale <= 2^30. */
-    float vmax = 0.0f, floor_value = opt->threshold > 0.0f ? opt->threshold : 0.0f;
-    uint64_t active = 0;
-    if (recs && floor_value == 0.0f) {
-        vmax = recs->max; /* every stored value is > 0: the reader counted them */
-        active = recs->active;
-    } else if (n) {
-        scan_job sj;
-        sj.vol = vol;
-        sj.recs = recs;
-        sj.floor_value = floor_value;
-        sj.n = n;
-        sj.parts = threads;
-        svo_parallel_for(threads, scan_range, &sj);
-        for (int t = 0; t < threads; t++) {
-            vmax = sj.vmax[t] > vmax ? sj.vmax[t] : vmax;
-            active += sj.active[t];
-        }
-    }
-    s->voxels_active = active;
-    int e2 = 0;
-    if (vmax > 0.0f)
-        frexp((double)vmax, &e2);
-    bp->scale = vmax > 0.0f ? ldexp(1.0, e2 - 30) : 1.0;
-    bp->inv_scale = 1.0 / bp->scale;
-    double tq = floor((double)opt->tolerance * bp->inv_scale);
-    bp->tol_q = tq > (double)INT32_MAX ? INT32_MAX : (int64_t)tq;
+    set_scale(bp, threads, s);
     tr->scale = bp->scale;
-
-    /* Morton order of the bricks. */
-    coded *cd = n ? malloc(n * sizeof *cd) : NULL;
-    bp->codes = n ? malloc(n * sizeof *bp->codes) : NULL;
-    bp->order = n ? malloc(n * sizeof *bp->order) : NULL;
-    bp->brick_groups = n ? calloc(n, sizeof *bp->brick_groups) : NULL;
-    tr->order = bp->order;
-    tr->brick_groups = bp->brick_groups;
-    /* The worst case above the bricks: one group per level above each brick, and a partly
-     * used segment per thread. */
-    size_t worst = n * ((size_t)depth + 1) + 1;
-    pl->seg_capacity = worst / SEG_GROUPS + (size_t)threads + 1;
-    pl->segs = calloc(pl->seg_capacity, sizeof *pl->segs);
-    pl->sizes = calloc(pl->seg_capacity, sizeof *pl->sizes);
-    if ((n && (!cd || !bp->codes || !bp->order || !bp->brick_groups)) || !pl->segs || !pl->sizes) {
-        free(cd);
-        free(bp->codes);
-        tree_free(tr);
-        return svo_error_set(err, SVO_ERR_NOMEM, "pack: out of memory for %zu bricks", n);
-    }
-    for (size_t i = 0; i < n; i++) {
-        cd[i].code = morton3(&vol->brick_coords[3 * i]);
-        cd[i].index = i;
-    }
-    if (n)
-        qsort(cd, n, sizeof *cd, compare_coded);
-    for (size_t i = 0; i < n; i++) {
-        bp->codes[i] = cd[i].code;
-        bp->order[i] = cd[i].index;
-    }
-    free(cd);
-    uint64_t sort_bytes = n * (sizeof(coded) + sizeof(uint64_t) + sizeof(size_t) + sizeof(uint32_t));
+    uint64_t sort_bytes = 0;
+    if ((st = sort_bricks(bp, tr, threads, &sort_bytes, err)) != SVO_OK)
+        return st;
 
     node root;
     if (depth <= 3) {
@@ -745,18 +794,7 @@ static svo_status build_tree(const svo_volume *vol, const svo_volume_records *re
     tr->segs = atomic_load(&pl->segs_used);
     if (tr->segs > pl->seg_capacity)
         tr->segs = pl->seg_capacity;
-    for (int t = 0; t < threads; t++) {
-        const counts *c = &bs[t].c;
-        tr->c.parents += c->parents;
-        tr->c.leaves += c->leaves;
-        tr->c.empties += c->empties;
-        for (int lv = 0; lv <= SVO_MAX_DEPTH; lv++) {
-            tr->c.parents_at_level[lv] += c->parents_at_level[lv];
-            tr->c.leaves_at_level[lv] += c->leaves_at_level[lv];
-        }
-        tr->pool_groups += bs[t].groups;
-        tr->parent_bricks += bs[t].parent_bricks;
-    }
+    sum_counts(tr, bs, threads);
     if (bp->st == SVO_OK && root.kind != NODE_PARENT)
         bp->st = svo_error_set(err, SVO_ERR_ARG, "pack: internal error: root is not a parent");
     if (bp->st == SVO_OK && root.groups > ((size_t)INT32_MAX - 7) / 8)

@@ -9,6 +9,7 @@
 
 #include "progress.h"
 #include "svo_gen.h"
+#include "svo_gen_internal.h"
 #include "tool_util.h"
 #include "volume_io.h"
 
@@ -96,8 +97,9 @@ static void usage(FILE *f)
 }
 
 /* The --json report (docs/json.md). */
-static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const svo_volume *vol,
-                        const char *out, double density_scale, double write_seconds)
+static void report_json(const svo_gen_options *o, const svo_gen_knobs *k, const svo_gen_stats *st,
+                        const svo_volume *vol, const char *out, double density_scale,
+                        double write_seconds)
 {
     svo_tool_json_begin(stdout, TOOL);
     printf(", \"output\": ");
@@ -113,9 +115,9 @@ static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const
            "\"gen_seconds\": %.6f, \"write_seconds\": %.6f, \"peak_rss_bytes\": %llu}\n",
            o->octaves, o->persistence, o->scale, o->low, o->high, o->threshold, o->offset[0],
            o->offset[1], o->offset[2], (unsigned long long)o->seed, o->voxel_size[0],
-           o->voxel_size[1], o->voxel_size[2], o->reference ? "true" : "false",
-           o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
-           o->no_early_exit || o->reference ? "false" : "true", st->threads,
+           o->voxel_size[1], o->voxel_size[2], k->reference ? "true" : "false",
+           k->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
+           k->no_early_exit || k->reference ? "false" : "true", st->threads,
            (unsigned long long)st->voxels, (unsigned long long)st->active_voxels,
            (unsigned long long)st->empty_voxels,
            st->voxels ? (double)st->empty_voxels / (double)st->voxels : 0.0, st->min, st->max,
@@ -124,8 +126,8 @@ static void report_json(const svo_gen_options *o, const svo_gen_stats *st, const
            (unsigned long long)svo_tool_peak_rss());
 }
 
-static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const char *out,
-                        double density_scale, double write_seconds)
+static void report_text(const svo_gen_options *o, const svo_gen_knobs *k, const svo_gen_stats *st,
+                        const char *out, double density_scale, double write_seconds)
 {
     FILE *r = strcmp(out, "-") == 0 ? stderr : stdout; /* -o -: stdout holds the file */
     double v = st->voxels ? (double)st->voxels : 1.0;
@@ -133,7 +135,7 @@ static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const
            "seed %llu%s\n",
            out, (int)o->dims[0], (int)o->dims[1], (int)o->dims[2], o->octaves, o->persistence,
            o->scale, o->low, o->high, o->threshold, (unsigned long long)o->seed,
-           o->reference ? ", reference path" : "");
+           k->reference ? ", reference path" : "");
     fprintf(r, "  voxels   %llu\n", (unsigned long long)st->voxels);
     fprintf(r, "  empty    %llu (%.2f%%, skipped)\n", (unsigned long long)st->empty_voxels,
            100.0 * (double)st->empty_voxels / v);
@@ -146,8 +148,8 @@ static void report_text(const svo_gen_options *o, const svo_gen_stats *st, const
            (unsigned long long)st->bricks_total);
     fprintf(r, "  gen      %.3f s, %d threads, %.1f M evaluations/s, kernel %s%s\n", st->seconds,
            st->threads, st->seconds > 0 ? (double)st->evaluations / st->seconds / 1e6 : 0.0,
-           o->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
-           o->reference || o->no_early_exit ? "" : " (early exit)");
+           k->reference ? "reference" : svo_noise_kernel_name((svo_noise_kernel)st->kernel),
+           k->reference || k->no_early_exit ? "" : " (early exit)");
     fprintf(r, "  write    %.3f s\n", write_seconds);
 }
 
@@ -328,7 +330,189 @@ static int convert(const char *in_path, svo_tool_input_options *in, const char *
     return SVO_EXIT_OK;
 }
 
-int main(int argc, char **argv)
+/* What the command line asked for. */
+typedef struct gen_args {
+    svo_gen_options opt;
+    svo_gen_knobs knobs;        /* --reference, --kernel, --no-early-exit */
+    const char *out;
+    const char *import;
+    svo_tool_input_options in;  /* the --import options */
+    export_scale ex;
+    int json, quiet, have_res, have_dims;
+    const char *noise_opt;      /* the first noise option given: not allowed with --import */
+} gen_args;
+
+/* parse_*: PARSE_NEXT to go on, else the exit status. */
+#define PARSE_NEXT (-1)
+#define PARSE_NOT_NOISE (-2)
+
+static int parse_threshold(const char *arg, svo_gen_options *opt)
+{
+    /* A negative number gets its own message: why it is refused. */
+    char *end = NULL;
+    double neg = strtod(arg, &end);
+    if (end != arg && *end == 0 && neg < 0.0)
+        return svo_tool_usage_error(TOOL,
+                                    "--threshold: %g is negative; volumes hold densities "
+                                    ">= 0, so the threshold must be >= 0",
+                                    neg);
+    if (!svo_tool_parse_double(TOOL, "--threshold", arg, 0.0, 1e30, &opt->threshold))
+        return SVO_EXIT_USAGE;
+    opt->threshold_set = 1; /* --threshold 0 is 0, not the default */
+    return PARSE_NEXT;
+}
+
+static int parse_kernel(const char *arg, svo_gen_knobs *knobs)
+{
+    svo_noise_kernel k;
+    if (!svo_noise_kernel_parse(arg, &k))
+        return svo_tool_usage_error(TOOL,
+                                    "--kernel: '%s' is unknown (allowed: auto, avx512, "
+                                    "avx2, scalar)",
+                                    arg);
+    knobs->kernel = (int)k;
+    return PARSE_NEXT;
+}
+
+/* The noise options and --threads; PARSE_NOT_NOISE for any other. */
+static int parse_noise(int c, const char *arg, gen_args *a)
+{
+    svo_gen_options *opt = &a->opt;
+    long l, l3[3];
+    double d, d3[3];
+    switch (c) {
+    case OPT_RES:
+        if (past_axis_limit(arg, 1, l3))
+            return too_big("--res", l3[0], l3[0], l3[0]);
+        if (!svo_tool_parse_long(TOOL, "--res", arg, 1, SVO_MAX_DIM, &l))
+            return SVO_EXIT_USAGE;
+        opt->dims[0] = opt->dims[1] = opt->dims[2] = (int32_t)l;
+        a->have_res = 1;
+        return PARSE_NEXT;
+    case OPT_DIMS:
+        if (past_axis_limit(arg, 3, l3))
+            return too_big("--dims", l3[0], l3[1], l3[2]);
+        if (!svo_tool_parse_long3(TOOL, "--dims", arg, 1, SVO_MAX_DIM, 0, l3))
+            return SVO_EXIT_USAGE;
+        for (int i = 0; i < 3; i++)
+            opt->dims[i] = (int32_t)l3[i];
+        a->have_dims = 1;
+        return PARSE_NEXT;
+    case OPT_OCTAVES:
+        if (!svo_tool_parse_long(TOOL, "--octaves", arg, 1, SVO_NOISE_MAX_OCTAVES, &l))
+            return SVO_EXIT_USAGE;
+        opt->octaves = (int)l;
+        return PARSE_NEXT;
+    case OPT_PERSISTENCE:
+        if (!svo_tool_parse_double(TOOL, "--persistence", arg, 1e-6, 1e6, &d))
+            return SVO_EXIT_USAGE;
+        opt->persistence = d;
+        return PARSE_NEXT;
+    case OPT_SCALE:
+        if (!svo_tool_parse_double(TOOL, "--scale", arg, 1e-12, 1e6, &d))
+            return SVO_EXIT_USAGE;
+        opt->scale = d;
+        return PARSE_NEXT;
+    case OPT_LOW:
+        if (!svo_tool_parse_double(TOOL, "--low", arg, -1e30, 1e30, &opt->low))
+            return SVO_EXIT_USAGE;
+        return PARSE_NEXT;
+    case OPT_HIGH:
+        if (!svo_tool_parse_double(TOOL, "--high", arg, -1e30, 1e30, &opt->high))
+            return SVO_EXIT_USAGE;
+        return PARSE_NEXT;
+    case OPT_THRESHOLD:
+        return parse_threshold(arg, opt);
+    case OPT_OFFSET:
+        if (!svo_tool_parse_double3(TOOL, "--offset", arg, -1e9, 1e9, 0, opt->offset))
+            return SVO_EXIT_USAGE;
+        return PARSE_NEXT;
+    case OPT_SEED:
+        if (!svo_tool_parse_long(TOOL, "--seed", arg, 0, 0x7fffffffL, &l))
+            return SVO_EXIT_USAGE;
+        opt->seed = (uint64_t)l;
+        return PARSE_NEXT;
+    case OPT_VOXEL_SIZE:
+        if (!svo_tool_parse_double3(TOOL, "--voxel-size", arg, 1e-30, 1e30, 1, d3))
+            return SVO_EXIT_USAGE;
+        memcpy(opt->voxel_size, d3, sizeof d3);
+        return PARSE_NEXT;
+    case OPT_THREADS:
+        if (!svo_tool_parse_long(TOOL, "--threads", arg, 1, 1024, &l))
+            return SVO_EXIT_USAGE;
+        opt->threads = (int)l;
+        return PARSE_NEXT;
+    case OPT_REFERENCE:
+        a->knobs.reference = 1;
+        return PARSE_NEXT;
+    case OPT_KERNEL:
+        return parse_kernel(arg, &a->knobs);
+    case OPT_NO_EARLY_EXIT:
+        a->knobs.no_early_exit = 1;
+        return PARSE_NEXT;
+    default:
+        return PARSE_NOT_NOISE;
+    }
+}
+
+/* Every option that is not a noise option (parse_noise). */
+static int parse_other(int c, const char *arg, char **argv, gen_args *a)
+{
+    switch (c) {
+    case 'o':
+        a->out = arg;
+        return PARSE_NEXT;
+    case OPT_JSON:
+        a->json = 1;
+        return PARSE_NEXT;
+    case OPT_IMPORT:
+        a->import = arg;
+        return PARSE_NEXT;
+    case OPT_GRID:
+        a->in.grid = arg;
+        return PARSE_NEXT;
+    case OPT_LEVEL_SET_TO_FOG:
+        a->in.level_set_to_fog = 1;
+        return PARSE_NEXT;
+    case OPT_FIX_NONFINITE:
+        a->in.fix_nonfinite = 1;
+        return PARSE_NEXT;
+    case OPT_NO_SANDBOX:
+        a->in.no_sandbox = 1;
+        return PARSE_NEXT;
+    case OPT_EXPORT_SCALE:
+        if (!svo_tool_parse_double(TOOL, "--export-scale", arg, 1e-30, 1e30, &a->ex.scale))
+            return SVO_EXIT_USAGE;
+        return PARSE_NEXT;
+    case OPT_NORMALIZE:
+        a->ex.normalize = 1;
+        return PARSE_NEXT;
+    case OPT_MAX_MEMORY:
+        if (!svo_tool_parse_max_memory(TOOL, arg, &a->in.max_memory))
+            return SVO_EXIT_USAGE;
+        return PARSE_NEXT;
+    case 'q':
+        a->quiet = 1;
+        return PARSE_NEXT;
+    case 'h':
+        usage(stdout);
+        return SVO_EXIT_OK;
+    case OPT_VERSION:
+        svo_tool_print_version(TOOL, svo_tool_volume_vdb_version());
+        return SVO_EXIT_OK;
+    case ':':
+        if (optopt > 0 && optopt < 256)
+            return svo_tool_usage_error(TOOL, "option -%c needs a value", optopt);
+        return svo_tool_usage_error(TOOL, "option '%s' needs a value", argv[optind - 1]);
+    default:
+        if (optopt > 0 && optopt < 256)
+            return svo_tool_usage_error(TOOL, "option -%c is unknown", optopt);
+        return svo_tool_usage_error(TOOL, "option '%s' is unknown", argv[optind - 1]);
+    }
+}
+
+/* The command line into *a, with the checks that need all of it but not the mode. */
+static int parse_args(int argc, char **argv, gen_args *a)
 {
     static const struct option longopts[] = {
         {"res", required_argument, NULL, OPT_RES},
@@ -361,212 +545,67 @@ int main(int argc, char **argv)
         {"version", no_argument, NULL, OPT_VERSION},
         {NULL, 0, NULL, 0}};
 
-    svo_gen_options opt = {0};
-    opt.threshold = SVO_GEN_DEFAULT_THRESHOLD;
-    opt.octaves = SVO_GEN_DEFAULT_OCTAVES;
-    opt.persistence = SVO_GEN_DEFAULT_PERSISTENCE;
-    opt.scale = SVO_GEN_DEFAULT_SCALE;
-    opt.low = SVO_GEN_DEFAULT_LOW;
-    opt.high = SVO_GEN_DEFAULT_HIGH;
-    const char *out = NULL;
-    int json = 0, quiet = 0, have_res = 0, have_dims = 0;
-    const char *import = NULL;
-    svo_tool_input_options in = {0};
-    export_scale ex = {0};
-    const char *noise_opt = NULL; /* the first noise option given: not allowed with --import */
-    long l, l3[3];
-    double d, d3[3];
-
+    memset(a, 0, sizeof *a);
+    /* Zero is the library's default for the rest; --low or --high alone keeps the other's. */
+    a->opt.low = SVO_GEN_DEFAULT_LOW;
+    a->opt.high = SVO_GEN_DEFAULT_HIGH;
     opterr = 0;
     int c;
     int li = -1;
     while ((c = getopt_long(argc, argv, ":o:qh", longopts, &li)) != -1) {
-        if (li >= 0 && !noise_opt && c >= OPT_RES && c <= OPT_NO_EARLY_EXIT && c != OPT_THREADS &&
-            c != OPT_JSON)
-            noise_opt = longopts[li].name;
+        if (li >= 0 && !a->noise_opt && c >= OPT_RES && c <= OPT_NO_EARLY_EXIT &&
+            c != OPT_THREADS && c != OPT_JSON)
+            a->noise_opt = longopts[li].name;
         li = -1;
-        switch (c) {
-        case OPT_RES:
-            if (past_axis_limit(optarg, 1, l3))
-                return too_big("--res", l3[0], l3[0], l3[0]);
-            if (!svo_tool_parse_long(TOOL, "--res", optarg, 1, SVO_MAX_DIM, &l))
-                return SVO_EXIT_USAGE;
-            opt.dims[0] = opt.dims[1] = opt.dims[2] = (int32_t)l;
-            have_res = 1;
-            break;
-        case OPT_DIMS:
-            if (past_axis_limit(optarg, 3, l3))
-                return too_big("--dims", l3[0], l3[1], l3[2]);
-            if (!svo_tool_parse_long3(TOOL, "--dims", optarg, 1, SVO_MAX_DIM, 0, l3))
-                return SVO_EXIT_USAGE;
-            for (int a = 0; a < 3; a++)
-                opt.dims[a] = (int32_t)l3[a];
-            have_dims = 1;
-            break;
-        case OPT_OCTAVES:
-            if (!svo_tool_parse_long(TOOL, "--octaves", optarg, 1, SVO_NOISE_MAX_OCTAVES, &l))
-                return SVO_EXIT_USAGE;
-            opt.octaves = (int)l;
-            break;
-        case OPT_PERSISTENCE:
-            if (!svo_tool_parse_double(TOOL, "--persistence", optarg, 1e-6, 1e6, &d))
-                return SVO_EXIT_USAGE;
-            opt.persistence = d;
-            break;
-        case OPT_SCALE:
-            if (!svo_tool_parse_double(TOOL, "--scale", optarg, 1e-12, 1e6, &d))
-                return SVO_EXIT_USAGE;
-            opt.scale = d;
-            break;
-        case OPT_LOW:
-            if (!svo_tool_parse_double(TOOL, "--low", optarg, -1e30, 1e30, &opt.low))
-                return SVO_EXIT_USAGE;
-            break;
-        case OPT_HIGH:
-            if (!svo_tool_parse_double(TOOL, "--high", optarg, -1e30, 1e30, &opt.high))
-                return SVO_EXIT_USAGE;
-            break;
-        case OPT_THRESHOLD: {
-            /* A negative number gets its own message: why it is refused. */
-            char *end = NULL;
-            double neg = strtod(optarg, &end);
-            if (end != optarg && *end == 0 && neg < 0.0)
-                return svo_tool_usage_error(TOOL,
-                                            "--threshold: %g is negative; volumes hold densities "
-                                            ">= 0, so the threshold must be >= 0",
-                                            neg);
-            if (!svo_tool_parse_double(TOOL, "--threshold", optarg, 0.0, 1e30, &opt.threshold))
-                return SVO_EXIT_USAGE;
-            break;
-        }
-        case OPT_OFFSET:
-            if (!svo_tool_parse_double3(TOOL, "--offset", optarg, -1e9, 1e9, 0, opt.offset))
-                return SVO_EXIT_USAGE;
-            break;
-        case OPT_SEED:
-            if (!svo_tool_parse_long(TOOL, "--seed", optarg, 0, 0x7fffffffL, &l))
-                return SVO_EXIT_USAGE;
-            opt.seed = (uint64_t)l;
-            break;
-        case OPT_VOXEL_SIZE:
-            if (!svo_tool_parse_double3(TOOL, "--voxel-size", optarg, 1e-30, 1e30, 1, d3))
-                return SVO_EXIT_USAGE;
-            memcpy(opt.voxel_size, d3, sizeof d3);
-            break;
-        case OPT_THREADS:
-            if (!svo_tool_parse_long(TOOL, "--threads", optarg, 1, 1024, &l))
-                return SVO_EXIT_USAGE;
-            opt.threads = (int)l;
-            break;
-        case 'o':
-            out = optarg;
-            break;
-        case OPT_REFERENCE:
-            opt.reference = 1;
-            break;
-        case OPT_JSON:
-            json = 1;
-            break;
-        case OPT_KERNEL: {
-            svo_noise_kernel k;
-            if (!svo_noise_kernel_parse(optarg, &k))
-                return svo_tool_usage_error(TOOL,
-                                            "--kernel: '%s' is unknown (allowed: auto, avx512, "
-                                            "avx2, scalar)",
-                                            optarg);
-            opt.kernel = (int)k;
-            break;
-        }
-        case OPT_NO_EARLY_EXIT:
-            opt.no_early_exit = 1;
-            break;
-        case OPT_IMPORT:
-            import = optarg;
-            break;
-        case OPT_GRID:
-            in.grid = optarg;
-            break;
-        case OPT_LEVEL_SET_TO_FOG:
-            in.level_set_to_fog = 1;
-            break;
-        case OPT_FIX_NONFINITE:
-            in.fix_nonfinite = 1;
-            break;
-        case OPT_NO_SANDBOX:
-            in.no_sandbox = 1;
-            break;
-        case OPT_EXPORT_SCALE:
-            if (!svo_tool_parse_double(TOOL, "--export-scale", optarg, 1e-30, 1e30, &ex.scale))
-                return SVO_EXIT_USAGE;
-            break;
-        case OPT_NORMALIZE:
-            ex.normalize = 1;
-            break;
-        case OPT_MAX_MEMORY:
-            if (!svo_tool_parse_max_memory(TOOL, optarg, &in.max_memory))
-                return SVO_EXIT_USAGE;
-            break;
-        case 'q':
-            quiet = 1;
-            break;
-        case 'h':
-            usage(stdout);
-            return SVO_EXIT_OK;
-        case OPT_VERSION:
-            svo_tool_print_version(TOOL, svo_tool_volume_vdb_version());
-            return SVO_EXIT_OK;
-        case ':':
-            if (optopt > 0 && optopt < 256)
-                return svo_tool_usage_error(TOOL, "option -%c needs a value", optopt);
-            return svo_tool_usage_error(TOOL, "option '%s' needs a value", argv[optind - 1]);
-        default:
-            if (optopt > 0 && optopt < 256)
-                return svo_tool_usage_error(TOOL, "option -%c is unknown", optopt);
-            return svo_tool_usage_error(TOOL, "option '%s' is unknown", argv[optind - 1]);
-        }
+        int rc = parse_noise(c, optarg, a);
+        if (rc == PARSE_NOT_NOISE)
+            rc = parse_other(c, optarg, argv, a);
+        if (rc != PARSE_NEXT)
+            return rc;
     }
     if (optind < argc)
         return svo_tool_usage_error(TOOL, "unexpected argument '%s'", argv[optind]);
-    if (json && out && strcmp(out, "-") == 0)
+    if (a->json && a->out && strcmp(a->out, "-") == 0)
         return svo_tool_usage_error(TOOL, "--json: not allowed with -o - (both write to standard "
                                           "output)");
-    if (ex.normalize && ex.scale != 0.0)
+    if (a->ex.normalize && a->ex.scale != 0.0)
         return svo_tool_usage_error(TOOL, "--normalize and --export-scale: give only one");
-    if (!out)
+    if (!a->out)
         return svo_tool_usage_error(TOOL, "-o OUT is required");
-    if (!svo_tool_volume_can_write(out))
+    if (!svo_tool_volume_can_write(a->out))
         return svo_tool_usage_error(TOOL, "-o: '%s' has an unsupported extension (supported: %s)",
-                                    out, svo_tool_volume_outputs());
-    if (import) {
-        if (noise_opt)
-            return svo_tool_usage_error(TOOL, "--%s: a noise option, not allowed with --import",
-                                        noise_opt);
-        in.tool = TOOL;
-        return convert(import, &in, out, &ex, json, quiet);
-    }
-    if (in.grid || in.level_set_to_fog || in.fix_nonfinite)
+                                    a->out, svo_tool_volume_outputs());
+    return PARSE_NEXT;
+}
+
+/* The noise path: generate, scale, write, report. */
+static int generate(gen_args *a)
+{
+    const char *out = a->out;
+    if (a->in.grid || a->in.level_set_to_fog || a->in.fix_nonfinite)
         return svo_tool_usage_error(TOOL, "--grid, --level-set-to-fog and --fix-nonfinite need "
                                           "--import");
-    if (in.no_sandbox || in.max_memory)
+    if (a->in.no_sandbox || a->in.max_memory)
         return svo_tool_usage_error(TOOL, "--no-sandbox and --max-memory need --import");
-    if (have_res && have_dims)
+    if (a->have_res && a->have_dims)
         return svo_tool_usage_error(TOOL, "--res and --dims: give only one");
-    if (!have_res && !have_dims)
+    if (!a->have_res && !a->have_dims)
         return svo_tool_usage_error(TOOL, "--res N or --dims X,Y,Z (or --import FILE) is required");
 
     /* Options the parsers cannot check alone (low < high, the lattice's reach). */
     svo_error err = {0};
     svo_gen_options resolved;
-    if (svo_gen_options_resolve(&opt, &resolved, &err) != SVO_OK)
+    svo_gen_knobs knobs;
+    if (svo_gen_options_resolve_knobs(&a->opt, &a->knobs, &resolved, &knobs, &err) != SVO_OK)
         return svo_tool_usage_error(TOOL, "%s", err.message);
 
     svo_tool_progress bar;
-    svo_tool_progress_init(&bar, "gen", quiet || json);
+    svo_tool_progress_init(&bar, "gen", a->quiet || a->json);
     resolved.progress = svo_tool_progress_cb;
     resolved.user = &bar;
     svo_volume vol = {0};
     svo_gen_stats st;
-    svo_status s = svo_gen_volume(&resolved, &vol, &st, &err);
+    svo_status s = svo_gen_volume_knobs(&resolved, &knobs, &vol, &st, &err);
     svo_tool_progress_done(&bar);
     if (s != SVO_OK) {
         fprintf(stderr, TOOL ": %s: %s\n", out, err.message);
@@ -574,17 +613,33 @@ int main(int argc, char **argv)
     }
 
     double density_scale, write_seconds;
-    int rc = scale_and_write(out, &ex, &vol, &density_scale, &write_seconds);
+    int rc = scale_and_write(out, &a->ex, &vol, &density_scale, &write_seconds);
     if (rc != SVO_EXIT_OK)
         return rc;
     /* The report gives the densities as written. */
     st.min = (float)((double)st.min * density_scale);
     st.max = (float)((double)st.max * density_scale);
     st.mean *= density_scale;
-    if (json)
-        report_json(&resolved, &st, &vol, out, density_scale, write_seconds);
-    else if (!quiet)
-        report_text(&resolved, &st, out, density_scale, write_seconds);
+    if (a->json)
+        report_json(&resolved, &knobs, &st, &vol, out, density_scale, write_seconds);
+    else if (!a->quiet)
+        report_text(&resolved, &knobs, &st, out, density_scale, write_seconds);
     svo_volume_free(&vol);
     return SVO_EXIT_OK;
+}
+
+int main(int argc, char **argv)
+{
+    gen_args a;
+    int rc = parse_args(argc, argv, &a);
+    if (rc != PARSE_NEXT)
+        return rc;
+    if (a.import) {
+        if (a.noise_opt)
+            return svo_tool_usage_error(TOOL, "--%s: a noise option, not allowed with --import",
+                                        a.noise_opt);
+        a.in.tool = TOOL;
+        return convert(a.import, &a.in, a.out, &a.ex, a.json, a.quiet);
+    }
+    return generate(&a);
 }
