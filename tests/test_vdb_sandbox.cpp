@@ -620,6 +620,22 @@ bool same_volume(const svo_volume &a, const svo_volume &b)
             memcmp(a.brick_values, b.brick_values, SVO_BRICK_VOXELS * sizeof(float) * a.brick_count) == 0);
 }
 
+/* The import builds its volume without svo_volume_add_brick (its bricks are sorted in place
+ * and handed over): the volume must hold exactly what that would accept, brick by brick. */
+bool valid_volume(const svo_volume &v)
+{
+    svo_volume c = {};
+    svo_error e = {};
+    bool ok = svo_volume_init(&c, v.dims, &e) == SVO_OK && v.brick_capacity >= v.brick_count;
+    for (size_t b = 0; ok && b < v.brick_count; b++)
+        ok = svo_volume_add_brick(&c, &v.brick_coords[3 * b],
+                                  &v.brick_values[(size_t)SVO_BRICK_VOXELS * b], &e) == SVO_OK;
+    ok = ok && c.brick_count == v.brick_count; /* an empty brick would have been skipped */
+    if (!ok) fprintf(stderr, "  %s\n", e.message);
+    svo_volume_free(&c);
+    return ok;
+}
+
 bool same_report(svo_vdb_import_report a, svo_vdb_import_report b)
 {
     a.sandboxed = b.sandboxed = 0;
@@ -642,6 +658,8 @@ int compare_both_ways(const std::string &path, const svo_vdb_import_options *bas
         CHECKF(strcmp(a.err.message, b.err.message) == 0, "'%s' vs '%s'", a.err.message, b.err.message);
     } else {
         CHECKF(same_volume(a.vol, b.vol), "%s: the volumes differ", path.c_str());
+        CHECKF(valid_volume(a.vol), "%s: the in-process volume breaks svo_volume_add_brick's rules",
+               path.c_str());
         CHECKF(same_report(a.rep, b.rep), "%s: the reports differ", path.c_str());
         CHECK(a.rep.sandboxed == 0 && b.rep.sandboxed == 1);
         CHECKF(!fractions.empty() && fractions.back() == 1.0, "%s: progress", path.c_str());

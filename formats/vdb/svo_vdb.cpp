@@ -13,6 +13,7 @@
 #include "svo_vdb.h"
 
 #include "svo_atomic.h"
+#include "svo_parallel.h" /* svo_advise_huge */
 #include "svo_transform.h"
 #include "svo_vdb_fd.h"
 #include "svo_vdb_internal.h"
@@ -25,6 +26,7 @@
 #include <cerrno>
 #include <cstdarg>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -283,60 +285,123 @@ int64_t floor_div8(int64_t v)
     return v >= 0 ? v / 8 : -((-v + 7) / 8);
 }
 
-/* The volume bricks of an import, found by linear brick key, created on first touch. */
+/* The volume bricks of an import, found by linear brick key and created zeroed on first
+ * touch, all in one block that becomes the volume's brick_values once sorted in place: the
+ * bricks are never copied into a second volume, in process or in the sandbox's child. */
 class BrickStore {
 public:
-    BrickStore(const int32_t dims[3])
+    explicit BrickStore(const int32_t dims[3])
     {
         for (int a = 0; a < 3; a++) nb_[a] = (dims[a] + SVO_BRICK - 1) / SVO_BRICK;
     }
+    ~BrickStore() { free(data_); }
+    BrickStore(const BrickStore &) = delete;
+    BrickStore &operator=(const BrickStore &) = delete;
 
-    float *get(int64_t bx, int64_t by, int64_t bz)
+    /* Room for n bricks (optional: slot grows as needed). */
+    void reserve(size_t n)
+    {
+        slot_.reserve(n);
+        keys_.reserve(n);
+        if (n > cap_) grow(n);
+    }
+
+    /* The index of brick (bx, by, bz), made on first touch; at() finds its values (the
+     * block may move when a brick is made, indices stay). */
+    size_t slot(int64_t bx, int64_t by, int64_t bz)
     {
         uint64_t key = ((uint64_t)bz * (uint64_t)nb_[1] + (uint64_t)by) * (uint64_t)nb_[0] +
                        (uint64_t)bx;
-        auto ins = slot_.emplace(key, keys_.size());
-        if (!ins.second) return at(ins.first->second);
-        /* Bricks live in zeroed chunks of CHUNK, not one allocation each: a malloc per
-         * brick was a tenth of the import time (perf, 3.3 M voxels). */
-        if (keys_.size() % CHUNK == 0)
-            chunks_.emplace_back(new float[(size_t)CHUNK * SVO_BRICK_VOXELS]());
+        auto found = slot_.find(key);
+        if (found != slot_.end()) return found->second;
+        const size_t i = keys_.size();
+        if (i == cap_) grow(2 * cap_);
+        memset(at(i), 0, BRICK_BYTES); /* the block may be reused heap */
+        slot_.emplace(key, i);
         keys_.push_back(key);
-        return at(keys_.size() - 1);
+        return i;
     }
 
-    void reserve(size_t n) { slot_.reserve(n); }
+    float *at(size_t i) { return data_ + i * (size_t)SVO_BRICK_VOXELS; }
 
     size_t size() const { return keys_.size(); }
 
-    /* Adds every brick to v in ascending key order. */
+    /* Moves the bricks into ascending key order and gives them to v, which owns the block
+     * afterwards. Every brick holds a voxel > 0 inside v's dims and only finite values >= 0
+     * (the walk stores nothing else), what svo_volume_add_brick would check. */
     void emit(svo_volume *v)
     {
-        std::vector<size_t> order(keys_.size());
-        for (size_t i = 0; i < order.size(); i++) order[i] = i;
+        const size_t n = keys_.size();
+        std::vector<size_t> order(n);
+        for (size_t i = 0; i < n; i++) order[i] = i;
         std::sort(order.begin(), order.end(),
                   [this](size_t a, size_t b) { return keys_[a] < keys_[b]; });
-        svo_error e = {};
-        if (svo_volume_reserve(v, order.size(), &e) != SVO_OK) fail(e.status, e.message);
-        uint64_t plane = (uint64_t)nb_[0] * (uint64_t)nb_[1];
-        for (size_t i : order) {
-            uint64_t k = keys_[i];
-            int32_t c[3] = {(int32_t)(k % (uint64_t)nb_[0]),
-                            (int32_t)((k / (uint64_t)nb_[0]) % (uint64_t)nb_[1]),
-                            (int32_t)(k / plane)};
-            if (svo_volume_add_brick(v, c, at(i), &e) != SVO_OK) fail(e.status, e.message);
+        int32_t *coords = static_cast<int32_t *>(malloc((n ? n : 1) * 3 * sizeof(int32_t)));
+        if (!coords) throw std::bad_alloc();
+        const uint64_t plane = (uint64_t)nb_[0] * (uint64_t)nb_[1];
+        for (size_t i = 0; i < n; i++) {
+            const uint64_t k = keys_[order[i]];
+            coords[3 * i] = (int32_t)(k % (uint64_t)nb_[0]);
+            coords[3 * i + 1] = (int32_t)((k / (uint64_t)nb_[0]) % (uint64_t)nb_[1]);
+            coords[3 * i + 2] = (int32_t)(k / plane);
         }
+        /* Position i takes brick order[i], one cycle at a time through a spare brick: each
+         * brick moves once, and no second block is needed. */
+        std::vector<float> spare(SVO_BRICK_VOXELS);
+        std::vector<bool> placed(n, false);
+        for (size_t i = 0; i < n; i++) {
+            if (placed[i]) continue;
+            placed[i] = true;
+            if (order[i] == i) continue;
+            memcpy(spare.data(), at(i), BRICK_BYTES);
+            size_t j = i;
+            while (order[j] != i) {
+                memcpy(at(j), at(order[j]), BRICK_BYTES);
+                j = order[j];
+                placed[j] = true;
+            }
+            memcpy(at(j), spare.data(), BRICK_BYTES);
+        }
+        v->brick_coords = coords;
+        v->brick_values = data_;
+        v->brick_count = n;
+        v->brick_capacity = n;
+        data_ = nullptr;
+        cap_ = 0;
     }
 
 private:
-    static constexpr size_t CHUNK = 256;
+    static constexpr size_t BRICK_BYTES = SVO_BRICK_VOXELS * sizeof(float);
+    static constexpr size_t HUGE_PAGE = (size_t)2 << 20;
 
-    float *at(size_t i) { return chunks_[i / CHUNK].get() + (i % CHUNK) * SVO_BRICK_VOXELS; }
+    /* A block for want bricks, the old one copied in. From 256 KiB on it is whole aligned
+     * 2 MiB pages, which the kernel can back with huge pages: 512 times fewer page faults,
+     * each of which costs far more than zeroing the page. */
+    void grow(size_t want)
+    {
+        if (want < 64) want = 64;
+        if (want > SIZE_MAX / BRICK_BYTES / 2) throw std::bad_alloc();
+        size_t bytes = want * BRICK_BYTES;
+        void *p = nullptr;
+        if (bytes >= ((size_t)256 << 10)) {
+            bytes = (bytes + HUGE_PAGE - 1) & ~(HUGE_PAGE - 1);
+            if (posix_memalign(&p, HUGE_PAGE, bytes) != 0) p = nullptr;
+        } else {
+            p = malloc(bytes);
+        }
+        if (!p) throw std::bad_alloc();
+        svo_advise_huge(p, bytes);
+        if (data_) memcpy(p, data_, keys_.size() * BRICK_BYTES);
+        free(data_);
+        data_ = static_cast<float *>(p);
+        cap_ = bytes / BRICK_BYTES;
+    }
 
     int64_t nb_[3];
     std::unordered_map<uint64_t, size_t> slot_;
-    std::vector<std::unique_ptr<float[]>> chunks_;
     std::vector<uint64_t> keys_;
+    float *data_ = nullptr;
+    size_t cap_ = 0;
 };
 
 struct ImportContext {
@@ -355,15 +420,27 @@ inline Kind classify(float f)
     return f < 0.0f ? Kind::NEGATIVE : Kind::ZERO;
 }
 
-template <typename GridT>
-void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
+/* What the walk over a grid's active values found, for the report. */
+struct Counts {
+    uint64_t stored = 0, zero = 0, negative = 0, nonfinite = 0, tiles = 0;
+};
+
+[[noreturn]] void bad_voxel(const ImportContext &cx, const openvdb::Coord &c, double v,
+                            const char *what)
 {
-    using TreeT = typename GridT::TreeType;
+    fail(SVO_ERR_FORMAT, format("%s: grid '%s' %s [%d,%d,%d] is %g (use --fix-nonfinite to zero "
+                                "such voxels)",
+                                cx.path, cx.grid.c_str(), what, c.x(), c.y(), c.z(), v));
+}
+
+/* Makes the grid a density grid or refuses it: a level set converted (when asked), a
+ * linear, invertible transform (into index_to_world), background 0. */
+template <typename GridT>
+void check_grid(ImportContext &cx, GridT &grid, double index_to_world[12])
+{
     using ValueT = typename GridT::ValueType;
     const char *path = cx.path;
     const char *gname = cx.grid.c_str();
-    svo_vdb_import_report *rep = cx.rep;
-
     if (grid.getGridClass() == openvdb::GRID_LEVEL_SET) {
         if (!cx.opt.level_set_to_fog)
             fail(SVO_ERR_FORMAT,
@@ -371,7 +448,7 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
                         "convert it with --level-set-to-fog",
                         path, gname));
         openvdb::tools::sdfToFogVolume(grid);
-        rep->level_set_converted = 1;
+        cx.rep->level_set_converted = 1;
     }
 
     const openvdb::math::Transform &xf = grid.transform();
@@ -382,7 +459,6 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
                     path, gname, xf.mapType().c_str()));
     /* OpenVDB multiplies row vectors: world = [c 1] * m, so A(i,j) = m(j,i), t(i) = m(3,i). */
     const openvdb::math::Mat4d m = xf.baseMap()->getAffineMap()->getMat4();
-    double index_to_world[12];
     for (int i = 0; i < 3; i++) {
         for (int j = 0; j < 3; j++) index_to_world[i * 4 + j] = m(j, i);
         index_to_world[i * 4 + 3] = m(3, i);
@@ -391,14 +467,23 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
     if (svo_transform_check(index_to_world, &te) != SVO_OK)
         fail(SVO_ERR_FORMAT, format("%s: grid '%s': %s", path, gname, te.message));
 
-    TreeT &tree = grid.tree();
-    ValueT background = tree.background();
+    ValueT background = grid.tree().background();
     if (background != ValueT(0))
         fail(SVO_ERR_FORMAT,
              format("%s: grid '%s' has background %g, not 0: its inactive voxels would be "
                     "smoke everywhere (a density grid needs background 0)",
                     path, gname, (double)background));
+}
 
+/* The volume's box: the active voxels' (or our export's recorded bounds, when they hold
+ * every active voxel), within the import's limits. */
+template <typename GridT>
+void volume_bounds(ImportContext &cx, const GridT &grid, int32_t dims[3], int32_t index_min[3])
+{
+    const char *path = cx.path;
+    const char *gname = cx.grid.c_str();
+    svo_vdb_import_report *rep = cx.rep;
+    const auto &tree = grid.tree();
     uint64_t active = tree.activeVoxelCount();
     rep->active_voxels = active;
     if (active == 0)
@@ -428,7 +513,6 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
             rep->used_svo_bounds = 1;
         }
     }
-    int32_t dims[3], index_min[3];
     for (int a = 0; a < 3; a++) {
         int64_t d = (int64_t)hi[a] - (int64_t)lo[a] + 1;
         if (d > SVO_MAX_DIM)
@@ -438,21 +522,17 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
         dims[a] = (int32_t)d;
         index_min[a] = lo[a];
     }
+}
 
-    BrickStore store(dims);
-    store.reserve(2 * tree.leafCount() + 64);
+/* The leaf nodes' active voxels > 0 into their bricks; the others counted. A leaf touches
+ * at most 2x2x2 bricks (ours are aligned to index_min, OpenVDB's to multiples of 8), each
+ * looked up once per leaf. */
+template <typename TreeT>
+void add_leaves(const ImportContext &cx, const TreeT &tree, const int32_t index_min[3],
+                size_t leaf_total, BrickStore &store, Counts &n)
+{
+    using ValueT = typename TreeT::ValueType;
     const bool fix = cx.opt.fix_nonfinite != 0;
-    uint64_t stored = 0, zero = 0, negative = 0, nonfinite = 0;
-
-    auto bad_voxel = [&](const openvdb::Coord &c, ValueT v, const char *what) {
-        fail(SVO_ERR_FORMAT,
-             format("%s: grid '%s' %s [%d,%d,%d] is %g (use --fix-nonfinite to zero "
-                    "such voxels)",
-                    path, gname, what, c.x(), c.y(), c.z(), (double)v));
-    };
-
-    /* Leaf voxels. */
-    const size_t leaf_total = tree.leafCount();
     size_t leaf_done = 0;
     for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) {
         const openvdb::Coord o = leaf->origin();
@@ -462,16 +542,17 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
             b0[a] = floor_div8(rel[a]);
             split[a] = 8 * (b0[a] + 1) - rel[a]; /* local offsets >= split go to b0 + 1 */
         }
-        float *cache[8] = {nullptr};
+        size_t cache[8];
+        for (size_t &c : cache) c = SIZE_MAX;
         for (auto it = leaf->cbeginValueOn(); it; ++it) {
             const ValueT raw = *it;
             const float f = (float)raw;
             switch (classify(f)) {
-            case Kind::ZERO: zero++; continue;
-            case Kind::NEGATIVE: negative++; continue;
+            case Kind::ZERO: n.zero++; continue;
+            case Kind::NEGATIVE: n.negative++; continue;
             case Kind::NONFINITE:
-                if (!fix) bad_voxel(it.getCoord(), raw, "voxel");
-                nonfinite++;
+                if (!fix) bad_voxel(cx, it.getCoord(), (double)raw, "voxel");
+                n.nonfinite++;
                 continue;
             case Kind::STORE: break;
             }
@@ -479,36 +560,42 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
             const int64_t d[3] = {(int64_t)(off >> 6), (int64_t)((off >> 3) & 7),
                                   (int64_t)(off & 7)};
             int s = (d[0] >= split[0]) | (d[1] >= split[1]) << 1 | (d[2] >= split[2]) << 2;
-            float *&brick = cache[s];
             int64_t b[3] = {b0[0] + (s & 1), b0[1] + ((s >> 1) & 1), b0[2] + ((s >> 2) & 1)};
-            if (!brick) brick = store.get(b[0], b[1], b[2]);
+            if (cache[s] == SIZE_MAX) cache[s] = store.slot(b[0], b[1], b[2]);
+            float *brick = store.at(cache[s]);
             int64_t l[3];
             for (int a = 0; a < 3; a++) l[a] = rel[a] + d[a] - 8 * b[a];
             brick[l[0] + 8 * (l[1] + 8 * l[2])] = f;
-            stored++;
+            n.stored++;
         }
         if (cx.opt.progress && (++leaf_done & 1023) == 0)
             cx.opt.progress(0.9 * (double)leaf_done / (double)leaf_total, cx.opt.user);
     }
+}
 
-    /* Active tiles, expanded into voxels. */
-    uint64_t tiles = 0;
+/* The active tiles above the leaves, expanded into voxels of the bricks they cover. */
+template <typename TreeT>
+void add_tiles(const ImportContext &cx, const TreeT &tree, const int32_t index_min[3],
+               BrickStore &store, Counts &n)
+{
+    using ValueT = typename TreeT::ValueType;
+    const bool fix = cx.opt.fix_nonfinite != 0;
     typename TreeT::ValueOnCIter tile = tree.cbeginValueOn();
     tile.setMaxDepth(TreeT::ValueOnCIter::LEAF_DEPTH - 1);
     for (; tile; ++tile) {
         if (tile.isVoxelValue()) continue;
         openvdb::CoordBBox tb;
         tile.getBoundingBox(tb);
-        tiles++;
+        n.tiles++;
         const ValueT raw = *tile;
         const float f = (float)raw;
-        const uint64_t n = tb.volume();
+        const uint64_t count = tb.volume();
         switch (classify(f)) {
-        case Kind::ZERO: zero += n; continue;
-        case Kind::NEGATIVE: negative += n; continue;
+        case Kind::ZERO: n.zero += count; continue;
+        case Kind::NEGATIVE: n.negative += count; continue;
         case Kind::NONFINITE:
-            if (!fix) bad_voxel(tb.min(), raw, "tile at");
-            nonfinite += n;
+            if (!fix) bad_voxel(cx, tb.min(), (double)raw, "tile at");
+            n.nonfinite += count;
             continue;
         case Kind::STORE: break;
         }
@@ -520,7 +607,7 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
         for (int64_t bz = floor_div8(r0[2]); bz <= floor_div8(r1[2]); bz++)
             for (int64_t by = floor_div8(r0[1]); by <= floor_div8(r1[1]); by++)
                 for (int64_t bx = floor_div8(r0[0]); bx <= floor_div8(r1[0]); bx++) {
-                    float *brick = store.get(bx, by, bz);
+                    float *brick = store.at(store.slot(bx, by, bz));
                     int64_t z0 = std::max<int64_t>(r0[2] - 8 * bz, 0);
                     int64_t z1 = std::min<int64_t>(r1[2] - 8 * bz, 7);
                     int64_t y0 = std::max<int64_t>(r0[1] - 8 * by, 0);
@@ -531,20 +618,43 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
                         for (int64_t y = y0; y <= y1; y++)
                             for (int64_t x = x0; x <= x1; x++) brick[x + 8 * (y + 8 * z)] = f;
                 }
-        stored += n;
+        n.stored += count;
     }
+}
 
-    rep->active_tiles = tiles;
-    rep->stored_voxels = stored;
-    rep->zero_voxels = zero;
-    rep->clamped_negative = negative;
-    rep->fixed_nonfinite = nonfinite;
-    if (stored == 0)
+/* One float or double grid into *vol: checked, bounded, walked into bricks, reported. */
+template <typename GridT>
+void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
+{
+    const char *path = cx.path;
+    const char *gname = cx.grid.c_str();
+    svo_vdb_import_report *rep = cx.rep;
+    double index_to_world[12];
+    check_grid(cx, grid, index_to_world);
+    int32_t dims[3], index_min[3];
+    volume_bounds(cx, grid, dims, index_min);
+
+    const auto &tree = grid.tree();
+    const size_t leaves = tree.leafCount();
+    BrickStore store(dims);
+    /* A leaf's voxels mostly share bricks with its neighbours': about a brick per leaf. */
+    store.reserve(leaves + leaves / 4 + 64);
+    Counts n;
+    add_leaves(cx, tree, index_min, leaves, store, n);
+    add_tiles(cx, tree, index_min, store, n);
+
+    rep->active_tiles = n.tiles;
+    rep->stored_voxels = n.stored;
+    rep->zero_voxels = n.zero;
+    rep->clamped_negative = n.negative;
+    rep->fixed_nonfinite = n.nonfinite;
+    if (n.stored == 0)
         fail(SVO_ERR_FORMAT,
              format("%s: grid '%s' has no voxels > 0 (%llu active: %llu zero, %llu negative, "
                     "%llu non-finite)",
-                    path, gname, (unsigned long long)active, (unsigned long long)zero,
-                    (unsigned long long)negative, (unsigned long long)nonfinite));
+                    path, gname, (unsigned long long)rep->active_voxels,
+                    (unsigned long long)n.zero, (unsigned long long)n.negative,
+                    (unsigned long long)n.nonfinite));
 
     svo_error e = {};
     if (svo_volume_init(vol, dims, &e) != SVO_OK)

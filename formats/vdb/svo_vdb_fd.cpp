@@ -314,23 +314,25 @@ void first_arena()
 
 } // namespace
 
-extern "C" void svo_vdb_parent_prepare(void)
+extern "C" int svo_vdb_parent_prepare(void)
 {
     static std::once_flag once;
+    static bool ready = false;
     try {
         std::call_once(once, [] {
             openvdb::initialize();
             first_arena();
+            ready = true;
         });
     } catch (...) {
-        /* The read that follows reports whatever is wrong. */
+        /* The child tries again; the read that follows reports whatever is wrong. */
     }
+    return ready ? 1 : 0;
 }
 
 extern "C" void svo_vdb_child_prepare(void)
 {
     try {
-        /* Both done by the parent already, normally, and cheap then. */
         openvdb::initialize();
         first_arena();
     } catch (...) {

@@ -44,9 +44,10 @@ svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, 
  * loads libtbbmalloc and reads /proc and /sys for its first arena), done once in the parent
  * so that every child inherits it ready: openvdb::initialize and an arena of one thread,
  * which starts no worker. (A child forked after TBB's workers started believes they still
- * exist and runs its parallel loops on its one thread: correct, slower.) */
-void svo_vdb_parent_prepare(void);
-/* The same in the child, before its filter goes on, in case the parent's failed. */
+ * exist and runs its parallel loops on its one thread: correct, slower.) Returns 1 once it
+ * is done (every later call too), 0 when it failed. */
+int svo_vdb_parent_prepare(void);
+/* The same in the child, before its filter goes on, when the parent's failed. */
 void svo_vdb_child_prepare(void);
 
 #ifdef __cplusplus

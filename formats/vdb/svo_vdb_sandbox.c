@@ -79,6 +79,8 @@ typedef struct job {
     uint64_t as_limit;          /* RLIMIT_AS: what the child inherits plus max_memory */
     uint64_t max_memory;
     rlim_t cpu_seconds;
+    int threads;                /* encoding threads: the online CPUs, which the parent counts */
+    int prepared;               /* the parent's OpenVDB and TBB set-up is done (children inherit it) */
     int fault;
     reply *r;
 } job;
@@ -419,10 +421,8 @@ __attribute__((noreturn)) static void child_main(const job *j)
      * copied on first write; returned, it comes back as fresh zero pages, which are cheaper. */
     malloc_trim(0);
 
-    svo_vdb_child_prepare();
-    /* glibc counts CPUs by reading /sys: before the filter. */
-    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-    int threads = cpus < 1 ? 1 : cpus > 8 ? 8 : (int)cpus;
+    if (!j->prepared)
+        svo_vdb_child_prepare();
 
     r->seccomp = 0;
     r->seccomp_errno = 0;
@@ -458,7 +458,7 @@ __attribute__((noreturn)) static void child_main(const job *j)
         memset(&vol, 0, sizeof vol);
         st = svo_vdb_import_fd(j->path, CHILD_IN, &o, &vol, &r->report, &e);
         if (st == SVO_OK)
-            st = svo_volume_write_stream(CHILD_OUT, j->path, &vol, threads, &e);
+            st = svo_volume_write_stream(CHILD_OUT, j->path, &vol, j->threads, &e);
     } else {
         svo_vdb_grid_info *grids = NULL;
         size_t n = 0;
@@ -488,12 +488,16 @@ static double now_seconds(void)
 /* Bytes of address space this process holds now: what a forked child starts with. */
 static uint64_t address_space_now(void)
 {
-    FILE *f = fopen("/proc/self/statm", "r");
     unsigned long long pages = 0;
-    if (f) {
-        if (fscanf(f, "%llu", &pages) != 1)
-            pages = 0;
-        fclose(f);
+    int fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+        char text[64];
+        ssize_t n = read(fd, text, sizeof text - 1);
+        close(fd);
+        if (n > 0) {
+            text[n] = 0;
+            pages = strtoull(text, NULL, 10);
+        }
     }
     /* Without /proc, a generous guess: a limit below what the child inherits would refuse
      * its first allocation. */
@@ -835,8 +839,10 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     fcntl(c->err_r, F_SETFL, O_NONBLOCK);
 
     c->seconds = sb->max_seconds > 0 ? sb->max_seconds : default_seconds(file_size);
+    /* glibc counts CPUs by reading /sys, which the child may not: counted here, for both. */
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     double cpu = c->seconds * (double)(cpus > 0 ? cpus : 1);
+    j->threads = cpus < 1 ? 1 : cpus > 8 ? 8 : (int)cpus;
     j->cpu_seconds = cpu > 1e7 ? (rlim_t)1e7 : (rlim_t)(cpu + 1.0);
     j->max_memory = sb->max_memory ? sb->max_memory : default_max_memory(file_size);
     uint64_t base = address_space_now();
@@ -851,7 +857,7 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
 #ifdef SVO_HAVE_SECCOMP
     pthread_once(&g_filter.once, compile_filter);
 #endif
-    svo_vdb_parent_prepare();
+    j->prepared = svo_vdb_parent_prepare();
     c->deadline = now_seconds() + c->seconds;
     c->pid = fork();
     if (c->pid == 0)
