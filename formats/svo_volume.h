@@ -58,7 +58,8 @@ typedef struct svo_write_options {
     int zlib_level;         /* 0: level 1 with zlib's Z_RLE strategy (on 512^3 thesis noise
                                2.2x faster than plain level 1 for a 0.8% smaller .svo, itself
                                2.5x faster than level 6 for a 5% larger file); 1..9 (zlib's
-                               default strategy); -1: store raw */
+                               default strategy); -1: store raw. For .svo files 0 and
+                               SVO_PACKED_ZLIB mean other things (svo_packed.h) */
     int threads;            /* compression threads; 0: online CPUs (at most 8). The bytes
                                written are the same for any count. */
     svo_progress_fn progress;

@@ -6,41 +6,6 @@
 
 #include "svo_scene.h"
 
-/* GL's sampling of a 3D texture with GL_CLAMP_TO_EDGE: nearest takes texel floor(u * N);
- * linear blends the 8 texels around u * N - 0.5 with clamped indices. */
-static float texel(const svo_cpu_ctx *ctx, int x, int y, int z)
-{
-    int nx = ctx->tex_dims[0], ny = ctx->tex_dims[1], nz = ctx->tex_dims[2];
-    x = x < 0 ? 0 : (x >= nx ? nx - 1 : x);
-    y = y < 0 ? 0 : (y >= ny ? ny - 1 : y);
-    z = z < 0 ? 0 : (z >= nz ? nz - 1 : z);
-    return ctx->texels[((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx + (size_t)x];
-}
-
-float svo_cpu_tex_fetch(const svo_cpu_ctx *ctx, float u, float v, float w)
-{
-    if (!ctx->texels)
-        return 0.0f;
-    float fx = u * (float)ctx->tex_dims[0];
-    float fy = v * (float)ctx->tex_dims[1];
-    float fz = w * (float)ctx->tex_dims[2];
-    if (!ctx->tex_linear)
-        return texel(ctx, (int)floorf(fx), (int)floorf(fy), (int)floorf(fz));
-    fx -= 0.5f;
-    fy -= 0.5f;
-    fz -= 0.5f;
-    float bx = floorf(fx), by = floorf(fy), bz = floorf(fz);
-    float ax = fx - bx, ay = fy - by, az = fz - bz;
-    int x = (int)bx, y = (int)by, z = (int)bz;
-    float c00 = texel(ctx, x, y, z) * (1.0f - ax) + texel(ctx, x + 1, y, z) * ax;
-    float c10 = texel(ctx, x, y + 1, z) * (1.0f - ax) + texel(ctx, x + 1, y + 1, z) * ax;
-    float c01 = texel(ctx, x, y, z + 1) * (1.0f - ax) + texel(ctx, x + 1, y, z + 1) * ax;
-    float c11 = texel(ctx, x, y + 1, z + 1) * (1.0f - ax) + texel(ctx, x + 1, y + 1, z + 1) * ax;
-    float c0 = c00 * (1.0f - ay) + c10 * ay;
-    float c1 = c01 * (1.0f - ay) + c11 * ay;
-    return c0 * (1.0f - az) + c1 * az;
-}
-
 typedef struct cpu_job {
     const svo_cpu_ctx *ctx;
     svo_view_frame *frame;
@@ -71,6 +36,12 @@ static void *render_rows(void *arg)
             f->aux[k + 1] = (float)px.nodes;
             f->aux[k + 2] = (float)px.samples;
             f->aux[k + 3] = 1.0f;
+            if (f->radiance) {
+                f->radiance[k + 0] = px.color.x;
+                f->radiance[k + 1] = px.color.y;
+                f->radiance[k + 2] = px.color.z;
+                f->radiance[k + 3] = 1.0f;
+            }
         }
     }
     return NULL;

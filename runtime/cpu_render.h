@@ -8,7 +8,8 @@
  *
  * Each pixel is exactly what the compute shader computes (the same source), rounded by the
  * host's float arithmetic instead of the GPU's. The colour is converted to 8 bits as GL
- * does for an rgba8 image (round to nearest).
+ * does for an rgba8 image (round to nearest), and kept as it is in the frame's radiance
+ * buffer when it has one.
  */
 #ifndef SVO_CPU_RENDER_H
 #define SVO_CPU_RENDER_H

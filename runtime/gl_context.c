@@ -1,7 +1,6 @@
 #include "gl_context.h"
 
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include <epoxy/egl.h>
@@ -84,11 +83,12 @@ static int try_devices(svo_gl_context *gc, int software, int can_query, char *wh
     return 0;
 }
 
-svo_status svo_gl_context_headless(svo_gl_context *gc, svo_error *err)
+svo_status svo_gl_context_headless(svo_gl_context *gc, const svo_gl_context_options *opt,
+                                   svo_error *err)
 {
     memset(gc, 0, sizeof *gc);
     char why[200] = "no EGL platform found";
-    const char *force = getenv("SVO_VIEW_EGL");
+    const char *force = opt ? opt->egl_platform : NULL;
     const char *client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
     /* epoxy aborts on a call whose extension is missing: check each one first. */
     int base = has_word(client, "EGL_EXT_platform_base");

@@ -1,7 +1,7 @@
 /* gl_context.h - an OpenGL 4.3 core context: headless through EGL, or a GLFW window.
  *
  *   svo_gl_context gc;
- *   if (svo_gl_context_headless(&gc, &err) != SVO_OK) ...   // no X server needed
+ *   if (svo_gl_context_headless(&gc, NULL, &err) != SVO_OK) ...   // no X server needed
  *   ...GL calls (libepoxy resolves them for whichever context is current)...
  *   svo_gl_context_destroy(&gc);
  *
@@ -9,7 +9,7 @@
  * Mesa drivers without a display), Mesa's surfaceless platform (EGL_MESA_platform_surfaceless,
  * llvmpipe here), a software EGL device, then eglGetDisplay(EGL_DEFAULT_DISPLAY). The
  * context is made current with no surface (EGL_KHR_surfaceless_context); svo-view draws
- * into its own textures. SVO_VIEW_EGL=device|surfaceless|default forces one platform.
+ * into its own textures. svo_gl_context_options.egl_platform tries one platform only.
  */
 #ifndef SVO_GL_CONTEXT_H
 #define SVO_GL_CONTEXT_H
@@ -27,7 +27,15 @@ typedef struct svo_gl_context {
     char platform[64];   /* "EGL device", "EGL surfaceless", "GLFW" ... */
 } svo_gl_context;
 
-svo_status svo_gl_context_headless(svo_gl_context *gc, svo_error *err);
+/* Zero means defaults. */
+typedef struct svo_gl_context_options {
+    const char *egl_platform; /* "device", "surfaceless" or "default": only that one (any
+                                 other name: none); NULL: each in the order above */
+} svo_gl_context_options;
+
+/* opt may be NULL. */
+svo_status svo_gl_context_headless(svo_gl_context *gc, const svo_gl_context_options *opt,
+                                   svo_error *err);
 
 /* Opens a window of width x height (resizable) with vsync off. */
 svo_status svo_gl_context_window(svo_gl_context *gc, int width, int height, const char *title,

@@ -33,12 +33,15 @@ static GLenum gl_take_error(void)
     return first;
 }
 
-/* Program index of a mode and traversal: the traversals, then texture mode. */
-static int variant_of(int mode, int traversal)
+/* Program index of a lighting, mode and traversal: absorb's traversals, then its texture
+ * mode; then scatter's. */
+static int variant_of(int lighting, int mode, int traversal)
 {
+    int base = lighting == SVO_LIGHTING_SCATTER ? SVO_TRAVERSAL_COUNT + 1 : 0;
     if (mode == SVO_MODE_TEXTURE)
-        return SVO_TRAVERSAL_COUNT;
-    return traversal >= 0 && traversal < SVO_TRAVERSAL_COUNT ? traversal : SVO_TRAVERSAL_REVELLES;
+        return base + SVO_TRAVERSAL_COUNT;
+    return base + (traversal >= 0 && traversal < SVO_TRAVERSAL_COUNT ? traversal
+                                                                      : SVO_TRAVERSAL_REVELLES);
 }
 
 /* Builds r->programs[variant]: svo_view.comp with the variant's SVO_ONLY_* defines after
@@ -49,10 +52,13 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
     svo_status s = svo_shader_expand("svo_view.comp", &src, err);
     if (s != SVO_OK)
         return s;
-    char defs[96];
-    snprintf(defs, sizeof defs, "#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
-             variant == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
-             variant == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : variant);
+    int k = variant % (SVO_TRAVERSAL_COUNT + 1);
+    char defs[160];
+    snprintf(defs, sizeof defs,
+             "#define SVO_ONLY_LIGHTING %d\n#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
+             variant > SVO_TRAVERSAL_COUNT ? SVO_LIGHTING_SCATTER : SVO_LIGHTING_ABSORB,
+             k == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
+             k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k);
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     GLuint sh = glCreateShader(GL_COMPUTE_SHADER);
@@ -99,17 +105,10 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
     GLint t3 = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &t3);
     r->max_3d_texture = t3;
-    /* Test hooks: lower (never raise) the limits, so the refusals can be tested on any GL
-     * without files of hundreds of MiB. */
-    const char *lim = getenv("SVO_VIEW_LIMIT_SSBO");
-    if (lim && strtoll(lim, NULL, 10) > 0 && strtoll(lim, NULL, 10) < r->max_ssbo_bytes)
-        r->max_ssbo_bytes = strtoll(lim, NULL, 10);
-    lim = getenv("SVO_VIEW_LIMIT_3D_TEXTURE");
-    if (lim && atoi(lim) > 0 && atoi(lim) < r->max_3d_texture)
-        r->max_3d_texture = atoi(lim);
     /* The default variant now, so a GL that cannot build the shader is found at start
      * (svo-view then falls back to --cpu); the others when a frame first needs them. */
-    svo_status s = build_program(r, variant_of(SVO_MODE_OCTREE, SVO_TRAVERSAL_DEFAULT), err);
+    svo_status s = build_program(r, variant_of(SVO_LIGHTING_ABSORB, SVO_MODE_OCTREE,
+                                               SVO_TRAVERSAL_DEFAULT), err);
     if (s != SVO_OK)
         return s;
 
@@ -129,6 +128,10 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     glGenFramebuffers(1, &r->fbo);
+    const GLuint none = 0;
+    glGenBuffers(1, &r->pending_ssbo);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, r->pending_ssbo);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, sizeof none, &none, GL_DYNAMIC_READ);
     GLenum e = gl_take_error();
     if (e != GL_NO_ERROR)
         return svo_error_set(err, SVO_ERR_ARG, "GL setup failed: %s", gl_error_name(e));
@@ -152,6 +155,9 @@ svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo
         return SVO_OK;
     make_image(&r->color_tex, GL_RGBA8, width, height);
     make_image(&r->aux_tex, GL_RGBA32F, width, height);
+    make_image(&r->radiance_tex, GL_RGBA32F, width, height);
+    make_image(&r->state_tex[0], GL_RGBA32F, width, height);
+    make_image(&r->state_tex[1], GL_RGBA32F, width, height);
     glBindFramebuffer(GL_READ_FRAMEBUFFER, r->fbo);
     glFramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D,
                            r->color_tex, 0);
@@ -167,15 +173,15 @@ svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo
 
 svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err)
 {
-    /* The node array, then its groups' occupancy bytes (svo_view_node_masks), in one SSBO:
-     * the shader finds them at int image.w (shaders/svo_traverse_lattice.h). */
+    /* The node buffer as shaders/svo_shared.h lays it out: the array, then its occupancy
+     * block at int int_count (svo_view_node_masks). */
     uint8_t *masks;
     size_t mask_bytes;
     svo_status st = svo_view_node_masks(p, &masks, &mask_bytes, err);
     if (st != SVO_OK)
         return st;
-    uint64_t node_bytes = (uint64_t)p->int_count * 4u;
-    uint64_t bytes = node_bytes + mask_bytes;
+    uint64_t bytes = svo_node_buffer_bytes(p->int_count);
+    uint64_t node_bytes = bytes - mask_bytes;
     if ((int64_t)bytes > r->max_ssbo_bytes) {
         free(masks);
         return svo_error_set(err, SVO_ERR_LIMIT,
@@ -260,7 +266,7 @@ void svo_gl_set_filter(svo_gl_renderer *r, int linear)
 
 svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err)
 {
-    int v = variant_of(scene->mode.x, scene->mode.y);
+    int v = variant_of(scene->lighting.x, scene->mode.x, scene->mode.y);
     if (!r->programs[v]) {
         svo_status s = build_program(r, v, err);
         if (s != SVO_OK)
@@ -277,6 +283,15 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
     glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);
     glBindImageTexture(0, r->color_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA8);
     glBindImageTexture(1, r->aux_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+    glBindImageTexture(2, r->radiance_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+    glUniform1i(1, r->want_radiance ? 1 : 0);
+    r->scatter = scene->lighting.x == SVO_LIGHTING_SCATTER;
+    r->passes = 0;
+    if (r->scatter) {
+        glBindImageTexture(3, r->state_tex[0], 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32F);
+        glBindImageTexture(4, r->state_tex[1], 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32F);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, r->pending_ssbo);
+    }
     return SVO_OK;
 }
 
@@ -294,7 +309,24 @@ void svo_gl_dispatch_tile(svo_gl_renderer *r, int k)
     int w = r->width - x < r->tile ? r->width - x : r->tile;
     int h = r->height - y < r->tile ? r->height - y : r->tile;
     glUniform2i(0, x, y);
-    glDispatchCompute((GLuint)(w + 7) / 8, (GLuint)(h + 7) / 8, 1);
+    for (int pass = 0; pass < SVO_SCATTER_PASSES; pass++) {
+        const GLuint none = 0;
+        if (r->scatter) {
+            glUniform1i(2, pass);
+            glBindBuffer(GL_SHADER_STORAGE_BUFFER, r->pending_ssbo);
+            glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof none, &none);
+        }
+        glDispatchCompute((GLuint)(w + 7) / 8, (GLuint)(h + 7) / 8, 1);
+        r->passes++;
+        if (!r->scatter)
+            return;
+        /* The state images and the count, as the next pass and the host read them. */
+        glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
+        GLuint pending = 0;
+        glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof pending, &pending);
+        if (pending == 0)
+            return;
+    }
 }
 
 svo_status svo_gl_read_frame(svo_gl_renderer *r, svo_view_frame *f, svo_error *err)
@@ -307,6 +339,10 @@ svo_status svo_gl_read_frame(svo_gl_renderer *r, svo_view_frame *f, svo_error *e
     glGetTexImage(GL_TEXTURE_2D, 0, GL_RGBA, GL_UNSIGNED_BYTE, f->rgba);
     glBindTexture(GL_TEXTURE_2D, r->aux_tex);
     glGetTexImage(GL_TEXTURE_2D, 0, GL_RGBA, GL_FLOAT, f->aux);
+    if (f->radiance && r->want_radiance) {
+        glBindTexture(GL_TEXTURE_2D, r->radiance_tex);
+        glGetTexImage(GL_TEXTURE_2D, 0, GL_RGBA, GL_FLOAT, f->radiance);
+    }
     GLenum e = gl_take_error();
     if (e != GL_NO_ERROR)
         return svo_error_set(err, SVO_ERR_ARG, "reading the frame back failed: %s",
@@ -338,13 +374,14 @@ void svo_gl_present(svo_gl_renderer *r, int fb_w, int fb_h)
 
 void svo_gl_renderer_destroy(svo_gl_renderer *r)
 {
-    for (int k = 0; k <= SVO_TRAVERSAL_COUNT; k++)
+    for (int k = 0; k < SVO_GL_VARIANTS; k++)
         if (r->programs[k])
             glDeleteProgram(r->programs[k]);
-    GLuint bufs[3] = {r->ubo, r->ssbo, r->dummy_ssbo};
-    glDeleteBuffers(3, bufs);
-    GLuint texs[4] = {r->volume_tex, r->color_tex, r->aux_tex, r->dummy_tex};
-    glDeleteTextures(4, texs);
+    GLuint bufs[4] = {r->ubo, r->ssbo, r->dummy_ssbo, r->pending_ssbo};
+    glDeleteBuffers(4, bufs);
+    GLuint texs[7] = {r->volume_tex, r->color_tex,    r->aux_tex,     r->dummy_tex,
+                      r->radiance_tex, r->state_tex[0], r->state_tex[1]};
+    glDeleteTextures(7, texs);
     if (r->fbo)
         glDeleteFramebuffers(1, &r->fbo);
     memset(r, 0, sizeof *r);

@@ -14,8 +14,8 @@
  * whole frame in one dispatch would block: llvmpipe runs a dispatch to completion inside
  * glDispatchCompute, and a slow GPU may hit a driver watchdog.
  *
- * SVO_VIEW_LIMIT_SSBO=BYTES and SVO_VIEW_LIMIT_3D_TEXTURE=N lower the GL's limits (tests use
- * them to reach the "too large for this GL" refusals with small files).
+ * The uploads refuse what exceeds max_ssbo_bytes and max_3d_texture, which init reads from
+ * the GL; a caller may lower them after init (svo_view_run's test hooks, view_internal.h).
  */
 #ifndef SVO_GL_RENDER_H
 #define SVO_GL_RENDER_H
@@ -28,15 +28,24 @@
 extern "C" {
 #endif
 
+/* Programs: one per lighting, mode and traversal (octree with each traversal, then texture). */
+#define SVO_GL_VARIANTS (2 * (SVO_TRAVERSAL_COUNT + 1))
+
 typedef struct svo_gl_renderer {
-    unsigned programs[SVO_TRAVERSAL_COUNT + 1]; /* one per variant: octree with each
-                                                   traversal, then texture; 0 until used */
+    unsigned programs[SVO_GL_VARIANTS]; /* absorb's variants, then scatter's; 0 until used */
     unsigned ubo, ssbo, volume_tex, color_tex, aux_tex, dummy_tex, dummy_ssbo, fbo;
+    unsigned radiance_tex;     /* rgba32f: each pixel's linear colour, written when asked */
+    unsigned state_tex[2];     /* rgba32f: a scatter pixel's state between passes */
+    unsigned pending_ssbo;     /* the count of pixels a scatter pass left unfinished */
+    int scatter;               /* the frame's lighting is scatter: tiles take passes */
+    int passes;                /* dispatches of the last frame (all tiles, all passes) */
+    int want_radiance;         /* 1: the frame writes radiance_tex (svo_gl_read_frame reads
+                                  it into a frame that has a radiance buffer) */
     int width, height;
     int tile;                  /* pixels; 0 at init means 128 */
     int has_octree, has_texture;
-    int64_t max_ssbo_bytes;    /* GL_MAX_SHADER_STORAGE_BLOCK_SIZE */
-    int max_3d_texture;        /* GL_MAX_3D_TEXTURE_SIZE */
+    int64_t max_ssbo_bytes;    /* GL_MAX_SHADER_STORAGE_BLOCK_SIZE, or lower */
+    int max_3d_texture;        /* GL_MAX_3D_TEXTURE_SIZE, or lower */
     char device[200];          /* GL_RENDERER */
     char log[8192];            /* the compiler's full log after a failed build */
 } svo_gl_renderer;
@@ -54,14 +63,18 @@ svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
                                  const int32_t dims[3], int half, svo_error *err);
 void svo_gl_set_filter(svo_gl_renderer *r, int linear);
 
-/* Binds the program of the scene's mode and traversal (compiled on first use: svo_view.comp
- * with SVO_ONLY_MODE and SVO_ONLY_TRAVERSAL defined, see shaders/svo_traverse.h) and the
- * frame's buffers. Fails only when that program does not build. */
+/* Binds the program of the scene's lighting, mode and traversal (compiled on first use:
+ * svo_view.comp with SVO_ONLY_LIGHTING, SVO_ONLY_MODE and SVO_ONLY_TRAVERSAL defined, see
+ * shaders/svo_traverse.h and svo_scene.h) and the frame's buffers. Fails only when that
+ * program does not build. */
 svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err);
 int svo_gl_tile_count(const svo_gl_renderer *r);
+/* Renders tile k; with scatter lighting as many passes as its pixels take (svo_view.comp),
+ * each waited for. */
 void svo_gl_dispatch_tile(svo_gl_renderer *r, int k);
 
-/* Waits for the dispatched tiles and copies both images into f (same size). */
+/* Waits for the dispatched tiles and copies both images into f (same size), and the
+ * radiance image when f has a radiance buffer and the frame wrote it (want_radiance). */
 svo_status svo_gl_read_frame(svo_gl_renderer *r, svo_view_frame *f, svo_error *err);
 
 /* Replaces the colour image with f's pixels (the --cpu path in a window). */

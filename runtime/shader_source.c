@@ -76,6 +76,18 @@ static int parse_include(const char *s, const char *end, const char **name, size
     return kind;
 }
 
+/* 1 when the file holds the line "// svo_shader_template": a template, expanded at every
+ * #include (shaders/svo_traverse.h makes its traversals twice from one source). */
+static int is_template(const svo_shader_file *f)
+{
+    static const char mark[] = "// svo_shader_template\n";
+    size_t n = sizeof mark - 1;
+    for (const char *s = f->text, *end = f->text + f->size; s + n <= end; s++)
+        if ((s == f->text || s[-1] == '\n') && memcmp(s, mark, n) == 0)
+            return 1;
+    return 0;
+}
+
 static svo_status expand(const svo_shader_file *files, size_t count, int k, int depth,
                          unsigned char *seen, sbuf *b, svo_error *err)
 {
@@ -97,7 +109,7 @@ static svo_status expand(const svo_shader_file *files, size_t count, int k, int 
             if (inc < 0)
                 return svo_error_set(err, SVO_ERR_ARG, "%s:%d: #include \"%.*s\": no such shader file",
                                      files[k].name, line, (int)len, name);
-            if (!seen[inc]) {
+            if (!seen[inc] || is_template(&files[inc])) {
                 sb_line(b, 1, inc);
                 svo_status st = expand(files, count, inc, depth + 1, seen, b, err);
                 if (st != SVO_OK)

@@ -8,7 +8,8 @@
  * CMake copies every file of shaders/ into a generated table (runtime/embed_shaders.cmake),
  * so the installed binary does not read the source tree. GLSL has no #include of its own;
  * svo_shader_expand replaces each line  #include "NAME"  with the text of NAME from the
- * table (each file at most once: the headers are guarded anyway), blanks  #include <...>
+ * table (each file at most once: the headers are guarded anyway; a template, a file with
+ * the line  // svo_shader_template, at every #include), blanks  #include <...>
  * lines (the C-only system headers of svo_shared.h), and marks every switch of file with
  * "#line N K" so compiler messages read "K:N", K the index that svo_shader_file_name names.
  */

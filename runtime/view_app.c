@@ -1,5 +1,6 @@
-#include "view_app.h"
+#include "view_internal.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -39,16 +40,20 @@ const char *svo_view_composite_name(int composite)
                                            : (composite == SVO_COMPOSITE_THESIS ? "thesis" : NULL);
 }
 
-void svo_view_options_defaults(svo_view_options *o)
+const char *svo_view_lighting_name(int lighting)
 {
-    memset(o, 0, sizeof *o);
-    o->mode = SVO_MODE_OCTREE;
-    o->traversal = SVO_TRAVERSAL_DEFAULT;
-    o->composite = SVO_COMPOSITE_BEER;
+    return lighting == SVO_LIGHTING_ABSORB ? "absorb"
+                                           : (lighting == SVO_LIGHTING_SCATTER ? "scatter" : NULL);
+}
+
+const char *svo_view_shadows_name(int shadows)
+{
+    return shadows == SVO_SHADOWS_OFF ? "off" : (shadows == SVO_SHADOWS_RAY ? "ray" : NULL);
 }
 
 typedef struct app {
     const svo_view_options *o;
+    svo_view_hooks hooks;
     svo_packed packed;
     svo_view_placement pl;
     svo_view_state st;
@@ -89,6 +94,28 @@ static void note(const app *a, const char *fmt, ...)
     a->o->note(msg, a->o->user);
 }
 
+/* The options' lighting over the state's defaults. */
+static void app_load_lighting(app *a)
+{
+    const svo_view_options *o = a->o;
+    svo_view_state *st = &a->st;
+    st->lighting = o->lighting > 0 ? o->lighting - 1 : SVO_LIGHTING_DEFAULT;
+    if (o->has_light_dir) {
+        st->directional = 1;
+        memcpy(st->light_dir, o->light_dir, sizeof o->light_dir);
+    }
+    if (o->has_light_color)
+        memcpy(st->light_color, o->light_color, sizeof o->light_color);
+    if (o->has_albedo)
+        st->albedo = o->albedo;
+    st->phase_g = o->phase_g;
+    if (o->has_ambient)
+        memcpy(st->ambient, o->ambient, sizeof o->ambient);
+    if (o->has_background)
+        memcpy(st->background, o->background, sizeof o->background);
+    st->shadow_step = o->shadow_step;
+}
+
 static svo_status app_load(app *a, int width, int height, svo_error *err)
 {
     const svo_view_options *o = a->o;
@@ -114,14 +141,20 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     if (o->step > 0.0)
         a->st.step = o->step;
     a->st.mode = o->mode;
-    a->st.traversal = o->traversal;
+    a->st.traversal = o->traversal > 0 ? o->traversal - 1 : SVO_TRAVERSAL_DEFAULT;
     a->st.composite = o->composite;
-    a->st.shadows = !o->no_shadows;
+    a->st.shadows = o->shadows > 0 ? o->shadows - 1 : SVO_SHADOWS_RAY;
+    if (o->no_shadows)
+        a->st.shadows = SVO_SHADOWS_OFF;
     a->st.volume_only = o->volume_only;
     a->st.no_ray_stop = o->no_ray_stop;
+    app_load_lighting(a);
     a->filter_linear = o->filter_linear;
     a->cpu.tex_linear = o->filter_linear;
-    return svo_view_frame_alloc(&a->frame, width, height, err);
+    s = svo_view_frame_alloc(&a->frame, width, height, err);
+    if (s == SVO_OK && o->radiance)
+        s = svo_view_frame_want_radiance(&a->frame, err);
+    return s;
 }
 
 /* Makes what a mode reads, the first time it is used: the texture is built only then. */
@@ -187,6 +220,10 @@ static svo_status app_start_gpu(app *a, svo_error *err)
         return s;
     if (a->o->tile > 0)
         a->gr.tile = a->o->tile;
+    if (a->hooks.limit_ssbo_bytes > 0 && a->hooks.limit_ssbo_bytes < a->gr.max_ssbo_bytes)
+        a->gr.max_ssbo_bytes = a->hooks.limit_ssbo_bytes;
+    if (a->hooks.limit_3d_texture > 0 && a->hooks.limit_3d_texture < a->gr.max_3d_texture)
+        a->gr.max_3d_texture = a->hooks.limit_3d_texture;
     return svo_gl_renderer_resize(&a->gr, a->st.width, a->st.height, err);
 }
 
@@ -206,6 +243,62 @@ static const char *device_name(const app *a)
     return a->use_gpu ? a->gr.device : "cpu";
 }
 
+/* What a headless run reports (--stats, --json): the settings as rendered, the frame times. */
+static void fill_stats(const app *a, int w, int h, int warm, int frames, const double *ms,
+                       svo_view_stats *st)
+{
+    const svo_view_options *o = a->o;
+    memset(st, 0, sizeof *st);
+    st->version = o->version;
+    st->input = o->path;
+    memcpy(st->dims, a->packed.dims, sizeof st->dims);
+    st->depth = a->packed.depth;
+    st->device = device_name(a);
+    st->mode = svo_view_mode_name(a->st.mode);
+    st->traversal = svo_view_traversal_name(a->st.traversal);
+    st->step = a->st.step;
+    st->filter = a->filter_linear ? "linear" : "nearest";
+    st->half = o->half;
+    st->composite = svo_view_composite_name(a->st.composite);
+    st->sigma_scale = a->st.sigma_scale;
+    st->shadows = a->st.shadows;
+    st->volume_only = a->st.volume_only;
+    st->ray_stop = !a->st.no_ray_stop;
+    memcpy(st->eye, a->st.eye, sizeof st->eye);
+    memcpy(st->target, a->st.target, sizeof st->target);
+    st->fov_degrees = a->st.fov_deg;
+    memcpy(st->light, a->st.light, sizeof st->light);
+    st->up = svo_view_up_name(a->up);
+    st->world_units = o->world_units;
+    st->volume_size = a->pl.extent;
+    memcpy(st->box_min, a->pl.box_min, sizeof st->box_min);
+    memcpy(st->box_max, a->pl.box_max, sizeof st->box_max);
+    st->width = w;
+    st->height = h;
+    st->warmup_frames = warm;
+    st->frames = frames;
+    st->frame_ms = ms;
+    st->screenshot = o->screenshot;
+    st->optical_depth = o->optical_depth;
+    st->stats = o->stats;
+    struct rusage ru; /* Linux reports KiB */
+    st->peak_rss_bytes = getrusage(RUSAGE_SELF, &ru) == 0 ? (uint64_t)ru.ru_maxrss * 1024u : 0;
+    st->lighting = svo_view_lighting_name(a->st.lighting);
+    st->shadow_method = svo_view_shadows_name(a->st.shadows);
+    st->shadow_step = a->st.shadow_step > 0.0 ? a->st.shadow_step : 2.0 * a->st.step;
+    st->albedo = a->st.albedo;
+    st->phase_g = a->st.phase_g;
+    memcpy(st->light_color, a->st.light_color, sizeof st->light_color);
+    memcpy(st->ambient, a->st.ambient, sizeof st->ambient);
+    memcpy(st->background, a->st.background, sizeof st->background);
+    st->directional = a->st.directional;
+    double l = sqrt(a->st.light_dir[0] * a->st.light_dir[0] + a->st.light_dir[1] * a->st.light_dir[1] +
+                    a->st.light_dir[2] * a->st.light_dir[2]);
+    for (int k = 0; k < 3; k++)
+        st->light_dir[k] = l > 0.0 ? a->st.light_dir[k] / l : 0.0;
+    st->radiance = o->radiance;
+}
+
 static svo_status run_headless(app *a, svo_error *err)
 {
     const svo_view_options *o = a->o;
@@ -216,7 +309,8 @@ static svo_status run_headless(app *a, svo_error *err)
     a->use_gpu = !o->cpu;
     if (a->use_gpu) {
         svo_error gerr = {0};
-        s = svo_gl_context_headless(&a->gc, &gerr);
+        svo_gl_context_options co = {o->egl_platform};
+        s = svo_gl_context_headless(&a->gc, &co, &gerr);
         if (s == SVO_OK)
             s = app_start_gpu(a, &gerr);
         if (s != SVO_OK) {
@@ -237,6 +331,7 @@ static svo_status run_headless(app *a, svo_error *err)
     s = app_prepare_mode(a, a->st.mode, err);
     if (s != SVO_OK)
         return s;
+    a->gr.want_radiance = o->radiance != NULL;
 
     int warm = o->stats || o->json ? 1 : 0;
     int frames = o->frames > 0 ? o->frames : 1;
@@ -256,42 +351,11 @@ static svo_status run_headless(app *a, svo_error *err)
         s = svo_view_write_png(o->screenshot, &a->frame, err);
     if (s == SVO_OK && o->optical_depth)
         s = svo_view_write_pfm(o->optical_depth, &a->frame, err);
+    if (s == SVO_OK && o->radiance)
+        s = svo_view_write_radiance_pfm(o->radiance, &a->frame, err);
     if (s == SVO_OK && (o->stats || o->json)) {
-        svo_view_stats st = {0};
-        st.version = o->version;
-        st.input = o->path;
-        memcpy(st.dims, a->packed.dims, sizeof st.dims);
-        st.depth = a->packed.depth;
-        st.device = device_name(a);
-        st.mode = svo_view_mode_name(a->st.mode);
-        st.traversal = svo_view_traversal_name(a->st.traversal);
-        st.step = a->st.step;
-        st.filter = a->filter_linear ? "linear" : "nearest";
-        st.half = o->half;
-        st.composite = svo_view_composite_name(a->st.composite);
-        st.sigma_scale = a->st.sigma_scale;
-        st.shadows = a->st.shadows;
-        st.volume_only = a->st.volume_only;
-        st.ray_stop = !a->st.no_ray_stop;
-        memcpy(st.eye, a->st.eye, sizeof st.eye);
-        memcpy(st.target, a->st.target, sizeof st.target);
-        st.fov_degrees = a->st.fov_deg;
-        memcpy(st.light, a->st.light, sizeof st.light);
-        st.up = svo_view_up_name(a->up);
-        st.world_units = o->world_units;
-        st.volume_size = a->pl.extent;
-        memcpy(st.box_min, a->pl.box_min, sizeof st.box_min);
-        memcpy(st.box_max, a->pl.box_max, sizeof st.box_max);
-        st.width = w;
-        st.height = h;
-        st.warmup_frames = warm;
-        st.frames = frames;
-        st.frame_ms = ms;
-        st.screenshot = o->screenshot;
-        st.optical_depth = o->optical_depth;
-        st.stats = o->stats;
-        struct rusage ru; /* Linux reports KiB */
-        st.peak_rss_bytes = getrusage(RUSAGE_SELF, &ru) == 0 ? (uint64_t)ru.ru_maxrss * 1024u : 0;
+        svo_view_stats st;
+        fill_stats(a, w, h, warm, frames, ms, &st);
         if (o->stats)
             s = svo_view_write_stats(o->stats, &st, &a->frame, err);
         if (s == SVO_OK && o->json)
@@ -360,7 +424,7 @@ static void on_resize(GLFWwindow *w, int width, int height)
 
 static const char keys_help[] =
     "svo-view keys: drag orbit, wheel zoom, arrows/PageUp/PageDown move the light, "
-    "M mode, T traversal, F filter, C composite, H shadows, -/= step, ,/. sigma, "
+    "M mode, T traversal, F filter, C composite, L lighting, H shadows, -/= step, ,/. sigma, "
     "U up axis, R reset view, P screenshot, Q/Esc quit";
 
 static void save_shot(app *a, int *count)
@@ -383,7 +447,6 @@ static void save_shot(app *a, int *count)
         note(a, "screenshot: %s", err.message);
 }
 
-/* Handles one key; returns 1 when the picture changes. */
 /* Turns the volume to the next up axis; the camera and light go to that placement's
  * defaults (the old positions were chosen around the old box). */
 static int cycle_up(app *a, svo_view_state *initial)
@@ -408,6 +471,7 @@ static int cycle_up(app *a, svo_view_state *initial)
     return 1;
 }
 
+/* Handles one key; returns 1 when the picture changes. */
 static int handle_key(app *a, GLFWwindow *w, int key, svo_view_state *initial, int *shot)
 {
     svo_view_state *st = &a->st;
@@ -441,7 +505,12 @@ static int handle_key(app *a, GLFWwindow *w, int key, svo_view_state *initial, i
             svo_gl_set_filter(&a->gr, a->filter_linear);
         return 1;
     case GLFW_KEY_C: st->composite = 1 - st->composite; return 1;
-    case GLFW_KEY_H: st->shadows = !st->shadows; return 1;
+    case GLFW_KEY_H:
+        st->shadows = st->shadows == SVO_SHADOWS_OFF ? SVO_SHADOWS_RAY : SVO_SHADOWS_OFF;
+        return 1;
+    case GLFW_KEY_L:
+        st->lighting = st->lighting == SVO_LIGHTING_SCATTER ? SVO_LIGHTING_ABSORB : SVO_LIGHTING_SCATTER;
+        return 1;
     case GLFW_KEY_EQUAL:
     case GLFW_KEY_KP_ADD:
         if (st->step * 1.25 <= v) st->step *= 1.25;
@@ -462,16 +531,134 @@ static int handle_key(app *a, GLFWwindow *w, int key, svo_view_state *initial, i
     }
 }
 
+/* The window's loop state. */
+typedef struct window {
+    input in;
+    svo_view_state initial; /* where R puts the camera back */
+    int fbw, fbh;           /* framebuffer pixels */
+    int tile, tiles;        /* the next GPU tile of the open frame, and their count */
+    int frame_open, shot, shots;
+    double frame_start, last_ms, title_time;
+} window;
+
+/* Applies the input since the last frame; *changed is 1 when the picture changes. */
+static svo_status window_events(app *a, window *w, int *changed, svo_error *err)
+{
+    GLFWwindow *win = a->gc.window;
+    glfwPollEvents();
+    *changed = 0;
+    for (int k = 0; k < w->in.nkeys; k++)
+        *changed |= handle_key(a, win, w->in.keys[k], &w->initial, &w->shot);
+    w->in.nkeys = 0;
+    if (w->in.drag_x != 0.0 || w->in.drag_y != 0.0) {
+        svo_view_orbit(&a->st, -w->in.drag_x * 0.01, w->in.drag_y * 0.01);
+        w->in.drag_x = w->in.drag_y = 0.0;
+        *changed = 1;
+    }
+    if (w->in.scroll != 0.0) {
+        svo_view_zoom(&a->st, w->in.scroll > 0 ? 0.9 : 1.0 / 0.9);
+        w->in.scroll = 0.0;
+        *changed = 1;
+    }
+    if (w->in.resized) {
+        w->in.resized = 0;
+        glfwGetFramebufferSize(win, &w->fbw, &w->fbh);
+        if (w->fbw > 0 && w->fbh > 0 && (w->fbw != a->st.width || w->fbh != a->st.height)) {
+            svo_view_frame_free(&a->frame);
+            a->st.width = w->fbw;
+            a->st.height = w->fbh;
+            svo_status s = svo_view_frame_alloc(&a->frame, w->fbw, w->fbh, err);
+            if (s == SVO_OK)
+                s = svo_gl_renderer_resize(&a->gr, w->fbw, w->fbh, err);
+            if (s != SVO_OK)
+                return s;
+            *changed = 1;
+        }
+    }
+    return SVO_OK;
+}
+
+/* The mode, the frame rate and the device in the title, at most 4 times a second. */
+static void window_title(app *a, window *w)
+{
+    double t = now_seconds();
+    if (t - w->title_time > 0.25) {
+        char title[512];
+        snprintf(title, sizeof title,
+                 "svo-view - %s%s%s - %s - shadows %s - %.1f fps (%.1f ms) - step %.3g - %s",
+                 svo_view_mode_name(a->st.mode),
+                 a->st.mode == SVO_MODE_OCTREE ? "/" : (a->filter_linear ? "/linear" : "/nearest"),
+                 a->st.mode == SVO_MODE_OCTREE ? svo_view_traversal_name(a->st.traversal) : "",
+                 a->st.lighting == SVO_LIGHTING_SCATTER ? "scatter"
+                                                        : svo_view_composite_name(a->st.composite),
+                 svo_view_shadows_name(a->st.shadows), 1000.0 / w->last_ms, w->last_ms,
+                 a->st.step, device_name(a));
+        glfwSetWindowTitle(a->gc.window, title);
+        w->title_time = t;
+    }
+}
+
+/* Renders the frame's next tiles for about 30 ms (on the CPU: all of it) and shows them;
+ * a new frame starts when the picture changed or the last one is done. */
+static svo_status window_frame(app *a, window *w, int changed, svo_error *err)
+{
+    svo_status s;
+    if (changed || !w->frame_open) {
+        s = app_fill(a, err);
+        if (s != SVO_OK)
+            return s;
+        w->frame_open = 1;
+        w->tile = 0;
+        w->frame_start = now_seconds();
+        if (a->use_gpu) {
+            s = svo_gl_begin_frame(&a->gr, &a->cpu.scene, err);
+            if (s != SVO_OK)
+                return s;
+            w->tiles = svo_gl_tile_count(&a->gr);
+        }
+    }
+    int done = 0;
+    if (a->use_gpu) {
+        double budget_end = now_seconds() + 0.030;
+        while (w->tile < w->tiles) {
+            svo_gl_dispatch_tile(&a->gr, w->tile++);
+            glFinish();
+            if (now_seconds() > budget_end)
+                break;
+        }
+        done = w->tile >= w->tiles;
+    } else {
+        s = svo_cpu_render(&a->cpu, a->o->threads, &a->frame, err);
+        if (s != SVO_OK)
+            return s;
+        svo_gl_upload_frame(&a->gr, &a->frame);
+        done = 1;
+    }
+    svo_gl_present(&a->gr, w->fbw, w->fbh);
+    glfwSwapBuffers(a->gc.window);
+    if (done) {
+        w->last_ms = 1000.0 * (now_seconds() - w->frame_start);
+        w->frame_open = 0;
+        if (w->shot) {
+            save_shot(a, &w->shots);
+            w->shot = 0;
+        }
+        window_title(a, w);
+    }
+    return SVO_OK;
+}
+
 static svo_status run_window(app *a, svo_error *err)
 {
     const svo_view_options *o = a->o;
-    int w = o->width > 0 ? o->width : 1024, h = o->height > 0 ? o->height : 768;
-    svo_status s = svo_gl_context_window(&a->gc, w, h, "svo-view", err);
+    int width = o->width > 0 ? o->width : 1024, height = o->height > 0 ? o->height : 768;
+    svo_status s = svo_gl_context_window(&a->gc, width, height, "svo-view", err);
     if (s != SVO_OK)
         return s;
-    int fbw, fbh;
-    glfwGetFramebufferSize(a->gc.window, &fbw, &fbh);
-    s = app_load(a, fbw, fbh, err);
+    window w;
+    memset(&w, 0, sizeof w);
+    glfwGetFramebufferSize(a->gc.window, &w.fbw, &w.fbh);
+    s = app_load(a, w.fbw, w.fbh, err);
     if (s != SVO_OK)
         return s;
     /* The window needs the GL renderer to present even when --cpu renders. */
@@ -489,118 +676,43 @@ static svo_status run_window(app *a, svo_error *err)
     note(a, "%s", keys_help);
 
     GLFWwindow *win = a->gc.window;
-    input in;
-    memset(&in, 0, sizeof in);
-    glfwSetWindowUserPointer(win, &in);
+    glfwSetWindowUserPointer(win, &w.in);
     glfwSetKeyCallback(win, on_key);
     glfwSetMouseButtonCallback(win, on_button);
     glfwSetCursorPosCallback(win, on_cursor);
     glfwSetScrollCallback(win, on_scroll);
     glfwSetFramebufferSizeCallback(win, on_resize);
-
-    svo_view_state initial = a->st;
-    int tile = 0, tiles = 0, frame_open = 0, shot = 0, shots = 0;
-    double frame_start = 0.0, last_ms = 0.0, title_time = 0.0;
+    w.initial = a->st;
     while (!glfwWindowShouldClose(win)) {
-        glfwPollEvents();
-        int changed = 0;
-        for (int k = 0; k < in.nkeys; k++)
-            changed |= handle_key(a, win, in.keys[k], &initial, &shot);
-        in.nkeys = 0;
-        if (in.drag_x != 0.0 || in.drag_y != 0.0) {
-            svo_view_orbit(&a->st, -in.drag_x * 0.01, in.drag_y * 0.01);
-            in.drag_x = in.drag_y = 0.0;
-            changed = 1;
-        }
-        if (in.scroll != 0.0) {
-            svo_view_zoom(&a->st, in.scroll > 0 ? 0.9 : 1.0 / 0.9);
-            in.scroll = 0.0;
-            changed = 1;
-        }
-        if (in.resized) {
-            in.resized = 0;
-            glfwGetFramebufferSize(win, &fbw, &fbh);
-            if (fbw > 0 && fbh > 0 && (fbw != a->st.width || fbh != a->st.height)) {
-                svo_view_frame_free(&a->frame);
-                a->st.width = fbw;
-                a->st.height = fbh;
-                s = svo_view_frame_alloc(&a->frame, fbw, fbh, err);
-                if (s == SVO_OK)
-                    s = svo_gl_renderer_resize(&a->gr, fbw, fbh, err);
-                if (s != SVO_OK)
-                    return s;
-                changed = 1;
-            }
-        }
-        if (fbw <= 0 || fbh <= 0) {
+        int changed;
+        s = window_events(a, &w, &changed, err);
+        if (s != SVO_OK)
+            return s;
+        if (w.fbw <= 0 || w.fbh <= 0) {
             glfwWaitEventsTimeout(0.1); /* minimized */
             continue;
         }
-        if (changed || !frame_open) {
-            s = app_fill(a, err);
-            if (s != SVO_OK)
-                return s;
-            frame_open = 1;
-            tile = 0;
-            frame_start = now_seconds();
-            if (a->use_gpu) {
-                s = svo_gl_begin_frame(&a->gr, &a->cpu.scene, err);
-                if (s != SVO_OK)
-                    return s;
-                tiles = svo_gl_tile_count(&a->gr);
-            }
-        }
-        int done = 0;
-        if (a->use_gpu) {
-            /* Dispatch tiles for about 30 ms, then go back to the events. */
-            double budget_end = now_seconds() + 0.030;
-            while (tile < tiles) {
-                svo_gl_dispatch_tile(&a->gr, tile++);
-                glFinish();
-                if (now_seconds() > budget_end)
-                    break;
-            }
-            done = tile >= tiles;
-        } else {
-            s = svo_cpu_render(&a->cpu, o->threads, &a->frame, err);
-            if (s != SVO_OK)
-                return s;
-            svo_gl_upload_frame(&a->gr, &a->frame);
-            done = 1;
-        }
-        svo_gl_present(&a->gr, fbw, fbh);
-        glfwSwapBuffers(win);
-        if (done) {
-            last_ms = 1000.0 * (now_seconds() - frame_start);
-            frame_open = 0;
-            if (shot) {
-                save_shot(a, &shots);
-                shot = 0;
-            }
-            double t = now_seconds();
-            if (t - title_time > 0.25) {
-                char title[512];
-                snprintf(title, sizeof title,
-                         "svo-view - %s%s%s - %s - %.1f fps (%.1f ms) - step %.3g - %s",
-                         svo_view_mode_name(a->st.mode),
-                         a->st.mode == SVO_MODE_OCTREE ? "/" : (a->filter_linear ? "/linear" : "/nearest"),
-                         a->st.mode == SVO_MODE_OCTREE ? svo_view_traversal_name(a->st.traversal) : "",
-                         svo_view_composite_name(a->st.composite), 1000.0 / last_ms, last_ms,
-                         a->st.step, device_name(a));
-                glfwSetWindowTitle(win, title);
-                title_time = t;
-            }
-        }
+        s = window_frame(a, &w, changed, err);
+        if (s != SVO_OK)
+            return s;
     }
     return SVO_OK;
 }
 
-svo_status svo_view_run(const svo_view_options *o, svo_error *err)
+svo_status svo_view_run_hooked(const svo_view_options *o, const svo_view_hooks *hooks,
+                               svo_error *err)
 {
     app a;
     memset(&a, 0, sizeof a);
     a.o = o;
+    if (hooks)
+        a.hooks = *hooks;
     svo_status s = o->headless ? run_headless(&a, err) : run_window(&a, err);
     app_free(&a);
     return s;
+}
+
+svo_status svo_view_run(const svo_view_options *o, svo_error *err)
+{
+    return svo_view_run_hooked(o, NULL, err);
 }

@@ -27,10 +27,22 @@ svo_status svo_view_frame_alloc(svo_view_frame *f, int width, int height, svo_er
     return SVO_OK;
 }
 
+svo_status svo_view_frame_want_radiance(svo_view_frame *f, svo_error *err)
+{
+    if (f->radiance)
+        return SVO_OK;
+    f->radiance = calloc((size_t)f->width * (size_t)f->height * 4, sizeof(float));
+    if (!f->radiance)
+        return svo_error_set(err, SVO_ERR_NOMEM, "no memory for a %dx%d radiance image",
+                             f->width, f->height);
+    return SVO_OK;
+}
+
 void svo_view_frame_free(svo_view_frame *f)
 {
     free(f->rgba);
     free(f->aux);
+    free(f->radiance);
     memset(f, 0, sizeof *f);
 }
 
@@ -97,10 +109,13 @@ svo_status svo_view_write_png(const char *path, const svo_view_frame *f, svo_err
     return svo_atomic_commit(&a, err);
 }
 
-svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_error *err)
+/* A PFM of channels floats per pixel, taken from src (4 floats a pixel, top row first):
+ * magic "Pf" (1 channel) or "PF" (3), rows bottom to top, little-endian on every host. */
+static svo_status write_pfm_channels(const char *path, const svo_view_frame *f, const float *src,
+                                     int channels, svo_error *err)
 {
-    size_t w = (size_t)f->width;
-    float *row = malloc(w * sizeof(float));
+    size_t w = (size_t)f->width, n = w * (size_t)channels;
+    float *row = malloc(n * sizeof(float));
     if (!row)
         return svo_error_set(err, SVO_ERR_NOMEM, "%s: no memory", path);
     svo_atomic a;
@@ -110,19 +125,19 @@ svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_err
         return s;
     }
     char header[64];
-    int n = snprintf(header, sizeof header, "Pf\n%d %d\n-1.0\n", f->width, f->height);
-    s = svo_atomic_write(&a, header, (size_t)n, err);
+    int hn = snprintf(header, sizeof header, "%s\n%d %d\n-1.0\n", channels == 1 ? "Pf" : "PF",
+                      f->width, f->height);
+    s = svo_atomic_write(&a, header, (size_t)hn, err);
     for (int j = f->height - 1; j >= 0 && s == SVO_OK; j--) {
-        for (size_t i = 0; i < w; i++) {
-            float v = f->aux[((size_t)j * w + i) * 4];
-            /* Little-endian on every host. */
+        for (size_t k = 0; k < n; k++) {
+            float v = src[((size_t)j * w + k / (size_t)channels) * 4 + k % (size_t)channels];
             uint32_t x;
             memcpy(&x, &v, 4);
             unsigned char b[4] = {(unsigned char)x, (unsigned char)(x >> 8),
                                   (unsigned char)(x >> 16), (unsigned char)(x >> 24)};
-            memcpy(&row[i], b, 4);
+            memcpy(&row[k], b, 4);
         }
-        s = svo_atomic_write(&a, row, w * sizeof(float), err);
+        s = svo_atomic_write(&a, row, n * sizeof(float), err);
     }
     free(row);
     if (s != SVO_OK) {
@@ -130,6 +145,19 @@ svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_err
         return s;
     }
     return svo_atomic_commit(&a, err);
+}
+
+svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_error *err)
+{
+    return write_pfm_channels(path, f, f->aux, 1, err);
+}
+
+svo_status svo_view_write_radiance_pfm(const char *path, const svo_view_frame *f,
+                                       svo_error *err)
+{
+    if (!f->radiance)
+        return svo_error_set(err, SVO_ERR_ARG, "%s: the frame has no radiance image", path);
+    return write_pfm_channels(path, f, f->radiance, 3, err);
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -220,6 +248,28 @@ static void put_vec3(text *t, const double v[3])
 
 static const char *json_bool(int v) { return v ? "true" : "false"; }
 
+/* The lighting's keys, after ray_stop: lighting, the scatter model's and texture mode's
+ * shadow step (with scatter), the shadow method, the background. */
+static void put_lighting(text *t, const svo_view_stats *s, int texture)
+{
+    put(t, ",\n  \"lighting\": ");
+    put_string(t, s->lighting);
+    int scatter = s->lighting && strcmp(s->lighting, "scatter") == 0;
+    if (scatter) {
+        put(t, ",\n  \"albedo\": %.17g,\n  \"phase_g\": %.17g,\n  \"light_color\": ", s->albedo,
+            s->phase_g);
+        put_vec3(t, s->light_color);
+        put(t, ",\n  \"ambient\": ");
+        put_vec3(t, s->ambient);
+    }
+    put(t, ",\n  \"shadow_method\": ");
+    put_string(t, s->shadow_method);
+    if (texture && scatter) /* absorb's platform shadows march at the step */
+        put(t, ",\n  \"shadow_step\": %.9g", s->shadow_step);
+    put(t, ",\n  \"background\": ");
+    put_vec3(t, s->background);
+}
+
 svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
                                 const svo_view_frame *f, svo_error *err)
 {
@@ -260,13 +310,16 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
     put(&t, ",\n  \"composite\": ");
     put_string(&t, s->composite);
     put(&t, ",\n  \"sigma_scale\": %.9g,\n  \"shadows\": %s,\n  \"volume_only\": %s,\n"
-        "  \"ray_stop\": %s,\n  \"camera\": {\"eye\": ", s->sigma_scale, json_bool(s->shadows),
-        json_bool(s->volume_only), json_bool(s->ray_stop));
+        "  \"ray_stop\": %s", s->sigma_scale, json_bool(s->shadows), json_bool(s->volume_only),
+        json_bool(s->ray_stop));
+    put_lighting(&t, s, texture);
+    put(&t, ",\n  \"camera\": {\"eye\": ");
     put_vec3(&t, s->eye);
     put(&t, ", \"target\": ");
     put_vec3(&t, s->target);
-    put(&t, ", \"fov_degrees\": %.17g},\n  \"light\": ", s->fov_degrees);
-    put_vec3(&t, s->light);
+    put(&t, ", \"fov_degrees\": %.17g},\n  \"%s\": ", s->fov_degrees,
+        s->directional ? "light_dir" : "light");
+    put_vec3(&t, s->directional ? s->light_dir : s->light);
     put(&t, ",\n  \"placement\": {\"up\": ");
     put_string(&t, s->up);
     put(&t, ", \"world_units\": %s, \"volume_size\": %.17g, \"box_min\": ",
@@ -285,9 +338,9 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
             n ? nodes_sum / (double)n : 0.0, nodes_max);
     put(&t, "  \"samples_taken\": {\"mean\": %.6f, \"max\": %.0f},\n  \"outputs\": {",
         n ? samples_sum / (double)n : 0.0, samples_max);
-    const char *names[3] = {"screenshot", "optical_depth", "stats"};
-    const char *files[3] = {s->screenshot, s->optical_depth, s->stats};
-    for (int i = 0, k = 0; i < 3; i++) {
+    const char *names[4] = {"screenshot", "optical_depth", "radiance", "stats"};
+    const char *files[4] = {s->screenshot, s->optical_depth, s->radiance, s->stats};
+    for (int i = 0, k = 0; i < 4; i++) {
         if (!files[i])
             continue;
         put(&t, "%s\"%s\": ", k++ ? ", " : "", names[i]);

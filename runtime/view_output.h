@@ -5,6 +5,8 @@
  *   ...render into f.rgba (8-bit RGBA) and f.aux (tau, nodes, samples, 1 per pixel)...
  *   svo_view_write_png("shot.png", &f, &err);          // atomic (svo_atomic.h)
  *   svo_view_write_pfm("tau.pfm", &f, &err);
+ *   svo_view_frame_want_radiance(&f, &err);           // ...render: f.radiance is filled
+ *   svo_view_write_radiance_pfm("c.pfm", &f, &err);
  *   svo_view_write_stats("-", &stats, &f, &err);       // "-": standard output
  *   svo_view_frame_free(&f);
  *
@@ -17,6 +19,9 @@
  * scale = little-endian), then W*H 32-bit floats with the rows from the BOTTOM of the
  * image to the top, as the format prescribes; each value is the primary ray's optical
  * depth tau through the volume before compositing (0 where the ray misses the volume).
+ * The radiance PFM is the 3-channel "PF" file, laid out the same way: each pixel's linear
+ * colour before any display encoding (the PNG holds each channel clamped to 0..1, times
+ * 255, + 0.5, truncated).
  */
 #ifndef SVO_VIEW_OUTPUT_H
 #define SVO_VIEW_OUTPUT_H
@@ -31,13 +36,20 @@ typedef struct svo_view_frame {
     int width, height;
     uint8_t *rgba;   /* width * height * 4 */
     float *aux;      /* width * height * 4: tau, nodes visited, samples taken, 1 */
+    float *radiance; /* NULL, or width * height * 4: linear r, g, b, 1 (renderers fill it
+                        when it is there: svo_view_frame_want_radiance) */
 } svo_view_frame;
 
 svo_status svo_view_frame_alloc(svo_view_frame *f, int width, int height, svo_error *err);
+/* Allocates f->radiance (zeros) if it has none. */
+svo_status svo_view_frame_want_radiance(svo_view_frame *f, svo_error *err);
 void svo_view_frame_free(svo_view_frame *f);
 
 svo_status svo_view_write_png(const char *path, const svo_view_frame *f, svo_error *err);
 svo_status svo_view_write_pfm(const char *path, const svo_view_frame *f, svo_error *err);
+/* f->radiance as a "PF" file; SVO_ERR_ARG when the frame has none. */
+svo_status svo_view_write_radiance_pfm(const char *path, const svo_view_frame *f,
+                                       svo_error *err);
 
 /* What a headless run rendered, as --stats and --json write it (docs/json.md): the
  * settings, per-frame times and per-pixel counters. Strings may be NULL (then omitted, or
@@ -56,6 +68,13 @@ typedef struct svo_view_stats {
     const char *composite;   /* "beer" / "thesis" */
     double sigma_scale;
     int shadows, volume_only, ray_stop;
+    const char *lighting;    /* "absorb" / "scatter" */
+    const char *shadow_method; /* "ray" / "off" */
+    double shadow_step;      /* texture mode */
+    double albedo, phase_g, light_color[3], ambient[3]; /* scatter */
+    double background[3];
+    int directional;         /* 1: light_dir, not light */
+    double light_dir[3];     /* unit */
     double eye[3], target[3], fov_degrees, light[3];
     const char *up;          /* "+y", ... */
     int world_units;
@@ -66,6 +85,7 @@ typedef struct svo_view_stats {
     int frames;              /* timed frames */
     const double *frame_ms;  /* frames values */
     const char *screenshot, *optical_depth, *stats; /* the files written; NULL: not asked */
+    const char *radiance;
     uint64_t peak_rss_bytes;
 } svo_view_stats;
 
@@ -73,7 +93,8 @@ typedef struct svo_view_stats {
  * runtime does not include; svo-view's main checks that the two agree. */
 #define SVO_VIEW_JSON_SCHEMA 1
 
-/* Writes the JSON object, one top-level key per line: the settings above, frame_ms
+/* Writes the JSON object, one top-level key per line: the settings above (the scatter
+ * ones with scatter lighting, shadow_step in texture mode, light or light_dir), frame_ms
  * {median, min, max, all}, nodes_visited {mean, max} (octree mode) and samples_taken
  * {mean, max} per pixel (from f.aux). "-" is standard output. */
 svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,

@@ -359,7 +359,17 @@ void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
     st->mode = SVO_MODE_OCTREE;
     st->traversal = SVO_TRAVERSAL_REVELLES;
     st->composite = SVO_COMPOSITE_BEER;
-    st->shadows = 1;
+    st->shadows = SVO_SHADOWS_RAY;
+    st->lighting = SVO_LIGHTING_DEFAULT;
+    st->light_dir[1] = 1.0;
+    st->albedo = SVO_VIEW_DEFAULT_ALBEDO;
+    for (int a = 0; a < 3; a++) {
+        st->light_color[a] = 1.0;
+        st->ambient[a] = SVO_VIEW_DEFAULT_AMBIENT;
+    }
+    st->background[0] = 0.18;
+    st->background[1] = 0.22;
+    st->background[2] = 0.30;
 }
 
 static svo_vec4 v4(double x, double y, double z, double w)
@@ -378,11 +388,63 @@ static svo_vec4 v4a(const double a[3], double w) { return v4(a[0], a[1], a[2], w
  * SVO_MAX_EXTINCTION anyway, so anything past 1e38 renders the same. */
 static double finite_float(double x) { return x < 1e38 ? x : 1e38; }
 
+/* 1 when v's components are finite, >= 0 and fit in a float. */
+static int colour_ok(const double v[3])
+{
+    for (int a = 0; a < 3; a++)
+        if (!(v[a] >= 0.0 && v[a] <= 1e38))
+            return 0;
+    return 1;
+}
+
+/* The lighting settings' ranges (svo_view_state); NULL when they hold, else what is wrong. */
+static const char *lighting_problem(const svo_view_state *st)
+{
+    if (st->lighting != SVO_LIGHTING_ABSORB && st->lighting != SVO_LIGHTING_SCATTER)
+        return "the lighting is not absorb or scatter";
+    if (st->shadows != SVO_SHADOWS_OFF && st->shadows != SVO_SHADOWS_RAY)
+        return "the shadow method is not off or ray";
+    if (!(st->albedo >= 0.0 && st->albedo <= 1.0))
+        return "the albedo is not in 0..1";
+    if (!(st->phase_g >= -0.99 && st->phase_g <= 0.99))
+        return "the phase's g is not in -0.99..0.99";
+    if (!colour_ok(st->light_color) || !colour_ok(st->ambient) || !colour_ok(st->background))
+        return "a light, ambient or background colour is not finite and >= 0";
+    double l2 = st->light_dir[0] * st->light_dir[0] + st->light_dir[1] * st->light_dir[1] +
+                st->light_dir[2] * st->light_dir[2];
+    if (st->directional && !(l2 > 0.0 && isfinite(l2)))
+        return "the light's direction is zero or not finite";
+    if (!(st->shadow_step >= 0.0) || !isfinite(st->shadow_step))
+        return "the shadow step is not finite and >= 0";
+    return NULL;
+}
+
+/* The lighting half of the uniform block (light, lighting, light_color, ambient, shadow,
+ * background and the shadow switch); lt is the point light relative to the eye. */
+static void fill_lighting(const svo_view_state *st, const double lt[3], svo_scene *out)
+{
+    double dir[3] = {st->light_dir[0], st->light_dir[1], st->light_dir[2]};
+    norm(dir);
+    out->light = st->directional ? v4a(dir, 0.0) : v4a(lt, 0.0);
+    out->background = v4a(st->background, 1.0);
+    out->lighting.x = st->lighting;
+    out->lighting.y = st->directional ? SVO_LIGHT_DIRECTIONAL : SVO_LIGHT_POINT;
+    out->light_color = v4a(st->light_color, st->phase_g);
+    out->ambient = v4a(st->ambient, st->albedo);
+    double shadow_step = st->shadow_step > 0.0 ? st->shadow_step : 2.0 * st->step;
+    out->shadow = v4(shadow_step, st->no_ray_stop ? SVO_VIEW_NO_RAY_STOP : SVO_SHADOW_TAU_STOP,
+                     0.0, 0.0);
+    out->image.z = st->shadows;
+}
+
 svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
                                const svo_packed *p, svo_scene *out, svo_error *err)
 {
     if (!finite3(st->eye) || !finite3(st->target) || !finite3(st->light))
         return svo_error_set(err, SVO_ERR_ARG, "camera or light position is not finite");
+    const char *problem = lighting_problem(st);
+    if (problem)
+        return svo_error_set(err, SVO_ERR_ARG, "%s", problem);
     if (st->width < 1 || st->height < 1)
         return svo_error_set(err, SVO_ERR_ARG, "image size %dx%d is empty", st->width,
                              st->height);
@@ -443,11 +505,11 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     }
     out->platform_c = v4a(pc, st->volume_only ? 1.0 : 0.0);
     out->platform_h = v4a(pl->platform_h, 0.0);
-    out->light = v4a(lt, 0.0);
+    /* Scatter lighting is Beer-Lambert by construction: its rays stop at opacity 0.999. */
+    int composite = st->lighting == SVO_LIGHTING_SCATTER ? SVO_COMPOSITE_BEER : st->composite;
     out->params = v4(finite_float(st->sigma_scale), st->step,
-                     st->no_ray_stop ? SVO_VIEW_NO_RAY_STOP : svo_view_tau_stop(st->composite),
+                     st->no_ray_stop ? SVO_VIEW_NO_RAY_STOP : svo_view_tau_stop(composite),
                      SVO_VIEW_EPSILON);
-    out->background = v4(0.18, 0.22, 0.30, 1.0);
     out->smoke = v4(0.92, 0.92, 0.94, 1.0);
     out->albedo = v4(0.80, 0.72, 0.58, 0.25);
     out->mode.x = st->mode;
@@ -456,8 +518,8 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->mode.w = (int32_t)p->depth;
     out->image.x = st->width;
     out->image.y = st->height;
-    out->image.z = st->shadows ? 1 : 0;
     out->image.w = p->int_count <= (size_t)INT32_MAX ? (int32_t)p->int_count : INT32_MAX;
+    fill_lighting(st, lt, out);
     return SVO_OK;
 }
 
@@ -581,18 +643,11 @@ void svo_view_zoom(svo_view_state *st, double factor)
 
 svo_status svo_view_node_masks(const svo_packed *p, uint8_t **out, size_t *bytes, svo_error *err)
 {
-    size_t groups = p->int_count / 8;
-    size_t n = (groups + 3) / 4 * 4;
+    size_t n = svo_node_mask_bytes(p->int_count);
     uint8_t *m = calloc(n ? n : 4, 1);
     if (!m)
         return svo_error_set(err, SVO_ERR_NOMEM, "out of memory for %zu occupancy bytes", n);
-    for (size_t g = 0; g < groups; g++) {
-        const int32_t *s = p->nodes + 8 * g;
-        unsigned bits = 0;
-        for (unsigned k = 0; k < 8; k++)
-            bits |= (unsigned)(s[k] != 0) << k;
-        m[g] = (uint8_t)bits;
-    }
+    svo_node_mask_fill(p->nodes, p->int_count, m);
     *out = m;
     *bytes = n;
     return SVO_OK;

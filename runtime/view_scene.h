@@ -70,15 +70,27 @@ typedef struct svo_view_state {
     double step;           /* texture mode's march step, scene units */
     int mode;              /* SVO_MODE_* */
     int traversal;         /* SVO_TRAVERSAL_* */
-    int composite;         /* SVO_COMPOSITE_* */
-    int shadows;           /* 1: shadow rays */
+    int composite;         /* SVO_COMPOSITE_* (absorb lighting) */
+    int shadows;           /* SVO_SHADOWS_*: 0 none, 1 shadow rays */
     int volume_only;       /* 1: only the smoke over the background (no platform) */
     int no_ray_stop;       /* 1: rays integrate the whole volume (no stop at opacity 0.999) */
+    int lighting;          /* SVO_LIGHTING_* */
+    int directional;       /* 1: the light is at infinity toward light_dir, not at light */
+    double light_dir[3];   /* toward the light (any length but 0: normalised at fill) */
+    double light_color[3]; /* scatter: the light's colour, each >= 0 */
+    double albedo;         /* scatter: 0..1 */
+    double phase_g;        /* scatter: Henyey-Greenstein's g, -0.99..0.99 */
+    double ambient[3];     /* scatter: the unshadowed sky term, each >= 0 */
+    double background[3];  /* what rays that miss everything see */
+    double shadow_step;    /* texture mode's shadow-ray step, scene units; 0: twice step */
 } svo_view_state;
 
 #define SVO_VIEW_DEFAULT_VOLUME_SIZE 8.0
 #define SVO_VIEW_DEFAULT_STEP 0.1
 #define SVO_VIEW_DEFAULT_FOV 45.0
+/* Issue 15's defaults for the lit smoke (docs/lighting.md). */
+#define SVO_VIEW_DEFAULT_ALBEDO 0.9
+#define SVO_VIEW_DEFAULT_AMBIENT 0.15
 /* The thesis's hit test: a surface is hit when sdf < EPSILON * t. */
 #define SVO_VIEW_EPSILON 1e-4
 
@@ -111,13 +123,16 @@ int svo_view_active_box(const svo_packed *p, const double m[12], double lo[3], d
 
 /* Default camera: the three-quarter view (eye - target along (1.45, 0.65, 2.6)), fov 45,
  * aimed and distanced so the smoke box S's corners project inside the middle
- * SVO_VIEW_FRAME_FILL of the image's height or width, whichever binds, centred; light above
- * S, offset so the shadow falls on the platform in view; and the rest. */
+ * SVO_VIEW_FRAME_FILL of the image's height or width, whichever binds, centred; a point
+ * light above S, offset so the shadow falls on the platform in view; scatter lighting with
+ * shadow rays, albedo 0.9, a white light, g = 0, ambient 0.15, the background
+ * (0.18, 0.22, 0.30); and the rest. */
 void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
                              const svo_packed *p, int width, int height);
 
-/* Fills the uniform block. Fails (SVO_ERR_ARG) when eye == target or a value is not finite.
- * Looking straight up or down, the camera's right vector is +x. */
+/* Fills the uniform block. Fails (SVO_ERR_ARG) when eye == target, a value is not finite or
+ * a lighting value is out of its range (see svo_view_state). Looking straight up or down,
+ * the camera's right vector is +x. */
 svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
                                const svo_packed *p, svo_scene *out, svo_error *err);
 
@@ -130,10 +145,9 @@ double svo_view_tau_stop(int composite);
  * half: round every value to the nearest IEEE half, as the R16F texture holds it. */
 svo_status svo_view_make_texels(const svo_packed *p, int half, float **out, svo_error *err);
 
-/* The occupancy of every group of 8 slots, one byte per group (bit k: slot 8 g + k is not
- * empty), which the lattice traversal reads to skip empty children without reading them.
- * *out gets *bytes = int_count / 8 bytes rounded up to a multiple of 4 (zero padded, so the
- * GPU reads them as whole ints), to free(). */
+/* The array's occupancy block (the node buffer's layout: shaders/svo_shared.h), which the
+ * lattice traversal reads to skip empty children without reading them: *out gets *bytes =
+ * svo_node_mask_bytes(int_count) bytes from svo_node_mask_fill, to free(). */
 svo_status svo_view_node_masks(const svo_packed *p, uint8_t **out, size_t *bytes, svo_error *err);
 
 uint16_t svo_view_float_to_half(float f);

@@ -1,22 +1,25 @@
 /* svo_scene.h - one pixel of the thesis's scene, for GLSL and C (see svo_shared.h).
  *
  *   svo_pixel px = svo_render_pixel(SVO_CTX i, j);  // j = 0 is the top row
- *   // px.color (rgb, 0..1), px.tau (primary ray's optical depth), px.nodes, px.samples
+ *   // px.color (linear rgb), px.tau (primary ray's optical depth), px.nodes, px.samples
+ *   // (scatter lighting on the GPU: svo_scatter_pass, a dispatch per pass: svo_view.comp)
  *
  * The scene: the volume, placed by its full lattice-to-scene map (any rotation, scale or
  * shear), above a platform (a flattened box, a signed distance function sphere traced with
  * the thesis's hit test sdf < EPSILON * t); a plain background where rays miss. Rays are
  * made in eye-relative scene space and integrated in the volume's lattice space (see
- * svo_scene in svo_shared.h). The smoke is unlit (a constant colour) and composited over
- * what lies behind it; the platform gets Phong shading from the point light, attenuated by
- * the smoke's transmittance along the shadow ray, integrated the same way as the primary
- * ray. With platform_c.w != 0 (svo-view --volume-only) a pixel is the smoke over the
- * background.
+ * svo_scene in svo_shared.h). The platform gets Phong shading from the light (a point, or
+ * a direction), attenuated by the smoke's transmittance along the shadow ray, integrated
+ * the same way as the primary ray. The smoke (lighting.x): with SVO_LIGHTING_ABSORB, the
+ * thesis's, unlit (a constant colour) and composited over what lies behind it; with
+ * SVO_LIGHTING_SCATTER, lit by single scattering and shadowed by itself (svo_light.h) in
+ * front of what lies behind times the camera ray's transmittance. With platform_c.w != 0
+ * (svo-view --volume-only) what lies behind is the background.
  */
 #ifndef SVO_SCENE_H
 #define SVO_SCENE_H
 
-#include "svo_traverse.h"
+#include "svo_light.h"
 
 /* Sphere tracing gives up after this many steps (a miss). */
 #define SVO_TRACE_STEPS 256
@@ -112,13 +115,6 @@ SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float 
     return h;
 }
 
-/* A scene direction in lattice space: not renormalized, so t stays the scene distance. */
-SVO_INLINE svo_vec3 svo_to_lattice(SVO_CTX_PARAM svo_vec3 v)
-{
-    return svo_v3(svo_dot(svo_xyz(SVO_SCENE.lat_x), v), svo_dot(svo_xyz(SVO_SCENE.lat_y), v),
-                  svo_dot(svo_xyz(SVO_SCENE.lat_z), v));
-}
-
 /* The lattice position of the eye-relative scene point p: the eye's own (relative to the
  * anchor, exact to a float's fraction of a voxel) plus the mapped offset. */
 SVO_INLINE svo_vec3 svo_lattice_point(SVO_CTX_PARAM svo_vec3 p)
@@ -141,6 +137,8 @@ SVO_INLINE svo_vec3 svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d, flo
 {
     svo_vec3 n = svo_box_normal(p, svo_xyz(SVO_SCENE.platform_c), svo_xyz(SVO_SCENE.platform_h));
     svo_vec3 l = svo_normalize(svo_sub(svo_xyz(SVO_SCENE.light), p));
+    if (SVO_SCENE.lighting.y == SVO_LIGHT_DIRECTIONAL)
+        l = svo_xyz(SVO_SCENE.light);
     float ndotl = svo_dot(n, l);
     float diffuse = svo_maxf(ndotl, 0.0f);
     /* Reflection of l about n, against the direction back to the eye. */
@@ -153,7 +151,9 @@ SVO_INLINE svo_vec3 svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d, flo
                   SVO_SCENE.albedo.z * lit + specular);
 }
 
-SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
+/* --lighting absorb, the thesis's look: the smoke's constant colour over what lies behind
+ * at the opacity of the primary ray's optical depth. */
+SVO_INLINE svo_pixel svo_render_pixel_absorb(SVO_CTX_PARAM int i, int j)
 {
     svo_vec3 o = svo_v3(0.0f, 0.0f, 0.0f); /* the eye */
     svo_camera cam = svo_camera_ray(SVO_CTX i, j);
@@ -228,6 +228,10 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
             svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), hit_p);
             float dist = svo_length(to_light);
             svo_vec3 l = svo_scale(to_light, 1.0f / dist);
+            if (SVO_SCENE.lighting.y == SVO_LIGHT_DIRECTIONAL) {
+                l = svo_xyz(SVO_SCENE.light);
+                dist = SVO_BIG;
+            }
             ro = svo_lattice_point(SVO_CTX hit_p);
             rd = svo_to_lattice(SVO_CTX l);
             rmax = dist;
@@ -238,6 +242,135 @@ SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
         behind = svo_shade_platform(SVO_CTX hit_p, d, transmittance);
     px.color = svo_mix3(behind, svo_xyz(SVO_SCENE.smoke), svo_opacity(SVO_CTX px.tau));
     return px;
+}
+
+#if !defined(SVO_ONLY_LIGHTING) || SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
+/* The platform at its hit point p seen along d in scatter lighting: color is Phong under
+ * the smoke's transmittance exp(-tau) toward the light, tau, nodes and samples its shadow
+ * ray's (svo_shadow_march). */
+SVO_INLINE svo_lit_march svo_platform_scatter(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d)
+{
+    svo_vec3 n = svo_box_normal(p, svo_xyz(SVO_SCENE.platform_c), svo_xyz(SVO_SCENE.platform_h));
+    svo_light_path lp = svo_light_from(SVO_CTX p);
+    svo_march m;
+    m.tau = 0.0f;
+    m.nodes = 0;
+    m.samples = 0;
+    if (SVO_SCENE.image.z != SVO_SHADOWS_OFF && svo_dot(n, lp.l) > 0.0f)
+        m = svo_shadow_march(SVO_CTX svo_lattice_point(SVO_CTX p), svo_to_lattice(SVO_CTX lp.l),
+                             lp.dist);
+    svo_lit_march r;
+    r.tau = m.tau;
+    r.nodes = m.nodes;
+    r.samples = m.samples;
+    r.color = svo_shade_platform(SVO_CTX p, d, svo_expf(-m.tau));
+    return r;
+}
+
+/* A scatter pixel between passes: the camera ray integrated up to t (svo_integrate_lit's
+ * t_end; -SVO_BIG before the first pass), its optical depth and colour so far, the work
+ * counts, and done (1: color is the pixel's, what lies behind included). */
+SVO_STRUCT_BEGIN(svo_scatter_state)
+    float t;
+    float tau;
+    svo_vec3 color;
+    int nodes;
+    int samples;
+    int done;
+SVO_STRUCT_END(svo_scatter_state)
+
+SVO_INLINE svo_scatter_state svo_scatter_begin(void)
+{
+    svo_scatter_state st;
+    st.t = -SVO_BIG;
+    st.tau = 0.0f;
+    st.color = svo_v3(0.0f, 0.0f, 0.0f);
+    st.nodes = 0;
+    st.samples = 0;
+    st.done = 0;
+    return st;
+}
+
+/* --lighting scatter (svo_light.h's model), one pass: the light the smoke scatters toward
+ * the eye over the next stretch of the camera ray; once the ray is done, plus T_cam(end)
+ * times what lies behind (the platform, or the background). The volume's and the
+ * platform's order as in svo_render_pixel_absorb. */
+SVO_INLINE svo_scatter_state svo_scatter_pass(SVO_CTX_PARAM int i, int j, svo_scatter_state st)
+{
+    if (st.done != 0)
+        return st;
+    svo_vec3 o = svo_v3(0.0f, 0.0f, 0.0f); /* the eye */
+    svo_camera cam = svo_camera_ray(SVO_CTX i, j);
+    svo_vec3 d = cam.d;
+    float tau_stop = SVO_SCENE.params.z;
+    int volume_only = SVO_SCENE.platform_c.w != 0.0f ? 1 : 0;
+    svo_vec3 lo = svo_lattice_point(SVO_CTX o);
+    svo_span s = svo_box_span(lo, cam.ld, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
+    svo_hit h;
+    h.t = 0.0f;
+    h.object = SVO_OBJECT_NONE;
+    int platform_first = 0;
+    if (volume_only == 0) {
+        h = svo_sphere_trace(SVO_CTX o, d, 0.0f);
+        svo_vec3 pc = svo_xyz(SVO_SCENE.platform_c);
+        svo_vec3 ph = svo_xyz(SVO_SCENE.platform_h);
+        svo_span ps = svo_box_span(o, d, svo_sub(pc, ph), svo_add(pc, ph));
+        platform_first =
+            (h.object == SVO_OBJECT_PLATFORM && ps.hit != 0 && (ps.t0 < s.t0 || d.y > 0.0f)) ? 1 : 0;
+    }
+    if (svo_span_maybe(s) != 0 && s.t1 > 0.0f && platform_first == 0) {
+        svo_lit_march m = svo_integrate_lit(SVO_CTX lo, cam.ld, d, st.t, st.tau, tau_stop,
+                                            SVO_SCATTER_BUDGET);
+        st.tau += m.tau;
+        st.color = svo_add(st.color, m.color);
+        st.nodes += m.nodes;
+        st.samples += m.samples;
+        st.t = m.t_end;
+        if (m.pause != 0 && st.tau <= tau_stop)
+            return st;
+    }
+    svo_vec3 behind = svo_xyz(SVO_SCENE.background);
+    if (volume_only == 0 && st.tau <= tau_stop && h.object == SVO_OBJECT_PLATFORM) {
+        svo_lit_march pl = svo_platform_scatter(SVO_CTX svo_madd(o, d, h.t), d);
+        behind = pl.color;
+        st.nodes += pl.nodes;
+        st.samples += pl.samples;
+    }
+    st.color = svo_madd(st.color, behind, svo_expf(-st.tau));
+    st.done = 1;
+    return st;
+}
+
+/* Every pass of a scatter pixel (the C build; the GPU's passes are dispatches). */
+SVO_INLINE svo_pixel svo_render_pixel_scatter(SVO_CTX_PARAM int i, int j)
+{
+    svo_scatter_state st = svo_scatter_begin();
+    for (int k = 0; k < SVO_SCATTER_PASSES && st.done == 0; k++)
+        st = svo_scatter_pass(SVO_CTX i, j, st);
+    svo_pixel px;
+    px.color = st.color;
+    px.tau = st.tau;
+    px.nodes = st.nodes;
+    px.samples = st.samples;
+    return px;
+}
+#endif
+
+/* One pixel by the scene's lighting; SVO_ONLY_LIGHTING, when defined (svo-view's programs,
+ * as SVO_ONLY_MODE), fixes it at compile time. */
+SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)
+{
+#if defined(SVO_ONLY_LIGHTING)
+#if SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
+    return svo_render_pixel_scatter(SVO_CTX i, j);
+#else
+    return svo_render_pixel_absorb(SVO_CTX i, j);
+#endif
+#else
+    if (SVO_SCENE.lighting.x == SVO_LIGHTING_SCATTER)
+        return svo_render_pixel_scatter(SVO_CTX i, j);
+    return svo_render_pixel_absorb(SVO_CTX i, j);
+#endif
 }
 
 #endif

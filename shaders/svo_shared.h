@@ -28,6 +28,31 @@
 #define SVO_TRAVERSAL_DEFAULT SVO_TRAVERSAL_LATTICE /* the fastest (tools/dev bench traversal) */
 #define SVO_COMPOSITE_BEER 0
 #define SVO_COMPOSITE_THESIS 1
+/* Lighting (svo_scene.lighting.x): today's constant-colour smoke, or single scattering
+ * (svo_light.h); the light (.y): a point at light.xyz, or at infinity toward light.xyz. */
+#define SVO_LIGHTING_ABSORB 0
+#define SVO_LIGHTING_SCATTER 1
+/* absorb until the shadow cache lands: scatter with shadow rays costs 15-51x a frame
+ * (docs/lighting.md), too slow for a default. */
+#define SVO_LIGHTING_DEFAULT SVO_LIGHTING_ABSORB
+#define SVO_LIGHT_POINT 0
+#define SVO_LIGHT_DIRECTIONAL 1
+/* Shadows (svo_scene.image.z): none (T_light = 1), or a shadow ray per sample. */
+#define SVO_SHADOWS_OFF 0
+#define SVO_SHADOWS_RAY 1
+/* The smoke's shadow rays stop past this optical depth (T_light < 5e-18; svo_scene.shadow.y
+ * unless --no-ray-stop): an error far below any colour's rounding. */
+#define SVO_SHADOW_TAU_STOP 40.0
+/* Work (node reads plus samples, svo_light.h) of one scatter pass (svo_scene.h) of a pixel. Why passes:
+ * Mesa's llvmpipe ends every loop of a shader invocation once all its loops together have
+ * run 65535 iterations (LP_MAX_TGSI_LOOP_ITERATIONS, shared by the 8 pixels of a SIMD
+ * batch), and the shadow rays nested in the camera ray's traversal pass that on dense
+ * smoke: the pixels came out cut short. A pass stops after the leaf that spends its
+ * budget, and the next one (svo-view dispatches them until every pixel is done; the C
+ * build loops) goes on from there, so 8 pixels' budgets plus a shadow ray stay below. */
+#define SVO_SCATTER_BUDGET 4096
+/* Passes a pixel may take (each integrates at least one segment). */
+#define SVO_SCATTER_PASSES 65536
 
 /* Deepest tree the traversal's fixed stack holds (= SVO_MAX_DEPTH of svo_common.h). */
 #define SVO_STACK_DEPTH 16
@@ -104,7 +129,9 @@ float svo_fmaf(float a, float b, float c)
 #define SVO_SCENE (ctx->scene)
 #define SVO_NODE(i) (ctx->nodes[(i)])
 #define SVO_NODE_COUNT (ctx->scene.image.w)
+#ifndef SVO_TEX3
 #define SVO_TEX3(u, v, w) svo_cpu_tex_fetch(ctx, (u), (v), (w))
+#endif
 
 typedef struct svo_vec3 { float x, y, z; } svo_vec3;
 typedef struct svo_vec4 { float x, y, z, w; } svo_vec4;
@@ -178,31 +205,107 @@ SVO_STRUCT_BEGIN(svo_scene)
     svo_vec4 platform_c; /* xyz: the platform's centre (eye-relative); w: 1 for the volume
                             alone over the background (--volume-only: no platform) */
     svo_vec4 platform_h; /* xyz: the platform's half extents */
-    svo_vec4 light;      /* xyz: point light position (eye-relative) */
+    svo_vec4 light;      /* xyz: point light position (eye-relative), or the direction
+                            toward a directional light (lighting.y) */
     svo_vec4 params;     /* x: sigma_scale, y: texture step, z: tau at which rays stop,
                             w: hit threshold EPSILON (a hit is sdf < EPSILON * t) */
     svo_vec4 background; /* rgb */
-    svo_vec4 smoke;      /* rgb */
+    svo_vec4 smoke;      /* rgb: the smoke's colour (absorb) */
     svo_vec4 albedo;     /* rgb: the platform's diffuse colour; w: specular weight */
     svo_ivec4 mode;      /* x: SVO_MODE_*, y: SVO_TRAVERSAL_*, z: SVO_COMPOSITE_*, w: depth */
-    svo_ivec4 image;     /* x, y: width, height; z: 1 to cast shadow rays; w: ints in the
-                            node array (the traversal reads no slot at or past it) */
+    svo_ivec4 image;     /* x, y: width, height; z: SVO_SHADOWS_*; w: ints in the node
+                            array (the traversal reads no slot at or past it) */
+    svo_ivec4 lighting;  /* x: SVO_LIGHTING_*, y: SVO_LIGHT_* (directional: light.xyz is
+                            the unit scene direction toward the light); z, w: 0 */
+    svo_vec4 light_color; /* rgb: the light's colour (scatter); w: the phase's g */
+    svo_vec4 ambient;    /* rgb: the unshadowed sky term (scatter); w: the smoke's albedo */
+    svo_vec4 shadow;     /* x: texture mode's shadow-ray step; y: tau at which the smoke's
+                            shadow rays stop; z, w: 0 */
 SVO_STRUCT_END(svo_scene)
 
+/* The node buffer (SSBO binding 0; svo_cpu_ctx.nodes and .masks in C): the packed array
+ * (formats/svo_packed.h), int_count = svo_scene.image.w ints, then its occupancy block, which
+ * the lattice traversal reads to skip empty children without reading them. The block holds
+ * one byte per group of 8 slots (group g is slots 8 g .. 8 g + 7, g < int_count / 8), bit k
+ * set when slot 8 g + k is not 0; byte g is bits 8 (g % 4) .. 8 (g % 4) + 7 of the buffer's
+ * int int_count + g / 4 (the bytes in order on a little-endian host), and the block is zero
+ * padded to whole ints: svo_node_mask_bytes(int_count) bytes, svo_node_buffer_bytes(int_count)
+ * in all. A buffer that ends before the block reads every group as occupied. */
+
 #ifndef SVO_GLSL
+#include <stddef.h>
+
 /* What the C build reads in place of the GPU's uniform block, SSBO and 3D texture. */
 typedef struct svo_cpu_ctx {
     svo_scene scene;
     const int32_t *nodes;   /* the packed array (octree mode) */
-    const uint8_t *masks;   /* optional: one occupancy byte per group of 8 slots
-                               (svo_view_node_masks); NULL: derived from nodes */
+    const uint8_t *masks;   /* optional: the occupancy block (svo_node_mask_fill); NULL:
+                               each byte derived from the slots when read */
     const float *texels;    /* dims[0]*dims[1]*dims[2] densities, x fastest (texture mode) */
     int32_t tex_dims[3];
     int tex_linear;         /* 0: GL_NEAREST, 1: GL_LINEAR, both with GL_CLAMP_TO_EDGE */
 } svo_cpu_ctx;
 
-/* The C stand-in for texture(u_volume, (u, v, w)).r (runtime/cpu_render.c). */
-float svo_cpu_tex_fetch(const svo_cpu_ctx *ctx, float u, float v, float w);
+/* Bytes of the occupancy block of an array of int_count ints, and of the whole buffer. */
+SVO_INLINE size_t svo_node_mask_bytes(size_t int_count) { return (int_count / 8 + 3) / 4 * 4; }
+SVO_INLINE size_t svo_node_buffer_bytes(size_t int_count)
+{
+    return int_count * 4 + svo_node_mask_bytes(int_count);
+}
+
+/* Writes the occupancy block of nodes[0 .. int_count) into masks[0 ..
+ * svo_node_mask_bytes(int_count)), padding included. */
+SVO_INLINE void svo_node_mask_fill(const int32_t *nodes, size_t int_count, uint8_t *masks)
+{
+    size_t groups = int_count / 8;
+    size_t bytes = svo_node_mask_bytes(int_count);
+    for (size_t g = 0; g < bytes; g++) {
+        unsigned bits = 0;
+        for (unsigned k = 0; k < 8 && g < groups; k++)
+            bits |= (unsigned)(nodes[8 * g + k] != 0) << k;
+        masks[g] = (uint8_t)bits;
+    }
+}
+
+/* GL's sampling of a 3D texture with GL_CLAMP_TO_EDGE: nearest takes texel floor(u * N);
+ * linear blends the 8 texels around u * N - 0.5 with clamped indices. */
+SVO_INLINE float svo_cpu_texel(const svo_cpu_ctx *ctx, int x, int y, int z)
+{
+    int nx = ctx->tex_dims[0], ny = ctx->tex_dims[1], nz = ctx->tex_dims[2];
+    x = x < 0 ? 0 : (x >= nx ? nx - 1 : x);
+    y = y < 0 ? 0 : (y >= ny ? ny - 1 : y);
+    z = z < 0 ? 0 : (z >= nz ? nz - 1 : z);
+    return ctx->texels[((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx + (size_t)x];
+}
+
+/* The C stand-in for texture(u_volume, (u, v, w)).r; 0 without texels. A program with a
+ * texture of its own defines SVO_TEX3(u, v, w) before including these headers instead. */
+SVO_INLINE float svo_cpu_tex_fetch(const svo_cpu_ctx *ctx, float u, float v, float w)
+{
+    if (!ctx->texels)
+        return 0.0f;
+    float fx = u * (float)ctx->tex_dims[0];
+    float fy = v * (float)ctx->tex_dims[1];
+    float fz = w * (float)ctx->tex_dims[2];
+    if (!ctx->tex_linear)
+        return svo_cpu_texel(ctx, (int)floorf(fx), (int)floorf(fy), (int)floorf(fz));
+    fx -= 0.5f;
+    fy -= 0.5f;
+    fz -= 0.5f;
+    float bx = floorf(fx), by = floorf(fy), bz = floorf(fz);
+    float ax = fx - bx, ay = fy - by, az = fz - bz;
+    int x = (int)bx, y = (int)by, z = (int)bz;
+    float c00 = svo_cpu_texel(ctx, x, y, z) * (1.0f - ax) + svo_cpu_texel(ctx, x + 1, y, z) * ax;
+    float c10 =
+        svo_cpu_texel(ctx, x, y + 1, z) * (1.0f - ax) + svo_cpu_texel(ctx, x + 1, y + 1, z) * ax;
+    float c01 =
+        svo_cpu_texel(ctx, x, y, z + 1) * (1.0f - ax) + svo_cpu_texel(ctx, x + 1, y, z + 1) * ax;
+    float c11 = svo_cpu_texel(ctx, x, y + 1, z + 1) * (1.0f - ax) +
+                svo_cpu_texel(ctx, x + 1, y + 1, z + 1) * ax;
+    float c0 = c00 * (1.0f - ay) + c10 * ay;
+    float c1 = c01 * (1.0f - ay) + c11 * ay;
+    return c0 * (1.0f - az) + c1 * az;
+}
 #endif
 
 #endif

@@ -1,6 +1,18 @@
 /* svo_traverse.h - ray integration through the packed octree and through the 3D texture,
  * written once for GLSL and C (see svo_shared.h for the common subset).
  *
+ * In C (C11, GCC or Clang, -lm) this header stands alone: a ray's optical depth through a
+ * .svo's array, in the tree's lattice (voxel (i, j, k) is the cube [i, i+1) x [j, j+1) x
+ * [k, k+1)):
+ *
+ *   svo_cpu_ctx ctx = {0};                // in place of the GPU's bindings (svo_shared.h)
+ *   ctx.nodes = p.nodes;                  // p: svo_packed_read (formats/svo_packed.h)
+ *   svo_cpu_lattice_scene(&ctx.scene, p.dims, p.depth, p.int_count, sigma, p.value_scale);
+ *   svo_march m = svo_integrate_segment(&ctx, o, d, 0.0f, SVO_BIG, SVO_BIG); // |d| = 1
+ *   // m.tau = sigma * sum(density * length) along o + t d, t in voxels
+ *
+ * In GLSL, and inside svo_scene.h, the same functions take SVO_CTX first:
+ *
  *   svo_span s = svo_box_span(o, d, svo_xyz(SVO_SCENE.data_min), svo_xyz(SVO_SCENE.data_max));
  *   svo_march m = svo_traverse_revelles(SVO_CTX o, d, s.t0, s.t1, tau_stop);
  *   // m.tau: sigma_scale * sum(density * length) over [t0, t1]; m.nodes, m.samples: counts
@@ -195,114 +207,34 @@ SVO_INLINE int svo_stack_depth(int depth)
     return depth < 1 ? 1 : (depth > SVO_STACK_DEPTH ? SVO_STACK_DEPTH : depth);
 }
 
-SVO_INLINE svo_march svo_traverse_revelles(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
-                                           float tmax, float tau_stop)
-{
-    svo_march r;
-    r.tau = 0.0f;
-    r.nodes = 0;
-    r.samples = 0;
-
-    svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
-    svo_vec3 hi = svo_xyz(SVO_SCENE.root_max);
-    /* Defence in depth (svo-view only uploads validated arrays): the depth is clamped to
-     * the stack, and a child group is entered only when all 8 of its slots lie inside the
-     * array, so even a hostile array is never indexed outside its bounds. */
-    int depth = svo_stack_depth(SVO_SCENE.mode.w);
-    int node_count = SVO_NODE_COUNT;
-    float leaf_scale = SVO_SCENE.cell.w;
-
-    int px = svo_dir_parallel(d.x);
-    int py = svo_dir_parallel(d.y);
-    int pz = svo_dir_parallel(d.z);
-    int a = svo_mirror_bits(d);
-    int cx = svo_parallel_column(o.x, d.x, lo.x, SVO_SCENE.cell.x, depth);
-    int cy = svo_parallel_column(o.y, d.y, lo.y, SVO_SCENE.cell.y, depth);
-    int cz = svo_parallel_column(o.z, d.z, lo.z, SVO_SCENE.cell.z, depth);
-
-    float t0x = svo_slab_enter(o.x, d.x, lo.x, hi.x);
-    float t0y = svo_slab_enter(o.y, d.y, lo.y, hi.y);
-    float t0z = svo_slab_enter(o.z, d.z, lo.z, hi.z);
-    float t1x = svo_slab_exit(o.x, d.x, lo.x, hi.x);
-    float t1y = svo_slab_exit(o.y, d.y, lo.y, hi.y);
-    float t1z = svo_slab_exit(o.z, d.z, lo.z, hi.z);
-    float e0 = svo_max3(t0x, t0y, t0z);
-    float e1 = svo_min3(t1x, t1y, t1z);
-    if (!(e0 < e1) || e1 <= tmin || e0 >= tmax || node_count < 8)
-        return r;
-
-    /* One frame per level: the node's t-interval per axis, the group of its 8 children,
-     * and the next child to visit (in mirrored octant numbering; 8 = done). */
-    float s0x[SVO_STACK_DEPTH], s0y[SVO_STACK_DEPTH], s0z[SVO_STACK_DEPTH];
-    float s1x[SVO_STACK_DEPTH], s1y[SVO_STACK_DEPTH], s1z[SVO_STACK_DEPTH];
-    int sbase[SVO_STACK_DEPTH];
-    int snext[SVO_STACK_DEPTH];
-
-    int sp = 0;
-    s0x[0] = t0x; s0y[0] = t0y; s0z[0] = t0z;
-    s1x[0] = t1x; s1y[0] = t1y; s1z[0] = t1z;
-    sbase[0] = 0; /* the root is not stored: its children are slots 0..7 */
-    snext[0] = svo_revelles_first(t0x, t0y, t0z,
-                                  svo_revelles_mid(t0x, t1x, px, cx, depth - 1),
-                                  svo_revelles_mid(t0y, t1y, py, cy, depth - 1),
-                                  svo_revelles_mid(t0z, t1z, pz, cz, depth - 1));
-
-    for (int visit = 0; sp >= 0 && visit < SVO_MAX_VISITS; visit++) {
-        int c = snext[sp];
-        if (c >= 8) {
-            sp--;
-            continue;
-        }
-        int shift = depth - 1 - sp;
-        float tmx = svo_revelles_mid(s0x[sp], s1x[sp], px, cx, shift);
-        float tmy = svo_revelles_mid(s0y[sp], s1y[sp], py, cy, shift);
-        float tmz = svo_revelles_mid(s0z[sp], s1z[sp], pz, cz, shift);
-        float c0x = (c & 4) != 0 ? tmx : s0x[sp];
-        float c1x = (c & 4) != 0 ? s1x[sp] : tmx;
-        float c0y = (c & 2) != 0 ? tmy : s0y[sp];
-        float c1y = (c & 2) != 0 ? s1y[sp] : tmy;
-        float c0z = (c & 1) != 0 ? tmz : s0z[sp];
-        float c1z = (c & 1) != 0 ? s1z[sp] : tmz;
-        snext[sp] = svo_revelles_next(c, c1x, c1y, c1z);
-
-        float ce0 = svo_max3(c0x, c0y, c0z);
-        float ce1 = svo_min3(c1x, c1y, c1z);
-        if (ce0 >= tmax)
-            break; /* children come in ray order: everything after this one is further */
-        if (ce1 <= tmin)
-            continue;
-
-        int v = SVO_NODE(sbase[sp] + (c ^ a));
-        r.nodes++;
-        if (v < 0) {
-            float len = svo_minf(ce1, tmax) - svo_maxf(ce0, tmin);
-            if (len > 0.0f) {
-                /* not itof(-v): v may be INT32_MIN; capped: see SVO_MAX_EXTINCTION */
-                r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
-                r.samples++;
-                if (r.tau > tau_stop)
-                    break;
-            }
-        } else if (v > 0 && sp + 1 < depth && v <= node_count - 8) {
-            /* A validated tree has parents only above the leaf level, pointing inside the
-             * array, so both tests always hold there; they keep a bad array from indexing
-             * past the stack or the array. */
-            sp++;
-            s0x[sp] = c0x; s0y[sp] = c0y; s0z[sp] = c0z;
-            s1x[sp] = c1x; s1y[sp] = c1y; s1z[sp] = c1z;
-            sbase[sp] = v;
-            int sh = depth - 1 - sp;
-            snext[sp] = svo_revelles_first(c0x, c0y, c0z,
-                                           svo_revelles_mid(c0x, c1x, px, cx, sh),
-                                           svo_revelles_mid(c0y, c1y, py, cy, sh),
-                                           svo_revelles_mid(c0z, c1z, pz, cz, sh));
-        }
-    }
-    return r;
-}
-
+/* ---- The traversals. Each file holds one traversal as a template (svo_shader_template:
+ * expanded at every #include), made here for the optical depth alone and again by
+ * svo_light.h for the lit image, so that both are the same source: the includer names the
+ * function (SVO_TRAV_REVELLES, _HDDA, _LATTICE, and _TEXTURE below), its result (SVO_TRAV_RESULT, with tau,
+ * nodes and samples), its parameters after tau_stop (SVO_TRAV_PARAMS) and what it does to
+ * the result r at its start (SVO_TRAV_INIT(r)) and at each leaf span [ta, tb] of
+ * extinction ext before adding the leaf's optical depth (SVO_TRAV_LEAF(r, ext, ta, tb)),
+ * and when, besides tau > tau_stop, it stops after a leaf (SVO_TRAV_PAUSE(r)). Here none
+ * does anything, which leaves the optical depth's code as it was. */
+#define SVO_TRAV_RESULT svo_march
+#define SVO_TRAV_PARAMS
+#define SVO_TRAV_INIT(r)
+#define SVO_TRAV_LEAF(r, ext, ta, tb)
+#define SVO_TRAV_PAUSE(r) (0 != 0)
+#define SVO_TRAV_REVELLES svo_traverse_revelles
+#define SVO_TRAV_HDDA svo_traverse_hdda
+#define SVO_TRAV_LATTICE svo_traverse_lattice
+#include "svo_traverse_revelles.h"
 #include "svo_traverse_hdda.h"
 #include "svo_traverse_lattice.h"
+#undef SVO_TRAV_RESULT
+#undef SVO_TRAV_PARAMS
+#undef SVO_TRAV_INIT
+#undef SVO_TRAV_LEAF
+#undef SVO_TRAV_PAUSE
+#undef SVO_TRAV_REVELLES
+#undef SVO_TRAV_HDDA
+#undef SVO_TRAV_LATTICE
 
 /* The octree integration of the current traversal (SVO_SCENE.mode.y). */
 SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
@@ -327,36 +259,27 @@ SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
 #endif
 }
 
-/* ---- The thesis's texture mode: fixed steps of SVO_SCENE.params.y from tmin, the last
- * one shortened to end at tmax, one texture fetch at the middle of each (midpoint rule,
- * so with nearest filtering it converges to the exact integral as the step shrinks). */
+#define SVO_TRAV_RESULT svo_march
+#define SVO_TRAV_PARAMS
+#define SVO_TRAV_INIT(r)
+#define SVO_TRAV_LEAF(r, ext, ta, tb)
+#define SVO_TRAV_PAUSE(r) (0 != 0)
+#define SVO_TRAV_FIRST_STEP 0
+#define SVO_TRAV_TEXTURE svo_march_texture_step
+#include "svo_traverse_texture.h"
+#undef SVO_TRAV_RESULT
+#undef SVO_TRAV_PARAMS
+#undef SVO_TRAV_INIT
+#undef SVO_TRAV_LEAF
+#undef SVO_TRAV_PAUSE
+#undef SVO_TRAV_FIRST_STEP
+#undef SVO_TRAV_TEXTURE
+
+/* Texture mode at the scene's step, SVO_SCENE.params.y. */
 SVO_INLINE svo_march svo_march_texture(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
                                        float tmax, float tau_stop)
 {
-    svo_march r;
-    r.tau = 0.0f;
-    r.nodes = 0;
-    r.samples = 0;
-    svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
-    svo_vec3 size = svo_sub(svo_xyz(SVO_SCENE.data_max), lo);
-    float ix = 1.0f / size.x;
-    float iy = 1.0f / size.y;
-    float iz = 1.0f / size.z;
-    float sigma = SVO_SCENE.params.x;
-    float step_len = SVO_SCENE.params.y;
-    for (int k = 0; k < SVO_MAX_SAMPLES; k++) {
-        float ta = tmin + svo_itof(k) * step_len;
-        if (!(ta < tmax))
-            break;
-        float tb = svo_minf(tmin + svo_itof(k + 1) * step_len, tmax);
-        svo_vec3 p = svo_madd(o, d, 0.5f * (ta + tb));
-        float density = SVO_TEX3((p.x - lo.x) * ix, (p.y - lo.y) * iy, (p.z - lo.z) * iz);
-        r.tau += svo_minf(sigma * density, SVO_MAX_EXTINCTION) * (tb - ta);
-        r.samples++;
-        if (r.tau > tau_stop)
-            break;
-    }
-    return r;
+    return svo_march_texture_step(SVO_CTX o, d, tmin, tmax, tau_stop, SVO_SCENE.params.y);
 }
 
 /* Optical depth along o + t d, t in [tmin, tmax], by the scene's mode.
@@ -384,14 +307,24 @@ SVO_INLINE svo_march svo_integrate(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float t
 #endif
 }
 
-/* Optical depth along o + t d over the part of [tmin, tmax] inside the data box, with the
- * ray re-based at that part's start p = o + t0 d (one rounding, by fma, so p stays on the
- * line): the traversal's t-values are then distances inside the box, as precise for an eye
- * 1e5 units away as for one beside the box. The ends are the box's entry and exit seen
- * from p, or the caller's limits where those come first (tmax - t0 loses the precision the
- * re-basing wins, so callers pass SVO_BIG for "to the box's exit"). */
-SVO_INLINE svo_march svo_integrate_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
-                                           float tmax, float tau_stop)
+/* Where svo_integrate_segment starts a ray's traversal: at p = o + t0 d, over [u0, u1]
+ * from p; hit 0 when the segment misses the data box. */
+SVO_STRUCT_BEGIN(svo_rebase)
+    svo_vec3 p;
+    float t0;
+    float u0;
+    float u1;
+    int hit;
+SVO_STRUCT_END(svo_rebase)
+
+/* The part of [tmin, tmax] of o + t d inside the data box, with the ray re-based at that
+ * part's start p = o + t0 d (one rounding, by fma, so p stays on the line): the traversal's
+ * t-values are then distances inside the box, as precise for an eye 1e5 units away as for
+ * one beside the box. The ends are the box's entry and exit seen from p, or the caller's
+ * limits where those come first (tmax - t0 loses the precision the re-basing wins, so
+ * callers pass SVO_BIG for "to the box's exit"). */
+SVO_INLINE svo_rebase svo_rebase_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
+                                         float tmax)
 {
     svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
     svo_vec3 hi = svo_xyz(SVO_SCENE.data_max);
@@ -407,22 +340,70 @@ SVO_INLINE svo_march svo_integrate_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
     SVO_PRECISE float px = svo_fmaf(d.x, t0, o.x);
     SVO_PRECISE float py = svo_fmaf(d.y, t0, o.y);
     SVO_PRECISE float pz = svo_fmaf(d.z, t0, o.z);
-    svo_vec3 p = svo_v3(svo_dir_parallel(d.x) != 0 ? o.x : px, svo_dir_parallel(d.y) != 0 ? o.y : py,
-                        svo_dir_parallel(d.z) != 0 ? o.z : pz);
-    svo_span q = svo_box_span(p, d, lo, hi);
-    if (svo_span_maybe(s) == 0 || svo_span_maybe(c) == 0 || q.hit == 0) {
+    svo_rebase b;
+    b.p = svo_v3(svo_dir_parallel(d.x) != 0 ? o.x : px, svo_dir_parallel(d.y) != 0 ? o.y : py,
+                 svo_dir_parallel(d.z) != 0 ? o.z : pz);
+    b.t0 = t0;
+    svo_span q = svo_box_span(b.p, d, lo, hi);
+    b.hit = (svo_span_maybe(s) != 0 && svo_span_maybe(c) != 0 && q.hit != 0) ? 1 : 0;
+    /* From p, the box's entry is q.t0 (about 0, either sign: t0 carries a rounding of
+     * its own, so p may even lie past a small box: q's t-values are then negative); the
+     * caller's tmin, when it comes later, is p itself. q decides whether the ray hits. */
+    b.u0 = s.t0 >= tmin ? q.t0 : 0.0f;
+    b.u1 = tmax < s.t1 ? tmax - t0 : q.t1;
+    return b;
+}
+
+/* Optical depth along o + t d over the part of [tmin, tmax] inside the data box, re-based
+ * as svo_rebase_segment says. */
+SVO_INLINE svo_march svo_integrate_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
+                                           float tmax, float tau_stop)
+{
+    svo_rebase b = svo_rebase_segment(SVO_CTX o, d, tmin, tmax);
+    if (b.hit == 0) {
         svo_march r;
         r.tau = 0.0f;
         r.nodes = 0;
         r.samples = 0;
         return r;
     }
-    /* From p, the box's entry is q.t0 (about 0, either sign: t0 carries a rounding of
-     * its own, so p may even lie past a small box: q's t-values are then negative); the
-     * caller's tmin, when it comes later, is p itself. q decides whether the ray hits. */
-    float u0 = s.t0 >= tmin ? q.t0 : 0.0f;
-    float u1 = tmax < s.t1 ? tmax - t0 : q.t1;
-    return svo_integrate(SVO_CTX p, d, u0, u1, tau_stop);
+    return svo_integrate(SVO_CTX b.p, d, b.u0, b.u1, tau_stop);
 }
+
+#ifndef SVO_GLSL
+/* A scene for rays in a packed tree's own lattice: the data is [0, dims), the root
+ * [0, 2^depth); octree mode with the default traversal (mode.y picks another), each leaf's
+ * density (q * value_scale) times sigma. The occupancy block is optional (svo_cpu_ctx.masks,
+ * svo_node_mask_fill). Texture mode: set mode.x, the ctx's texels and tex_dims, and the
+ * step params.y (1 voxel here). */
+SVO_INLINE void svo_cpu_lattice_scene(svo_scene *s, const int32_t dims[3], int depth,
+                                      size_t int_count, double sigma, double value_scale)
+{
+    svo_vec4 zero = {0.0f, 0.0f, 0.0f, 0.0f};
+    float n = svo_itof(1 << svo_stack_depth(depth));
+    s->data_min = zero;
+    s->data_max = zero;
+    s->data_max.x = svo_itof(dims[0]);
+    s->data_max.y = svo_itof(dims[1]);
+    s->data_max.z = svo_itof(dims[2]);
+    s->root_max = zero;
+    s->root_max.x = n;
+    s->root_max.y = n;
+    s->root_max.z = n;
+    s->cell.x = 1.0f;
+    s->cell.y = 1.0f;
+    s->cell.z = 1.0f;
+    s->cell.w = (float)(sigma * value_scale);
+    s->params.x = (float)sigma;
+    s->params.y = 1.0f;
+    s->params.z = SVO_BIG; /* read by svo_render_pixel only: integrate calls pass their own */
+    s->params.w = 0.0f;
+    s->mode.x = SVO_MODE_OCTREE;
+    s->mode.y = SVO_TRAVERSAL_DEFAULT;
+    s->mode.z = SVO_COMPOSITE_BEER;
+    s->mode.w = svo_stack_depth(depth);
+    s->image.w = int_count <= 2147483647u ? (int32_t)int_count : 2147483647;
+}
+#endif
 
 #endif

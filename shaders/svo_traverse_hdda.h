@@ -21,7 +21,14 @@
  *
  * A slot's cube along a parallel axis (|d| < SVO_TINY_DIR) is chosen by svo_parallel_cell,
  * with the same side rule as Revelles; such an axis never exits. A length is never
- * negative: a v that rounding put one cell early gets length 0 and is stepped past. */
+ * negative: a v that rounding put one cell early gets length 0 and is stepped past.
+ *
+ * A template (see "The traversals" in svo_traverse.h): the helpers once, the traversal at
+ * every #include under the name SVO_TRAV_HDDA; included on its own, this file is
+ * svo_traverse.h, which makes it. */
+// svo_shader_template
+#include "svo_traverse.h"
+
 #ifndef SVO_TRAVERSE_HDDA_H
 #define SVO_TRAVERSE_HDDA_H
 
@@ -54,13 +61,17 @@ SVO_INLINE float svo_hdda_exit(float o, float d, float inv, float lo, float cell
     return (plane - o) * inv;
 }
 
-SVO_INLINE svo_march svo_traverse_hdda(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
-                                       float tmax, float tau_stop)
+#endif
+
+#ifdef SVO_TRAV_HDDA
+SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_HDDA(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
+                                         float tmax, float tau_stop SVO_TRAV_PARAMS)
 {
-    svo_march r;
+    SVO_TRAV_RESULT r;
     r.tau = 0.0f;
     r.nodes = 0;
     r.samples = 0;
+    SVO_TRAV_INIT(r);
 
     svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
     svo_vec3 hi = svo_xyz(SVO_SCENE.root_max);
@@ -137,9 +148,10 @@ SVO_INLINE svo_march svo_traverse_hdda(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, flo
         if (v < 0) {
             float len = te - t;
             if (len > 0.0f) {
+                SVO_TRAV_LEAF(r, svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION), t, te);
                 r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
                 r.samples++;
-                if (r.tau > tau_stop)
+                if (r.tau > tau_stop || SVO_TRAV_PAUSE(r))
                     break;
             }
         }

@@ -13,7 +13,7 @@
  * t-values exactly. Children are visited in ray order, as in Revelles, so the early stop
  * at tau_stop sees the same prefix of the ray; but a node's children are listed once, on
  * entry, in the order the ray crosses them (at most 4 of 8), and the empty ones are left
- * out of that list by the group's occupancy byte (svo_view_node_masks): an empty child is
+ * out of that list by the group's occupancy byte (svo_node_mask_fill): an empty child is
  * never read, and a child whose crossed children are all empty is never entered. The stack
  * keeps two ints per level (the group of the children, the list still to visit), written
  * on a push only when that list is not empty; a bit mask of such levels lets a pop go
@@ -22,7 +22,14 @@
  * Parallel axes (|d| < SVO_TINY_DIR) keep Revelles's rule: never mirrored, t-values -BIG
  * and BIG, and the mid-plane's side taken from the bits of the origin's voxel column.
  * (Handing such rays to Revelles instead would compile Revelles into this traversal's
- * program: measured on llvmpipe, that costs every pixel more than the selects here.) */
+ * program: measured on llvmpipe, that costs every pixel more than the selects here.)
+ *
+ * A template (see "The traversals" in svo_traverse.h): the helpers once, the traversal at
+ * every #include under the name SVO_TRAV_LATTICE; included on its own, this file is
+ * svo_traverse.h, which makes it. */
+// svo_shader_template
+#include "svo_traverse.h"
+
 #ifndef SVO_TRAVERSE_LATTICE_H
 #define SVO_TRAVERSE_LATTICE_H
 
@@ -107,8 +114,8 @@ SVO_INLINE int svo_lattice_list(float t0, float t1, float mx, float my, float mz
 }
 
 #ifdef SVO_GLSL
-/* The occupancy of child group g: svo-view appends one byte per group after the node
- * array (runtime/gl_render.c); past the buffer, every slot counts as occupied. */
+/* The occupancy of child group g, from the block after the node array (the node buffer's
+ * layout, svo_shared.h); past the buffer, every slot counts as occupied. */
 int svo_node_mask(int g)
 {
     int w = u_scene.image.w + (g >> 2);
@@ -130,13 +137,17 @@ SVO_INLINE int svo_node_mask_c(const svo_cpu_ctx *ctx, int g)
 #define SVO_MASK(g) svo_node_mask_c(ctx, (g))
 #endif
 
-SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
-                                          float tmax, float tau_stop)
+#endif
+
+#ifdef SVO_TRAV_LATTICE
+SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_LATTICE(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
+                                            float tmax, float tau_stop SVO_TRAV_PARAMS)
 {
-    svo_march r;
+    SVO_TRAV_RESULT r;
     r.tau = 0.0f;
     r.nodes = 0;
     r.samples = 0;
+    SVO_TRAV_INIT(r);
 
     svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
     svo_vec3 hi = svo_xyz(SVO_SCENE.root_max);
@@ -209,10 +220,12 @@ SVO_INLINE svo_march svo_traverse_lattice(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
         if (v < 0) {
             float len = svo_minf(ce1, tmax) - svo_maxf(ce0, tmin);
             if (len > 0.0f) {
+                SVO_TRAV_LEAF(r, svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION),
+                              svo_maxf(ce0, tmin), svo_minf(ce1, tmax));
                 /* not itof(-v): v may be INT32_MIN; capped: see SVO_MAX_EXTINCTION */
                 r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
                 r.samples++;
-                if (r.tau > tau_stop)
+                if (r.tau > tau_stop || SVO_TRAV_PAUSE(r))
                     break;
             }
         } else if (v > 0 && level + 1 < depth && v <= node_count - 8) {

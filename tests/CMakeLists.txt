@@ -25,6 +25,15 @@ target_include_directories(svo_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(svo_reference STATIC oracles/svo_reference.c)
 target_include_directories(svo_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/oracles)
 target_link_libraries(svo_reference PUBLIC svo_formats m)
+# The images the references compare, read back (svo-accuracy and the viewer's tests).
+if(SVO_WITH_VIEWER)
+  add_library(svo_oracle STATIC oracles/svo_oracle_image.c)
+  target_include_directories(svo_oracle PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/oracles)
+  find_package(PNG REQUIRED)
+  target_link_libraries(svo_oracle PUBLIC PNG::PNG)
+  # The viewer's tests read its PNGs back with svo_oracle_read_png.
+  target_link_libraries(svo_testutil PUBLIC svo_oracle)
+endif()
 
 file(GLOB SVO_TEST_FRAGMENTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 list(SORT SVO_TEST_FRAGMENTS)

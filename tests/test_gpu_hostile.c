@@ -211,16 +211,15 @@ static int run(int gl)
     svo_gl_renderer gr;
     memset(&gr, 0, sizeof gr);
     if (gl) {
-        if (svo_gl_context_headless(&gc, &err) != SVO_OK || svo_gl_renderer_init(&gr, &err) != SVO_OK ||
+        if (svo_gl_context_headless(&gc, NULL, &err) != SVO_OK || svo_gl_renderer_init(&gr, &err) != SVO_OK ||
             svo_gl_renderer_resize(&gr, W, H, &err) != SVO_OK) {
-            const char *e = getenv("SVO_TEST_ALLOW_NO_GL");
             fprintf(stderr, "no headless OpenGL 4.3: %s\n", err.message);
             svo_gl_renderer_destroy(&gr);
             svo_gl_context_destroy(&gc);
             svo_packed_free(&valid);
             for (int k = 0; k < n; k++)
                 free(cases[k].nodes);
-            return e && *e == '1' ? svo_test_skip(name, "no headless GL") : 1;
+            return svo_test_allow_no_gl() ? svo_test_skip(name, "no headless GL") : 1;
         }
     }
     svo_view_frame f, fc;

@@ -43,7 +43,7 @@ done
 # Every installed header compiles alone, as C (what a consumer includes first).
 for h in "$root"/include/svo/*.h; do
     name=$(basename "$h")
-    case "$name" in svo_vdb.h|svo_traverse_hdda.h|svo_traverse_lattice.h) continue ;; esac
+    case "$name" in svo_vdb.h) continue ;; esac
     printf '#include <svo/%s>\nint main(void) { return 0; }\n' "$name" >"$tmp/h.c"
     check "include <svo/$name> compiles alone" cc -std=c11 -Wall -Wextra -Werror -fsyntax-only -I"$root/include" "$tmp/h.c"
 done

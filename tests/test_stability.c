@@ -27,7 +27,6 @@
  */
 #include <float.h>
 #include <math.h>
-#include <png.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -41,6 +40,7 @@
 #include "shader_source.h"
 #include "svo_packed.h"
 #include "svo_traverse.h"
+#include "svo_oracle_image.h"
 #include "testutil.h"
 #include "view_scene.h"
 
@@ -729,7 +729,7 @@ static int harness_init(harness *h)
 {
     memset(h, 0, sizeof *h);
     svo_error err = {0};
-    if (svo_gl_context_headless(&h->gc, &err) != SVO_OK) {
+    if (svo_gl_context_headless(&h->gc, NULL, &err) != SVO_OK) {
         fprintf(stderr, "no headless GL: %s\n", err.message);
         return 0;
     }
@@ -865,32 +865,7 @@ static void gl_rays(harness *h, tcase *c)
 
 /* ---- Frames through svo-view ---------------------------------------------------------- */
 
-static const char *view_bin(void)
-{
-    static char path[1024];
-    const char *b = getenv("SVO_BINARY_DIR");
-    snprintf(path, sizeof path, "%s/bin/svo-view", b ? b : ".");
-    return path;
-}
-
-static unsigned char *read_png(const char *path, int *w, int *h)
-{
-    png_image im;
-    memset(&im, 0, sizeof im);
-    im.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_file(&im, path))
-        return NULL;
-    im.format = PNG_FORMAT_RGB;
-    unsigned char *buf = malloc(PNG_IMAGE_SIZE(im));
-    if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
-        free(buf);
-        png_image_free(&im);
-        return NULL;
-    }
-    *w = (int)im.width;
-    *h = (int)im.height;
-    return buf;
-}
+static const char *view_bin(void) { return svo_test_bin("svo-view"); }
 
 /* A number from svo-view's --stats JSON: "key": {... "field": N */
 static double json_field(const char *path, const char *key, const char *field)
@@ -965,7 +940,7 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
         return;
     int w, h, pw, ph;
     float *tau = svo_test_read_pfm(pfm, &w, &h);
-    unsigned char *rgb = read_png(png, &pw, &ph);
+    unsigned char *rgb = svo_oracle_read_png(png, &pw, &ph);
     CHECKF(tau && rgb && w == cam->w && h == cam->h && pw == w && ph == h, "%s: bad outputs",
            cam->name);
     if (!tau || !rgb) {
@@ -1135,12 +1110,6 @@ static void frames(const char *device)
 
 /* ---- Commands ------------------------------------------------------------------------- */
 
-static int gl_skip_allowed(void)
-{
-    const char *e = getenv("SVO_TEST_ALLOW_NO_GL");
-    return e && *e == '1';
-}
-
 static int cmd_cpu(void)
 {
     tcase *c = malloc(sizeof *c);
@@ -1159,7 +1128,7 @@ static int cmd_gl(void)
 {
     harness h;
     if (!harness_init(&h)) {
-        if (gl_skip_allowed() && svo_test_failures == 0)
+        if (svo_test_allow_no_gl() && svo_test_failures == 0)
             return svo_test_skip("test_stability gl", "no headless GL 4.3");
         CHECKF(0, "no headless GL 4.3 (SVO_TEST_ALLOW_NO_GL=1 skips)");
         return svo_test_finish("test_stability gl");
@@ -1220,8 +1189,7 @@ static int cmd_depth(void)
              svo_test_path("d16.json"), path);
     rc = svo_test_run(cmd, &log);
     CHECKF(rc == 0, "svo-view on depth 16: exit %d: %s", rc, log);
-    const char *b = getenv("SVO_BINARY_DIR");
-    snprintf(cmd, sizeof cmd, "'%s/bin/svo-pack' --max-depth 17 '%s' -o '%s'", b ? b : ".", path,
+    snprintf(cmd, sizeof cmd, "'%s' --max-depth 17 '%s' -o '%s'", svo_test_bin("svo-pack"), path,
              svo_test_path("x.svo"));
     rc = svo_test_run(cmd, &log);
     CHECKF(rc == 2 && strstr(log, "--max-depth"), "svo-pack --max-depth 17: exit %d: %s", rc, log);

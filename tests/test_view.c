@@ -19,7 +19,6 @@
  * docs/viewer.md's convention and places the box by its placement formula.
  */
 #include <math.h>
-#include <png.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,8 +30,9 @@
 #include "svo_packed.h"
 #include "svo_traverse.h"
 #include "svo_volume.h"
+#include "svo_oracle_image.h"
 #include "testutil.h"
-#include "view_app.h"
+#include "view_internal.h"
 #include "view_output.h"
 #include "view_scene.h"
 
@@ -378,38 +378,7 @@ static void compare_tau(const float *img, const ref_scene *r, const ref_camera *
 
 /* ---- Running svo-view ----------------------------------------------------------------- */
 
-static const char *view_bin(void)
-{
-    static char path[1024];
-    const char *b = getenv("SVO_BINARY_DIR");
-    snprintf(path, sizeof path, "%s/bin/svo-view", b ? b : ".");
-    return path;
-}
-
-static unsigned char *read_png(const char *path, int *w, int *h)
-{
-    png_image im;
-    memset(&im, 0, sizeof im);
-    im.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_file(&im, path))
-        return NULL;
-    im.format = PNG_FORMAT_RGB;
-    unsigned char *buf = malloc(PNG_IMAGE_SIZE(im));
-    if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
-        free(buf);
-        png_image_free(&im);
-        return NULL;
-    }
-    *w = (int)im.width;
-    *h = (int)im.height;
-    return buf;
-}
-
-static int gl_skip_allowed(void)
-{
-    const char *e = getenv("SVO_TEST_ALLOW_NO_GL");
-    return e && *e == '1';
-}
+static const char *view_bin(void) { return svo_test_bin("svo-view"); }
 
 /* Renders tau with the binary; extra holds mode options. Returns the image or NULL. */
 static float *run_tau(const fixture *f, double v, const ref_camera *c, double sigma,
@@ -720,9 +689,10 @@ static int cmd_cpu(void)
 
 /* ---- units ---------------------------------------------------------------------------- */
 
-static int cmd_units(void)
+/* The include expander: nested, once only (templates at every #include), <...> blanked,
+ * #line marks; and the embedded table holds the real shader, which expands. */
+static void units_expander(void)
 {
-    /* The include expander: nested, once only, <...> blanked, #line marks. */
     static const svo_shader_file files[] = {
         {"main.comp", "#version 430\n#include \"a.h\"\n#include \"a.h\"\nmain\n", 0},
         {"a.h", "#include <math.h>\n#include \"b.h\"\nA\n", 0},
@@ -742,13 +712,30 @@ static int cmd_units(void)
     free(out);
     CHECK(svo_shader_expand_from(t, 4, "loop.h", &out, &err) == SVO_ERR_ARG);
     CHECK(strstr(err.message, "missing.h") != NULL);
+    /* A template (the line // svo_shader_template) is expanded at every #include. */
+    static const svo_shader_file tpl[] = {
+        {"tpl.comp", "#include \"t.h\"\n#include \"t.h\"\n", 0},
+        {"t.h", "// svo_shader_template\nT\n", 0},
+    };
+    svo_shader_file u[2];
+    memcpy(u, tpl, sizeof u);
+    for (int k = 0; k < 2; k++)
+        u[k].size = strlen(u[k].text);
+    CHECK(svo_shader_expand_from(u, 2, "tpl.comp", &out, &err) == SVO_OK);
+    CHECKF(out && strcmp(out, "#line 1 1\n// svo_shader_template\nT\n#line 2 0\n#line 1 1\n"
+                              "// svo_shader_template\nT\n#line 3 0\n") == 0,
+           "template expanded: [%s]", out ? out : "");
+    free(out);
     /* The embedded table holds the real shader and it expands. */
     CHECK(svo_shader_expand("svo_view.comp", &out, &err) == SVO_OK);
     CHECK(out && strstr(out, "svo_traverse_revelles") && strstr(out, "#version 430") == out);
     CHECK(out && !strstr(out, "\n#include") && !strstr(out, "\n #include"));
     free(out);
+}
 
-    /* Halves: exact values survive, rounding is to nearest even, huge clamps to 65504. */
+/* Halves: exact values survive, rounding is to nearest even, huge clamps to 65504. */
+static void units_halves(void)
+{
     CHECK(svo_view_half_to_float(svo_view_float_to_half(1.0f)) == 1.0f);
     CHECK(svo_view_half_to_float(svo_view_float_to_half(0.333333f)) == 0.333251953125f);
     CHECK(svo_view_half_to_float(svo_view_float_to_half(1e6f)) == 65504.0f);
@@ -760,90 +747,116 @@ static int cmd_units(void)
         float y = svo_view_half_to_float(svo_view_float_to_half(x));
         CHECKF(fabsf(x - y) <= x * (1.0f / 2048.0f), "half(%g) = %g", x, y);
     }
+}
 
-    /* Placement: documented numbers for a 40x20x10 box of unit voxels at V = 8. */
+/* Placement: documented numbers for f, a 40x20x10 box of unit voxels, at V = 8. */
+static void units_placement(const fixture *f)
+{
+    svo_error err = {0};
+    svo_view_placement pl;
+    CHECK(svo_view_place(&f->tree, &(svo_view_place_options){8.0, 0, 0}, &pl, &err) == SVO_OK);
+    ref_scene r;
+    ref_place(&r, f, 8.0, 1.0);
+    for (int a = 0; a < 3; a++) {
+        CHECK(fabs(pl.box_min[a] - r.box_min[a]) < 1e-12);
+        CHECK(fabs(pl.box_max[a] - r.box_max[a]) < 1e-12);
+    }
+    double e[3] = {37 * 0.5, 21 * 1.25, 50 * 0.75};
+    CHECK(fabs(pl.box_max[2] - pl.box_min[2] - 8.0) < 1e-12);  /* z is the longest */
+    CHECK(fabs((pl.box_max[0] - pl.box_min[0]) - 8.0 * e[0] / e[2]) < 1e-12);
+    CHECK(fabs(pl.box_min[1] - 1.0) < 1e-12);                   /* V/8 above y = 0 */
+    /* The ellipsoid leaves the lowest rows empty: the platform's top rises to its foot. */
+    double top = r.plat_c[1] + r.plat_h[1];
+    CHECKF(top > pl.box_min[1] + 1.0 && fabs(pl.platform_c[1] + pl.platform_h[1] - top) < 1e-12,
+           "platform top %.17g, the lowest non-empty voxel's bottom %.17g",
+           pl.platform_c[1] + pl.platform_h[1], top);
+    for (int a = 0; a < 3; a++)
+        CHECK(fabs(pl.platform_h[a] - r.plat_h[a]) < 1e-12 && (a == 1 || fabs(pl.platform_c[a]) < 1e-12));
+    CHECK(svo_view_place(&f->tree, &(svo_view_place_options){8.0, 1, 0}, &pl, &err) == SVO_OK);
+    for (int a = 0; a < 3; a++)
+        CHECK(pl.box_min[a] == f->tree.world_min[a] && pl.box_max[a] == f->tree.world_max[a]);
+}
+
+/* --up on f's placement, and the names of the axes. */
+static void units_up_axes(const fixture *f)
+{
+    svo_error err = {0};
+    svo_view_placement pl;
+    /* --up: world axis `from` (sign sg) goes to scene +y, the turn is proper, and the
+     * two maps are inverse; each checked on the lattice corners against the file's own
+     * transform, written out here per axis. */
+    static const struct { const char *name; int from, sg; } ups[] = {
+        {"+y", 1, 1}, {"+z", 2, 1}, {"+x", 0, 1}, {"-y", 1, -1}, {"-z", 2, -1}, {"-x", 0, -1}};
+    for (int u = 0; u < 6; u++) {
+        int id = svo_view_up_parse(ups[u].name);
+        CHECKF(id >= 0 && strcmp(svo_view_up_name(id), ups[u].name) == 0, "up %s", ups[u].name);
+        CHECK(svo_view_place(&f->tree, &(svo_view_place_options){0, 1, id}, &pl, &err) == SVO_OK);
+        for (int corner = 0; corner < 8; corner++) {
+            double lu[3], w[3], sc[3], back[3];
+            for (int a = 0; a < 3; a++)
+                lu[a] = ((corner >> a) & 1) ? f->tree.dims[a] : 0.0;
+            for (int r = 0; r < 3; r++) {
+                w[r] = f->tree.index_to_world[4 * r + 3];
+                for (int a = 0; a < 3; a++)
+                    w[r] += f->tree.index_to_world[4 * r + a] *
+                            (f->tree.index_min[a] + lu[a] - 0.5);
+            }
+            for (int r = 0; r < 3; r++) {
+                sc[r] = pl.to_scene[4 * r + 3];
+                for (int a = 0; a < 3; a++)
+                    sc[r] += pl.to_scene[4 * r + a] * lu[a];
+            }
+            for (int r = 0; r < 3; r++) {
+                back[r] = pl.to_lattice[4 * r + 3];
+                for (int a = 0; a < 3; a++)
+                    back[r] += pl.to_lattice[4 * r + a] * sc[a];
+                CHECKF(fabs(back[r] - lu[r]) < 1e-9, "up %s corner %d: lattice %g back as %g",
+                       ups[u].name, corner, lu[r], back[r]);
+            }
+            CHECKF(fabs(sc[1] - ups[u].sg * w[ups[u].from]) < 1e-9, "up %s: scene y %g, world %g",
+                   ups[u].name, sc[1], w[ups[u].from]);
+            double dot = 0.0; /* the other two world axes stay in the horizontal plane */
+            for (int r = 0; r < 3; r++)
+                dot += w[r] * w[r] - sc[r] * sc[r];
+            CHECKF(fabs(dot) < 1e-9 * (1.0 + fabs(w[0]) + fabs(w[1]) + fabs(w[2])),
+                   "up %s is not a rotation (|w|^2 - |scene|^2 = %g)", ups[u].name, dot);
+        }
+        /* Proper: the turned map keeps the file's orientation (det R = +1). */
+        const double *m = pl.to_scene, *g = f->tree.index_to_world;
+        double dm = m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8]) +
+                    m[2] * (m[4] * m[9] - m[5] * m[8]);
+        double dg = g[0] * (g[5] * g[10] - g[6] * g[9]) - g[1] * (g[4] * g[10] - g[6] * g[8]) +
+                    g[2] * (g[4] * g[9] - g[5] * g[8]);
+        CHECKF(fabs(dm - dg) < 1e-12 * fabs(dg), "up %s: det %g, the file's %g", ups[u].name, dm, dg);
+    }
+    CHECK(svo_view_up_parse("z") == -1 && svo_view_up_name(6) == NULL);
+}
+
+/* The density statistics of f against its grid. */
+static void units_density(const fixture *f)
+{
+    double mean, mx;
+    svo_view_density_stats(&f->tree, &mean, &mx);
+    CHECKF(fabs(mx - f->max_density) < 1e-6 * mx, "max %g vs %g", mx, f->max_density);
+    double sum = 0;
+    size_t n = 0, cnt = (size_t)f->tree.dims[0] * f->tree.dims[1] * f->tree.dims[2];
+    for (size_t i = 0; i < cnt; i++)
+        if (f->grid[i] > 0) {
+            sum += f->grid[i];
+            n++;
+        }
+    CHECKF(fabs(mean - sum / n) < 1e-6 * mean, "mean %g vs %g", mean, sum / n);
+}
+
+static int cmd_units(void)
+{
+    units_expander();
+    units_halves();
     fixture f;
     if (make_fixture(&f, FX_NPOT)) {
-        svo_view_placement pl;
-        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8.0, 0, 0}, &pl, &err) == SVO_OK);
-        ref_scene r;
-        ref_place(&r, &f, 8.0, 1.0);
-        for (int a = 0; a < 3; a++) {
-            CHECK(fabs(pl.box_min[a] - r.box_min[a]) < 1e-12);
-            CHECK(fabs(pl.box_max[a] - r.box_max[a]) < 1e-12);
-        }
-        double e[3] = {37 * 0.5, 21 * 1.25, 50 * 0.75};
-        CHECK(fabs(pl.box_max[2] - pl.box_min[2] - 8.0) < 1e-12);  /* z is the longest */
-        CHECK(fabs((pl.box_max[0] - pl.box_min[0]) - 8.0 * e[0] / e[2]) < 1e-12);
-        CHECK(fabs(pl.box_min[1] - 1.0) < 1e-12);                   /* V/8 above y = 0 */
-        /* The ellipsoid leaves the lowest rows empty: the platform's top rises to its foot. */
-        double top = r.plat_c[1] + r.plat_h[1];
-        CHECKF(top > pl.box_min[1] + 1.0 && fabs(pl.platform_c[1] + pl.platform_h[1] - top) < 1e-12,
-               "platform top %.17g, the lowest non-empty voxel's bottom %.17g",
-               pl.platform_c[1] + pl.platform_h[1], top);
-        for (int a = 0; a < 3; a++)
-            CHECK(fabs(pl.platform_h[a] - r.plat_h[a]) < 1e-12 && (a == 1 || fabs(pl.platform_c[a]) < 1e-12));
-        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8.0, 1, 0}, &pl, &err) == SVO_OK);
-        for (int a = 0; a < 3; a++)
-            CHECK(pl.box_min[a] == f.tree.world_min[a] && pl.box_max[a] == f.tree.world_max[a]);
-        /* --up: world axis `from` (sign sg) goes to scene +y, the turn is proper, and the
-         * two maps are inverse; each checked on the lattice corners against the file's own
-         * transform, written out here per axis. */
-        static const struct { const char *name; int from, sg; } ups[] = {
-            {"+y", 1, 1}, {"+z", 2, 1}, {"+x", 0, 1}, {"-y", 1, -1}, {"-z", 2, -1}, {"-x", 0, -1}};
-        for (int u = 0; u < 6; u++) {
-            int id = svo_view_up_parse(ups[u].name);
-            CHECKF(id >= 0 && strcmp(svo_view_up_name(id), ups[u].name) == 0, "up %s", ups[u].name);
-            CHECK(svo_view_place(&f.tree, &(svo_view_place_options){0, 1, id}, &pl, &err) == SVO_OK);
-            for (int corner = 0; corner < 8; corner++) {
-                double lu[3], w[3], sc[3], back[3];
-                for (int a = 0; a < 3; a++)
-                    lu[a] = ((corner >> a) & 1) ? f.tree.dims[a] : 0.0;
-                for (int r = 0; r < 3; r++) {
-                    w[r] = f.tree.index_to_world[4 * r + 3];
-                    for (int a = 0; a < 3; a++)
-                        w[r] += f.tree.index_to_world[4 * r + a] * (f.tree.index_min[a] + lu[a] - 0.5);
-                }
-                for (int r = 0; r < 3; r++) {
-                    sc[r] = pl.to_scene[4 * r + 3];
-                    for (int a = 0; a < 3; a++)
-                        sc[r] += pl.to_scene[4 * r + a] * lu[a];
-                }
-                for (int r = 0; r < 3; r++) {
-                    back[r] = pl.to_lattice[4 * r + 3];
-                    for (int a = 0; a < 3; a++)
-                        back[r] += pl.to_lattice[4 * r + a] * sc[a];
-                    CHECKF(fabs(back[r] - lu[r]) < 1e-9, "up %s corner %d: lattice %g back as %g",
-                           ups[u].name, corner, lu[r], back[r]);
-                }
-                CHECKF(fabs(sc[1] - ups[u].sg * w[ups[u].from]) < 1e-9, "up %s: scene y %g, world %g",
-                       ups[u].name, sc[1], w[ups[u].from]);
-                double dot = 0.0; /* the other two world axes stay in the horizontal plane */
-                for (int r = 0; r < 3; r++)
-                    dot += w[r] * w[r] - sc[r] * sc[r];
-                CHECKF(fabs(dot) < 1e-9 * (1.0 + fabs(w[0]) + fabs(w[1]) + fabs(w[2])),
-                       "up %s is not a rotation (|w|^2 - |scene|^2 = %g)", ups[u].name, dot);
-            }
-            /* Proper: the turned map keeps the file's orientation (det R = +1). */
-            const double *m = pl.to_scene, *g = f.tree.index_to_world;
-            double dm = m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8]) +
-                        m[2] * (m[4] * m[9] - m[5] * m[8]);
-            double dg = g[0] * (g[5] * g[10] - g[6] * g[9]) - g[1] * (g[4] * g[10] - g[6] * g[8]) +
-                        g[2] * (g[4] * g[9] - g[5] * g[8]);
-            CHECKF(fabs(dm - dg) < 1e-12 * fabs(dg), "up %s: det %g, the file's %g", ups[u].name, dm, dg);
-        }
-        CHECK(svo_view_up_parse("z") == -1 && svo_view_up_name(6) == NULL);
-        double mean, mx;
-        svo_view_density_stats(&f.tree, &mean, &mx);
-        CHECKF(fabs(mx - f.max_density) < 1e-6 * mx, "max %g vs %g", mx, f.max_density);
-        double sum = 0;
-        size_t n = 0, cnt = (size_t)f.tree.dims[0] * f.tree.dims[1] * f.tree.dims[2];
-        for (size_t i = 0; i < cnt; i++)
-            if (f.grid[i] > 0) {
-                sum += f.grid[i];
-                n++;
-            }
-        CHECKF(fabs(mean - sum / n) < 1e-6 * mean, "mean %g vs %g", mean, sum / n);
+        units_placement(&f);
+        units_up_axes(&f);
+        units_density(&f);
         free_fixture(&f);
     }
     return svo_test_finish("test_view units");
@@ -898,7 +911,7 @@ static int gpu_octree_case(const fixture *f, double v, int cam, int t, const cha
 static int cmd_octree(void)
 {
     if (!gl_available())
-        return gl_skip_allowed() ? svo_test_skip("test_view octree", "no headless GL") : 1;
+        return svo_test_allow_no_gl() ? svo_test_skip("test_view octree", "no headless GL") : 1;
     const double sizes[4] = {8, 16, 32, 64};
     for (int k = 0; k < FX_COUNT; k++) {
         fixture f;
@@ -946,7 +959,7 @@ static int cmd_octree(void)
 static int cmd_texture(void)
 {
     if (!gl_available())
-        return gl_skip_allowed() ? svo_test_skip("test_view texture", "no headless GL") : 1;
+        return svo_test_allow_no_gl() ? svo_test_skip("test_view texture", "no headless GL") : 1;
     const int kinds[2] = {FX_SPARSE, FX_NPOT};
     for (int q = 0; q < 2; q++) {
         fixture f;
@@ -1010,7 +1023,7 @@ static int run_both(const fixture *f, const char *opts, const char *tag, float *
         float **t = k ? tau_c : tau_g;
         unsigned char **p = k ? png_c : png_g;
         *t = svo_test_read_pfm(pfm, w, h);
-        *p = read_png(png, w, h);
+        *p = svo_oracle_read_png(png, w, h);
         CHECK(*t && *p);
         if (!*t || !*p)
             return 0;
@@ -1021,7 +1034,7 @@ static int run_both(const fixture *f, const char *opts, const char *tag, float *
 static int cmd_agree(void)
 {
     if (!gl_available())
-        return gl_skip_allowed() ? svo_test_skip("test_view agree", "no headless GL") : 1;
+        return svo_test_allow_no_gl() ? svo_test_skip("test_view agree", "no headless GL") : 1;
     fixture f;
     if (!make_fixture(&f, FX_SPARSE))
         return svo_test_finish("test_view agree");
@@ -1130,7 +1143,7 @@ static double luma_at(const unsigned char *img, int w, int h, double fi, double 
 static int cmd_image(void)
 {
     if (!gl_available())
-        return gl_skip_allowed() ? svo_test_skip("test_view image", "no headless GL") : 1;
+        return svo_test_allow_no_gl() ? svo_test_skip("test_view image", "no headless GL") : 1;
     fixture f;
     if (!make_fixture(&f, FX_FULL)) /* a dense cube of smoke: a clear shadow */
         return svo_test_finish("test_view image");
@@ -1176,7 +1189,7 @@ static int cmd_image(void)
         int rc = svo_test_run(cmd, &log);
         CHECKF(rc == 0, "%s: %s", cmd, log);
         int w, h;
-        unsigned char *img = rc == 0 ? read_png(png, &w, &h) : NULL;
+        unsigned char *img = rc == 0 ? svo_oracle_read_png(png, &w, &h) : NULL;
         CHECK(img && w == c.w && h == c.h);
         if (!img)
             continue;
@@ -1210,7 +1223,8 @@ static int cmd_image(void)
         snprintf(pfm, sizeof pfm, "%s_%d.pfm", svo_test_path("comp"), rule);
         snprintf(cmd, sizeof cmd,
                  "'%s' --headless --gpu --size %dx%d --eye %g,%g,%g --target %g,%g,%g "
-                 "--sigma-scale 0.05 --composite %s --screenshot '%s' --optical-depth '%s' '%s'",
+                 "--sigma-scale 0.05 --lighting absorb --composite %s --screenshot '%s' "
+                 "--optical-depth '%s' '%s'",
                  view_bin(), side.w, side.h, side.eye[0], side.eye[1], side.eye[2],
                  side.target[0], side.target[1], side.target[2], rule ? "thesis" : "beer", png,
                  pfm, f.path);
@@ -1218,7 +1232,7 @@ static int cmd_image(void)
         int rc = svo_test_run(cmd, &log);
         CHECKF(rc == 0, "%s: %s", cmd, log);
         int w = 0, h = 0;
-        unsigned char *img = rc == 0 ? read_png(png, &w, &h) : NULL;
+        unsigned char *img = rc == 0 ? svo_oracle_read_png(png, &w, &h) : NULL;
         float *tau = rc == 0 ? svo_test_read_pfm(pfm, &w, &h) : NULL;
         CHECK(img && tau);
         int checked = 0, bad = 0, partial = 0;
@@ -1327,7 +1341,8 @@ static void *run_image(const fixture *f, const char *dev, const char *opts, int 
     if (rc != 0)
         return NULL;
     int gw = 0, gh = 0;
-    void *img = pfm ? (void *)svo_test_read_pfm(out, &gw, &gh) : (void *)read_png(out, &gw, &gh);
+    void *img = pfm ? (void *)svo_test_read_pfm(out, &gw, &gh)
+                    : (void *)svo_oracle_read_png(out, &gw, &gh);
     CHECKF(img && gw == w && gh == h, "%s: bad output", out);
     if (img && (gw != w || gh != h)) {
         free(img);
@@ -1406,7 +1421,8 @@ static void framing_check(const fixture *f, const char *dev, double v, const dou
            imin, imax, jmin, jmax, w, h);
 
     float *tau = run_image(f, dev, "--volume-only --no-ray-stop", 1, "default", w, h);
-    unsigned char *img = run_image(f, dev, "", 0, "default", w, h);
+    /* The thesis's look (absorb): the shadow is told from the warm platform by luma. */
+    unsigned char *img = run_image(f, dev, "--lighting absorb", 0, "default", w, h);
     if (!tau || !img) {
         free(tau);
         free(img);
@@ -1456,7 +1472,8 @@ static void framing_check(const fixture *f, const char *dev, double v, const dou
 static int cmd_frame(void)
 {
     int gl = gl_available();
-    CHECKF(gl || gl_skip_allowed(), "no headless GL (SVO_TEST_ALLOW_NO_GL=1 skips the GPU half)");
+    CHECKF(gl || svo_test_allow_no_gl(),
+           "no headless GL (SVO_TEST_ALLOW_NO_GL=1 skips the GPU half)");
     const double v = 8.0;
     for (int kind = FX_UPPER; kind <= FX_UPPER_ROT; kind++) {
         fixture f;
@@ -1624,7 +1641,7 @@ static int cmd_hostile(void)
 static int cmd_limits(void)
 {
     if (!gl_available())
-        return gl_skip_allowed() ? svo_test_skip("test_view limits", "no headless GL") : 1;
+        return svo_test_allow_no_gl() ? svo_test_skip("test_view limits", "no headless GL") : 1;
     fixture f;
     if (!make_fixture(&f, FX_SPARSE))
         return svo_test_finish("test_view limits");
@@ -1648,11 +1665,54 @@ static int cmd_limits(void)
         CHECKF(rc == cases[q].rc && (!cases[q].word || strstr(log, cases[q].word)),
                "%s: exit %d: %s", cmd, rc, log);
     }
+    /* The same refusals through the library, whose test hooks svo-view fills from those
+     * variables (view_internal.h), and an EGL platform that does not exist. */
+    svo_view_options o = {0};
+    o.path = f.path;
+    o.headless = 1;
+    o.gpu_only = 1;
+    o.width = 16;
+    o.height = 12;
+    o.stats = svo_test_path("l2.json");
+    svo_view_hooks hooks = {0};
+    hooks.limit_ssbo_bytes = bytes - 4;
+    svo_error err = {0};
+    CHECKF(svo_view_run_hooked(&o, &hooks, &err) == SVO_ERR_LIMIT &&
+               strstr(err.message, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"),
+           "SSBO hook: %s", err.message);
+    hooks.limit_ssbo_bytes = 0;
+    hooks.limit_3d_texture = 39;
+    o.mode = SVO_MODE_TEXTURE;
+    CHECKF(svo_view_run_hooked(&o, &hooks, &err) == SVO_ERR_LIMIT &&
+               strstr(err.message, "GL_MAX_3D_TEXTURE_SIZE"),
+           "3D texture hook: %s", err.message);
+    CHECKF(svo_view_run(&o, &err) == SVO_OK, "no hooks: %s", err.message);
+    o.egl_platform = "none";
+    CHECKF(svo_view_run(&o, &err) != SVO_OK && strstr(err.message, "no EGL platform"),
+           "egl_platform none: %s", err.message);
     free_fixture(&f);
     return svo_test_finish("test_view limits");
 }
 
 /* ---- options --------------------------------------------------------------------------- */
+
+/* 1 when both files exist and hold the same bytes. */
+static int same_bytes(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    int same = fa && fb;
+    while (same) {
+        int ca = fgetc(fa), cb = fgetc(fb);
+        same = ca == cb;
+        if (ca == EOF)
+            break;
+    }
+    if (fa)
+        fclose(fa);
+    if (fb)
+        fclose(fb);
+    return same;
+}
 
 static int cmd_options(void)
 {
@@ -1722,6 +1782,20 @@ static int cmd_options(void)
     float *t = svo_test_read_pfm(svo_test_path("s.pfm"), &w, &h);
     CHECK(t && w == 20 && h == 10);
     free(t);
+    /* Zero options are svo-view's defaults: the library called directly writes the same
+     * bytes. */
+    svo_view_options o = {0};
+    o.path = f.path;
+    o.headless = 1;
+    o.cpu = 1;
+    o.width = 20;
+    o.height = 10;
+    o.screenshot = svo_test_path("z.png");
+    o.optical_depth = svo_test_path("z.pfm");
+    svo_error err = {0};
+    CHECKF(svo_view_run(&o, &err) == SVO_OK, "svo_view_run: %s", err.message);
+    CHECK(same_bytes(svo_test_path("s.png"), svo_test_path("z.png")));
+    CHECK(same_bytes(svo_test_path("s.pfm"), svo_test_path("z.pfm")));
     free_fixture(&f);
     return svo_test_finish("test_view options");
 }

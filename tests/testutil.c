@@ -49,6 +49,22 @@ const char *svo_test_path(const char *name)
     return b;
 }
 
+const char *svo_test_bin(const char *name)
+{
+    static char bufs[8][1024];
+    static int next;
+    char *b = bufs[next++ & 7];
+    const char *dir = getenv("SVO_BINARY_DIR");
+    snprintf(b, sizeof bufs[0], "%s/bin/%s", dir ? dir : ".", name);
+    return b;
+}
+
+int svo_test_allow_no_gl(void)
+{
+    const char *e = getenv("SVO_TEST_ALLOW_NO_GL");
+    return e && *e == '1';
+}
+
 int svo_test_finish(const char *name)
 {
     printf("%s: %ld checks, %ld failed\n", name, svo_test_checks, svo_test_failures);
@@ -115,17 +131,24 @@ void svo_test_camera_ray(const double eye[3], const double target[3], double fov
 
 float *svo_test_read_pfm(const char *path, int *w, int *h)
 {
+    return svo_test_read_pfm_channels(path, 1, w, h);
+}
+
+float *svo_test_read_pfm_channels(const char *path, int channels, int *w, int *h)
+{
     FILE *fp = fopen(path, "rb");
     if (!fp)
         return NULL;
     char magic[3] = {0};
     double scale = 0;
     float *img = NULL;
-    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && strcmp(magic, "Pf") == 0 &&
+    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 &&
+        strcmp(magic, channels == 3 ? "PF" : "Pf") == 0 && (channels == 1 || channels == 3) &&
         scale == -1.0 && fgetc(fp) == '\n' && *w > 0 && *h > 0) {
-        img = malloc((size_t)*w * (size_t)*h * sizeof(float));
+        size_t row = (size_t)*w * (size_t)channels;
+        img = malloc(row * (size_t)*h * sizeof(float));
         for (int j = *h - 1; img && j >= 0; j--)
-            if (fread(img + (size_t)j * (size_t)*w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
+            if (fread(img + (size_t)j * row, sizeof(float), row, fp) != row) {
                 free(img);
                 img = NULL;
             }

@@ -42,6 +42,13 @@ const char *svo_test_tmpdir(void);
 /* Joins the temp dir and a file name into a static rotating buffer. */
 const char *svo_test_path(const char *name);
 
+/* $SVO_BINARY_DIR/bin/NAME ("./bin/NAME" when unset): a tool under test. Static rotating
+ * buffer, as svo_test_path. */
+const char *svo_test_bin(const char *name);
+
+/* 1 when SVO_TEST_ALLOW_NO_GL=1: a test that finds no headless OpenGL skips, not fails. */
+int svo_test_allow_no_gl(void);
+
 /* Runs a shell command, returns its exit status (or -1); stdout+stderr of it go to
  * *output (static buffer, NUL-terminated, truncated at 64 KiB) when output is not NULL. */
 int svo_test_run(const char *command, const char **output);
@@ -58,5 +65,11 @@ void svo_test_camera_ray(const double eye[3], const double target[3], double fov
  * first, nothing after the data) into a top-row-first image (malloc'd); NULL when it is not
  * such a file. */
 float *svo_test_read_pfm(const char *path, int *w, int *h);
+
+/* The same for 1 ("Pf") or 3 ("PF": r, g, b a pixel, as svo-view --radiance writes it)
+ * channels. */
+float *svo_test_read_pfm_channels(const char *path, int channels, int *w, int *h);
+
+/* PNG files are read with svo_oracle_read_png (tests/oracles/svo_oracle_image.h). */
 
 #endif

@@ -5,8 +5,9 @@ if(TARGET svo_vdb)
   # volumes with and without the sandbox (the shared real files too, when present).
   svo_test(NAME test_vdb_sandbox SOURCES test_vdb_sandbox.cpp LIBS svo_vdb_openvdb LABELS vdb
            TIMEOUT 300)
-  # It forges the sandbox's replies with the formats room's own encoder (internal/svo_io.h).
-  target_include_directories(test_vdb_sandbox PRIVATE ${SVO_FORMATS_INTERNAL_DIR})
+  # It forges the sandbox's replies with the formats room's own encoder (internal/svo_io.h)
+  # and calls the bridge's hooks (formats/vdb/internal/svo_vdb_internal.h).
+  target_include_directories(test_vdb_sandbox PRIVATE ${SVO_FORMATS_INTERNAL_DIR} ${SVO_VDB_INTERNAL_DIR})
   if(SVO_SANITIZE)
     target_compile_definitions(test_vdb_sandbox PRIVATE SVO_SANITIZE_BUILD)
   endif()

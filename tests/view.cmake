@@ -13,3 +13,21 @@ if(TARGET svo_view)
   # The binary under test must be built before these run.
   add_dependencies(test_view svo-view)
 endif()
+# The traversal headers alone (no runtime): every traversal against an exact double walk.
+svo_test(NAME test_traverse_header SOURCES test_traverse_header.c LIBS svo_formats LABELS view)
+target_include_directories(test_traverse_header PRIVATE ${PROJECT_SOURCE_DIR}/shaders)
+if(TARGET svo_view)
+  # Issue 15: scatter lighting against the old formula, closed forms, the GPU, the reference.
+  svo_test(NAME test_lighting SOURCES test_lighting.c LIBS svo_view svo_octree ARGS absorb
+           TIMEOUT 300 LABELS view)
+  foreach(what energy slab finite agree reference options)
+    add_test(NAME test_lighting_${what} COMMAND test_lighting ${what}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(test_lighting_${what} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS view
+      ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  endforeach()
+  add_dependencies(test_lighting svo-view)
+  if(TARGET svo-accuracy)
+    add_dependencies(test_lighting svo-accuracy)
+  endif()
+endif()

@@ -27,23 +27,14 @@ int main(int argc, char **argv)
     }
     float x = argc == 4 ? strtof(argv[2], NULL) : 0.5f * (float)p.dims[0];
     float y = argc == 4 ? strtof(argv[3], NULL) : 0.5f * (float)p.dims[1];
-    float side = (float)(1u << p.depth);
 
-    /* The scene in lattice space: the root's near corner at the origin, one unit per voxel. */
+    /* The tree's own lattice: voxel (i, j, k) is the unit cube at (i, j, k); sigma 1. */
     svo_cpu_ctx ctx = {0};
     ctx.nodes = p.nodes;
-    ctx.scene.data_max = (svo_vec4){(float)p.dims[0], (float)p.dims[1], (float)p.dims[2], 0.0f};
-    ctx.scene.root_max = (svo_vec4){side, side, side, 0.0f};
-    ctx.scene.cell = (svo_vec4){1.0f, 1.0f, 1.0f, (float)p.value_scale}; /* w: sigma * scale */
-    ctx.scene.params.x = 1.0f;                                           /* sigma */
-    ctx.scene.mode = (svo_ivec4){SVO_MODE_OCTREE, SVO_TRAVERSAL_DEFAULT, 0, (int32_t)p.depth};
-    ctx.scene.image.w = (int32_t)p.int_count;
+    svo_cpu_lattice_scene(&ctx.scene, p.dims, (int)p.depth, p.int_count, 1.0, p.value_scale);
 
     svo_vec3 o = svo_v3(x, y, -1.0f), d = svo_v3(0.0f, 0.0f, 1.0f);
-    svo_span s = svo_box_span(o, d, svo_xyz(ctx.scene.data_min), svo_xyz(ctx.scene.data_max));
-    svo_march m = {0.0f, 0, 0};
-    if (s.hit)
-        m = svo_integrate_octree(&ctx, o, d, s.t0, s.t1, SVO_BIG);
+    svo_march m = svo_integrate_segment(&ctx, o, d, 0.0f, SVO_BIG, SVO_BIG);
     printf("tau %.9g leaves %d\n", m.tau, m.samples);
     svo_packed_free(&p);
     return 0;

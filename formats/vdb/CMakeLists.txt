@@ -19,8 +19,10 @@ find_path(SVO_SECCOMP_INCLUDE_DIR seccomp.h)
 find_library(SVO_SECCOMP_LIBRARY seccomp)
 add_library(svo_vdb STATIC svo_vdb.cpp svo_vdb_fd.cpp svo_vdb_sandbox.c)
 target_compile_features(svo_vdb PRIVATE cxx_std_17)
+# internal/ (the descriptor readers, the sandbox's hooks) is for the bridge and its tests.
 target_include_directories(svo_vdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-  PRIVATE ${SVO_FORMATS_INTERNAL_DIR})
+  PRIVATE ${SVO_FORMATS_INTERNAL_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/internal)
+set(SVO_VDB_INTERNAL_DIR ${CMAKE_CURRENT_SOURCE_DIR}/internal CACHE INTERNAL "")
 target_link_libraries(svo_vdb PUBLIC svo_formats PRIVATE OpenVDB::openvdb)
 if(SVO_SECCOMP_INCLUDE_DIR AND SVO_SECCOMP_LIBRARY)
   message(STATUS "libseccomp: ${SVO_SECCOMP_LIBRARY} (the OpenVDB sandbox's filter)")

@@ -184,6 +184,56 @@ static GLuint build_program(const char *header_path, svo_error *err)
     return prog;
 }
 
+/* The camera and the map, in double here, handed to the shader as floats (as svo-view
+ * hands it its scene). */
+static void set_uniforms(GLuint prog, const svo_nanovdb_info *info, const svo_peer_view *v,
+                         const svo_nanovdb_render_options *render)
+{
+    /* Eye: B eye + u + 0.5 (voxel c is the cell [c, c + 1)). */
+    const double *m = info->world_to_index;
+    float eye[3], to_index[9], lo[3], hi[3];
+    for (int r = 0; r < 3; r++) {
+        eye[r] = (float)(m[4 * r] * v->eye[0] + m[4 * r + 1] * v->eye[1] +
+                         m[4 * r + 2] * v->eye[2] + m[4 * r + 3] + 0.5);
+        for (int c = 0; c < 3; c++)
+            to_index[3 * c + r] = (float)m[4 * r + c]; /* column-major */
+        lo[r] = (float)info->bbox_min[r];
+        hi[r] = (float)info->bbox_max[r] + 1.0f;
+    }
+    double sigma = render->sigma_scale;
+    float stop = render->tau_stop > 0.0 ? (float)(render->tau_stop / sigma) : 3.0e38f;
+    glUseProgram(prog);
+    glUniform2i(1, v->width, v->height);
+    glUniform3fv(2, 1, eye);
+    glUniformMatrix3fv(3, 1, GL_FALSE, to_index);
+    glUniform3f(6, (float)v->fwd[0], (float)v->fwd[1], (float)v->fwd[2]);
+    glUniform3f(7, (float)v->right[0], (float)v->right[1], (float)v->right[2]);
+    glUniform3f(8, (float)v->up[0], (float)v->up[1], (float)v->up[2]);
+    glUniform2f(9, (float)v->tan_x, (float)v->tan_y);
+    glUniform2f(10, (float)sigma, stop);
+    glUniform3fv(11, 1, lo);
+    glUniform3fv(12, 1, hi);
+}
+
+/* One warm-up frame, then frames timed frames into ms: the tiles, then glFinish. */
+static void render_frames(const svo_peer_view *v, int frames, double *ms)
+{
+    int tx = (v->width + TILE - 1) / TILE, ty = (v->height + TILE - 1) / TILE;
+    for (int k = 0; k < 1 + frames; k++) {
+        double t0 = now_ms();
+        for (int t = 0; t < tx * ty; t++) {
+            int x = (t % tx) * TILE, y = (t / tx) * TILE;
+            int w = v->width - x < TILE ? v->width - x : TILE;
+            int h = v->height - y < TILE ? v->height - y : TILE;
+            glUniform2i(0, x, y);
+            glDispatchCompute((GLuint)(w + 7) / 8, (GLuint)(h + 7) / 8, 1);
+        }
+        glFinish();
+        if (k > 0)
+            ms[k - 1] = now_ms() - t0;
+    }
+}
+
 int main(int argc, char **argv)
 {
     const char *tool = "bench_pnanovdb";
@@ -201,7 +251,7 @@ int main(int argc, char **argv)
     memset(&gc, 0, sizeof gc);
     if (svo_peer_view_make(&a.camera, &v, &err) != SVO_OK ||
         svo_nanovdb_load(a.path, a.grid, &g, &err) != SVO_OK ||
-        svo_gl_context_headless(&gc, &err) != SVO_OK) {
+        svo_gl_context_headless(&gc, NULL, &err) != SVO_OK) {
         fprintf(stderr, "%s: %s\n", tool, err.message);
         svo_nanovdb_free(g);
         return 1;
@@ -236,31 +286,7 @@ int main(int argc, char **argv)
     glBindTexture(GL_TEXTURE_2D, tex);
     glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, v.width, v.height);
 
-    /* The camera and the map, in double here, handed to the shader as floats (as svo-view
-     * hands it its scene). Eye: B eye + u + 0.5 (voxel c is the cell [c, c + 1)). */
-    const double *m = info.world_to_index;
-    float eye[3], to_index[9], lo[3], hi[3];
-    for (int r = 0; r < 3; r++) {
-        eye[r] = (float)(m[4 * r] * v.eye[0] + m[4 * r + 1] * v.eye[1] + m[4 * r + 2] * v.eye[2] +
-                         m[4 * r + 3] + 0.5);
-        for (int c = 0; c < 3; c++)
-            to_index[3 * c + r] = (float)m[4 * r + c]; /* column-major */
-        lo[r] = (float)info.bbox_min[r];
-        hi[r] = (float)info.bbox_max[r] + 1.0f;
-    }
-    double sigma = a.render.sigma_scale;
-    float stop = a.render.tau_stop > 0.0 ? (float)(a.render.tau_stop / sigma) : 3.0e38f;
-    glUseProgram(prog);
-    glUniform2i(1, v.width, v.height);
-    glUniform3fv(2, 1, eye);
-    glUniformMatrix3fv(3, 1, GL_FALSE, to_index);
-    glUniform3f(6, (float)v.fwd[0], (float)v.fwd[1], (float)v.fwd[2]);
-    glUniform3f(7, (float)v.right[0], (float)v.right[1], (float)v.right[2]);
-    glUniform3f(8, (float)v.up[0], (float)v.up[1], (float)v.up[2]);
-    glUniform2f(9, (float)v.tan_x, (float)v.tan_y);
-    glUniform2f(10, (float)sigma, stop);
-    glUniform3fv(11, 1, lo);
-    glUniform3fv(12, 1, hi);
+    set_uniforms(prog, &info, &v, &a.render);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, ssbo);
     glBindImageTexture(0, tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_R32F);
     GLenum e = glGetError();
@@ -275,19 +301,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: no memory\n", tool);
         return 1;
     }
-    int tx = (v.width + TILE - 1) / TILE, ty = (v.height + TILE - 1) / TILE;
-    for (int k = 0; k < 1 + a.frames; k++) {
-        double t0 = now_ms();
-        for (int t = 0; t < tx * ty; t++) {
-            int x = (t % tx) * TILE, y = (t / tx) * TILE;
-            int w = v.width - x < TILE ? v.width - x : TILE, h = v.height - y < TILE ? v.height - y : TILE;
-            glUniform2i(0, x, y);
-            glDispatchCompute((GLuint)(w + 7) / 8, (GLuint)(h + 7) / 8, 1);
-        }
-        glFinish();
-        if (k > 0)
-            ms[k - 1] = now_ms() - t0;
-    }
+    render_frames(&v, a.frames, ms);
     glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glBindTexture(GL_TEXTURE_2D, tex);

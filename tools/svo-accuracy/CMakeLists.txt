@@ -1,6 +1,6 @@
 # svo-accuracy: the exact reference and error metrics (tools/bench/bench_accuracy.sh). It
-# places the scene as the viewer does (runtime/view_scene.c), so it is built with the viewer.
-find_package(PNG REQUIRED)
-add_executable(svo-accuracy main.c)
-target_link_libraries(svo-accuracy PRIVATE svo_view_cpu svo_formats PNG::PNG m)
+# places the scene as the viewer does (runtime/view_scene.c), so it is built with the viewer;
+# it reads images back with the test oracles' reader (tests/oracles/svo_oracle_image.h).
+add_executable(svo-accuracy main.c lit.c)
+target_link_libraries(svo-accuracy PRIVATE svo_view_cpu svo_oracle svo_formats m)
 install(TARGETS svo-accuracy RUNTIME DESTINATION bin)

@@ -26,13 +26,16 @@
  *       max_rel > R or mean_rel > R (tools/bench/bench.sh peers and the peers test: equal work).
  *       --clamp T compares min(tau, T): with rays that stop once tau > T, how far past T a
  *       ray got depends on which voxel float rounding puts the crossing in.
+ *   svo-accuracy lit FILE.svo --size WxH -o REF.pfm [options], lit-compare REF.pfm GOT.pfm
+ *       the lit image's reference (issue 15) and the error of a render against it: lit.c.
  */
 #include <math.h>
-#include <png.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "lit.h"
+#include "svo_oracle_image.h"
 #include "svo_packed.h"
 #include "view_scene.h"
 
@@ -144,46 +147,6 @@ static int write_pfm(const char *path, const float *v, int w, int h)
     return fclose(f) == 0;
 }
 
-static float *read_pfm(const char *path, int *w, int *h)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return NULL;
-    char magic[3] = {0};
-    double scale = 0;
-    float *img = NULL;
-    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && fgetc(fp) == '\n' && *w > 0 &&
-        *h > 0) {
-        img = malloc((size_t)*w * *h * sizeof(float));
-        for (int j = *h - 1; j >= 0; j--)
-            if (fread(img + (size_t)j * *w, sizeof(float), (size_t)*w, fp) != (size_t)*w) {
-                free(img);
-                img = NULL;
-                break;
-            }
-    }
-    fclose(fp);
-    return img;
-}
-
-static unsigned char *read_png(const char *path, int *w, int *h)
-{
-    png_image im;
-    memset(&im, 0, sizeof im);
-    im.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_file(&im, path))
-        return NULL;
-    im.format = PNG_FORMAT_RGB;
-    unsigned char *buf = malloc(PNG_IMAGE_SIZE(im));
-    if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
-        free(buf);
-        return NULL;
-    }
-    *w = (int)im.width;
-    *h = (int)im.height;
-    return buf;
-}
-
 static int cmd_ref(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL;
@@ -286,8 +249,8 @@ static int cmd_compare(int argc, char **argv)
         return 2;
     }
     int w, h, w2, h2, w3, h3;
-    float *ref = read_pfm(argv[2], &w, &h), *got = read_pfm(argv[3], &w2, &h2);
-    unsigned char *behind = read_png(argv[4], &w3, &h3);
+    float *ref = svo_oracle_read_pfm(argv[2], 1, &w, &h), *got = svo_oracle_read_pfm(argv[3], 1, &w2, &h2);
+    unsigned char *behind = svo_oracle_read_png(argv[4], &w3, &h3);
     if (!ref || !got || !behind || w != w2 || h != h2 || w != w3 || h != h3) {
         fprintf(stderr, "svo-accuracy: missing or mismatched inputs\n");
         return 1;
@@ -339,7 +302,7 @@ static int cmd_agree(int argc, char **argv)
         return 2;
     }
     int w, h, w2, h2;
-    float *ref = read_pfm(argv[2], &w, &h), *got = read_pfm(argv[3], &w2, &h2);
+    float *ref = svo_oracle_read_pfm(argv[2], 1, &w, &h), *got = svo_oracle_read_pfm(argv[3], 1, &w2, &h2);
     if (!ref || !got || w != w2 || h != h2) {
         fprintf(stderr, "svo-accuracy: missing or mismatched inputs %s, %s\n", argv[2], argv[3]);
         return 1;
@@ -402,6 +365,8 @@ int main(int argc, char **argv)
         return cmd_compare(argc, argv);
     if (argc >= 2 && strcmp(argv[1], "agree") == 0)
         return cmd_agree(argc, argv);
-    fprintf(stderr, "usage: svo-accuracy ref|compare|agree|range ... (see the source's header)\n");
+    if (argc > 1 && (!strcmp(argv[1], "lit") || !strcmp(argv[1], "lit-compare")))
+        return svo_lit_command(argc, argv);
+    fprintf(stderr, "usage: svo-accuracy ref|compare|agree|range|lit|lit-compare ... (see the source's header)\n");
     return 2;
 }

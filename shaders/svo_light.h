@@ -1,0 +1,255 @@
+/* svo_light.h - single scattering along a camera ray, leaf by leaf through the octree or
+ * step by step through the texture, with a shadow ray per segment; GLSL and C (see
+ * svo_shared.h). The model is docs/lighting.md's (issue 15):
+ *
+ *   C = sum over segments of T_cam(start) (1 - exp(-sigma_t l)) A (p light T_light(mid) + ambient)
+ *
+ * with p Henyey-Greenstein times 4 pi (1 at g = 0) and T_light by a shadow ray from the
+ * segment's midpoint to the light (--shadows ray) or 1 (--shadows off). svo_scene.h adds
+ * T_cam(end) times what lies behind.
+ *
+ *   svo_lit_march m = svo_integrate_lit(SVO_CTX o, d, sd, -SVO_BIG, 0.0f, tau_stop, budget);
+ *   // lattice o, d; scene sd. m.color: the sum above; m.tau: the ray's optical depth;
+ *   // m.nodes, m.samples: the work of the camera ray and of its shadow rays; m.pause: 1
+ *   // when the budget ran out after the segment ending at m.t_end (go on from there)
+ *
+ * The segments are the traversals' own leaf spans (texture mode: the steps): the lit
+ * integration is an instance of each traversal's template (svo_traverse.h, "The
+ * traversals") whose leaf step calls svo_lit_leaf, so the camera ray's optical depth is
+ * the one svo_integrate_segment computes, to the bit. The shadow rays are the plain
+ * instances (no recursion, which GLSL forbids).
+ */
+#ifndef SVO_LIGHT_H
+#define SVO_LIGHT_H
+
+#include "svo_traverse.h"
+
+/* A scene direction in lattice space: not renormalized, so t stays the scene distance. */
+SVO_INLINE svo_vec3 svo_to_lattice(SVO_CTX_PARAM svo_vec3 v)
+{
+    return svo_v3(svo_dot(svo_xyz(SVO_SCENE.lat_x), v), svo_dot(svo_xyz(SVO_SCENE.lat_y), v),
+                  svo_dot(svo_xyz(SVO_SCENE.lat_z), v));
+}
+
+/* The way from a scene point to the light. */
+SVO_STRUCT_BEGIN(svo_light_path)
+    svo_vec3 l;   /* unit scene direction toward the light */
+    float dist;   /* scene distance to it; SVO_BIG for a directional light */
+SVO_STRUCT_END(svo_light_path)
+
+/* The light seen from the eye-relative scene point p: a point light at SVO_SCENE.light
+ * (at p itself: any direction, distance 0), or the directional light's direction. */
+SVO_INLINE svo_light_path svo_light_from(SVO_CTX_PARAM svo_vec3 p)
+{
+    svo_light_path r;
+    r.l = svo_xyz(SVO_SCENE.light);
+    r.dist = SVO_BIG;
+    if (SVO_SCENE.lighting.y != SVO_LIGHT_DIRECTIONAL) {
+        svo_vec3 to_light = svo_sub(svo_xyz(SVO_SCENE.light), p);
+        r.dist = svo_length(to_light);
+        r.l = r.dist > 0.0f ? svo_scale(to_light, 1.0f / r.dist) : svo_v3(0.0f, 1.0f, 0.0f);
+    }
+    return r;
+}
+
+/* Henyey-Greenstein times 4 pi at cos = w_in . w_out: (1 - g^2) / (1 + g^2 - 2 g cos)^1.5,
+ * 1 at g = 0; |g| <= 0.99 keeps the denominator above 1e-6. */
+SVO_INLINE float svo_phase_hg(float g, float c)
+{
+    float q = 1.0f + g * g - 2.0f * g * svo_maxf(-1.0f, svo_minf(1.0f, c));
+    return (1.0f - g * g) / (q * svo_sqrtf(q));
+}
+
+/* 1 - exp(-x) for x >= 0, without the cancellation of the subtraction for small x (a
+ * float's 1 - exp(-1e-4) keeps 3 digits): the series below 1/32 (error under x^5 / 120). */
+SVO_INLINE float svo_one_minus_exp(float x)
+{
+    if (x < 0.03125f)
+        return x * (1.0f - x * (0.5f - x * (0.16666667f - x * 0.041666668f)));
+    return 1.0f - svo_expf(-x);
+}
+
+/* Optical depth from the lattice point o along the lattice direction d (t the scene
+ * distance) over [0, dist] inside the data box: the smoke's shadow rays and, in scatter
+ * lighting, the platform's. Texture mode marches at the shadow step (SVO_SCENE.shadow.x). */
+SVO_INLINE svo_march svo_shadow_march(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float dist)
+{
+    svo_rebase b = svo_rebase_segment(SVO_CTX o, d, 0.0f, dist);
+    float stop = SVO_SCENE.shadow.y;
+    if (b.hit == 0) {
+        svo_march r;
+        r.tau = 0.0f;
+        r.nodes = 0;
+        r.samples = 0;
+        return r;
+    }
+#if defined(SVO_ONLY_MODE)
+#if SVO_ONLY_MODE == SVO_MODE_TEXTURE
+    return svo_march_texture_step(SVO_CTX b.p, d, b.u0, b.u1, stop, SVO_SCENE.shadow.x);
+#else
+    return svo_integrate_octree(SVO_CTX b.p, d, b.u0, b.u1, stop);
+#endif
+#else
+    if (SVO_SCENE.mode.x == SVO_MODE_TEXTURE)
+        return svo_march_texture_step(SVO_CTX b.p, d, b.u0, b.u1, stop, SVO_SCENE.shadow.x);
+    return svo_integrate_octree(SVO_CTX b.p, d, b.u0, b.u1, stop);
+#endif
+}
+
+/* What the lit instances return: svo_march's counts, the in-scattered colour, the
+ * segments integrated, and where the integration paused (pause 1: after the segment
+ * ending at t_end, its work budget spent; 0: the ray is done). */
+SVO_STRUCT_BEGIN(svo_lit_march)
+    float tau;
+    int nodes;
+    int samples;
+    svo_vec3 color;
+    int segments;
+    float t_end;
+    int pause;
+SVO_STRUCT_END(svo_lit_march)
+
+/* A camera ray as its segments need it: the traversal's lattice origin o (re-based inside
+ * the box, svo_rebase_segment) and direction d, the unit scene direction sd, t0, the
+ * scene distance from the eye (the scene's origin) to o, tau0, the optical depth of the
+ * part already integrated by earlier passes, the pass's budget of work (nodes read plus
+ * samples taken, shadow rays' included) after which it pauses, and in texture mode the
+ * step of the march's grid it starts at. */
+SVO_STRUCT_BEGIN(svo_lit_ray)
+    svo_vec3 o;
+    svo_vec3 d;
+    svo_vec3 sd;
+    float t0;
+    float tau0;
+    int budget;
+    int first_step;
+SVO_STRUCT_END(svo_lit_ray)
+
+/* One segment [ta, tb] of extinction ext (per scene unit) added to r, whose tau with the
+ * ray's tau0 is the optical depth in front of it: T_cam = exp(-tau), the segment's
+ * opacity, and the light scattered toward the eye at its midpoint, in shadow by a ray
+ * through the same traversal. w_in . w_out = (-l) . (-sd) = l . sd for the direction l
+ * toward the light. */
+SVO_INLINE svo_lit_march svo_lit_leaf(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float ext,
+                                      float ta, float tb)
+{
+    float tm = 0.5f * (ta + tb);
+    svo_light_path lp = svo_light_from(SVO_CTX svo_scale(lr.sd, lr.t0 + tm));
+    float t_light = 1.0f;
+    if (SVO_SCENE.image.z != SVO_SHADOWS_OFF) {
+        svo_march m = svo_shadow_march(SVO_CTX svo_madd(lr.o, lr.d, tm), svo_to_lattice(SVO_CTX lp.l),
+                                       lp.dist);
+        t_light = svo_expf(-m.tau);
+        r.nodes += m.nodes;
+        r.samples += m.samples;
+    }
+    float a = SVO_SCENE.ambient.w;
+    float w = svo_expf(-(lr.tau0 + r.tau)) * svo_one_minus_exp(ext * (tb - ta)) * a;
+    float lit = svo_phase_hg(SVO_SCENE.light_color.w, svo_dot(lp.l, lr.sd)) * t_light;
+    svo_vec3 c = svo_add(svo_scale(svo_xyz(SVO_SCENE.light_color), lit), svo_xyz(SVO_SCENE.ambient));
+    r.color = svo_madd(r.color, c, w);
+    r.segments++;
+    r.t_end = tb;
+    r.pause = r.nodes + r.samples >= lr.budget ? 1 : 0;
+    return r;
+}
+
+/* r with nothing scattered, not paused. */
+SVO_INLINE svo_lit_march svo_lit_begin(svo_lit_march r)
+{
+    r.color = svo_v3(0.0f, 0.0f, 0.0f);
+    r.segments = 0;
+    r.t_end = 0.0f;
+    r.pause = 0;
+    return r;
+}
+
+#if !defined(SVO_ONLY_LIGHTING) || SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
+/* The lit instances of the traversals: their leaf step is svo_lit_leaf. */
+#define SVO_TRAV_RESULT svo_lit_march
+#define SVO_TRAV_PARAMS , svo_lit_ray lit
+#define SVO_TRAV_INIT(r) r = svo_lit_begin(r)
+#define SVO_TRAV_LEAF(r, ext, ta, tb) r = svo_lit_leaf(SVO_CTX lit, r, ext, ta, tb)
+#define SVO_TRAV_PAUSE(r) (r.pause != 0)
+#define SVO_TRAV_FIRST_STEP lit.first_step
+#define SVO_TRAV_REVELLES svo_traverse_revelles_lit
+#define SVO_TRAV_HDDA svo_traverse_hdda_lit
+#define SVO_TRAV_LATTICE svo_traverse_lattice_lit
+#define SVO_TRAV_TEXTURE svo_march_texture_lit
+#include "svo_traverse_revelles.h"
+#include "svo_traverse_hdda.h"
+#include "svo_traverse_lattice.h"
+#include "svo_traverse_texture.h"
+#undef SVO_TRAV_RESULT
+#undef SVO_TRAV_PARAMS
+#undef SVO_TRAV_INIT
+#undef SVO_TRAV_LEAF
+#undef SVO_TRAV_PAUSE
+#undef SVO_TRAV_FIRST_STEP
+#undef SVO_TRAV_REVELLES
+#undef SVO_TRAV_HDDA
+#undef SVO_TRAV_LATTICE
+#undef SVO_TRAV_TEXTURE
+
+/* Texture mode's lit march over the re-based ray b from the ray's first_step, its t_end
+ * the step to go on from. */
+SVO_INLINE svo_lit_march svo_lit_texture(SVO_CTX_PARAM svo_rebase b, svo_vec3 d, float stop,
+                                         svo_lit_ray lr)
+{
+    svo_lit_march r = svo_march_texture_lit(SVO_CTX b.p, d, b.u0, b.u1, stop, SVO_SCENE.params.y, lr);
+    r.t_end = svo_itof(lr.first_step + r.segments);
+    return r;
+}
+
+/* The lit integration of the camera ray from the lattice point o along the lattice
+ * direction d (scene direction sd, from the eye at the scene's origin) up to the box's
+ * exit, re-based as svo_integrate_segment(o, d, 0, SVO_BIG, tau_stop) is, so its tau is
+ * that one's; by the scene's mode and traversal (SVO_ONLY_* as in svo_integrate). A pass
+ * (svo_scene.h's svo_scatter_pass) goes on from t (a previous pass's t_end; any t below
+ * the box's entry starts there) with the optical depth tau0 in front, for a budget of work.
+ * In texture mode t and t_end are steps of the march's grid instead (t < 0: step 0), so a
+ * pass goes on with the very steps one march would take. */
+SVO_INLINE svo_lit_march svo_integrate_lit(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, svo_vec3 sd,
+                                           float t, float tau0, float tau_stop, int budget)
+{
+    svo_rebase b = svo_rebase_segment(SVO_CTX o, d, 0.0f, SVO_BIG);
+    svo_lit_ray lr;
+    lr.o = b.p;
+    lr.d = d;
+    lr.sd = sd;
+    lr.t0 = b.t0;
+    lr.tau0 = tau0;
+    lr.budget = budget;
+    lr.first_step = t > 0.0f ? svo_ftoi(t) : 0;
+    if (b.hit == 0) {
+        svo_lit_march r;
+        r.tau = 0.0f;
+        r.nodes = 0;
+        r.samples = 0;
+        return svo_lit_begin(r);
+    }
+    float u0 = svo_maxf(b.u0, t);
+    float stop = tau_stop - tau0;
+#if defined(SVO_ONLY_MODE)
+#if SVO_ONLY_MODE == SVO_MODE_TEXTURE
+    return svo_lit_texture(SVO_CTX b, d, stop, lr);
+#elif SVO_ONLY_TRAVERSAL == SVO_TRAVERSAL_HDDA
+    return svo_traverse_hdda_lit(SVO_CTX b.p, d, u0, b.u1, stop, lr);
+#elif SVO_ONLY_TRAVERSAL == SVO_TRAVERSAL_LATTICE
+    return svo_traverse_lattice_lit(SVO_CTX b.p, d, u0, b.u1, stop, lr);
+#else
+    return svo_traverse_revelles_lit(SVO_CTX b.p, d, u0, b.u1, stop, lr);
+#endif
+#else
+    if (SVO_SCENE.mode.x == SVO_MODE_TEXTURE)
+        return svo_lit_texture(SVO_CTX b, d, stop, lr);
+    if (SVO_SCENE.mode.y == SVO_TRAVERSAL_HDDA)
+        return svo_traverse_hdda_lit(SVO_CTX b.p, d, u0, b.u1, stop, lr);
+    if (SVO_SCENE.mode.y == SVO_TRAVERSAL_LATTICE)
+        return svo_traverse_lattice_lit(SVO_CTX b.p, d, u0, b.u1, stop, lr);
+    return svo_traverse_revelles_lit(SVO_CTX b.p, d, u0, b.u1, stop, lr);
+#endif
+}
+#endif
+
+#endif
