@@ -34,15 +34,6 @@ static const float BG[3] = {0.18f, 0.22f, 0.30f};
 static const float SMOKE[3] = {0.92f, 0.92f, 0.94f};
 static const double ALBEDO = 0.9, AMBIENT = 0.15;
 
-static uint64_t rng_state = 0x2545f4914f6cdd1dull;
-static double rnd(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) / 9007199254740992.0;
-}
-
 /* ---- Fixtures ------------------------------------------------------------------------ */
 
 enum { GRID_SPARSE, GRID_SLAB, GRID_ONE, GRID_CHECKER, GRID_BLOCK, GRID_DENSE, GRID_CUBE };
@@ -51,7 +42,7 @@ enum { GRID_SPARSE, GRID_SLAB, GRID_ONE, GRID_CHECKER, GRID_BLOCK, GRID_DENSE, G
 static float grid_value(int k, int x, int y, int z, const int d[3], float v)
 {
     switch (k) {
-    case GRID_SPARSE: return rnd() < 0.15 ? (float)(0.2 + 1.8 * rnd()) : 0.0f;
+    case GRID_SPARSE: return svo_test_rnd() < 0.15 ? (float)(0.2 + 1.8 * svo_test_rnd()) : 0.0f;
     case GRID_SLAB: /* fall through: uniform, the grid is the slab */
     case GRID_ONE: return 1.0f;
     case GRID_CHECKER: /* uniform to 1e-2, yet no two neighbours equal: no coarse leaves */
@@ -63,7 +54,7 @@ static float grid_value(int k, int x, int y, int z, const int d[3], float v)
             z >= d[2] / 4 && z < 3 * d[2] / 4)
             return (x + y + z) % 2 ? 8.0f : 8.08f;
         return 0.0f;
-    case GRID_DENSE: return (float)(0.5 + rnd());
+    case GRID_DENSE: return (float)(0.5 + svo_test_rnd());
     default: return v;
     }
 }

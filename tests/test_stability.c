@@ -48,15 +48,6 @@
 #define BOUND_ULPS 8.0
 static const double tau_stop_beer = 6.907755278982137; /* ln(1000) */
 
-static uint64_t rng_state = 0x2545f4914f6cdd1dull;
-static double rnd(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) / 9007199254740992.0;
-}
-
 /* ---- Trees from leaf lists --------------------------------------------------------- */
 
 typedef struct leaf {
@@ -353,25 +344,25 @@ static int make_case(tcase *c, int kind)
     if (depth <= 5) {
         /* Random voxels and a few coarse leaves. */
         for (int k = 0; k < 4; k++)
-            add_leaf(c, 2, (int)(rnd() * 4), (int)(rnd() * 2), (int)(rnd() * 4),
-                     1 + (int32_t)(rnd() * qmax));
+            add_leaf(c, 2, (int)(svo_test_rnd() * 4), (int)(svo_test_rnd() * 2), (int)(svo_test_rnd() * 4),
+                     1 + (int32_t)(svo_test_rnd() * qmax));
         for (int k = 0; k < 400; k++) {
-            int x = (int)(rnd() * res), y = (int)(rnd() * c->dims[1]), z = (int)(rnd() * res);
-            add_leaf(c, depth, x, y, z, 1 + (int32_t)(rnd() * qmax));
+            int x = (int)(svo_test_rnd() * res), y = (int)(svo_test_rnd() * c->dims[1]), z = (int)(svo_test_rnd() * res);
+            add_leaf(c, depth, x, y, z, 1 + (int32_t)(svo_test_rnd() * qmax));
         }
     } else {
         /* Sparse: voxels at the deepest level around the centre and along the axes and the
          * diagonal through it, a block of coarse leaves, and voxels at the far corners. */
         int h = res / 2;
         for (int k = -6; k < 6; k++) {
-            add_leaf(c, depth, h + k, h, h, 1 + (int32_t)(rnd() * qmax));
-            add_leaf(c, depth, h, h + k, h, 1 + (int32_t)(rnd() * qmax));
-            add_leaf(c, depth, h, h, h + k, 1 + (int32_t)(rnd() * qmax));
-            add_leaf(c, depth, h + k, h + k, h + k, 1 + (int32_t)(rnd() * qmax));
-            add_leaf(c, depth, h + k, h - k - 1, h + 2, 1 + (int32_t)(rnd() * qmax));
+            add_leaf(c, depth, h + k, h, h, 1 + (int32_t)(svo_test_rnd() * qmax));
+            add_leaf(c, depth, h, h + k, h, 1 + (int32_t)(svo_test_rnd() * qmax));
+            add_leaf(c, depth, h, h, h + k, 1 + (int32_t)(svo_test_rnd() * qmax));
+            add_leaf(c, depth, h + k, h + k, h + k, 1 + (int32_t)(svo_test_rnd() * qmax));
+            add_leaf(c, depth, h + k, h - k - 1, h + 2, 1 + (int32_t)(svo_test_rnd() * qmax));
         }
         for (int lv = 3; lv < depth; lv += 3)
-            add_leaf(c, lv, 1, 0, 1 << (lv - 1), 1 + (int32_t)(rnd() * qmax));
+            add_leaf(c, lv, 1, 0, 1 << (lv - 1), 1 + (int32_t)(svo_test_rnd() * qmax));
         add_leaf(c, depth, 0, 0, 0, 77);
         add_leaf(c, depth, res - 1, res - 1, res - 1, 99);
         add_leaf(c, depth, res - 1, 0, res - 1, 55);
@@ -437,11 +428,11 @@ static double lattice(const tcase *c, int a, double u) { return c->lo[a] + u * c
 /* Points inside the data box where the tree has something: a leaf's centre or corner. */
 static void target_point(const tcase *c, double p[3], int corner)
 {
-    const leaf *l = &c->leaves[(int)(rnd() * c->nleaves) % c->nleaves];
+    const leaf *l = &c->leaves[(int)(svo_test_rnd() * c->nleaves) % c->nleaves];
     double lo[3], hi[3];
     leaf_box(c, l, lo, hi);
     for (int a = 0; a < 3; a++)
-        p[a] = corner ? lo[a] : 0.5 * (lo[a] + hi[a]) + (rnd() - 0.5) * 0.9 * (hi[a] - lo[a]);
+        p[a] = corner ? lo[a] : 0.5 * (lo[a] + hi[a]) + (svo_test_rnd() - 0.5) * 0.9 * (hi[a] - lo[a]);
 }
 
 static void set_dir(ray *r, const double d[3])
@@ -465,31 +456,31 @@ static int make_rays(const tcase *c, ray *rays, int max)
         double p[3], d[3];
         switch (kind) {
         case R_AXIS: { /* along an axis, origin on 0, 1 or 2 lattice planes of the others */
-            int ax = (int)(rnd() * 3) % 3;
+            int ax = (int)(svo_test_rnd() * 3) % 3;
             target_point(c, p, 1);
             for (int a = 0; a < 3; a++) {
-                int on = (int)(rnd() * 3) != 0;
+                int on = (int)(svo_test_rnd() * 3) != 0;
                 double u = floor((p[a] - c->lo[a]) / c->cell) + (on ? 0.0 : 0.37);
                 r->o[a] = (float)lattice(c, a, u);
-                r->d[a] = rnd() < 0.5 ? 0.0f : -0.0f;
+                r->d[a] = svo_test_rnd() < 0.5 ? 0.0f : -0.0f;
             }
-            r->d[ax] = rnd() < 0.5 ? 1.0f : -1.0f;
-            double where = rnd();
+            r->d[ax] = svo_test_rnd() < 0.5 ? 1.0f : -1.0f;
+            double where = svo_test_rnd();
             r->o[ax] = (float)(where < 0.4 ? (r->d[ax] > 0 ? lo[ax] - 0.3 * e : hi[ax] + 0.3 * e)
-                               : (where < 0.7 ? lattice(c, ax, floor(rnd() * c->dims[ax]))
+                               : (where < 0.7 ? lattice(c, ax, floor(svo_test_rnd() * c->dims[ax]))
                                               : (r->d[ax] > 0 ? lo[ax] : hi[ax])));
             break;
         }
         case R_TINY:
         case R_SUBNORMAL: { /* a diagonal with one or two near-zero components */
-            target_point(c, p, rnd() < 0.5);
+            target_point(c, p, svo_test_rnd() < 0.5);
             for (int a = 0; a < 3; a++)
-                d[a] = rnd() - 0.5;
+                d[a] = svo_test_rnd() - 0.5;
             set_dir(r, d);
-            int zaxes = 1 + (int)(rnd() * 2);
+            int zaxes = 1 + (int)(svo_test_rnd() * 2);
             for (int z = 0; z < zaxes; z++) {
-                int ax = (int)(rnd() * 3) % 3;
-                r->d[ax] = tiny[(kind == R_SUBNORMAL ? 2 : 0) + (int)(rnd() * 2) % 2];
+                int ax = (int)(svo_test_rnd() * 3) % 3;
+                r->d[ax] = tiny[(kind == R_SUBNORMAL ? 2 : 0) + (int)(svo_test_rnd() * 2) % 2];
             }
             double l = 0;
             for (int a = 0; a < 3; a++)
@@ -498,17 +489,17 @@ static int make_rays(const tcase *c, ray *rays, int max)
                 if (fabsf(r->d[a]) > 1e-20f)
                     r->d[a] = (float)(r->d[a] / sqrt(l));
             /* Back from the target, so the origin is outside or inside at random. */
-            double back = (rnd() * 1.2) * e;
+            double back = (svo_test_rnd() * 1.2) * e;
             for (int a = 0; a < 3; a++)
                 r->o[a] = (float)(p[a] - back * r->d[a]);
             break;
         }
         case R_CORNER: { /* through a lattice corner, from a lattice point further back */
             target_point(c, p, 1);
-            int m = 1 + (int)(rnd() * 5);
+            int m = 1 + (int)(svo_test_rnd() * 5);
             double s[3];
             for (int a = 0; a < 3; a++)
-                s[a] = (rnd() < 0.5 ? -1 : 1) * (1 + (int)(rnd() * 3));
+                s[a] = (svo_test_rnd() < 0.5 ? -1 : 1) * (1 + (int)(svo_test_rnd() * 3));
             for (int a = 0; a < 3; a++) {
                 r->o[a] = (float)(p[a] - m * s[a] * c->cell);
                 d[a] = s[a];
@@ -517,20 +508,20 @@ static int make_rays(const tcase *c, ray *rays, int max)
             break;
         }
         case R_GRAZE: { /* nearly parallel to a box face, just inside or on it */
-            int ax = (int)(rnd() * 3) % 3;
+            int ax = (int)(svo_test_rnd() * 3) % 3;
             for (int a = 0; a < 3; a++)
-                d[a] = rnd() - 0.5;
-            d[ax] = (rnd() - 0.5) * 1e-6;
+                d[a] = svo_test_rnd() - 0.5;
+            d[ax] = (svo_test_rnd() - 0.5) * 1e-6;
             set_dir(r, d);
             for (int a = 0; a < 3; a++)
                 r->o[a] = (float)(0.5 * (lo[a] + hi[a]) - 0.9 * e * r->d[a]);
-            r->o[ax] = (float)(rnd() < 0.5 ? lo[ax] + (rnd() < 0.5 ? 0.0 : 1e-3 * c->cell) : hi[ax]);
+            r->o[ax] = (float)(svo_test_rnd() < 0.5 ? lo[ax] + (svo_test_rnd() < 0.5 ? 0.0 : 1e-3 * c->cell) : hi[ax]);
             break;
         }
         case R_FAR: { /* 1e5 units away, aimed at the tree's contents */
             target_point(c, p, 0);
             for (int a = 0; a < 3; a++)
-                d[a] = rnd() - 0.5;
+                d[a] = svo_test_rnd() - 0.5;
             double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
             for (int a = 0; a < 3; a++) {
                 r->o[a] = (float)(p[a] + 1e5 * d[a] / l);
@@ -544,13 +535,13 @@ static int make_rays(const tcase *c, ray *rays, int max)
         case R_RANDOM: {
             target_point(c, p, 0);
             for (int a = 0; a < 3; a++) {
-                r->o[a] = (float)(lo[a] + rnd() * (hi[a] - lo[a]));
+                r->o[a] = (float)(lo[a] + svo_test_rnd() * (hi[a] - lo[a]));
                 if (kind == R_RANDOM)
-                    r->o[a] = (float)(0.5 * (lo[a] + hi[a]) + (rnd() - 0.5) * 3 * e);
+                    r->o[a] = (float)(0.5 * (lo[a] + hi[a]) + (svo_test_rnd() - 0.5) * 3 * e);
             }
             if (kind == R_FACE) {
-                int ax = (int)(rnd() * 3) % 3;
-                r->o[ax] = (float)(rnd() < 0.5 ? lo[ax] : hi[ax]);
+                int ax = (int)(svo_test_rnd() * 3) % 3;
+                r->o[ax] = (float)(svo_test_rnd() < 0.5 ? lo[ax] : hi[ax]);
             }
             for (int a = 0; a < 3; a++)
                 d[a] = p[a] - r->o[a];

@@ -24,16 +24,6 @@
 #include "svo_traverse.h"
 #include "testutil.h"
 
-static uint64_t rng = 0x2545f4914f6cdd1dull;
-
-static double rnd(void)
-{
-    rng ^= rng << 13;
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return (double)(rng >> 11) / 9007199254740992.0;
-}
-
 /* ---- A packed tree from a grid of leaf values (q, 0 empty), as formats/svo_packed.h
  * describes the array: merged uniform cubes, groups in pre-order. */
 
@@ -127,13 +117,13 @@ static uint32_t *make_grid(const int32_t dims[3])
     for (int bz = 0; bz < dims[2]; bz += 4)
         for (int by = 0; by < dims[1]; by += 4)
             for (int bx = 0; bx < dims[0]; bx += 4) {
-                double kind = rnd();
-                uint32_t u = 1 + (uint32_t)(rnd() * 255.0);
+                double kind = svo_test_rnd();
+                uint32_t u = 1 + (uint32_t)(svo_test_rnd() * 255.0);
                 for (int z = bz; z < bz + 4 && z < dims[2]; z++)
                     for (int y = by; y < by + 4 && y < dims[1]; y++)
                         for (int x = bx; x < bx + 4 && x < dims[0]; x++) {
                             uint32_t v = kind < 0.35 ? 0 : kind < 0.6 ? u
-                                                     : (rnd() < 0.3 ? 0 : 1 + (uint32_t)(rnd() * 1000.0));
+                                                     : (svo_test_rnd() < 0.3 ? 0 : 1 + (uint32_t)(svo_test_rnd() * 1000.0));
                             q[((size_t)z * dims[1] + y) * dims[0] + x] = v;
                         }
             }
@@ -201,8 +191,8 @@ static void make_ray(const int32_t dims[3], int inside, svo_vec3 *o, svo_vec3 *d
     for (int a = 0; a < 3; a++) {
         c[a] = 0.5 * dims[a];
         r += c[a] * c[a];
-        p[a] = rnd() * dims[a];
-        u[a] = 2.0 * rnd() - 1.0;
+        p[a] = svo_test_rnd() * dims[a];
+        u[a] = 2.0 * svo_test_rnd() - 1.0;
         len += u[a] * u[a];
     }
     r = 1.5 * sqrt(r) + 1.0;

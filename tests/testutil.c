@@ -1,6 +1,7 @@
 #include "testutil.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -159,4 +160,14 @@ float *svo_test_read_pfm_channels(const char *path, int channels, int *w, int *h
     }
     fclose(fp);
     return img;
+}
+
+static uint64_t rnd_state = 0x2545f4914f6cdd1dull;
+
+double svo_test_rnd(void)
+{
+    rnd_state ^= rnd_state << 13;
+    rnd_state ^= rnd_state >> 7;
+    rnd_state ^= rnd_state << 17;
+    return (double)(rnd_state >> 11) / 9007199254740992.0;
 }

@@ -70,6 +70,10 @@ float *svo_test_read_pfm(const char *path, int *w, int *h);
  * channels. */
 float *svo_test_read_pfm_channels(const char *path, int channels, int *w, int *h);
 
+/* A uniform double in [0, 1): xorshift64 from a fixed seed, the same sequence in every
+ * run of a test. */
+double svo_test_rnd(void);
+
 /* PNG files are read with svo_oracle_read_png (tests/oracles/svo_oracle_image.h). */
 
 #endif
