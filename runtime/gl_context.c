@@ -161,3 +161,36 @@ void svo_gl_context_destroy(svo_gl_context *gc)
     }
     memset(gc, 0, sizeof *gc);
 }
+
+svo_status svo_gl_compute_program(const char *const *sources, const int *lengths, int count,
+                                  const char *what, char *log, size_t log_size,
+                                  unsigned int *out, svo_error *err)
+{
+    char own[512]; /* enough for the message when the caller keeps no log */
+    if (!log || log_size == 0) {
+        log = own;
+        log_size = sizeof own;
+    }
+    GLuint sh = glCreateShader(GL_COMPUTE_SHADER);
+    glShaderSource(sh, count, sources, lengths);
+    glCompileShader(sh);
+    GLint ok = 0;
+    glGetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        glGetShaderInfoLog(sh, (GLsizei)log_size, NULL, log);
+        glDeleteShader(sh);
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s does not compile: %.160s", what, log);
+    }
+    GLuint prog = glCreateProgram();
+    glAttachShader(prog, sh);
+    glLinkProgram(prog);
+    glDeleteShader(sh);
+    glGetProgramiv(prog, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        glGetProgramInfoLog(prog, (GLsizei)log_size, NULL, log);
+        glDeleteProgram(prog);
+        return svo_error_set(err, SVO_ERR_FORMAT, "%s does not link: %.160s", what, log);
+    }
+    *out = prog;
+    return SVO_OK;
+}

@@ -43,6 +43,15 @@ svo_status svo_gl_context_window(svo_gl_context *gc, int width, int height, cons
 
 void svo_gl_context_destroy(svo_gl_context *gc);
 
+/* Compiles count GLSL sources (lengths as glShaderSource takes them: NULL, or -1 for a
+ * NUL-terminated one) as one compute shader in the current context and links it into
+ * *out. On failure *out is untouched, the compiler's log goes into log (log_size bytes;
+ * log may be NULL) and err reads "WHAT does not compile: LOG" or "WHAT does not link: LOG"
+ * (SVO_ERR_FORMAT, the log cut at 160 characters). */
+svo_status svo_gl_compute_program(const char *const *sources, const int *lengths, int count,
+                                  const char *what, char *log, size_t log_size,
+                                  unsigned int *out, svo_error *err);
+
 #ifdef __cplusplus
 }
 #endif

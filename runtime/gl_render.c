@@ -6,6 +6,7 @@
 
 #include <epoxy/gl.h>
 
+#include "gl_context.h"
 #include "shader_source.h"
 #include "view_scene.h"
 
@@ -61,33 +62,13 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
              k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k);
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
-    GLuint sh = glCreateShader(GL_COMPUTE_SHADER);
-    const GLchar *srcs[3] = {src, defs, src + head};
-    const GLint lens[3] = {(GLint)head, (GLint)strlen(defs), -1};
-    glShaderSource(sh, 3, srcs, lens);
-    glCompileShader(sh);
+    const char *srcs[3] = {src, defs, src + head};
+    const int lens[3] = {(int)head, (int)strlen(defs), -1};
+    /* Messages read "K:LINE"; K indexes the embedded files. */
+    s = svo_gl_compute_program(srcs, lens, 3, "svo_view.comp", r->log, sizeof r->log,
+                               &r->programs[variant], err);
     free(src);
-    GLint ok = 0;
-    glGetShaderiv(sh, GL_COMPILE_STATUS, &ok);
-    if (!ok) {
-        glGetShaderInfoLog(sh, sizeof r->log, NULL, r->log);
-        glDeleteShader(sh);
-        /* Messages read "K:LINE"; K indexes the embedded files. */
-        return svo_error_set(err, SVO_ERR_FORMAT, "svo_view.comp does not compile: %.160s",
-                             r->log);
-    }
-    GLuint prog = glCreateProgram();
-    glAttachShader(prog, sh);
-    glLinkProgram(prog);
-    glDeleteShader(sh);
-    glGetProgramiv(prog, GL_LINK_STATUS, &ok);
-    if (!ok) {
-        glGetProgramInfoLog(prog, sizeof r->log, NULL, r->log);
-        glDeleteProgram(prog);
-        return svo_error_set(err, SVO_ERR_FORMAT, "svo_view.comp does not link: %.160s", r->log);
-    }
-    r->programs[variant] = prog;
-    return SVO_OK;
+    return s;
 }
 
 svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)

@@ -290,7 +290,9 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
     }
     int texture = s->mode && strcmp(s->mode, "texture") == 0;
     text t = {0};
-    put(&t, "{\n  \"tool\": \"svo-view\",\n  \"version\": ");
+    put(&t, "{\n  \"tool\": ");
+    put_string(&t, s->tool ? s->tool : "svo-view");
+    put(&t, ",\n  \"version\": ");
     put_string(&t, s->version);
     put(&t, ",\n  \"schema\": %d,\n  \"input\": ", SVO_VIEW_JSON_SCHEMA);
     put_string(&t, s->input);

@@ -55,6 +55,7 @@ svo_status svo_view_write_radiance_pfm(const char *path, const svo_view_frame *f
  * settings, per-frame times and per-pixel counters. Strings may be NULL (then omitted, or
  * null where the key is always there). */
 typedef struct svo_view_stats {
+    const char *tool;        /* the "tool" key; NULL: "svo-view" */
     const char *version;     /* the tool's version for the "version" key */
     const char *input;       /* the .svo rendered */
     int32_t dims[3];         /* its data bounds in voxels */

@@ -25,13 +25,16 @@ target_include_directories(svo_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(svo_reference STATIC oracles/svo_reference.c)
 target_include_directories(svo_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/oracles)
 target_link_libraries(svo_reference PUBLIC svo_formats m)
-# The images the references compare, read back (svo-accuracy and the viewer's tests).
+# The images the references compare, read back, and svo-view's camera and the slab test in
+# double (svo-accuracy and the viewer's tests).
 if(SVO_WITH_VIEWER)
-  add_library(svo_oracle STATIC oracles/svo_oracle_image.c)
+  add_library(svo_oracle STATIC oracles/svo_oracle_image.c oracles/svo_oracle_ray.c)
   target_include_directories(svo_oracle PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/oracles)
   find_package(PNG REQUIRED)
-  target_link_libraries(svo_oracle PUBLIC PNG::PNG)
-  # The viewer's tests read its PNGs back with svo_oracle_read_png.
+  target_link_libraries(svo_oracle PUBLIC PNG::PNG m)
+  # The viewer's tests read its images back and cast its rays with the oracles;
+  # testutil_oracle.c keeps testutil.h's names for them.
+  target_sources(svo_testutil PRIVATE testutil_oracle.c)
   target_link_libraries(svo_testutil PUBLIC svo_oracle)
 endif()
 

@@ -1,6 +1,8 @@
-/* formats_fixture.h - what the formats tests share: the on-disk layouts written out as the
- * test's own constants, an independent encoder for .svol and .svo bytes (so files can be
- * forged with every CRC right), file helpers and error-message checks.
+/* formats_fixture.h - what the formats tests (and test_pack, for its volumes) share: the
+ * on-disk layouts written out as the test's own constants, an independent encoder for .svol
+ * and .svo bytes (so files can be forged with every CRC right), the fixtures' generator and
+ * dense-to-volume copy, file helpers and error-message checks (files are read back with
+ * testutil.h's svo_test_read_file).
  *
  *   size_t n;
  *   unsigned char *b = fx_svo_bytes(&fields, payload, payload_size, enc, data_crc, &n);
@@ -23,6 +25,8 @@
 #include <zlib.h>
 
 #include "svo_common.h"
+#include "svo_packed.h"
+#include "svo_volume.h"
 #include "testutil.h"
 
 /* .svol header: 192 bytes, little endian (formats/FORMAT.md); a brick record is 80 fixed
@@ -67,24 +71,6 @@ static inline void fx_fix_crc(unsigned char *file, size_t header_size)
     fx_put_u32(file + header_size - 4, fx_crc(file, header_size - 4));
 }
 
-static inline unsigned char *fx_read_file(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc(n > 0 ? (size_t)n : 1);
-    if (b && n > 0 && fread(b, 1, (size_t)n, f) != (size_t)n) {
-        free(b);
-        b = NULL;
-    }
-    fclose(f);
-    *size = (size_t)n;
-    return b;
-}
-
 static inline int fx_write_file(const char *path, const void *data, size_t n)
 {
     FILE *f = fopen(path, "wb");
@@ -95,10 +81,77 @@ static inline int fx_write_file(const char *path, const void *data, size_t n)
     return ok ? 0 : -1;
 }
 
+/* fx_write_file, a failed write counted as a failed check. */
+static inline void fx_write_bytes(const char *path, const unsigned char *b, size_t n)
+{
+    CHECKF(fx_write_file(path, b, n) == 0, "cannot write %s", path);
+}
+
 static inline int fx_exists(const char *path)
 {
     struct stat st;
     return stat(path, &st) == 0;
+}
+
+/* The fixtures' generator: x = 1664525 x + 1013904223 (mod 2^32), its top 24 bits; a test
+ * rebuilds a fixture identically by resetting *state to the fixture's seed. */
+static inline uint32_t fx_rng(uint32_t *state)
+{
+    *state = *state * 1664525u + 1013904223u;
+    return *state >> 8;
+}
+
+/* A dense grid (x fastest) into a volume, brick by brick in ascending order. */
+static inline void fx_volume_from_dense(svo_volume *v, const int32_t dims[3], const float *dense)
+{
+    svo_error err = {0};
+    CHECK(svo_volume_init(v, dims, &err) == SVO_OK);
+    int32_t nb[3];
+    for (int a = 0; a < 3; a++)
+        nb[a] = (dims[a] + 7) / 8;
+    float vals[512];
+    for (int32_t bz = 0; bz < nb[2]; bz++)
+        for (int32_t by = 0; by < nb[1]; by++)
+            for (int32_t bx = 0; bx < nb[0]; bx++) {
+                memset(vals, 0, sizeof vals);
+                for (int z = 0; z < 8; z++)
+                    for (int y = 0; y < 8; y++)
+                        for (int x = 0; x < 8; x++) {
+                            int32_t gx = bx * 8 + x, gy = by * 8 + y, gz = bz * 8 + z;
+                            if (gx < dims[0] && gy < dims[1] && gz < dims[2])
+                                vals[x + 8 * (y + 8 * z)] =
+                                    dense[(size_t)gx + (size_t)dims[0] * ((size_t)gy + (size_t)dims[1] * (size_t)gz)];
+                        }
+                int32_t c[3] = {bx, by, bz};
+                CHECKF(svo_volume_add_brick(v, c, vals, &err) == SVO_OK, "add_brick: %s", err.message);
+            }
+}
+
+/* svo_packed_write_fill's fill, svo_build_write's way: src's array in consecutive pieces
+ * (checked: each asked in order, a multiple of 8 ints), its counts into target only after
+ * the last. */
+typedef struct fx_piece_fill {
+    const svo_packed *src;
+    svo_packed *target;
+    size_t next;
+    int calls;
+} fx_piece_fill;
+
+static inline svo_status fx_fill_pieces(void *user, int32_t *dst, size_t first, size_t count,
+                                        svo_error *err)
+{
+    (void)err;
+    fx_piece_fill *f = user;
+    CHECK(first == f->next && count % 8 == 0);
+    memcpy(dst, f->src->nodes + first, count * sizeof *dst);
+    f->next = first + count;
+    f->calls++;
+    if (f->next == f->src->int_count) {
+        f->target->parent_count = f->src->parent_count;
+        f->target->leaf_count = f->src->leaf_count;
+        f->target->empty_count = f->src->empty_count;
+    }
+    return SVO_OK;
 }
 
 /* Compresses with zlib (compress2), independent of the library's stream writer. */
@@ -112,6 +165,36 @@ static inline unsigned char *fx_deflate(const void *data, size_t n, int level, s
         return NULL;
     }
     *out_n = (size_t)cap;
+    return out;
+}
+
+/* A zlib bomb: head (head_n bytes, none when NULL) and then mb MiB of zeros, deflated at
+ * level 9 a MiB at a time (malloc'd, *n bytes). */
+static inline unsigned char *fx_deflate_bomb(const void *head, size_t head_n, size_t mb, size_t *n)
+{
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    CHECK(deflateInit(&z, 9) == Z_OK);
+    size_t cap = 1 << 20, have = 0, chunks = (head ? 1 : 0) + mb;
+    unsigned char *out = malloc(cap);
+    unsigned char *zeros = calloc(1, 1 << 20);
+    for (size_t chunk = 0; chunk < chunks; chunk++) {
+        int first = head && chunk == 0;
+        z.next_in = first ? (Bytef *)head : zeros;
+        z.avail_in = first ? (uInt)head_n : 1u << 20;
+        int flush = chunk + 1 == chunks ? Z_FINISH : Z_NO_FLUSH, zr;
+        do {
+            if (cap - have < 65536)
+                out = realloc(out, cap *= 2);
+            z.next_out = out + have;
+            z.avail_out = (uInt)(cap - have);
+            zr = deflate(&z, flush);
+            have = cap - z.avail_out;
+        } while (z.avail_in > 0 || (flush == Z_FINISH && zr != Z_STREAM_END));
+    }
+    deflateEnd(&z);
+    free(zeros);
+    *n = have;
     return out;
 }
 

@@ -70,7 +70,7 @@ static void make_volume(svo_volume *v, int bricks, float value)
 static int same_file(const char *path, const unsigned char *bytes, size_t n)
 {
     size_t got;
-    unsigned char *b = fx_read_file(path, &got);
+    unsigned char *b = svo_test_read_file(path, &got);
     int same = b && got == n && memcmp(b, bytes, n) == 0;
     free(b);
     return same;
@@ -157,7 +157,7 @@ static void test_failing_write(void)
     CHECK(svo_volume_write(vpath, &small, NULL, &err) == SVO_OK);
     CHECK(svo_packed_write(ppath, &psmall, NULL, &err) == SVO_OK);
     size_t vn, pn;
-    unsigned char *vbefore = fx_read_file(vpath, &vn), *pbefore = fx_read_file(ppath, &pn);
+    unsigned char *vbefore = svo_test_read_file(vpath, &vn), *pbefore = svo_test_read_file(ppath, &pn);
     CHECKF(4 * pbig.int_count > 64 * 1024, "the big tree is only %zu ints", pbig.int_count);
 
     fflush(NULL);

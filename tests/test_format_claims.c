@@ -16,42 +16,18 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "formats_fixture.h"
 #include "svo_build.h"
 #include "svo_packed.h"
 #include "svo_volume.h"
 #include "testutil.h"
 
+/* fx_rng's state: the measured values are this seed's draws. */
 static uint32_t rng_state = 20261214u;
-static uint32_t rng(void)
-{
-    rng_state = rng_state * 1664525u + 1013904223u;
-    return rng_state >> 8;
-}
 
 enum { NX = 32, NY = 32, NZ = 16 };
 
 static size_t at(int x, int y, int z) { return (size_t)x + NX * ((size_t)y + NY * (size_t)z); }
-
-static void volume_from_dense(svo_volume *v, const int32_t dims[3], const float *dense)
-{
-    svo_error err = {0};
-    CHECK(svo_volume_init(v, dims, &err) == SVO_OK);
-    float vals[512];
-    for (int32_t bz = 0; bz < (dims[2] + 7) / 8; bz++)
-        for (int32_t by = 0; by < (dims[1] + 7) / 8; by++)
-            for (int32_t bx = 0; bx < (dims[0] + 7) / 8; bx++) {
-                memset(vals, 0, sizeof vals);
-                for (int z = 0; z < 8; z++)
-                    for (int y = 0; y < 8; y++)
-                        for (int x = 0; x < 8; x++) {
-                            int gx = bx * 8 + x, gy = by * 8 + y, gz = bz * 8 + z;
-                            if (gx < dims[0] && gy < dims[1] && gz < dims[2])
-                                vals[x + 8 * (y + 8 * z)] = dense[at(gx, gy, gz)];
-                        }
-                int32_t c[3] = {bx, by, bz};
-                CHECKF(svo_volume_add_brick(v, c, vals, &err) == SVO_OK, "add_brick: %s", err.message);
-            }
-}
 
 /* The array rule of FORMAT.md, walked here: a group's slot c is the octant
  * (x >= mid) << 2 | (y >= mid) << 1 | (z >= mid) of its parent's cube, mid the cube's
@@ -101,10 +77,10 @@ static void measure(float vmax, tally *all)
     frexp((double)vmax, &e);
     const double scale = ldexp(1.0, e - 30), bound = ldexp(1.0, e - 31), exact_from = ldexp(1.0, e - 7);
     for (size_t i = 0; i < n; i++) {
-        if (rng() % 8 == 0)
+        if (fx_rng(&rng_state) % 8 == 0)
             continue; /* empty */
-        int k = 1 + (int)(rng() % 34); /* 2^(e-35) .. just below 2^(e-1): some below scale/2 */
-        float mant = (float)(0x800000u | (rng() & 0x7fffffu)) / 16777216.0f;
+        int k = 1 + (int)(fx_rng(&rng_state) % 34); /* 2^(e-35) .. just below 2^(e-1): some below scale/2 */
+        float mant = (float)(0x800000u | (fx_rng(&rng_state) & 0x7fffffu)) / 16777216.0f;
         d[i] = ldexpf(mant, e - k);
     }
     d[at(0, 0, 0)] = vmax;
@@ -116,7 +92,7 @@ static void measure(float vmax, tally *all)
     d[at(2, 0, 0)] = cx;
 
     svo_volume vol;
-    volume_from_dense(&vol, dims, d);
+    fx_volume_from_dense(&vol, dims, d);
     svo_packed built = {0}, p = {0};
     svo_error err = {0};
     CHECKF(svo_build(&vol, NULL, &built, NULL, &err) == SVO_OK, "build: %s", err.message);

@@ -50,6 +50,8 @@ expect_usage "--threads" --res 8 --threads 0 -o "$out"
 expect_usage "--voxel-size" --res 8 --voxel-size 0 -o "$out"
 expect_usage "--offset" --res 8 --offset 1,2 -o "$out"
 expect_usage "--low" --res 8 --low 5 --high 5 -o "$out"
+# Both 0 is no range, not the library's "defaults".
+expect_usage "--low 0 must be below --high 0" --res 8 --low 0 --high 0 -o "$out"
 expect_usage "lattice" --res 8 --octaves 32 --scale 1 -o "$out"
 expect_usage "-o" --res 8
 expect_usage ".svol" --res 8 -o "$tmp/a.png"

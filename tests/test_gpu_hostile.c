@@ -70,13 +70,6 @@ typedef struct hostile {
     int expect;       /* 1: smoke somewhere, 0: none anywhere, -1: anything finite */
 } hostile;
 
-static uint64_t rng = 0x243f6a8885a308d3ull;
-static uint32_t next_u32(void)
-{
-    rng = rng * 6364136223846793005ull + 1442695040888963407ull;
-    return (uint32_t)(rng >> 32);
-}
-
 static int make_cases(const svo_packed *valid, hostile *c)
 {
     int n = 0;
@@ -136,7 +129,7 @@ static int make_cases(const svo_packed *valid, hostile *c)
     /* Random words, mostly small pointers and leaves. */
     c[n] = (hostile){"random", 12, 4096, malloc(4096 * 4), -1};
     for (int i = 0; i < 4096; i++) {
-        uint32_t r = next_u32();
+        uint32_t r = (uint32_t)(svo_test_rnd() * 4294967296.0);
         c[n].nodes[i] = (r & 3) == 0 ? (int32_t)(r >> 2) : ((r & 3) == 1 ? (int32_t)(r >> 20)
                                                              : ((r & 3) == 2 ? -(int32_t)(r >> 8) : 0));
     }

@@ -111,15 +111,6 @@ static double ref_octave(int oct, double p, double s, double x, double y, double
 
 /* ---- helpers ------------------------------------------------------------------------ */
 
-static uint64_t rng_state = 0x1234567890abcdefull;
-static double rnd(void) /* [0,1), xorshift64*; the test's own */
-{
-    rng_state ^= rng_state >> 12;
-    rng_state ^= rng_state << 25;
-    rng_state ^= rng_state >> 27;
-    return (double)((rng_state * 0x2545F4914F6CDD1Dull) >> 11) * 0x1.0p-53;
-}
-
 static uint64_t test_splitmix(uint64_t *s)
 {
     *s += 0x9E3779B97F4A7C15ull;
@@ -180,7 +171,7 @@ static void test_fixed_points(const svo_noise *n)
     double worst = 0.0;
     for (int i = 0; i < 200000; i++) {
         double sc = i % 3 == 0 ? 2.0 : i % 3 == 1 ? 300.0 : 5e4;
-        double x = (rnd() * 2 - 1) * sc, y = (rnd() * 2 - 1) * sc, z = (rnd() * 2 - 1) * sc;
+        double x = (svo_test_rnd() * 2 - 1) * sc, y = (svo_test_rnd() * 2 - 1) * sc, z = (svo_test_rnd() * 2 - 1) * sc;
         if (i % 7 == 0) /* snap to quarter points: faces, edges and ties */
             x = floor(x * 4) / 4, y = floor(y * 4) / 4, z = floor(z * 4) / 4;
         double e = fabs(svo_noise3(n, x, y, z) - ref_noise(x, y, z, 0, NULL));
@@ -194,7 +185,7 @@ static void test_range(const svo_noise *n)
     double lo = 1e9, hi = -1e9;
     double slo = 1e9, shi = -1e9;
     for (int i = 0; i < 500000; i++) {
-        double x = rnd() * 512 - 256, y = rnd() * 512 - 256, z = rnd() * 512 - 256;
+        double x = svo_test_rnd() * 512 - 256, y = svo_test_rnd() * 512 - 256, z = svo_test_rnd() * 512 - 256;
         double v = svo_noise3(n, x, y, z);
         float f = svo_noise3f(n, x, y, z);
         lo = fmin(lo, fmin(v, f));
@@ -219,7 +210,7 @@ static void test_octaves(const svo_noise *n)
     double worst = 0.0;
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++)
         for (int i = 0; i < 2000; i++) {
-            double x = rnd() * 2000 - 1000, y = rnd() * 2000 - 1000, z = rnd() * 2000 - 1000;
+            double x = svo_test_rnd() * 2000 - 1000, y = svo_test_rnd() * 2000 - 1000, z = svo_test_rnd() * 2000 - 1000;
             double want = ref_octave(cases[c].oct, cases[c].p, cases[c].s, x, y, z, NULL);
             double got = svo_noise_octave(n, cases[c].oct, cases[c].p, cases[c].s, x, y, z);
             worst = fmax(worst, fabs(got - want));
@@ -258,7 +249,7 @@ static void test_float_bound(const svo_noise *n)
                 y = (double)(i / 64 % 64);
                 z = (double)(i / 4096);
             } else {
-                x = rnd() * 65536, y = rnd() * 65536, z = rnd() * 65536;
+                x = svo_test_rnd() * 65536, y = svo_test_rnd() * 65536, z = svo_test_rnd() * 65536;
                 if (i % 2)
                     x = floor(x), y = floor(y), z = floor(z);
             }
@@ -332,7 +323,7 @@ static void test_seeds(void)
         ref_set_perm(want);
         double worst = 0.0;
         for (int i = 0; i < 2000; i++) {
-            double x = rnd() * 600 - 300, y = rnd() * 600 - 300, z = rnd() * 600 - 300;
+            double x = svo_test_rnd() * 600 - 300, y = svo_test_rnd() * 600 - 300, z = svo_test_rnd() * 600 - 300;
             worst = fmax(worst, fabs(svo_noise3(&a, x, y, z) - ref_noise(x, y, z, 0, NULL)));
         }
         CHECKF(worst <= 1e-12, "seed %llu: noise vs reference %.3g",

@@ -12,15 +12,6 @@
 #include "svo_noise_simd.h"
 #include "testutil.h"
 
-static uint64_t rng = 0x9e3779b97f4a7c15ull;
-static double rnd(void) /* [0,1) */
-{
-    rng ^= rng >> 12;
-    rng ^= rng << 25;
-    rng ^= rng >> 27;
-    return (double)((rng * 0x2545F4914F6CDD1Dull) >> 11) * 0x1.0p-53;
-}
-
 static svo_noise_kernel kernels[3];
 static int n_kernels;
 
@@ -107,10 +98,10 @@ static void test_values(void)
     /* Random rows: offsets with fractions, odd lengths (tails), integer and not. */
     memset(&e, 0, sizeof e);
     for (int i = 0; i < 3000; i++) {
-        double ox = (rnd() * 2 - 1) * 1e5, y = (rnd() * 2 - 1) * 1e5, z = (rnd() * 2 - 1) * 1e5;
+        double ox = (svo_test_rnd() * 2 - 1) * 1e5, y = (svo_test_rnd() * 2 - 1) * 1e5, z = (svo_test_rnd() * 2 - 1) * 1e5;
         if (i % 2)
             ox = floor(ox), y = floor(y), z = floor(z);
-        int count = 1 + (int)(rnd() * 99), xb = (int)(rnd() * 2000) - 1000;
+        int count = 1 + (int)(svo_test_rnd() * 99), xb = (int)(svo_test_rnd() * 2000) - 1000;
         check_row(&n, &o, xb, count, ox, y, z, &e, 1);
     }
     report("random offsets", &e);
@@ -120,10 +111,10 @@ static void test_values(void)
     double far = SVO_NOISE_MAX_COORD / (0.0015 * 128.0) * 0.9999;
     for (int i = 0; i < 400; i++) {
         double s = i % 2 ? -1.0 : 1.0;
-        double ox = s * far - 300.0 + rnd(), y = -s * far + rnd() * 100, z = far * (rnd() * 2 - 1);
+        double ox = s * far - 300.0 + svo_test_rnd(), y = -s * far + svo_test_rnd() * 100, z = far * (svo_test_rnd() * 2 - 1);
         if (i % 4 < 2)
             ox = floor(ox), y = floor(y), z = floor(z);
-        check_row(&n, &o, (int)(rnd() * 200), 64, ox, y, z, &e, 1);
+        check_row(&n, &o, (int)(svo_test_rnd() * 200), 64, ox, y, z, &e, 1);
     }
     report("huge offsets", &e);
 
@@ -142,7 +133,7 @@ static void test_values(void)
                                cases[c].hi);
         for (int i = 0; i < 400; i++) {
             double r = cases[c].reach;
-            double ox = (rnd() * 2 - 1) * r, y = (rnd() * 2 - 1) * r, z = (rnd() * 2 - 1) * r;
+            double ox = (svo_test_rnd() * 2 - 1) * r, y = (svo_test_rnd() * 2 - 1) * r, z = (svo_test_rnd() * 2 - 1) * r;
             if (i % 2)
                 ox = floor(ox), y = floor(y), z = floor(z);
             check_row(&ns, &oc, 0, 37, ox, y, z, &e, 1);
@@ -350,7 +341,7 @@ static void test_bound(void)
     svo_noise_init(&nz, 0);
     double worst = 0.0;
     for (int i = 0; i < 300000; i++) {
-        double x = (rnd() * 2 - 1) * 300, y = (rnd() * 2 - 1) * 300, z = (rnd() * 2 - 1) * 300;
+        double x = (svo_test_rnd() * 2 - 1) * 300, y = (svo_test_rnd() * 2 - 1) * 300, z = (svo_test_rnd() * 2 - 1) * 300;
         worst = fmax(worst, fabs((double)svo_noise3f(&nz, x, y, z)));
     }
     printf("noise bound: max |noise3f| over 300k points %.6f\n", worst);

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "formats_fixture.h" /* fx_volume_from_dense */
 #include "svo_build.h"
 #include "svo_packed.h"
 #include "svo_reference.h"
@@ -35,38 +36,9 @@ static dense dense_new(int x, int y, int z)
 static svo_volume to_volume(const dense *d)
 {
     svo_volume v;
-    svo_error err;
-    CHECK(svo_volume_init(&v, d->dims, &err) == SVO_OK);
-    int nb[3];
-    for (int a = 0; a < 3; a++)
-        nb[a] = (d->dims[a] + 7) / 8;
-    float vals[512];
-    for (int bz = 0; bz < nb[2]; bz++)
-        for (int by = 0; by < nb[1]; by++)
-            for (int bx = 0; bx < nb[0]; bx++) {
-                memset(vals, 0, sizeof vals);
-                for (int z = 0; z < 8; z++)
-                    for (int y = 0; y < 8; y++)
-                        for (int x = 0; x < 8; x++) {
-                            int gx = 8 * bx + x, gy = 8 * by + y, gz = 8 * bz + z;
-                            if (gx < d->dims[0] && gy < d->dims[1] && gz < d->dims[2])
-                                vals[x + 8 * (y + 8 * z)] = *at((dense *)d, gx, gy, gz);
-                        }
-                int32_t c[3] = {bx, by, bz};
-                CHECK(svo_volume_add_brick(&v, c, vals, &err) == SVO_OK);
-            }
+    fx_volume_from_dense(&v, d->dims, d->v);
     return v;
 }
-
-static uint64_t rng_state = 88172645463325252ULL;
-static uint64_t rnd(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return rng_state;
-}
-static double rnd01(void) { return (double)(rnd() >> 11) / 9007199254740992.0; }
 
 /* ---- independent reference: point query on the packed array ---- */
 
@@ -253,13 +225,13 @@ static void fixtures_lossless(void)
 
     d = dense_new(40, 40, 40);
     for (size_t i = 0; i < 40 * 40 * 40; i++)
-        d.v[i] = rnd01() < 0.03 ? (float)(rnd01() * 100.0 + 1e-3) : 0.0f;
+        d.v[i] = svo_test_rnd() < 0.03 ? (float)(svo_test_rnd() * 100.0 + 1e-3) : 0.0f;
     check_lossless("random sparse", &d);
     free(d.v);
 
     d = dense_new(37, 20, 9);
     for (size_t i = 0; i < 37 * 20 * 9; i++)
-        d.v[i] = rnd01() < 0.5 ? (float)(rnd01() * 5.0) : 0.0f;
+        d.v[i] = svo_test_rnd() < 0.5 ? (float)(svo_test_rnd() * 5.0) : 0.0f;
     check_lossless("non-power-of-two", &d);
     free(d.v);
 
@@ -293,7 +265,7 @@ static void check_tolerance(void)
             for (int x = 0; x < 64; x++) {
                 double r = sqrt((x - 32.0) * (x - 32.0) + (y - 24.0) * (y - 24.0) + (z - 20.0) * (z - 20.0));
                 /* r < 22 holds whole 16^3 blocks, which only tolerance 2 may merge. */
-                *at(&d, x, y, z) = r < 22.0 ? (float)(10.0 + 0.05 * x + 0.01 * rnd01()) : 0.0f;
+                *at(&d, x, y, z) = r < 22.0 ? (float)(10.0 + 0.05 * x + 0.01 * svo_test_rnd()) : 0.0f;
             }
     svo_volume vol = to_volume(&d);
     size_t previous = SIZE_MAX;
@@ -332,7 +304,7 @@ static void check_max_depth(void)
 {
     dense d = dense_new(32, 32, 32);
     for (size_t i = 0; i < 32 * 32 * 32; i++)
-        d.v[i] = rnd01() < 0.3 ? (float)(rnd01() * 8.0) : 0.0f;
+        d.v[i] = svo_test_rnd() < 0.3 ? (float)(svo_test_rnd() * 8.0) : 0.0f;
     svo_volume vol = to_volume(&d);
     for (int D = 1; D <= 5; D++) {
         svo_build_options opt = {0};
@@ -409,21 +381,6 @@ static void check_sparse_deep(void)
     svo_volume_free(&vol);
 }
 
-static unsigned char *slurp(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc((size_t)n + 1);
-    *size = fread(b, 1, (size_t)n, f);
-    fclose(f);
-    return b;
-}
-
-
 /* The build's other paths against the single-threaded build of the same volume (itself
  * checked against the reference pack by check_lossless): any thread count, bricks from a
  * .svol's records, and the streamed write, which must give svo_packed_write's bytes. */
@@ -438,8 +395,8 @@ static void check_paths(void)
                     v = 2.5f; /* merges to coarse leaves */
                 else if ((x / 8 + y / 8 + z / 8) % 4 == 0)
                     v = 0.0f; /* empty bricks */
-                else if (rnd01() < 0.2)
-                    v = (float)(rnd01() * 40.0 + 0.01);
+                else if (svo_test_rnd() < 0.2)
+                    v = (float)(svo_test_rnd() * 40.0 + 0.01);
                 *at(&d, x, y, z) = v;
             }
     check_lossless("threaded 96x80x72", &d);
@@ -487,7 +444,7 @@ static void check_paths(void)
         CHECK(st.parents == ref.parent_count && st.leaves == ref.leaf_count && st.empties == ref.empty_count);
         CHECKF(svo_build_write(NULL, &recs, &opts[o], c, NULL, &hdr, NULL, &err) == SVO_OK, "%s", err.message);
         size_t na = 0, nb = 0, nc = 0;
-        unsigned char *fa = slurp(a, &na), *fb = slurp(b, &nb), *fc = slurp(c, &nc);
+        unsigned char *fa = svo_test_read_file(a, &na), *fb = svo_test_read_file(b, &nb), *fc = svo_test_read_file(c, &nc);
         CHECKF(fa && fb && na == nb && memcmp(fa, fb, na) == 0, "options %d: streamed .svo differs", o);
         CHECKF(fa && fc && na == nc && memcmp(fa, fc, na) == 0, "options %d: streamed .svo from records differs", o);
         free(fa);
@@ -506,6 +463,7 @@ static void check_paths(void)
 
 int main(void)
 {
+    svo_test_rnd_seed(88172645463325252ULL); /* the seed the random volumes were drawn with */
     fixtures_lossless();
     check_paths();
     check_tolerance();

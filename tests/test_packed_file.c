@@ -19,12 +19,8 @@
 #include "svo_volume.h"
 #include "testutil.h"
 
+/* fx_rng's state; each fixture and random tree starts it from its own seed. */
 static uint32_t rng_state = 4242u;
-static uint32_t rng(void)
-{
-    rng_state = rng_state * 1664525u + 1013904223u;
-    return rng_state >> 8;
-}
 
 static double seconds_since(const struct timespec *t0)
 {
@@ -51,8 +47,8 @@ static float *fixture_dense(int which, int32_t dims[3])
     rng_state = 99u + (uint32_t)which;
     for (size_t i = 0; i < n; i++) {
         switch (which) {
-        case FIX_NPOT: d[i] = (rng() % 3 == 0) ? 0.0f : (float)(1 + rng() % 1000) / 64.0f; break;
-        case FIX_SPARSE: d[i] = (rng() % 97 == 0) ? (float)(1 + rng() % 4096) / 256.0f : 0.0f; break;
+        case FIX_NPOT: d[i] = (fx_rng(&rng_state) % 3 == 0) ? 0.0f : (float)(1 + fx_rng(&rng_state) % 1000) / 64.0f; break;
+        case FIX_SPARSE: d[i] = (fx_rng(&rng_state) % 97 == 0) ? (float)(1 + fx_rng(&rng_state) % 4096) / 256.0f : 0.0f; break;
         case FIX_LONG: d[i] = (float)((i * 7) % 13) * 0.25f; break;
         case FIX_UNIFORM: d[i] = 0.5f; break;
         default: break;
@@ -65,36 +61,11 @@ static float *fixture_dense(int which, int32_t dims[3])
     return d;
 }
 
-static void volume_from_dense(svo_volume *v, const int32_t dims[3], const float *dense)
-{
-    svo_error err = {0};
-    CHECK(svo_volume_init(v, dims, &err) == SVO_OK);
-    int32_t nb[3];
-    for (int a = 0; a < 3; a++)
-        nb[a] = (dims[a] + 7) / 8;
-    float vals[512];
-    for (int32_t bz = 0; bz < nb[2]; bz++)
-        for (int32_t by = 0; by < nb[1]; by++)
-            for (int32_t bx = 0; bx < nb[0]; bx++) {
-                memset(vals, 0, sizeof vals);
-                for (int z = 0; z < 8; z++)
-                    for (int y = 0; y < 8; y++)
-                        for (int x = 0; x < 8; x++) {
-                            int32_t gx = bx * 8 + x, gy = by * 8 + y, gz = bz * 8 + z;
-                            if (gx < dims[0] && gy < dims[1] && gz < dims[2])
-                                vals[x + 8 * (y + 8 * z)] =
-                                    dense[(size_t)gx + (size_t)dims[0] * ((size_t)gy + (size_t)dims[1] * (size_t)gz)];
-                        }
-                int32_t c[3] = {bx, by, bz};
-                CHECKF(svo_volume_add_brick(v, c, vals, &err) == SVO_OK, "add_brick: %s", err.message);
-            }
-}
-
 static void make_tree(int which, svo_volume *vol, float **dense, svo_packed *p)
 {
     int32_t dims[3];
     *dense = fixture_dense(which, dims);
-    volume_from_dense(vol, dims, *dense);
+    fx_volume_from_dense(vol, dims, *dense);
     vol->index_min[0] = 3;
     vol->index_min[1] = -40;
     vol->index_min[2] = 1000;
@@ -298,11 +269,6 @@ static int packed_identical(const svo_packed *a, const svo_packed *b)
            memcmp(a->nodes, b->nodes, a->int_count * sizeof *a->nodes) == 0;
 }
 
-static void write_bytes(const char *path, const unsigned char *b, size_t n)
-{
-    CHECKF(fx_write_file(path, b, n) == 0, "cannot write %s", path);
-}
-
 static void expect_read_fail(const char *path, svo_status want, const char *needle, const char *what)
 {
     svo_packed out;
@@ -361,13 +327,13 @@ static void check_split_file(const char *what, const svo_packed *p, const unsign
     raw.zlib_level = -1;
     const char *rawpath = svo_test_path("split-vs-raw.svo"), *own = svo_test_path("own-split.svo");
     svo_packed r = {0}, s = {0}, o = {0};
-    write_bytes(svo_test_path("split.svo"), file, size);
+    fx_write_bytes(svo_test_path("split.svo"), file, size);
     CHECK(svo_packed_write(rawpath, p, &raw, &err) == SVO_OK);
     CHECKF(svo_packed_read(rawpath, NULL, &r, NULL, &err) == SVO_OK, "%s: raw: %s", what, err.message);
     CHECKF(svo_packed_read(svo_test_path("split.svo"), NULL, &s, NULL, &err) == SVO_OK, "%s: split: %s", what,
            err.message);
     CHECKF(r.nodes && s.nodes && packed_identical(&r, &s), "%s: split and raw read differently", what);
-    write_bytes(own, expect, esize);
+    fx_write_bytes(own, expect, esize);
     CHECKF(svo_packed_read(own, NULL, &o, NULL, &err) == SVO_OK, "%s: own split: %s", what, err.message);
     CHECK(o.nodes && packed_identical(p, &o));
     svo_packed_free(&r);
@@ -439,7 +405,7 @@ static void test_round_trips_and_decode(void)
             CHECKF(packed_identical(&p, &back), "%s zlib %d: tree differs after a round trip",
                    fixture_name[fx], zlib);
             size_t size = 0;
-            unsigned char *file = fx_read_file(path, &size);
+            unsigned char *file = svo_test_read_file(path, &size);
             CHECK(info.major == 1 && info.minor == (zlib == 2) && info.header_size == SVOP_HEADER);
             CHECK(info.encoding == (uint32_t)zlib && info.file_size == size &&
                   info.payload_size == size - SVOP_HEADER);
@@ -464,7 +430,7 @@ static void test_round_trips_and_decode(void)
                 free(le);
                 /* The test's own zlib encoding reads back to the same tree. */
                 const char *own = svo_test_path("own.svo");
-                write_bytes(own, expect, esize);
+                fx_write_bytes(own, expect, esize);
                 svo_packed o = {0};
                 CHECKF(svo_packed_read(own, NULL, &o, NULL, &err) == SVO_OK, "own: %s", err.message);
                 CHECK(packed_identical(&p, &o));
@@ -663,7 +629,7 @@ static void test_shape_files(void)
             size_t size = 0;
             unsigned char *file = svo_file(&f, nodes, c->n, zlib, &size);
             const char *path = svo_test_path("shape.svo");
-            write_bytes(path, file, size);
+            fx_write_bytes(path, file, size);
             char needle[64], what[96];
             if (zlib)
                 snprintf(needle, sizeof needle, ": decoded array byte %zu: slot %zu: ", 4 * c->bad_slot, c->bad_slot);
@@ -703,7 +669,7 @@ static void test_truncation(void)
         const char *path = svo_test_path("trunc.svo");
         long before = svo_test_failures;
         for (size_t k = 0; k < size && svo_test_failures - before < 5; k++) {
-            write_bytes(path, file, k);
+            fx_write_bytes(path, file, k);
             char what[128];
             snprintf(what, sizeof what, "truncated at %zu of %zu (zlib %d)", k, size, zlib);
             expect_read_fail(path, SVO_ERR_FORMAT, NULL, what);
@@ -728,7 +694,7 @@ static void test_bit_flips(void)
         for (size_t byte = 0; byte < SVOP_HEADER && svo_test_failures - before < 5; byte++)
             for (int bit = 0; bit < 8; bit++) {
                 file[byte] ^= (unsigned char)(1u << bit);
-                write_bytes(path, file, size);
+                fx_write_bytes(path, file, size);
                 svo_status want = SVO_ERR_CHECKSUM;
                 int either = 0;
                 if (byte < 8) {
@@ -757,10 +723,10 @@ static void test_bit_flips(void)
             }
         int same = 0;
         for (int s = 0; s < 300; s++) {
-            size_t byte = SVOP_HEADER + (size_t)rng() % (size - SVOP_HEADER);
-            int bit = (int)(rng() % 8);
+            size_t byte = SVOP_HEADER + (size_t)fx_rng(&rng_state) % (size - SVOP_HEADER);
+            int bit = (int)(fx_rng(&rng_state) % 8);
             file[byte] ^= (unsigned char)(1u << bit);
-            write_bytes(path, file, size);
+            fx_write_bytes(path, file, size);
             file[byte] ^= (unsigned char)(1u << bit);
             svo_packed out;
             svo_error err = {0};
@@ -795,7 +761,7 @@ typedef struct forge {
 } forge;
 
 #define RESET() memcpy(f, good, size)
-#define FAIL_FIXED(want, needle, what) (fx_fix_crc(f, SVOP_HEADER), write_bytes(path, f, size), \
+#define FAIL_FIXED(want, needle, what) (fx_fix_crc(f, SVOP_HEADER), fx_write_bytes(path, f, size), \
                                          expect_read_fail(path, want, needle, what))
 
 /* The unforged file, then the magic, the version and the header's size. */
@@ -808,16 +774,16 @@ static void forge_versions(const forge *g, const svo_packed *p)
     int zlib = g->zlib;
 
     RESET();
-    write_bytes(path, f, size);
+    fx_write_bytes(path, f, size);
     svo_packed ok = {0};
     svo_error err = {0};
     CHECKF(svo_packed_read(path, NULL, &ok, NULL, &err) == SVO_OK, "unforged: %s", err.message);
     svo_packed_free(&ok);
 
-    RESET(); f[0] = 'Z'; write_bytes(path, f, size);
+    RESET(); f[0] = 'Z'; fx_write_bytes(path, f, size);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte 0:", "wrong magic");
     RESET(); memcpy(f, FX_SVOL_MAGIC, 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 0:", ".svol magic");
-    RESET(); fx_put_u16(f + SVOP_MAJOR, 2); write_bytes(path, f, size);
+    RESET(); fx_put_u16(f + SVOP_MAJOR, 2); fx_write_bytes(path, f, size);
     expect_read_fail(path, SVO_ERR_VERSION,
                      zlib == 2 ? "byte 8: file version 2.1 is newer than this build (supports up to 1.1)"
                                : "byte 8: file version 2.0 is newer than this build (supports up to 1.1)",
@@ -826,7 +792,7 @@ static void forge_versions(const forge *g, const svo_packed *p)
     FAIL_FIXED(SVO_ERR_VERSION, "is newer than this build (supports up to 1.1)",
                "version 2.0, CRC fixed");
     RESET(); fx_put_u16(f + SVOP_MAJOR, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 8:", "version 0");
-    RESET(); fx_put_u16(f + SVOP_MINOR, 9); fx_fix_crc(f, SVOP_HEADER); write_bytes(path, f, size);
+    RESET(); fx_put_u16(f + SVOP_MINOR, 9); fx_fix_crc(f, SVOP_HEADER); fx_write_bytes(path, f, size);
     {
         svo_packed m = {0};
         svo_file_info info = {0};
@@ -846,14 +812,14 @@ static void forge_versions(const forge *g, const svo_packed *p)
         fx_put_u64(big + SVOP_PAYLOAD, size - SVOP_HEADER);
         memcpy(big + 264, good + SVOP_HEADER, size - SVOP_HEADER);
         fx_fix_crc(big, 264);
-        write_bytes(path, big, size + 8);
+        fx_write_bytes(path, big, size + 8);
         svo_packed m = {0};
         svo_file_info info = {0};
         CHECKF(svo_packed_read(path, NULL, &m, &info, &err) == SVO_OK, "264-byte header: %s", err.message);
         CHECK(info.header_size == 264 && info.minor == 1 && packed_identical(p, &m));
         svo_packed_free(&m);
         fx_fix_crc(big, SVOP_HEADER); /* the CRC in the old place only */
-        write_bytes(path, big, size + 8);
+        fx_write_bytes(path, big, size + 8);
         expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 260:", "264-byte header, CRC at 252");
         free(big);
     }
@@ -870,7 +836,7 @@ static void forge_tree_fields(const forge *g, const svo_packed *p, fx_svo_fields
     const char *path = g->path;
     uint64_t ints = p->int_count;
 
-    RESET(); fx_put_u32(f + SVOP_DEPTH, 17); write_bytes(path, f, size);
+    RESET(); fx_put_u32(f + SVOP_DEPTH, 17); fx_write_bytes(path, f, size);
     expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 252:", "depth 17, stale CRC");
     RESET(); fx_put_u32(f + SVOP_DEPTH, 17); fx_put_u32(f + SVOP_RES, 1u << 17);
     FAIL_FIXED(SVO_ERR_LIMIT, "byte 16:", "depth 17");
@@ -919,13 +885,13 @@ static void forge_payload_fields(const forge *g)
     RESET(); fx_put_u64(f + SVOP_PAYLOAD, UINT64_MAX); FAIL_FIXED(SVO_ERR_FORMAT, "byte 240:", "payload 2^64-1");
     RESET(); fx_put_u32(f + SVOP_DATA_CRC, fx_get_u32(good + SVOP_DATA_CRC) + 1);
     FAIL_FIXED(SVO_ERR_CHECKSUM, "byte 248:", "array CRC");
-    RESET(); f[SVOP_HEADER_CRC + 2] ^= 0x10; write_bytes(path, f, size);
+    RESET(); f[SVOP_HEADER_CRC + 2] ^= 0x10; fx_write_bytes(path, f, size);
     expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 252:", "header CRC");
 
-    RESET(); memset(f + size, 0, 12); write_bytes(path, f, size + 12);
+    RESET(); memset(f + size, 0, 12); fx_write_bytes(path, f, size + 12);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte 240:", "trailing zeros");
     fx_put_u64(f + SVOP_PAYLOAD, size + 12 - SVOP_HEADER); fx_fix_crc(f, SVOP_HEADER);
-    write_bytes(path, f, size + 12);
+    fx_write_bytes(path, f, size + 12);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte ", "trailing zeros inside the payload size");
 }
 #undef RESET
@@ -953,34 +919,6 @@ static void test_header_forgeries(void)
     svo_volume_free(&vol);
 }
 
-/* 100 MB of zeros behind a header declaring 8 ints. */
-static unsigned char *zero_bomb(size_t mb, size_t *n)
-{
-    z_stream z;
-    memset(&z, 0, sizeof z);
-    CHECK(deflateInit(&z, 9) == Z_OK);
-    size_t cap = 1 << 20, have = 0;
-    unsigned char *out = malloc(cap);
-    unsigned char *zeros = calloc(1, 1 << 20);
-    for (size_t chunk = 0; chunk < mb; chunk++) {
-        z.next_in = zeros;
-        z.avail_in = 1u << 20;
-        int flush = chunk + 1 == mb ? Z_FINISH : Z_NO_FLUSH, zr;
-        do {
-            if (cap - have < 65536)
-                out = realloc(out, cap *= 2);
-            z.next_out = out + have;
-            z.avail_out = (uInt)(cap - have);
-            zr = deflate(&z, flush);
-            have = cap - z.avail_out;
-        } while (z.avail_in > 0 || (flush == Z_FINISH && zr != Z_STREAM_END));
-    }
-    deflateEnd(&z);
-    free(zeros);
-    *n = have;
-    return out;
-}
-
 static void test_zlib_bombs(void)
 {
     fx_svo_fields f;
@@ -997,12 +935,12 @@ static void test_zlib_bombs(void)
     f.int_count = 8;
     f.empties = 8;
     size_t zn = 0, size = 0;
-    unsigned char *z = zero_bomb(100, &zn);
+    unsigned char *z = fx_deflate_bomb(NULL, 0, 100, &zn); /* behind a header declaring 8 ints */
     unsigned char zeros32[32] = {0};
     unsigned char *file = fx_svo_bytes(&f, z, zn, 1, fx_crc(zeros32, 32), &size);
     free(z);
     const char *path = svo_test_path("bomb.svo");
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     free(file);
     /* In a child, so its peak memory can be measured on its own. */
     fflush(NULL);
@@ -1034,7 +972,7 @@ static void test_zlib_bombs(void)
     f.parents = f.int_count / 8 - 1;
     f.empties = f.int_count - f.parents;
     file = fx_svo_bytes(&f, z2, zn, 1, fx_crc(zeros32, 32), &size);
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte 200:", "declared size beyond zlib's ratio");
@@ -1046,7 +984,7 @@ static void test_zlib_bombs(void)
     f.parents = 1;
     f.empties = 15;
     file = fx_svo_bytes(&f, z2, zn, 1, fx_crc(zeros32, 32), &size);
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte ", "stream shorter than declared");
     free(file);
     free(z2);
@@ -1077,7 +1015,7 @@ static void random_tree(svo_packed *p, size_t groups)
             continue;
         }
         size_t i = stack[sp - 1].base + (size_t)stack[sp - 1].slot++;
-        uint32_t r = rng();
+        uint32_t r = fx_rng(&rng_state);
         if (sp < 8 && next < groups && r % 3 != 0) {
             p->nodes[i] = (int32_t)(8 * next);
             stack[sp].base = 8 * next++;
@@ -1085,7 +1023,7 @@ static void random_tree(svo_packed *p, size_t groups)
         } else if (r % 5 == 0) {
             p->nodes[i] = 0;
         } else {
-            uint32_t q = (rng() << 8 ^ rng()) >> (r % 24);
+            uint32_t q = (fx_rng(&rng_state) << 8 ^ fx_rng(&rng_state)) >> (r % 24);
             p->nodes[i] = -(int32_t)(q % INT32_MAX + 1);
         }
     }
@@ -1099,30 +1037,6 @@ static void random_tree(svo_packed *p, size_t groups)
         else
             p->empty_count++;
     }
-}
-
-typedef struct piece_fill {
-    const svo_packed *src;
-    svo_packed *target;
-    size_t next;
-    int calls;
-} piece_fill;
-
-/* svo_build_write's way: consecutive pieces, the counts only after the last. */
-static svo_status fill_pieces(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
-{
-    (void)err;
-    piece_fill *f = user;
-    CHECK(first == f->next && count % 8 == 0);
-    memcpy(dst, f->src->nodes + first, count * sizeof *dst);
-    f->next = first + count;
-    f->calls++;
-    if (f->next == f->src->int_count) {
-        f->target->parent_count = f->src->parent_count;
-        f->target->leaf_count = f->src->leaf_count;
-        f->target->empty_count = f->src->empty_count;
-    }
-    return SVO_OK;
 }
 
 /* Several chunks: any thread count and the fill path give the same bytes, which the test's
@@ -1143,7 +1057,7 @@ static void test_split_chunks(void)
         wo.threads = threads[t];
         CHECKF(svo_packed_write(path, &p, &wo, &err) == SVO_OK, "threads %d: %s", threads[t], err.message);
         size_t n = 0;
-        unsigned char *b = fx_read_file(path, &n);
+        unsigned char *b = svo_test_read_file(path, &n);
         if (!first) {
             first = b;
             first_len = n;
@@ -1162,12 +1076,12 @@ static void test_split_chunks(void)
         svo_packed q = p;
         q.nodes = NULL;
         q.parent_count = q.leaf_count = q.empty_count = 0;
-        piece_fill pf = {&p, &q, 0, 0};
+        fx_piece_fill pf = {&p, &q, 0, 0};
         const char *fpath = svo_test_path("chunks-fill.svo");
-        CHECKF(svo_packed_write_fill(fpath, &q, fill_pieces, &pf, &wo, &err) == SVO_OK, "fill: %s", err.message);
+        CHECKF(svo_packed_write_fill(fpath, &q, fx_fill_pieces, &pf, &wo, &err) == SVO_OK, "fill: %s", err.message);
         CHECKF(pf.next == p.int_count && (threads[t] != 1 || pf.calls == 3), "fill: %zu ints in %d calls",
                pf.next, pf.calls);
-        b = fx_read_file(fpath, &n);
+        b = svo_test_read_file(fpath, &n);
         CHECKF(b && n == first_len && memcmp(b, first, n) == 0, "threads %d: the fill gives other bytes",
                threads[t]);
         free(b);
@@ -1176,7 +1090,7 @@ static void test_split_chunks(void)
     fx_svo_fields f = fields_of(&p);
     size_t size = 0;
     unsigned char *own = svo_file(&f, p.nodes, p.int_count, 2, &size);
-    write_bytes(path, own, size);
+    fx_write_bytes(path, own, size);
     svo_packed back;
     CHECKF(svo_packed_read(path, NULL, &back, NULL, &err) == SVO_OK, "own: %s", err.message);
     CHECK(packed_identical(&p, &back));
@@ -1208,7 +1122,7 @@ static void test_split_writer_refusals(void)
     for (int k = 0; k < 3; k++) {
         svo_packed q = p;
         q.nodes = NULL;
-        piece_fill pf = {&p, &q, 0, 0};
+        fx_piece_fill pf = {&p, &q, 0, 0};
         if (k == 0) {
             p.nodes[ia] = b; /* two siblings' groups swapped */
             p.nodes[ib] = a;
@@ -1217,7 +1131,7 @@ static void test_split_writer_refusals(void)
             p.leaf_count++;
         if (k == 2)
             p.nodes[p.int_count - 1] = 0; /* a leaf gone, the counts as before */
-        svo_status st = svo_packed_write_fill(path, &q, fill_pieces, &pf, NULL, &err);
+        svo_status st = svo_packed_write_fill(path, &q, fx_fill_pieces, &pf, NULL, &err);
         CHECKF(st == SVO_ERR_ARG && strstr(err.message, "refusing") && !fx_exists(path), "case %d: %d %s", k,
                (int)st, err.message);
         if (k == 0) {
@@ -1249,7 +1163,7 @@ static void expect_split_edit(const svo_packed *p, void (*edit)(bytes *pl, size_
     size_t size = 0;
     unsigned char *file = fx_svo_bytes(&f, pl.b, pl.n, 2, fx_crc(le, 4 * p->int_count), &size);
     const char *path = svo_test_path("split-forged.svo");
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     expect_read_fail(path, want, needle, what);
     free(file);
     free(pl.b);
@@ -1379,12 +1293,12 @@ static void test_split_memory(void)
     unsigned char *zeros = calloc(1, zn);
     unsigned char *file = fx_svo_bytes(&f, zeros, zn - 1, 2, 0, &size);
     const char *path = svo_test_path("split-short.svo");
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte 240: split payload of 32767 bytes cannot hold the 512 chunks",
                      "payload too short for its chunks");
     free(file);
     file = fx_svo_bytes(&f, zeros, zn, 2, 0, &size);
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     free(file);
     free(zeros);
     fflush(NULL);
@@ -1427,7 +1341,7 @@ static void test_version_1_0_files(void)
         unsigned char *file = svo_file(&f, p.nodes, p.int_count, zlib, &size);
         CHECK(file[SVOP_MINOR] == 0 && file[SVOP_MINOR + 1] == 0);
         const char *path = svo_test_path("v10.svo");
-        write_bytes(path, file, size);
+        fx_write_bytes(path, file, size);
         svo_packed o = {0};
         CHECKF(svo_packed_read(path, NULL, &o, &info, &err) == SVO_OK, "1.0 %s: %s", zlib ? "zlib" : "raw",
                err.message);
@@ -1453,7 +1367,7 @@ static void test_bad_inputs(void)
     expect_read_fail(svo_test_tmpdir(), SVO_ERR_IO, "not a regular file", "a directory");
     expect_read_fail(svo_test_path("missing.svo"), SVO_ERR_IO, "No such file", "a missing file");
     const char *empty = svo_test_path("empty.svo");
-    write_bytes(empty, (const unsigned char *)"", 0);
+    fx_write_bytes(empty, (const unsigned char *)"", 0);
     expect_read_fail(empty, SVO_ERR_FORMAT, "byte 0:", "an empty file");
 }
 

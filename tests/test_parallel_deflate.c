@@ -4,47 +4,9 @@
 #include <string.h>
 #include <zlib.h>
 
+#include "formats_fixture.h"
 #include "svo_packed.h"
 #include "testutil.h"
-
-static unsigned char *slurp(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc((size_t)len);
-    *n = b ? fread(b, 1, (size_t)len, f) : 0;
-    fclose(f);
-    return b;
-}
-
-/* A fill that hands out the array in order and checks it is asked in order. */
-typedef struct fill_state {
-    const int32_t *nodes;
-    size_t next;
-    int calls;
-    svo_packed *target;
-    const svo_packed *p;
-} fill_state;
-
-static svo_status fill_piece(void *user, int32_t *dst, size_t first, size_t count, svo_error *err)
-{
-    fill_state *f = user;
-    (void)err;
-    CHECK(first == f->next && count % 8 == 0);
-    memcpy(dst, f->nodes + first, count * sizeof *dst);
-    f->next = first + count;
-    f->calls++;
-    if (f->next == f->p->int_count) {
-        f->target->parent_count = f->p->parent_count;
-        f->target->leaf_count = f->p->leaf_count;
-        f->target->empty_count = f->p->empty_count;
-    }
-    return SVO_OK;
-}
 
 int main(void)
 {
@@ -58,7 +20,6 @@ int main(void)
     p.value_scale = 1.0 / 1024.0;
     size_t n = 0, cap = 1u << 22;
     int32_t *nodes = calloc(cap, sizeof *nodes);
-    uint64_t r = 12345;
     size_t budget = cap / 8 - 1000, next = 1; /* ends inside the fourth block */
     struct { size_t base; int slot; } stack[SVO_MAX_DEPTH + 1];
     int sp = 1;
@@ -79,8 +40,7 @@ int main(void)
             n += 8;
             sp++;
         } else {
-            r = r * 6364136223846793005ULL + 1442695040888963407ULL;
-            nodes[i] = -(int32_t)(1 + (r >> 40) % 1000000);
+            nodes[i] = -(int32_t)(1 + (int32_t)(svo_test_rnd() * 1000000.0));
         }
     }
     p.nodes = nodes;
@@ -102,7 +62,7 @@ int main(void)
         const char *path = svo_test_path("par.svo");
         CHECK(svo_packed_write(path, &p, &opt, &err) == SVO_OK);
         size_t len;
-        unsigned char *b = slurp(path, &len);
+        unsigned char *b = svo_test_read_file(path, &len);
         CHECK(b != NULL);
         if (!first) {
             first = b;
@@ -130,17 +90,15 @@ int main(void)
         }
         /* The array made piece by piece as the writer asks (svo_build_write's way, filled
          * while the previous piece is compressed): the same bytes. */
-        fill_state fs = {nodes, 0, 0, NULL, NULL};
         svo_packed q = p;
         q.nodes = NULL;
         q.parent_count = q.leaf_count = q.empty_count = 0; /* set by the last fill */
-        fs.target = &q;
-        fs.p = &p;
+        fx_piece_fill fs = {&p, &q, 0, 0};
         const char *fpath = svo_test_path("par-fill.svo");
-        CHECKF(svo_packed_write_fill(fpath, &q, fill_piece, &fs, &opt, &err) == SVO_OK, "%s", err.message);
+        CHECKF(svo_packed_write_fill(fpath, &q, fx_fill_pieces, &fs, &opt, &err) == SVO_OK, "%s", err.message);
         CHECKF(fs.next == n && fs.calls >= 2, "fill: %zu of %zu ints in %d calls", fs.next, n, fs.calls);
         size_t flen;
-        unsigned char *fb = slurp(fpath, &flen);
+        unsigned char *fb = svo_test_read_file(fpath, &flen);
         CHECKF(fb && first && flen == first_len && memcmp(fb, first, flen) == 0, "threads %d: fill gives other bytes",
                counts[t]);
         free(fb);

@@ -43,10 +43,10 @@
 extern "C" {
 #include "testutil.h"
 }
+#include "svo_oracle_image.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
-#include <png.h>
 
 #include <stdlib.h>
 
@@ -1050,29 +1050,20 @@ int check_tau(Case &cs, const Scene &sc, const std::string &svo, bool gl)
     return vd.bad == 0;
 }
 
-/* Reads a PNG as 8-bit RGBA rows top to bottom; empty on failure. */
+/* Reads a PNG as 8-bit RGBA rows top to bottom (svo_oracle_read_png_channels); empty on
+ * failure or when it is not want_w x want_h. */
 std::vector<unsigned char> read_png(const std::string &path, int want_w, int want_h, std::string *why)
 {
     std::vector<unsigned char> img;
-    png_image im;
-    memset(&im, 0, sizeof im);
-    im.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_file(&im, path.c_str())) {
-        *why = path + ": " + im.message;
-        return img;
-    }
-    im.format = PNG_FORMAT_RGBA;
-    if ((int)im.width != want_w || (int)im.height != want_h) {
+    int w = 0, h = 0;
+    unsigned char *px = svo_oracle_read_png_channels(path.c_str(), 4, &w, &h);
+    if (!px)
+        *why = path + ": not a readable PNG";
+    else if (w != want_w || h != want_h)
         *why = path + ": not " + std::to_string(want_w) + "x" + std::to_string(want_h);
-        png_image_free(&im);
-        return img;
-    }
-    img.resize(PNG_IMAGE_SIZE(im));
-    if (!png_image_finish_read(&im, nullptr, img.data(), 0, nullptr)) {
-        *why = path + ": " + im.message;
-        img.clear();
-    }
-    png_image_free(&im);
+    else
+        img.assign(px, px + (size_t)w * (size_t)h * 4);
+    free(px);
     return img;
 }
 

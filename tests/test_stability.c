@@ -41,6 +41,7 @@
 #include "svo_packed.h"
 #include "svo_traverse.h"
 #include "svo_oracle_image.h"
+#include "svo_oracle_ray.h"
 #include "testutil.h"
 #include "view_scene.h"
 
@@ -201,27 +202,6 @@ static void make_texels(tcase *c)
 
 /* ---- The reference ------------------------------------------------------------------ */
 
-/* [t0, t1] of the ray inside [lo, hi) per axis, in double; a zero component tests the
- * position (half-open). Returns 0 when empty. */
-static int ref_slab(const double o[3], const double d[3], const double lo[3], const double hi[3],
-                    double *t0, double *t1)
-{
-    double a0 = -INFINITY, a1 = INFINITY;
-    for (int a = 0; a < 3; a++) {
-        if (d[a] == 0.0) {
-            if (!(o[a] >= lo[a] && o[a] < hi[a]))
-                return 0;
-            continue;
-        }
-        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
-        a0 = fmax(a0, fmin(ta, tb));
-        a1 = fmin(a1, fmax(ta, tb));
-    }
-    *t0 = a0;
-    *t1 = a1;
-    return a0 < a1;
-}
-
 /* Sum over leaves of sigma * density * |ray inside the leaf, t >= 0|, the extinction
  * sigma * density capped at 1e30 per unit as documented (SVO_MAX_EXTINCTION). */
 static double ref_tau(const tcase *c, const double o[3], const double d[3], double tmax)
@@ -230,7 +210,7 @@ static double ref_tau(const tcase *c, const double o[3], const double d[3], doub
     for (int i = 0; i < c->nleaves; i++) {
         double lo[3], hi[3], t0, t1;
         leaf_box(c, &c->leaves[i], lo, hi);
-        if (ref_slab(o, d, lo, hi, &t0, &t1)) {
+        if (svo_oracle_slab(o, d, lo, hi, &t0, &t1)) {
             t0 = fmax(t0, 0.0);
             t1 = fmin(t1, tmax);
             if (t1 > t0)
@@ -260,7 +240,7 @@ static void ref_counts(const tcase *c, const double o[3], const double d[3], dou
     data_box(c, lo, hi);
     *faces = 0;
     *cells = 0;
-    if (!ref_slab(o, d, lo, hi, &t0, &t1) || t1 <= 0)
+    if (!svo_oracle_slab(o, d, lo, hi, &t0, &t1) || t1 <= 0)
         return;
     t0 = fmax(t0, 0.0);
     double e = ldexp(c->cell, c->depth);
@@ -884,15 +864,6 @@ typedef struct fcam {
     int w, h;
 } fcam;
 
-/* docs/viewer.md's camera ray of pixel (i, j) in double, normalized. */
-static void cam_ray(const fcam *c, int i, int j, double d[3])
-{
-    svo_test_camera_ray(c->eye, c->target, c->fov, c->w, c->h, i, j, d);
-    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    for (int a = 0; a < 3; a++)
-        d[a] /= l;
-}
-
 /* Renders c's tree through svo-view and checks every pixel; device "--cpu" or "--gpu". */
 static void frame_case(const tcase *c0, const fcam *cam, const char *device)
 {
@@ -930,7 +901,7 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
     if (rc != 0)
         return;
     int w, h, pw, ph;
-    float *tau = svo_test_read_pfm(pfm, &w, &h);
+    float *tau = svo_oracle_read_pfm_strict(pfm, 1, &w, &h);
     unsigned char *rgb = svo_oracle_read_png(png, &pw, &ph);
     CHECKF(tau && rgb && w == cam->w && h == cam->h && pw == w && ph == h, "%s: bad outputs",
            cam->name);
@@ -950,12 +921,14 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
     double delta = 2e-7 * reach;
     double rho = rho_max(&c);
     double floor_abs = c.sigma * rho * c.cell * sqrt(3.0) * 1e-6;
+    svo_oracle_camera oc;
+    svo_oracle_camera_init(&oc, cam->eye, cam->target, cam->fov, cam->w, cam->h);
     int bad = 0, opaque = 0, nonzero = 0, misses = 0;
     double worst = 0;
     for (int j = 0; j < h; j++)
         for (int i = 0; i < w; i++) {
             double d[3];
-            cam_ray(cam, i, j, d);
+            svo_oracle_camera_dir(&oc, i, j, d);
             /* Two unit vectors across the ray. */
             double ax[3] = {fabs(d[0]) < 0.9 ? 1.0 : 0.0, fabs(d[0]) < 0.9 ? 0.0 : 1.0, 0.0};
             double u[3] = {d[1] * ax[2] - d[2] * ax[1], d[2] * ax[0] - d[0] * ax[2],
@@ -973,8 +946,8 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
                 blo[a] = pl.box_min[a];
                 bhi[a] = pl.box_max[a];
             }
-            int hidden = ref_slab(cam->eye, d, plo, phi, &pt0, &pt1) && pt1 > 0 &&
-                         ref_slab(cam->eye, d, blo, bhi, &bt0, &bt1) && pt0 < bt0;
+            int hidden = svo_oracle_slab(cam->eye, d, plo, phi, &pt0, &pt1) && pt1 > 0 &&
+                         svo_oracle_slab(cam->eye, d, blo, bhi, &bt0, &bt1) && pt0 < bt0;
             double lo = INFINITY, hi = -INFINITY;
             for (int k = 0; k < 25; k++) {
                 double o[3];

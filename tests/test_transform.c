@@ -17,15 +17,6 @@
 
 static const double PI = 3.14159265358979323846;
 
-static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
-static double uniform(void) /* [0, 1) */
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
-}
-
 static void normalize(double v[3])
 {
     double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
@@ -174,13 +165,13 @@ static void test_random_rotations(void)
         double n[3];
         do {
             for (int a = 0; a < 3; a++)
-                n[a] = 2.0 * uniform() - 1.0;
+                n[a] = 2.0 * svo_test_rnd() - 1.0;
         } while (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] < 0.01 || n[0] * n[0] + n[1] * n[1] + n[2] * n[2] > 1.0);
         normalize(n);
-        double degrees = 0.5 + 179.0 * uniform(), s[3], t[3], R[3][3];
+        double degrees = 0.5 + 179.0 * svo_test_rnd(), s[3], t[3], R[3][3];
         for (int a = 0; a < 3; a++) {
-            s[a] = pow(10.0, 12.0 * uniform() - 6.0); /* 1e-6 .. 1e6 */
-            t[a] = 1e4 * (2.0 * uniform() - 1.0);
+            s[a] = pow(10.0, 12.0 * svo_test_rnd() - 6.0); /* 1e-6 .. 1e6 */
+            t[a] = 1e4 * (2.0 * svo_test_rnd() - 1.0);
         }
         rodrigues(n, degrees * PI / 180.0, R);
         char what[64];
@@ -370,7 +361,7 @@ static void test_readers_refuse_near_singular(void)
     for (int packed = 0; packed < 2; packed++) {
         const char *src = packed ? svo : svol;
         size_t n = 0;
-        unsigned char *good = fx_read_file(src, &n);
+        unsigned char *good = svo_test_read_file(src, &n);
         CHECKF(good != NULL, "cannot read %s", src);
         if (!good)
             continue;
@@ -394,6 +385,7 @@ static void test_readers_refuse_near_singular(void)
 
 int main(void)
 {
+    svo_test_rnd_seed(0x9e3779b97f4a7c15ull); /* the seed the random rotations were drawn with */
     test_identity_and_diagonal();
     test_known_rotations();
     test_random_rotations();

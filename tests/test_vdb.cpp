@@ -15,6 +15,8 @@ extern "C" {
 #include <openvdb/tools/LevelSetSphere.h>
 #include <openvdb/tools/LevelSetUtil.h>
 
+#include "vdb_testutil.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -32,39 +34,12 @@ using openvdb::Coord;
 
 namespace {
 
-bool contains(const char *s, const char *part)
-{
-    return s && part && strstr(s, part) != nullptr;
-}
-
-void write_grids(const std::string &path, const openvdb::GridPtrVec &grids)
-{
-    openvdb::io::File f(path);
-    f.write(grids);
-    f.close();
-}
-
 openvdb::FloatGrid::Ptr float_grid(const char *name)
 {
     openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
     g->setName(name);
     g->setGridClass(openvdb::GRID_FOG_VOLUME);
     return g;
-}
-
-struct Import {
-    svo_status status;
-    svo_error err;
-    svo_vdb_import_report rep;
-    svo_volume vol;
-};
-
-Import run_import(const std::string &path, const svo_vdb_import_options *opt = nullptr)
-{
-    Import r;
-    memset(&r, 0, sizeof r);
-    r.status = svo_vdb_import(path.c_str(), opt, &r.vol, &r.rep, &r.err);
-    return r;
 }
 
 /* Every active voxel of an OpenVDB float grid (tiles expanded) must be in the volume with

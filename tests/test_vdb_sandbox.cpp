@@ -19,6 +19,8 @@ extern "C" {
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
 
+#include "vdb_testutil.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -42,11 +44,6 @@ namespace {
 
 using Bytes = std::vector<unsigned char>;
 
-bool contains(const char *s, const char *part)
-{
-    return s && part && strstr(s, part) != nullptr;
-}
-
 Bytes read_bytes(const std::string &path)
 {
     std::ifstream f(path, std::ios::binary);
@@ -59,28 +56,19 @@ void write_bytes(const std::string &path, const Bytes &b)
     f.write(reinterpret_cast<const char *>(b.data()), (std::streamsize)b.size());
 }
 
-struct Import {
-    svo_status status;
-    svo_error err;
-    svo_vdb_import_report rep;
-    svo_volume vol;
-};
-
-Import run_import(const std::string &path, const svo_vdb_import_options *opt = nullptr)
+/* run_import (vdb_testutil.h) through the bridge's fault hook. */
+Import run_import(const std::string &path, const svo_vdb_import_options *opt, int fault)
 {
-    Import r;
-    memset(&r, 0, sizeof r);
-    memset(&r.vol, 0x5a, sizeof r.vol); /* must come back zeroed on failure */
-    r.status = svo_vdb_import(path.c_str(), opt, &r.vol, &r.rep, &r.err);
+    Import r = import_start();
+    r.status = svo_vdb_import_faulted(path.c_str(), opt, fault, &r.vol, &r.rep, &r.err);
     return r;
 }
 
-svo_vdb_import_options options(uint64_t max_memory = 0, int fault = 0, double seconds = 0)
+svo_vdb_import_options options(uint64_t max_memory = 0, double seconds = 0)
 {
     svo_vdb_import_options o;
     memset(&o, 0, sizeof o);
     o.max_memory = max_memory;
-    o.test_fault = fault;
     o.max_seconds = seconds;
     return o;
 }
@@ -132,9 +120,7 @@ openvdb::FloatGrid::Ptr fixture_grid()
 std::string write_fixture(const char *name, const openvdb::GridPtrVec &grids)
 {
     std::string path = svo_test_path(name);
-    openvdb::io::File f(path);
-    f.write(grids);
-    f.close();
+    write_grids(path, grids);
     return path;
 }
 
@@ -349,8 +335,8 @@ void test_memory_limit()
     /* The hook that allocates until refused. */
     std::string ok = svo_test_path("fixture.vdb");
     write_bytes(ok, read_bytes(write_fixture("fixture-source.vdb", {fixture_grid()})));
-    const svo_vdb_import_options alloc = options(128ull << 20, SVO_VDB_FAULT_ALLOC);
-    r = run_import(ok, &alloc);
+    const svo_vdb_import_options alloc = options(128ull << 20);
+    r = run_import(ok, &alloc, SVO_VDB_FAULT_ALLOC);
     expect_failure(r, ok, "exceeded the memory limit of 128 MiB", "allocating child");
 }
 
@@ -393,8 +379,8 @@ void test_hooks()
         {SVO_VDB_FAULT_SPIN, 1.0, "no result within 1 s", "exceeded the CPU time limit"},
     };
     for (const Hook &h : hooks) {
-        svo_vdb_import_options opt = options(0, h.fault, h.seconds);
-        Import r = run_import(path, &opt);
+        svo_vdb_import_options opt = options(0, h.seconds);
+        Import r = run_import(path, &opt, h.fault);
         if (h.also && contains(r.err.message, h.also))
             expect_failure(r, path, h.also, "hook");
         else
@@ -402,21 +388,20 @@ void test_hooks()
         CHECKF(r.status == SVO_ERR_FORMAT, "hook %d: status %d", h.fault, r.status);
         printf("  hook %d: %s\n", h.fault, r.err.message + path.size() + 2);
         svo_vdb_list_options lo = {};
-        lo.test_fault = h.fault;
         lo.max_seconds = h.seconds;
         svo_vdb_grid_info *grids = nullptr;
         size_t n = 0;
         svo_error e = {};
-        CHECK(svo_vdb_list_ex(path.c_str(), &lo, &grids, &n, &e) == SVO_ERR_FORMAT);
+        CHECK(svo_vdb_list_faulted(path.c_str(), &lo, h.fault, &grids, &n, &e) == SVO_ERR_FORMAT);
         CHECKF(contains(e.message, h.want) || (h.also && contains(e.message, h.also)), "list: %s", e.message);
         CHECK(grids == nullptr && n == 0);
     }
 
     /* The kernel refusing the filter: the read goes on, the note says so once. */
-    svo_vdb_import_options opt = options(0, SVO_VDB_FAULT_NO_SECCOMP);
+    svo_vdb_import_options opt = options();
     opt.note = count_note;
     g_notes = 0;
-    Import r = run_import(path, &opt);
+    Import r = run_import(path, &opt, SVO_VDB_FAULT_NO_SECCOMP);
     CHECKF(r.status == SVO_OK, "%s", r.err.message);
     CHECK(g_notes == 1 && contains(g_note, "without the seccomp filter"));
     CHECK(r.rep.sandboxed == 1 && r.rep.seccomp == 0);
@@ -485,11 +470,11 @@ void test_lying_child()
     memset(page.report.value_type, '\n', sizeof page.report.value_type);
     page.report.saved_as_half = 7;
 
-    const svo_vdb_import_options lie = options(64ull << 20, SVO_VDB_FAULT_REPLY);
+    const svo_vdb_import_options lie = options(64ull << 20);
     /* A lie that holds: a valid volume is a valid volume; the report is made printable. */
     std::string path = svo_test_path("lie-valid");
     write_bytes(path, reply_bytes(page, stream));
-    Import r = run_import(path, &lie);
+    Import r = run_import(path, &lie, SVO_VDB_FAULT_REPLY);
     CHECKF(r.status == SVO_OK, "%s", r.err.message);
     if (r.status == SVO_OK) {
         CHECK(r.vol.brick_count == 2 && svo_volume_get(&r.vol, 8, 0, 0) == 2.5f);
@@ -525,21 +510,20 @@ void test_lying_child()
     for (const Lie &l : lies) {
         std::string p = svo_test_path(l.name);
         write_bytes(p, l.bytes);
-        Import x = run_import(p, &lie);
+        Import x = run_import(p, &lie, SVO_VDB_FAULT_REPLY);
         expect_failure(x, p, l.want, l.name);
         CHECKF(strlen(x.err.message) < sizeof x.err.message, "%s", l.name);
     }
 
     /* Listings: a count the bytes do not hold, strings without an end. */
     svo_vdb_list_options lo = {};
-    lo.test_fault = SVO_VDB_FAULT_REPLY;
     svo_vdb_sandbox_reply list = page;
     list.count = 1000;
     path = svo_test_path("lie-list-count");
     write_bytes(path, reply_bytes(list, {}));
     svo_vdb_grid_info *grids = nullptr;
     size_t n = 0;
-    CHECK(svo_vdb_list_ex(path.c_str(), &lo, &grids, &n, &e) == SVO_ERR_FORMAT);
+    CHECK(svo_vdb_list_faulted(path.c_str(), &lo, SVO_VDB_FAULT_REPLY, &grids, &n, &e) == SVO_ERR_FORMAT);
     CHECKF(contains(e.message, "listing of 1000 grids came as 0 bytes"), "%s", e.message);
     svo_vdb_grid_info info[2];
     memset(info, 'B', sizeof info);
@@ -547,7 +531,7 @@ void test_lying_child()
     list.count = 2;
     path = svo_test_path("lie-list-strings");
     write_bytes(path, reply_bytes(list, infos));
-    CHECK(svo_vdb_list_ex(path.c_str(), &lo, &grids, &n, &e) == SVO_OK);
+    CHECK(svo_vdb_list_faulted(path.c_str(), &lo, SVO_VDB_FAULT_REPLY, &grids, &n, &e) == SVO_OK);
     if (grids) {
         CHECK(n == 2 && strlen(grids[1].name) == sizeof grids[1].name - 1 && grids[1].importable == 1);
         svo_vdb_list_free(grids);

@@ -31,6 +31,7 @@
 #include "svo_traverse.h"
 #include "svo_volume.h"
 #include "svo_oracle_image.h"
+#include "svo_oracle_ray.h"
 #include "testutil.h"
 #include "view_internal.h"
 #include "view_output.h"
@@ -219,36 +220,12 @@ static void ref_place(ref_scene *r, const fixture *f, double v, double sigma)
     r->sigma = sigma;
 }
 
-static void slab(const double o[3], const double d[3], const double lo[3], const double hi[3],
-                 double *t0, double *t1)
-{
-    *t0 = -INFINITY;
-    *t1 = INFINITY;
-    for (int a = 0; a < 3; a++) {
-        if (d[a] == 0.0) {
-            if (!(o[a] >= lo[a] && o[a] < hi[a])) {
-                *t0 = INFINITY;
-                *t1 = -INFINITY;
-            }
-            continue;
-        }
-        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
-        if (ta > tb) {
-            double t = ta;
-            ta = tb;
-            tb = t;
-        }
-        *t0 = fmax(*t0, ta);
-        *t1 = fmin(*t1, tb);
-    }
-}
-
 /* Amanatides and Woo over the grid: sigma * sum(density * length) over [tmin, tmax]. */
 static double dda_tau(const ref_scene *r, const double o[3], const double d[3], double tmin,
                       double tmax)
 {
     double t0, t1;
-    slab(o, d, r->box_min, r->box_max, &t0, &t1);
+    svo_oracle_slab(o, d, r->box_min, r->box_max, &t0, &t1);
     t0 = fmax(t0, tmin);
     t1 = fmin(t1, tmax);
     if (!(t0 < t1))
@@ -289,15 +266,12 @@ typedef struct ref_camera {
     int w, h;
 } ref_camera;
 
-/* docs/viewer.md's camera: fwd = target - eye, right = fwd x +y (+x when looking straight up
- * or down), up = right x fwd; pixel (i, j) looks along
- * fwd + right (2(i+0.5)/W - 1) tan(fov/2) W/H + up (1 - 2(j+0.5)/H) tan(fov/2). */
+/* docs/viewer.md's camera ray of pixel (i, j), normalized (svo_oracle_ray.h). */
 static void ref_ray(const ref_camera *c, int i, int j, double d[3])
 {
-    svo_test_camera_ray(c->eye, c->target, c->fov, c->w, c->h, i, j, d);
-    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    for (int a = 0; a < 3; a++)
-        d[a] /= l;
+    svo_oracle_camera oc;
+    svo_oracle_camera_init(&oc, c->eye, c->target, c->fov, c->w, c->h);
+    svo_oracle_camera_dir(&oc, i, j, d);
 }
 
 /* tau of pixel (i, j), 0 when the platform is in front of the volume. */
@@ -306,7 +280,7 @@ static double ref_pixel_tau(const ref_scene *r, const ref_camera *c, int i, int 
     double d[3];
     ref_ray(c, i, j, d);
     double p0, p1;
-    slab(c->eye, d, (double[3]){r->plat_c[0] - r->plat_h[0], r->plat_c[1] - r->plat_h[1],
+    svo_oracle_slab(c->eye, d, (double[3]){r->plat_c[0] - r->plat_h[0], r->plat_c[1] - r->plat_h[1],
                                 r->plat_c[2] - r->plat_h[2]},
          (double[3]){r->plat_c[0] + r->plat_h[0], r->plat_c[1] + r->plat_h[1],
                      r->plat_c[2] + r->plat_h[2]},
@@ -398,7 +372,7 @@ static float *run_tau(const fixture *f, double v, const ref_camera *c, double si
     if (rc != 0)
         return NULL;
     int w, h;
-    float *img = svo_test_read_pfm(out, &w, &h);
+    float *img = svo_oracle_read_pfm_strict(out, 1, &w, &h);
     CHECKF(img && w == c->w && h == c->h, "%s: bad PFM", out);
     return img;
 }
@@ -1022,7 +996,7 @@ static int run_both(const fixture *f, const char *opts, const char *tag, float *
             return 0;
         float **t = k ? tau_c : tau_g;
         unsigned char **p = k ? png_c : png_g;
-        *t = svo_test_read_pfm(pfm, w, h);
+        *t = svo_oracle_read_pfm_strict(pfm, 1, w, h);
         *p = svo_oracle_read_png(png, w, h);
         CHECK(*t && *p);
         if (!*t || !*p)
@@ -1100,27 +1074,16 @@ static int cmd_agree(void)
 /* Projects a scene point to pixel coordinates with docs/viewer.md's camera. */
 static void project(const ref_camera *c, const double p[3], double *pi, double *pj)
 {
-    double f[3], r[3], u[3], v[3];
-    for (int a = 0; a < 3; a++) {
-        f[a] = c->target[a] - c->eye[a];
-        v[a] = p[a] - c->eye[a];
-    }
-    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    svo_oracle_camera oc;
+    svo_oracle_camera_init(&oc, c->eye, c->target, c->fov, c->w, c->h);
+    const double *f = oc.fwd, *r = oc.right, *u = oc.up;
+    double v[3];
     for (int a = 0; a < 3; a++)
-        f[a] /= l;
-    r[0] = -f[2];
-    r[1] = 0;
-    r[2] = f[0];
-    l = sqrt(r[0] * r[0] + r[2] * r[2]);
-    r[0] /= l;
-    r[2] /= l;
-    u[0] = r[1] * f[2] - r[2] * f[1];
-    u[1] = r[2] * f[0] - r[0] * f[2];
-    u[2] = r[0] * f[1] - r[1] * f[0];
+        v[a] = p[a] - c->eye[a];
     double z = v[0] * f[0] + v[1] * f[1] + v[2] * f[2];
     double x = (v[0] * r[0] + v[1] * r[1] + v[2] * r[2]) / z;
     double y = (v[0] * u[0] + v[1] * u[1] + v[2] * u[2]) / z;
-    double th = tan(c->fov * M_PI / 360.0);
+    double th = oc.tan_half;
     *pi = (x / (th * c->w / c->h) + 1.0) * c->w / 2.0 - 0.5;
     *pj = (1.0 - y / th) * c->h / 2.0 - 0.5;
 }
@@ -1170,9 +1133,9 @@ static int cmd_image(void)
             de[a] = c.eye[a] - pts[q][a];
             dl[a] = light[a] - pts[q][a];
         }
-        slab(pts[q], de, r.box_min, r.box_max, &t0, &t1);
+        svo_oracle_slab(pts[q], de, r.box_min, r.box_max, &t0, &t1);
         CHECKF(!(t0 < t1 && t1 > 0 && t0 < 1), "point %d is hidden behind the box", q);
-        slab(pts[q], dl, r.box_min, r.box_max, &t0, &t1);
+        svo_oracle_slab(pts[q], dl, r.box_min, r.box_max, &t0, &t1);
         int crosses = t0 < t1 && t1 > 0 && t0 < 1;
         CHECKF(crosses == (q == 0), "point %d: light ray crosses the box: %d", q, crosses);
     }
@@ -1233,7 +1196,7 @@ static int cmd_image(void)
         CHECKF(rc == 0, "%s: %s", cmd, log);
         int w = 0, h = 0;
         unsigned char *img = rc == 0 ? svo_oracle_read_png(png, &w, &h) : NULL;
-        float *tau = rc == 0 ? svo_test_read_pfm(pfm, &w, &h) : NULL;
+        float *tau = rc == 0 ? svo_oracle_read_pfm_strict(pfm, 1, &w, &h) : NULL;
         CHECK(img && tau);
         int checked = 0, bad = 0, partial = 0;
         const double bgc[3] = {0.18, 0.22, 0.30}, smoke[3] = {0.92, 0.92, 0.94};
@@ -1341,7 +1304,7 @@ static void *run_image(const fixture *f, const char *dev, const char *opts, int 
     if (rc != 0)
         return NULL;
     int gw = 0, gh = 0;
-    void *img = pfm ? (void *)svo_test_read_pfm(out, &gw, &gh)
+    void *img = pfm ? (void *)svo_oracle_read_pfm_strict(out, 1, &gw, &gh)
                     : (void *)svo_oracle_read_png(out, &gw, &gh);
     CHECKF(img && gw == w && gh == h, "%s: bad output", out);
     if (img && (gw != w || gh != h)) {
@@ -1779,7 +1742,7 @@ static int cmd_options(void)
                strstr(json, "\"screenshot\": ") && strstr(json, "\"optical_depth\": "),
            "stats: %s", json);
     int w, h;
-    float *t = svo_test_read_pfm(svo_test_path("s.pfm"), &w, &h);
+    float *t = svo_oracle_read_pfm_strict(svo_test_path("s.pfm"), 1, &w, &h);
     CHECK(t && w == 20 && h == 10);
     free(t);
     /* Zero options are svo-view's defaults: the library called directly writes the same

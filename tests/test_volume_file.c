@@ -15,41 +15,10 @@
 #include "svo_volume.h"
 #include "testutil.h"
 
+/* fx_rng's state; each fixture starts it from its own seed. */
 static uint32_t rng_state = 12345u;
-static uint32_t rng(void)
-{
-    rng_state = rng_state * 1664525u + 1013904223u;
-    return rng_state >> 8;
-}
 
 /* ---- fixtures ------------------------------------------------------------------------ */
-
-/* A dense grid (x fastest) into a volume, brick by brick in ascending order. */
-static void volume_from_dense(svo_volume *v, const int32_t dims[3], const float *dense)
-{
-    svo_error err = {0};
-    CHECK(svo_volume_init(v, dims, &err) == SVO_OK);
-    int32_t nb[3];
-    for (int a = 0; a < 3; a++)
-        nb[a] = (dims[a] + 7) / 8;
-    float vals[512];
-    for (int32_t bz = 0; bz < nb[2]; bz++)
-        for (int32_t by = 0; by < nb[1]; by++)
-            for (int32_t bx = 0; bx < nb[0]; bx++) {
-                memset(vals, 0, sizeof vals);
-                for (int z = 0; z < 8; z++)
-                    for (int y = 0; y < 8; y++)
-                        for (int x = 0; x < 8; x++) {
-                            int32_t gx = bx * 8 + x, gy = by * 8 + y, gz = bz * 8 + z;
-                            if (gx < dims[0] && gy < dims[1] && gz < dims[2])
-                                vals[x + 8 * (y + 8 * z)] =
-                                    dense[(size_t)gx + (size_t)dims[0] * ((size_t)gy + (size_t)dims[1] * (size_t)gz)];
-                        }
-                int32_t c[3] = {bx, by, bz};
-                svo_status st = svo_volume_add_brick(v, c, vals, &err);
-                CHECKF(st == SVO_OK, "add_brick: %s", err.message);
-            }
-}
 
 enum { FIX_EMPTY, FIX_ONE_VOXEL, FIX_NPOT, FIX_SPARSE, FIX_UNIT, FIX_LONG, FIX_COUNT };
 static const char *fixture_name[FIX_COUNT] = {"empty", "one-voxel", "37x20x9", "sparse", "1x1x1", "200x8x8"};
@@ -64,8 +33,8 @@ static void make_fixture(int which, svo_volume *v)
     rng_state = 777u + (uint32_t)which;
     for (size_t i = 0; i < n; i++) {
         switch (which) {
-        case FIX_NPOT: d[i] = (rng() % 3 == 0) ? 0.0f : (float)(rng() % 1000) / 64.0f; break;
-        case FIX_SPARSE: d[i] = (rng() % 97 == 0) ? (float)(1 + rng() % 4096) / 256.0f : 0.0f; break;
+        case FIX_NPOT: d[i] = (fx_rng(&rng_state) % 3 == 0) ? 0.0f : (float)(fx_rng(&rng_state) % 1000) / 64.0f; break;
+        case FIX_SPARSE: d[i] = (fx_rng(&rng_state) % 97 == 0) ? (float)(1 + fx_rng(&rng_state) % 4096) / 256.0f : 0.0f; break;
         case FIX_LONG: d[i] = (float)((i * 7) % 13) * 0.25f; break;
         default: break;
         }
@@ -81,7 +50,7 @@ static void make_fixture(int which, svo_volume *v)
         d[2] = 1.0e-45f;
         d[n - 1] = 3.0f; /* the far corner, inside the last edge brick */
     }
-    volume_from_dense(v, dims, d);
+    fx_volume_from_dense(v, dims, d);
     free(d);
     /* A placement that is not the default: an offset index box, a rotation and scale. */
     v->index_min[0] = -5;
@@ -219,11 +188,6 @@ static void expect_read_fail(const char *path, svo_status want, const char *need
         svo_volume_records_free(&rec);
 }
 
-static void write_bytes(const char *path, const unsigned char *b, size_t n)
-{
-    CHECKF(fx_write_file(path, b, n) == 0, "cannot write %s", path);
-}
-
 /* ---- round trips ----------------------------------------------------------------------- */
 
 static void test_round_trips(void)
@@ -281,7 +245,7 @@ static void test_round_trips(void)
                 svo_volume_records_free(&recs);
             }
             size_t size = 0;
-            unsigned char *file = fx_read_file(path, &size);
+            unsigned char *file = svo_test_read_file(path, &size);
             CHECK(info.major == 1 && info.minor == 0 && info.header_size == SVOL_HEADER);
             CHECK(info.encoding == (levels[l] < 0 ? 0u : 1u));
             CHECK(info.file_size == size && info.payload_size == size - SVOL_HEADER);
@@ -309,7 +273,7 @@ static void test_round_trips(void)
             /* The test's own zlib file reads back the same. */
             if (levels[l] == 0) {
                 const char *p2 = svo_test_path("rt-own.svol");
-                write_bytes(p2, expect, esize);
+                fx_write_bytes(p2, expect, esize);
                 svo_volume own = {0};
                 CHECKF(svo_volume_read(p2, NULL, &own, NULL, &err) == SVO_OK, "own file: %s", err.message);
                 CHECK(volumes_identical(&v, &own));
@@ -335,7 +299,7 @@ static void test_truncation(void)
         const char *path = svo_test_path(zlib ? "trunc-z.svol" : "trunc.svol");
         long bad = svo_test_failures;
         for (size_t k = 0; k < size && svo_test_failures - bad < 5; k++) {
-            write_bytes(path, file, k);
+            fx_write_bytes(path, file, k);
             char what[128];
             snprintf(what, sizeof what, "truncated at %zu of %zu (zlib %d)", k, size, zlib);
             expect_read_fail(path, SVO_ERR_FORMAT, NULL, what);
@@ -374,7 +338,7 @@ static void test_bit_flips(void)
         for (size_t byte = 0; byte < SVOL_HEADER && svo_test_failures - bad < 5; byte++)
             for (int bit = 0; bit < 8; bit++) {
                 file[byte] ^= (unsigned char)(1u << bit);
-                write_bytes(path, file, size);
+                fx_write_bytes(path, file, size);
                 svo_status want = expected_header_flip(file, size, byte);
                 file[byte] ^= (unsigned char)(1u << bit);
                 /* byte 12..15 flips to a larger header size still inside the file can end in
@@ -395,10 +359,10 @@ static void test_bit_flips(void)
         /* A sample of payload bits: never accepted with different data, never a crash. */
         int accepted_same = 0;
         for (int s = 0; s < 300; s++) {
-            size_t byte = SVOL_HEADER + (size_t)rng() % (size - SVOL_HEADER);
-            int bit = (int)(rng() % 8);
+            size_t byte = SVOL_HEADER + (size_t)fx_rng(&rng_state) % (size - SVOL_HEADER);
+            int bit = (int)(fx_rng(&rng_state) % 8);
             file[byte] ^= (unsigned char)(1u << bit);
-            write_bytes(path, file, size);
+            fx_write_bytes(path, file, size);
             file[byte] ^= (unsigned char)(1u << bit);
             svo_volume out;
             svo_error err = {0};
@@ -431,21 +395,21 @@ static void test_header_forgeries(void)
         unsigned char *f = malloc(size + 16);
         const char *path = svo_test_path("forge.svol");
 #define RESET() memcpy(f, good, size)
-#define FAIL_FIXED(want, needle, what) (fx_fix_crc(f, SVOL_HEADER), write_bytes(path, f, size), \
+#define FAIL_FIXED(want, needle, what) (fx_fix_crc(f, SVOL_HEADER), fx_write_bytes(path, f, size), \
                                          expect_read_fail(path, want, needle, what))
         RESET();
-        write_bytes(path, f, size);
+        fx_write_bytes(path, f, size);
         svo_volume ok = {0};
         svo_error err = {0};
         CHECKF(svo_volume_read(path, NULL, &ok, NULL, &err) == SVO_OK, "unforged: %s", err.message);
         svo_volume_free(&ok);
 
-        RESET(); f[3] = 'X'; write_bytes(path, f, size);
+        RESET(); f[3] = 'X'; fx_write_bytes(path, f, size);
         expect_read_fail(path, SVO_ERR_FORMAT, "byte 0:", "wrong magic");
         RESET(); memcpy(f, FX_SVOP_MAGIC, 8); FAIL_FIXED(SVO_ERR_FORMAT, "byte 0:", ".svo magic in a .svol");
 
         /* Version: checked before the CRC, so both orders give VERSION with the same text. */
-        RESET(); fx_put_u16(f + SVOL_MAJOR, 2); write_bytes(path, f, size);
+        RESET(); fx_put_u16(f + SVOL_MAJOR, 2); fx_write_bytes(path, f, size);
         expect_read_fail(path, SVO_ERR_VERSION,
                          "byte 8: file version 2.0 is newer than this build (supports up to 1.0)",
                          "version 2.0, stale CRC");
@@ -453,7 +417,7 @@ static void test_header_forgeries(void)
         FAIL_FIXED(SVO_ERR_VERSION, "file version 2.0 is newer than this build (supports up to 1.0)",
                    "version 2.0, CRC fixed");
         RESET(); fx_put_u16(f + SVOL_MAJOR, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 8:", "version 0");
-        RESET(); fx_put_u16(f + SVOL_MINOR, 7); fx_fix_crc(f, SVOL_HEADER); write_bytes(path, f, size);
+        RESET(); fx_put_u16(f + SVOL_MINOR, 7); fx_fix_crc(f, SVOL_HEADER); fx_write_bytes(path, f, size);
         {
             svo_volume m = {0};
             svo_file_info info = {0};
@@ -470,7 +434,7 @@ static void test_header_forgeries(void)
             fx_put_u32(big + SVOL_HSIZE, 208);
             memcpy(big + 208, good + SVOL_HEADER, size - SVOL_HEADER);
             fx_fix_crc(big, 208);
-            write_bytes(path, big, size + 16);
+            fx_write_bytes(path, big, size + 16);
             svo_volume m = {0};
             svo_file_info info = {0};
             CHECKF(svo_volume_read(path, NULL, &m, &info, &err) == SVO_OK, "208-byte header: %s", err.message);
@@ -483,7 +447,7 @@ static void test_header_forgeries(void)
 
         /* Header CRC: a forged field with a stale CRC is a CHECKSUM error; with the CRC fixed
          * the semantic check must still catch it. */
-        RESET(); fx_put_i32(f + SVOL_DIMS, 0); write_bytes(path, f, size);
+        RESET(); fx_put_i32(f + SVOL_DIMS, 0); fx_write_bytes(path, f, size);
         expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 188:", "dims 0, stale CRC");
         RESET(); fx_put_i32(f + SVOL_DIMS, 0); FAIL_FIXED(SVO_ERR_FORMAT, "byte 16:", "dims 0");
         RESET(); fx_put_i32(f + SVOL_DIMS + 8, -3); FAIL_FIXED(SVO_ERR_FORMAT, "byte 24:", "dims -3");
@@ -522,14 +486,14 @@ static void test_header_forgeries(void)
         RESET(); fx_put_u32(f + SVOL_DATA_CRC, fx_get_u32(good + SVOL_DATA_CRC) ^ 1);
         FAIL_FIXED(SVO_ERR_CHECKSUM, "byte 184:", "payload CRC");
         RESET(); fx_put_u32(f + SVOL_HEADER_CRC, fx_get_u32(good + SVOL_HEADER_CRC) ^ 0x80000000u);
-        write_bytes(path, f, size);
+        fx_write_bytes(path, f, size);
         expect_read_fail(path, SVO_ERR_CHECKSUM, "byte 188:", "header CRC");
 
         /* Trailing garbage: as is, then with the payload size grown to cover it. */
-        RESET(); memcpy(f + size, "garbage!", 8); write_bytes(path, f, size + 8);
+        RESET(); memcpy(f + size, "garbage!", 8); fx_write_bytes(path, f, size + 8);
         expect_read_fail(path, SVO_ERR_FORMAT, "byte 168:", "trailing garbage");
         fx_put_u64(f + SVOL_PAYLOAD, size + 8 - SVOL_HEADER); fx_fix_crc(f, SVOL_HEADER);
-        write_bytes(path, f, size + 8);
+        fx_write_bytes(path, f, size + 8);
         expect_read_fail(path, SVO_ERR_FORMAT, "byte ", "trailing garbage inside the payload size");
 #undef RESET
 #undef FAIL_FIXED
@@ -613,7 +577,7 @@ static void test_record_forgeries(void)
                 file = fx_svol_bytes(&f, rec, n, 0, fx_crc(rec, n), &size);
             }
             const char *path = svo_test_path("record.svol");
-            write_bytes(path, file, size);
+            fx_write_bytes(path, file, size);
             char label[96];
             snprintf(label, sizeof label, "%s (zlib %d)", what[c], zlib);
             /* Named by the bad record's first byte: in the file (raw) or the decoded payload. */
@@ -650,7 +614,7 @@ static void test_record_forgeries(void)
     size_t size = 0;
     unsigned char *file = fx_svol_bytes(&f, rec, n, 0, fx_crc(rec, n), &size);
     const char *path = svo_test_path("record-ok.svol");
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     svo_volume v = {0};
     svo_error err = {0};
     CHECKF(svo_volume_read(path, NULL, &v, NULL, &err) == SVO_OK, "%s", err.message);
@@ -668,28 +632,8 @@ static void test_zlib_bombs(void)
     float one[512] = {0};
     one[0] = 1.0f;
     const size_t rn = brick_record(rec, c0, one);
-    z_stream z;
-    memset(&z, 0, sizeof z);
-    CHECK(deflateInit(&z, 9) == Z_OK);
-    size_t cap = 1 << 20, have = 0;
-    unsigned char *out = malloc(cap);
-    unsigned char *zeros = calloc(1, 1 << 20);
-    for (int chunk = 0; chunk <= 100; chunk++) {
-        z.next_in = chunk == 0 ? rec : zeros;
-        z.avail_in = chunk == 0 ? (uInt)rn : 1u << 20;
-        int flush = chunk == 100 ? Z_FINISH : Z_NO_FLUSH;
-        int zr;
-        do {
-            if (cap - have < 65536)
-                out = realloc(out, cap *= 2);
-            z.next_out = out + have;
-            z.avail_out = (uInt)(cap - have);
-            zr = deflate(&z, flush);
-            have = cap - z.avail_out;
-        } while (z.avail_in > 0 || (flush == Z_FINISH && zr != Z_STREAM_END));
-    }
-    deflateEnd(&z);
-    free(zeros);
+    size_t have = 0;
+    unsigned char *out = fx_deflate_bomb(rec, rn, 100, &have);
     fx_svol_fields f;
     memset(&f, 0, sizeof f);
     f.major = 1;
@@ -703,7 +647,7 @@ static void test_zlib_bombs(void)
     size_t size = 0;
     unsigned char *file = fx_svol_bytes(&f, out, have, 1, fx_crc(rec, rn), &size);
     const char *path = svo_test_path("bomb.svol");
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     expect_read_fail(path, SVO_ERR_FORMAT, "inflates beyond", "zlib bomb");
@@ -719,7 +663,7 @@ static void test_zlib_bombs(void)
     f.bricks = 1u << 20;
     f.decoded = (uint64_t)f.bricks * rn;
     file = fx_svol_bytes(&f, z1, zn, 1, fx_crc(rec, rn), &size);
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     clock_gettime(CLOCK_MONOTONIC, &t0);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte 176:", "declared size beyond zlib's ratio");
     clock_gettime(CLOCK_MONOTONIC, &t1);
@@ -731,7 +675,7 @@ static void test_zlib_bombs(void)
     f.bricks = 2;
     f.decoded = 2 * rn;
     file = fx_svol_bytes(&f, z1, zn, 1, fx_crc(rec, rn), &size);
-    write_bytes(path, file, size);
+    fx_write_bytes(path, file, size);
     expect_read_fail(path, SVO_ERR_FORMAT, "byte ", "stream shorter than declared");
     free(file);
     free(z1);
@@ -743,7 +687,7 @@ static void test_bad_inputs(void)
     expect_read_fail(svo_test_tmpdir(), SVO_ERR_IO, NULL, "a directory");
     expect_read_fail(svo_test_path("no-such-file.svol"), SVO_ERR_IO, "No such file", "a missing file");
     const char *empty = svo_test_path("empty.svol");
-    write_bytes(empty, (const unsigned char *)"", 0);
+    fx_write_bytes(empty, (const unsigned char *)"", 0);
     expect_read_fail(empty, SVO_ERR_FORMAT, "byte 0:", "an empty file");
     /* A .svo file handed to the volume reader. */
     svo_volume v = {0};
@@ -786,7 +730,7 @@ static void test_many_bricks(void)
     raw.zlib_level = -1;
     CHECK(svo_volume_write(path, &v, &raw, &err) == SVO_OK);
     size_t size = 0;
-    unsigned char *good = fx_read_file(path, &size);
+    unsigned char *good = svo_test_read_file(path, &size);
     CHECK(good && size == 192 + 84 * 4500);
     /* Records are encoded on threads: the same bytes for any count, raw or zlib. */
     for (int zl = -1; zl <= 0; zl++) {
@@ -799,7 +743,7 @@ static void test_many_bricks(void)
             const char *tp = svo_test_path("many-threads.svol");
             CHECK(svo_volume_write(tp, &v, &wo, &err) == SVO_OK);
             size_t n = 0;
-            unsigned char *b = fx_read_file(tp, &n);
+            unsigned char *b = svo_test_read_file(tp, &n);
             if (t == 1) {
                 first = b;
                 first_size = n;
@@ -826,7 +770,7 @@ static void test_many_bricks(void)
             memcpy(file + 192 + 84 * (size_t)bad[k][i] + 80, &minus, 4); /* little-endian hosts */
         }
         /* The header CRC covers only the header: the value check speaks first. */
-        write_bytes(path, file, size);
+        fx_write_bytes(path, file, size);
         char needle[48];
         snprintf(needle, sizeof needle, ": byte %d:", 192 + 84 * bad[k][0]);
         expect_read_fail(path, SVO_ERR_FORMAT, needle, "bad voxels in two ranges");

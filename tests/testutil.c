@@ -1,16 +1,10 @@
 #include "testutil.h"
 
-#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
 
 long svo_test_checks;
 long svo_test_failures;
@@ -82,6 +76,24 @@ int svo_test_skip(const char *name, const char *reason)
     return 77;
 }
 
+unsigned char *svo_test_read_file(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *b = malloc(n > 0 ? (size_t)n : 1);
+    if (b && n > 0 && fread(b, 1, (size_t)n, f) != (size_t)n) {
+        free(b);
+        b = NULL;
+    }
+    fclose(f);
+    *size = (size_t)n;
+    return b;
+}
+
 int svo_test_run(const char *command, const char **output)
 {
     static char buf[65536];
@@ -104,65 +116,12 @@ int svo_test_run(const char *command, const char **output)
     return WEXITSTATUS(st);
 }
 
-void svo_test_camera_ray(const double eye[3], const double target[3], double fov_degrees, int w,
-                         int h, int i, int j, double d[3])
-{
-    double f[3], r[3] = {0.0, 0.0, 0.0}, u[3];
-    for (int a = 0; a < 3; a++)
-        f[a] = target[a] - eye[a];
-    double l = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-    for (int a = 0; a < 3; a++)
-        f[a] /= l;
-    l = sqrt(f[2] * f[2] + f[0] * f[0]);
-    if (l < 1e-12) {
-        r[0] = 1.0;
-    } else {
-        r[0] = -f[2] / l;
-        r[2] = f[0] / l;
-    }
-    u[0] = r[1] * f[2] - r[2] * f[1];
-    u[1] = r[2] * f[0] - r[0] * f[2];
-    u[2] = r[0] * f[1] - r[1] * f[0];
-    double th = tan(fov_degrees * M_PI / 360.0);
-    double sx = (2.0 * (i + 0.5) / w - 1.0) * th * w / h;
-    double sy = (1.0 - 2.0 * (j + 0.5) / h) * th;
-    for (int a = 0; a < 3; a++)
-        d[a] = f[a] + r[a] * sx + u[a] * sy;
-}
-
-float *svo_test_read_pfm(const char *path, int *w, int *h)
-{
-    return svo_test_read_pfm_channels(path, 1, w, h);
-}
-
-float *svo_test_read_pfm_channels(const char *path, int channels, int *w, int *h)
-{
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return NULL;
-    char magic[3] = {0};
-    double scale = 0;
-    float *img = NULL;
-    if (fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 &&
-        strcmp(magic, channels == 3 ? "PF" : "Pf") == 0 && (channels == 1 || channels == 3) &&
-        scale == -1.0 && fgetc(fp) == '\n' && *w > 0 && *h > 0) {
-        size_t row = (size_t)*w * (size_t)channels;
-        img = malloc(row * (size_t)*h * sizeof(float));
-        for (int j = *h - 1; img && j >= 0; j--)
-            if (fread(img + (size_t)j * row, sizeof(float), row, fp) != row) {
-                free(img);
-                img = NULL;
-            }
-        if (img && fgetc(fp) != EOF) {
-            free(img);
-            img = NULL;
-        }
-    }
-    fclose(fp);
-    return img;
-}
-
 static uint64_t rnd_state = 0x2545f4914f6cdd1dull;
+
+void svo_test_rnd_seed(uint64_t seed)
+{
+    rnd_state = seed;
+}
 
 double svo_test_rnd(void)
 {

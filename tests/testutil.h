@@ -9,6 +9,8 @@
 #ifndef SVO_TESTUTIL_H
 #define SVO_TESTUTIL_H
 
+#include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 
 extern long svo_test_checks;
@@ -49,30 +51,34 @@ const char *svo_test_bin(const char *name);
 /* 1 when SVO_TEST_ALLOW_NO_GL=1: a test that finds no headless OpenGL skips, not fails. */
 int svo_test_allow_no_gl(void);
 
+/* The whole file (malloc'd, at least 1 byte), its size in *size; NULL when it cannot be
+ * opened (*size untouched) or read. */
+unsigned char *svo_test_read_file(const char *path, size_t *size);
+
 /* Runs a shell command, returns its exit status (or -1); stdout+stderr of it go to
  * *output (static buffer, NUL-terminated, truncated at 64 KiB) when output is not NULL. */
 int svo_test_run(const char *command, const char **output);
 
-/* svo-view's camera (docs/viewer.md) in double: fwd = normalize(target - eye), right =
- * normalize(fwd x +y) (+x when looking straight up or down), up = right x fwd; pixel (i, j)
- * of a w x h image, j = 0 the top row, looks along
- * fwd + right (2(i+0.5)/w - 1) tan(fov/2) w/h + up (1 - 2(j+0.5)/h) tan(fov/2), returned in d
- * as it is (through the image plane at distance 1, not normalized). */
+/* The next three are the oracles' (tests/oracles/) under the names tests call them by, so
+ * they exist only where the oracles are built (SVO_WITH_VIEWER). */
+
+/* svo_oracle_camera_ray of svo_oracle_camera_init(eye, target, fov, w, h): pixel (i, j)'s
+ * ray through the image plane at distance 1 (svo_oracle_ray.h). */
 void svo_test_camera_ray(const double eye[3], const double target[3], double fov_degrees, int w,
                          int h, int i, int j, double d[3]);
 
-/* Reads a one-channel PFM as svo-view writes it ("Pf", scale -1: little-endian, bottom row
- * first, nothing after the data) into a top-row-first image (malloc'd); NULL when it is not
- * such a file. */
+/* svo_oracle_read_pfm_strict of 1 channel, and of 1 ("Pf") or 3 ("PF") channels: a PFM as
+ * svo-view writes it, top row first (svo_oracle_image.h). */
 float *svo_test_read_pfm(const char *path, int *w, int *h);
-
-/* The same for 1 ("Pf") or 3 ("PF": r, g, b a pixel, as svo-view --radiance writes it)
- * channels. */
 float *svo_test_read_pfm_channels(const char *path, int channels, int *w, int *h);
 
-/* A uniform double in [0, 1): xorshift64 from a fixed seed, the same sequence in every
- * run of a test. */
+/* A uniform double in [0, 1): xorshift64 (shifts 13, 7, 17; the top 53 bits) from a fixed
+ * seed, the same sequence in every run of a test. */
 double svo_test_rnd(void);
+
+/* Restarts svo_test_rnd's sequence from seed (not 0), for a test whose cases were drawn
+ * from another seed. */
+void svo_test_rnd_seed(uint64_t seed);
 
 /* PNG files are read with svo_oracle_read_png (tests/oracles/svo_oracle_image.h). */
 

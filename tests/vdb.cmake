@@ -25,9 +25,9 @@ endif()
 # every pixel's tau against a double reference. The GL one fails without headless GL 4.3
 # unless SVO_TEST_ALLOW_NO_GL=1, which turns that into a skip (exit 77).
 if(TARGET svo_vdb AND TARGET svo-view)
-  find_package(PNG REQUIRED)   # the shadow case reads svo-view's --screenshot
   add_executable(test_placement test_placement.cpp)
-  target_link_libraries(test_placement PRIVATE svo_vdb_openvdb svo_testutil PNG::PNG m)
+  # The shadow case reads svo-view's --screenshot with the oracles' PNG reader.
+  target_link_libraries(test_placement PRIVATE svo_vdb_openvdb svo_testutil svo_oracle m)
   add_dependencies(test_placement svo-pack svo-info svo-view)
   foreach(backend cpu gl)
     add_test(NAME test_placement_${backend} COMMAND test_placement ${backend}

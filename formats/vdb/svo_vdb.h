@@ -57,19 +57,6 @@ extern "C" {
  * line without the file name. */
 typedef void (*svo_vdb_note_fn)(const char *message, void *user);
 
-/* What test_fault makes the sandboxed child do instead of reading (tests only). */
-enum {
-    SVO_VDB_FAULT_NONE = 0,
-    SVO_VDB_FAULT_SYSCALL,     /* call socket(): the filter kills it */
-    SVO_VDB_FAULT_OPEN,        /* open a file by name: the filter kills it */
-    SVO_VDB_FAULT_CRASH,       /* write through a null pointer: SIGSEGV */
-    SVO_VDB_FAULT_SPIN,        /* loop on the CPU until a limit stops it */
-    SVO_VDB_FAULT_SLEEP,       /* sleep until the wall-clock limit kills it */
-    SVO_VDB_FAULT_ALLOC,       /* allocate and touch memory until the limit refuses it */
-    SVO_VDB_FAULT_NO_SECCOMP,  /* behave as if the kernel refused the filter, then read */
-    SVO_VDB_FAULT_REPLY        /* send the input file's bytes back as its reply (a lying child) */
-};
-
 typedef struct svo_vdb_import_options {
     const char *grid;          /* NULL: "density" if present, else the first float/double grid
                                 * in OpenVDB's (and vdb_print's) order: sorted by name */
@@ -86,7 +73,6 @@ typedef struct svo_vdb_import_options {
     double max_seconds;        /* wall-clock limit on the child; 0: 60 s + 1 s per 4 MiB of
                                 * file. Its CPU-time limit is this times the online CPUs. */
     svo_vdb_note_fn note;      /* optional, see svo_vdb_note_fn */
-    int test_fault;            /* tests only: SVO_VDB_FAULT_*; 0 in real use */
 } svo_vdb_import_options;
 
 typedef struct svo_vdb_import_report {
@@ -156,7 +142,6 @@ typedef struct svo_vdb_list_options {
     double max_seconds;
     svo_vdb_note_fn note;
     void *user;
-    int test_fault;
 } svo_vdb_list_options;
 
 /* Lists the grids of a .vdb file (sorted by name, as OpenVDB and vdb_print list them) from

@@ -983,8 +983,9 @@ static svo_status child_run(child *c, job *j, const sandbox *sb, uint64_t size, 
     return st;
 }
 
-svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, svo_volume *out,
-                          svo_vdb_import_report *report, svo_error *err)
+svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options *opt, int fault,
+                                  svo_volume *out, svo_vdb_import_report *report,
+                                  svo_error *err)
 {
     if (!path || !out)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_import: path and out are required");
@@ -1013,7 +1014,7 @@ svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, s
     j.path = path;
     j.iopt = opt;
     j.in_fd = fd;
-    j.fault = opt->test_fault;
+    j.fault = fault;
     child c;
     st = child_run(&c, &j, &sb, size, SVO_VOLUME_HEADER_SIZE, err);
     if (st != SVO_OK)
@@ -1057,8 +1058,8 @@ svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, s
     return SVO_OK;
 }
 
-svo_status svo_vdb_list_ex(const char *path, const svo_vdb_list_options *opt,
-                           svo_vdb_grid_info **grids, size_t *count, svo_error *err)
+svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *opt, int fault,
+                                svo_vdb_grid_info **grids, size_t *count, svo_error *err)
 {
     if (!path || !grids || !count)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_list: path, grids and count are required");
@@ -1084,7 +1085,7 @@ svo_status svo_vdb_list_ex(const char *path, const svo_vdb_list_options *opt,
     j.kind = JOB_LIST;
     j.path = path;
     j.in_fd = fd;
-    j.fault = opt->test_fault;
+    j.fault = fault;
     child c;
     st = child_run(&c, &j, &sb, size, 0, err);
     if (st != SVO_OK)
@@ -1125,6 +1126,18 @@ svo_status svo_vdb_list_ex(const char *path, const svo_vdb_list_options *opt,
     *grids = list;
     *count = n;
     return SVO_OK;
+}
+
+svo_status svo_vdb_import(const char *path, const svo_vdb_import_options *opt, svo_volume *out,
+                          svo_vdb_import_report *report, svo_error *err)
+{
+    return svo_vdb_import_faulted(path, opt, SVO_VDB_FAULT_NONE, out, report, err);
+}
+
+svo_status svo_vdb_list_ex(const char *path, const svo_vdb_list_options *opt,
+                           svo_vdb_grid_info **grids, size_t *count, svo_error *err)
+{
+    return svo_vdb_list_faulted(path, opt, SVO_VDB_FAULT_NONE, grids, count, err);
 }
 
 svo_status svo_vdb_list(const char *path, svo_vdb_grid_info **grids, size_t *count, svo_error *err)

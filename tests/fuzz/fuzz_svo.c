@@ -69,18 +69,6 @@ static int repair_split_crc(uint8_t *b, size_t size)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    if (size > (4u << 20))
-        return 0;
-    read_one(data, size);
-    uint8_t *copy = malloc(size ? size : 1);
-    if (!copy)
-        return 0;
-    memcpy(copy, data, size);
-    if (fuzz_repair_svo(copy, size)) {
-        read_one(copy, size);
-        if (repair_split_crc(copy, size))
-            read_one(copy, size);
-    }
-    free(copy);
-    return 0;
+    static fuzz_repair *const repairs[] = {fuzz_repair_svo, repair_split_crc};
+    return fuzz_read_repaired(data, size, read_one, repairs, 2);
 }

@@ -3,7 +3,6 @@
  * promises: bricks inside the grid in ascending order, values finite and > 0. */
 #include <math.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "fuzz_util.h"
 #include "svo_volume.h"
@@ -41,15 +40,6 @@ static void read_one(const uint8_t *data, size_t size)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    if (size > (4u << 20))
-        return 0;
-    read_one(data, size);
-    uint8_t *copy = malloc(size ? size : 1);
-    if (!copy)
-        return 0;
-    memcpy(copy, data, size);
-    if (fuzz_repair_svol(copy, size))
-        read_one(copy, size);
-    free(copy);
-    return 0;
+    static fuzz_repair *const repairs[] = {fuzz_repair_svol};
+    return fuzz_read_repaired(data, size, read_one, repairs, 1);
 }

@@ -31,6 +31,22 @@ const char *fuzz_file(const uint8_t *data, size_t size)
     return fuzz_path;
 }
 
+int fuzz_read_repaired(const uint8_t *data, size_t size, fuzz_reader *read,
+                       fuzz_repair *const *repairs, int count)
+{
+    if (size > (4u << 20))
+        return 0;
+    read(data, size);
+    uint8_t *copy = malloc(size ? size : 1);
+    if (!copy)
+        return 0;
+    memcpy(copy, data, size);
+    for (int k = 0; k < count && repairs[k](copy, size); k++)
+        read(copy, size);
+    free(copy);
+    return 0;
+}
+
 void fuzz_quiet_stderr(void)
 {
     /* Only the stdio stream: libFuzzer's and the sanitizers' reports go to fd 2 itself. */

@@ -4,6 +4,7 @@
  *   svo_packed_read(path, NULL, &p, NULL, &err);
  *   fuzz_repair_svo(copy, size);                   // fix both CRC-32s so mutations reach
  *                                                  // the structure checks
+ *   return fuzz_read_repaired(data, size, read_one, repairs, 1); // as given, then repaired
  *
  * The readers take paths, so the input goes into one memfd per process, reached through
  * /proc/self/fd/N: no disk traffic, no temp file left behind however the process ends.
@@ -29,6 +30,17 @@ const char *fuzz_file(const uint8_t *data, size_t size);
  * CRC-32. Returns 1 when something was rewritten. */
 int fuzz_repair_svo(uint8_t *b, size_t n);
 int fuzz_repair_svol(uint8_t *b, size_t n);
+
+/* One harness's reader (aborts on a broken promise) and a repair of the bytes in place
+ * (returns 1 when it rewrote something). */
+typedef void fuzz_reader(const uint8_t *data, size_t size);
+typedef int fuzz_repair(uint8_t *b, size_t n);
+
+/* The body of a file harness: read(data) as given, then, on a copy, each of the count
+ * repairs in turn followed by read(copy) while the repair rewrites something. Inputs over
+ * 4 MiB are passed over. Returns 0, LLVMFuzzerTestOneInput's value. */
+int fuzz_read_repaired(const uint8_t *data, size_t size, fuzz_reader *read,
+                       fuzz_repair *const *repairs, int count);
 
 /* Points the stdio stream stderr at /dev/null (the parsers under test print their one-line
  * errors there); file descriptor 2, where libFuzzer and the sanitizers report, stays. */

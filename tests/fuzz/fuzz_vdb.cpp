@@ -18,7 +18,7 @@
 #include <new>
 
 #include "fuzz_util.h"
-#include "svo_vdb.h"
+#include "svo_vdb_internal.h"
 
 /* OpenVDB 10 allocates buffers whose sizes it reads from the file before it reads them
  * (io::bloscFromStream: new char[compressed size]). In an ordinary build that new[] throws
@@ -73,11 +73,10 @@ static void list(const char *path, int fault)
     svo_vdb_list_options opt = {};
     opt.max_memory = child_memory;
     opt.max_seconds = child_seconds;
-    opt.test_fault = fault;
     svo_error err = {};
     svo_vdb_grid_info *grids = nullptr;
     size_t count = 0;
-    if (svo_vdb_list_ex(path, &opt, &grids, &count, &err) != SVO_OK) {
+    if (svo_vdb_list_faulted(path, &opt, fault, &grids, &count, &err) != SVO_OK) {
         if (grids || count)
             abort();
         check_error(err, path);
@@ -97,11 +96,10 @@ static void import(const char *path, int fault, int fog)
     opt.max_voxels = 1u << 22;
     opt.max_memory = child_memory;
     opt.max_seconds = child_seconds;
-    opt.test_fault = fault;
     svo_volume v = {};
     svo_vdb_import_report rep;
     svo_error err = {};
-    if (svo_vdb_import(path, &opt, &v, &rep, &err) != SVO_OK) {
+    if (svo_vdb_import_faulted(path, &opt, fault, &v, &rep, &err) != SVO_OK) {
         if (v.brick_count || v.brick_values || v.brick_coords)
             abort();
         check_error(err, path);

@@ -7,7 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-float *svo_oracle_read_pfm(const char *path, int channels, int *w, int *h)
+/* strict: svo-view's own form only (scale -1, nothing after the data). */
+static float *read_pfm(const char *path, int channels, int strict, int *w, int *h)
 {
     FILE *fp = fopen(path, "rb");
     if (!fp)
@@ -18,7 +19,8 @@ float *svo_oracle_read_pfm(const char *path, int channels, int *w, int *h)
     const char *want = channels == 3 ? "PF" : "Pf";
     if ((channels == 1 || channels == 3) &&
         fscanf(fp, "%2s %d %d %lf", magic, w, h, &scale) == 4 && !strcmp(magic, want) &&
-        fgetc(fp) == '\n' && *w > 0 && *h > 0 && *w <= 65536 && *h <= 65536 && scale != 0.0) {
+        fgetc(fp) == '\n' && *w > 0 && *h > 0 && *w <= 65536 && *h <= 65536 && scale != 0.0 &&
+        (!strict || scale == -1.0)) {
         size_t row = (size_t)channels * (size_t)*w;
         img = malloc(row * (size_t)*h * sizeof(float));
         for (int j = *h - 1; img && j >= 0; j--)
@@ -36,19 +38,40 @@ float *svo_oracle_read_pfm(const char *path, int channels, int *w, int *h)
             b[2] = t1;
             b[3] = t0;
         }
+        if (strict && img && fgetc(fp) != EOF) {
+            free(img);
+            img = NULL;
+        }
     }
     fclose(fp);
     return img;
 }
 
+float *svo_oracle_read_pfm(const char *path, int channels, int *w, int *h)
+{
+    return read_pfm(path, channels, 0, w, h);
+}
+
+float *svo_oracle_read_pfm_strict(const char *path, int channels, int *w, int *h)
+{
+    return read_pfm(path, channels, 1, w, h);
+}
+
 unsigned char *svo_oracle_read_png(const char *path, int *w, int *h)
 {
+    return svo_oracle_read_png_channels(path, 3, w, h);
+}
+
+unsigned char *svo_oracle_read_png_channels(const char *path, int channels, int *w, int *h)
+{
+    if (channels != 3 && channels != 4)
+        return NULL;
     png_image im;
     memset(&im, 0, sizeof im);
     im.version = PNG_IMAGE_VERSION;
     if (!png_image_begin_read_from_file(&im, path))
         return NULL;
-    im.format = PNG_FORMAT_RGB;
+    im.format = channels == 4 ? PNG_FORMAT_RGBA : PNG_FORMAT_RGB;
     unsigned char *buf = malloc(PNG_IMAGE_SIZE(im));
     if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
         free(buf);

@@ -19,16 +19,19 @@ if(TARGET svo_vdb)
   target_compile_definitions(bench_vdb PRIVATE SVO_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
   # The peers (bench.sh peers): NanoVDB's HDDA over the same grid, in C++ and in GLSL. Only
-  # when Debian's libnanovdb-dev is installed (a benchmark-only dependency: header-only).
+  # when Debian's libnanovdb-dev is installed (a benchmark-only dependency: header-only) and
+  # the viewer's libraries are built: the peers parse options with the tools' parsers and
+  # write their files with svo-view's writers.
   if(SVO_WITH_PEERS)
     find_path(SVO_NANOVDB_INCLUDE_DIR nanovdb/NanoVDB.h)
   endif()
-  if(SVO_WITH_PEERS AND SVO_NANOVDB_INCLUDE_DIR)
+  if(SVO_WITH_PEERS AND SVO_NANOVDB_INCLUDE_DIR AND TARGET svo_view_cpu)
     message(STATUS "NanoVDB in ${SVO_NANOVDB_INCLUDE_DIR}: building the benchmark peers")
-    add_library(svo_nanovdb STATIC svo_nanovdb.cpp)
+    add_library(svo_nanovdb STATIC svo_nanovdb.cpp peer_cli.c)
     target_include_directories(svo_nanovdb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
       SYSTEM PRIVATE ${SVO_NANOVDB_INCLUDE_DIR})
-    target_link_libraries(svo_nanovdb PUBLIC svo_formats Threads::Threads PRIVATE svo_vdb_openvdb)
+    target_link_libraries(svo_nanovdb PUBLIC svo_formats svo_view_cpu Threads::Threads
+      PRIVATE svo_vdb_openvdb svo_toolutil)
     set_target_properties(svo_nanovdb PROPERTIES LINKER_LANGUAGE CXX)
     add_executable(bench_nanovdb bench_nanovdb.cpp)
     target_link_libraries(bench_nanovdb PRIVATE svo_nanovdb)
@@ -41,6 +44,7 @@ if(TARGET svo_vdb)
       set_target_properties(bench_pnanovdb PROPERTIES LINKER_LANGUAGE CXX)
     endif()
   else()
-    message(STATUS "No benchmark peers (SVO_WITH_PEERS is OFF, or no nanovdb/NanoVDB.h: libnanovdb-dev)")
+    message(STATUS "No benchmark peers (SVO_WITH_PEERS is OFF, no nanovdb/NanoVDB.h: "
+      "libnanovdb-dev, or no viewer: SVO_WITH_VIEWER is OFF)")
   endif()
 endif()

@@ -31,11 +31,15 @@ int main(int argc, char **argv)
     }
     svo_nanovdb_info info;
     svo_nanovdb_get_info(g, &info);
-    std::vector<float> tau((size_t)view.width * (size_t)view.height);
+    svo_view_frame frame;
+    if (svo_view_frame_alloc(&frame, view.width, view.height, &err) != SVO_OK) {
+        std::fprintf(stderr, "%s: %s\n", tool, err.message);
+        return 1;
+    }
     std::vector<double> ms;
     for (int k = 0; k < 1 + a.frames; k++) {
         auto t0 = std::chrono::steady_clock::now();
-        if (svo_nanovdb_render_tau(g, &view, &a.render, tau.data(), &err) != SVO_OK) {
+        if (svo_nanovdb_render_tau(g, &view, &a.render, &frame, &err) != SVO_OK) {
             std::fprintf(stderr, "%s: %s\n", tool, err.message);
             return 1;
         }
@@ -49,17 +53,15 @@ int main(int argc, char **argv)
                 "tau stop %g: %.3f ms per frame (median of %d after 1 warm-up; min %.3f, max %.3f)\n",
                 tool, a.path, info.name, (unsigned long long)info.active_voxels, info.buffer_bytes,
                 view.width, view.height, a.render.threads, a.render.tau_stop,
-                svo_nanovdb_median(ms.data(), (int)ms.size()), a.frames, mn, mx);
+                svo_view_median(ms.data(), (int)ms.size()), a.frames, mn, mx);
     char device[64];
     std::snprintf(device, sizeof device, "nanovdb::HDDA, double, %d threads", a.render.threads);
-    if ((a.optical_depth &&
-         svo_nanovdb_write_pfm(a.optical_depth, tau.data(), view.width, view.height, &err) != SVO_OK) ||
-        (a.stats && svo_nanovdb_write_stats(a.stats, device, view.width, view.height, ms.data(),
-                                            (int)ms.size(), &err) != SVO_OK)) {
+    int status = 0;
+    if (svo_peer_write_outputs(&a, &info, device, &frame, ms.data(), &err) != SVO_OK) {
         std::fprintf(stderr, "%s: %s\n", tool, err.message);
-        svo_nanovdb_free(g);
-        return 1;
+        status = 1;
     }
+    svo_view_frame_free(&frame);
     svo_nanovdb_free(g);
-    return 0;
+    return status;
 }

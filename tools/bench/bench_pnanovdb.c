@@ -155,32 +155,13 @@ static GLuint build_program(const char *header_path, svo_error *err)
                       "give --pnanovdb PATH)", header_path);
         return 0;
     }
-    const GLchar *srcs[3] = {shader_prologue, header, shader_main};
-    GLuint sh = glCreateShader(GL_COMPUTE_SHADER);
-    glShaderSource(sh, 3, srcs, NULL);
-    glCompileShader(sh);
+    const char *srcs[3] = {shader_prologue, header, shader_main};
+    /* The compiler's messages read "K:LINE": file 1 is the header, 2 our main. */
+    char what[160];
+    snprintf(what, sizeof what, "the PNanoVDB shader (file 1 is %s, 2 ours)", header_path);
+    GLuint prog = 0;
+    svo_gl_compute_program(srcs, NULL, 3, what, NULL, 0, &prog, err);
     free(header);
-    GLint ok = 0;
-    static char log[8192];
-    glGetShaderiv(sh, GL_COMPILE_STATUS, &ok);
-    if (!ok) {
-        glGetShaderInfoLog(sh, sizeof log, NULL, log);
-        glDeleteShader(sh);
-        svo_error_set(err, SVO_ERR_FORMAT, "the PNanoVDB shader does not compile (file 1 is %s, "
-                      "2 ours): %.180s", header_path, log);
-        return 0;
-    }
-    GLuint prog = glCreateProgram();
-    glAttachShader(prog, sh);
-    glLinkProgram(prog);
-    glDeleteShader(sh);
-    glGetProgramiv(prog, GL_LINK_STATUS, &ok);
-    if (!ok) {
-        glGetProgramInfoLog(prog, sizeof log, NULL, log);
-        glDeleteProgram(prog);
-        svo_error_set(err, SVO_ERR_FORMAT, "the PNanoVDB shader does not link: %.200s", log);
-        return 0;
-    }
     return prog;
 }
 
@@ -296,16 +277,16 @@ int main(int argc, char **argv)
     }
 
     double *ms = calloc((size_t)a.frames, sizeof *ms);
-    float *tau = malloc((size_t)v.width * (size_t)v.height * sizeof *tau);
-    if (!ms || !tau) {
-        fprintf(stderr, "%s: no memory\n", tool);
+    svo_view_frame frame;
+    if (!ms || svo_view_frame_alloc(&frame, v.width, v.height, &err) != SVO_OK) {
+        fprintf(stderr, "%s: %s\n", tool, ms ? err.message : "no memory");
         return 1;
     }
     render_frames(&v, a.frames, ms);
     glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glBindTexture(GL_TEXTURE_2D, tex);
-    glGetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, tau);
+    glGetTexImage(GL_TEXTURE_2D, 0, GL_RGBA, GL_FLOAT, frame.aux); /* tau, 0, 0, 1 */
     double mn = ms[0], mx = ms[0];
     for (int k = 1; k < a.frames; k++) {
         mn = ms[k] < mn ? ms[k] : mn;
@@ -315,16 +296,14 @@ int main(int argc, char **argv)
            "%.3f ms per frame (median of %d after 1 warm-up; min %.3f, max %.3f)\n",
            tool, a.path, info.name, (unsigned long long)info.active_voxels, bytes, v.width,
            v.height, renderer ? renderer : "?", a.render.tau_stop,
-           svo_nanovdb_median(ms, a.frames), a.frames, mn, mx);
+           svo_view_median(ms, a.frames), a.frames, mn, mx);
     int status = 0;
-    if ((a.optical_depth && svo_nanovdb_write_pfm(a.optical_depth, tau, v.width, v.height, &err) != SVO_OK) ||
-        (a.stats && svo_nanovdb_write_stats(a.stats, renderer ? renderer : "?", v.width, v.height,
-                                            ms, a.frames, &err) != SVO_OK)) {
+    if (svo_peer_write_outputs(&a, &info, renderer ? renderer : "?", &frame, ms, &err) != SVO_OK) {
         fprintf(stderr, "%s: %s\n", tool, err.message);
         status = 1;
     }
     free(ms);
-    free(tau);
+    svo_view_frame_free(&frame);
     glDeleteTextures(1, &tex);
     glDeleteBuffers(1, &ssbo);
     glDeleteProgram(prog);

@@ -12,14 +12,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include "svo_atomic.h"
 
 struct svo_nanovdb_grid {
     nanovdb::GridHandle<nanovdb::HostBuffer> handle;
@@ -230,11 +227,15 @@ void svo_peer_view_ray(const svo_peer_view *v, int i, int j, double dir[3])
 }
 
 svo_status svo_nanovdb_render_tau(const svo_nanovdb_grid *g, const svo_peer_view *v,
-                                  const svo_nanovdb_render_options *opt, float *tau,
+                                  const svo_nanovdb_render_options *opt, svo_view_frame *out,
                                   svo_error *err)
 {
-    if (!g || !v || !tau)
+    if (!g || !v || !out || !out->aux)
         return svo_error_set(err, SVO_ERR_ARG, "svo_nanovdb_render_tau: NULL argument");
+    if (out->width != v->width || out->height != v->height)
+        return svo_error_set(err, SVO_ERR_ARG, "svo_nanovdb_render_tau: a %dx%d frame for a "
+                             "%dx%d view", out->width, out->height, v->width, v->height);
+    float *tau = out->aux;
     double sigma = opt && opt->sigma_scale > 0.0 ? opt->sigma_scale : 1.0;
     double stop_raw = opt && opt->tau_stop > 0.0 ? opt->tau_stop / sigma : 1e300;
     int threads = opt && opt->threads > 0 ? opt->threads : (int)std::thread::hardware_concurrency();
@@ -255,7 +256,7 @@ svo_status svo_nanovdb_render_tau(const svo_nanovdb_grid *g, const svo_peer_view
                 double t0, t1, raw = 0.0;
                 if (clip_box(eye, dir, lo, hi, t0, t1))
                     raw = integrate(acc, RayT(eye, dir, t0, t1), t1, stop_raw);
-                tau[(size_t)j * (size_t)v->width + (size_t)i] = (float)(sigma * raw);
+                tau[((size_t)j * (size_t)v->width + (size_t)i) * 4] = (float)(sigma * raw);
             }
         }
     };
@@ -272,208 +273,4 @@ svo_status svo_nanovdb_render_tau(const svo_nanovdb_grid *g, const svo_peer_view
     return SVO_OK;
 }
 
-static svo_status write_all(const char *path, const std::string &bytes, svo_error *err)
-{
-    svo_atomic a;
-    svo_status s = svo_atomic_begin(&a, path, err);
-    if (s != SVO_OK)
-        return s;
-    s = svo_atomic_write(&a, bytes.data(), bytes.size(), err);
-    if (s != SVO_OK) {
-        svo_atomic_abort(&a);
-        return s;
-    }
-    return svo_atomic_commit(&a, err);
-}
-
-svo_status svo_nanovdb_write_pfm(const char *path, const float *tau, int width, int height,
-                                 svo_error *err)
-{
-    char head[64];
-    int n = std::snprintf(head, sizeof head, "Pf\n%d %d\n-1.0\n", width, height);
-    std::string bytes(head, (size_t)n);
-    const uint16_t probe = 1;
-    const bool little = *(const uint8_t *)&probe == 1;
-    for (int j = height - 1; j >= 0; j--)
-        for (int i = 0; i < width; i++) {
-            float f = tau[(size_t)j * (size_t)width + (size_t)i];
-            unsigned char c[4];
-            std::memcpy(c, &f, 4);
-            if (!little)
-                std::swap(c[0], c[3]), std::swap(c[1], c[2]);
-            bytes.append((const char *)c, 4);
-        }
-    return write_all(path, bytes, err);
-}
-
-double svo_nanovdb_median(const double *v, int n)
-{
-    if (n <= 0)
-        return 0.0;
-    std::vector<double> s(v, v + n);
-    std::sort(s.begin(), s.end());
-    return n % 2 ? s[(size_t)n / 2] : 0.5 * (s[(size_t)n / 2 - 1] + s[(size_t)n / 2]);
-}
-
-svo_status svo_nanovdb_write_stats(const char *path, const char *device, int width, int height,
-                                   const double *frame_ms, int frames, svo_error *err)
-{
-    double mn = frames ? *std::min_element(frame_ms, frame_ms + frames) : 0.0;
-    double mx = frames ? *std::max_element(frame_ms, frame_ms + frames) : 0.0;
-    std::string dev;
-    for (const char *p = device; p && *p; p++) {
-        if (*p == '"' || *p == '\\')
-            dev += '\\';
-        if ((unsigned char)*p >= 0x20)
-            dev += *p;
-    }
-    char buf[512];
-    std::snprintf(buf, sizeof buf,
-                  "{\n  \"device\": \"%s\",\n  \"width\": %d,\n  \"height\": %d,\n"
-                  "  \"warmup_frames\": 1,\n  \"frames\": %d,\n"
-                  "  \"frame_ms\": {\"median\": %.6f, \"min\": %.6f, \"max\": %.6f, \"all\": [",
-                  dev.c_str(), width, height, frames, svo_nanovdb_median(frame_ms, frames), mn, mx);
-    std::string s(buf);
-    for (int i = 0; i < frames; i++) {
-        std::snprintf(buf, sizeof buf, "%s%.6f", i ? ", " : "", frame_ms[i]);
-        s += buf;
-    }
-    s += "]}\n}\n";
-    return write_all(path, s, err);
-}
-
 } // extern "C"
-
-namespace {
-
-bool parse_doubles(const char *s, double *out, int n)
-{
-    for (int k = 0; k < n; k++) {
-        char *end;
-        out[k] = std::strtod(s, &end);
-        if (end == s || !std::isfinite(out[k]))
-            return false;
-        if (k + 1 < n) {
-            if (*end != ',')
-                return false;
-            s = end + 1;
-        } else if (*end != 0) {
-            return false;
-        }
-    }
-    return true;
-}
-
-bool parse_int(const char *s, long lo, long hi, int *out)
-{
-    char *end;
-    long v = std::strtol(s, &end, 10);
-    if (end == s || *end != 0 || v < lo || v > hi)
-        return false;
-    *out = (int)v;
-    return true;
-}
-
-} // namespace
-
-extern "C" int svo_peer_parse_args(const char *tool, const char *usage_extra, int argc,
-                                   char **argv, svo_peer_args *o)
-{
-    std::memset(o, 0, sizeof *o);
-    o->camera.fov_deg = 45.0;
-    o->camera.width = 512;
-    o->camera.height = 384;
-    o->render.sigma_scale = 1.0;
-    o->render.tau_stop = std::log(1000.0);
-    o->render.threads = 2;
-    o->frames = 3;
-    int have_eye = 0, have_target = 0;
-    auto bad = [&](const char *opt, const char *val) {
-        std::fprintf(stderr, "%s: %s: '%s' is not allowed (see --help)\n", tool, opt, val);
-        return 2;
-    };
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *val = i + 1 < argc ? argv[i + 1] : nullptr;
-        static const char *const valued[] = {"--eye", "--target", "--fov", "--size",
-                                             "--sigma-scale", "--tau-stop", "--threads",
-                                             "--frames", "--grid", "--optical-depth",
-                                             "--stats", "--pnanovdb"};
-        for (const char *name : valued)
-            if (!val && std::strcmp(a, name) == 0) {
-                std::fprintf(stderr, "%s: %s needs a value\n", tool, name);
-                return 2;
-            }
-        auto takes = [&](const char *name) {
-            if (std::strcmp(a, name) != 0)
-                return false;
-            i++;
-            return true;
-        };
-        if (!std::strcmp(a, "-h") || !std::strcmp(a, "--help")) {
-            std::printf(
-                "Usage: %s FILE.vdb --eye X,Y,Z --target X,Y,Z [options]\n"
-                "A benchmark peer of svo-view --volume-only: per-pixel optical depth of the primary\n"
-                "rays through a float grid (NanoVDB, converted from OpenVDB), timed per frame.\n"
-                "  --fov DEG              vertical field of view (default 45), svo-view's pinhole\n"
-                "  --size WxH             image size (default 512x384)\n"
-                "  --sigma-scale S        tau = S * sum(density * length) (default 1)\n"
-                "  --tau-stop T           a ray stops once tau > T (default ln 1000, svo-view's)\n"
-                "  --no-ray-stop          integrate every ray to its end (--tau-stop 0)\n"
-                "  --threads N            CPU threads (default 2)\n"
-                "  --frames N             timed frames after 1 warm-up (default 3)\n"
-                "  --grid NAME            the grid (default: density, else the first float grid)\n"
-                "  --optical-depth F.pfm  per-pixel tau as svo-view writes it\n"
-                "  --stats F.json         frame ms median/min/max as svo-view --stats writes it\n"
-                "%s",
-                tool, usage_extra ? usage_extra : "");
-            return 0;
-        } else if (takes("--eye")) {
-            if (!parse_doubles(val, o->camera.eye, 3)) return bad("--eye", val);
-            have_eye = 1;
-        } else if (takes("--target")) {
-            if (!parse_doubles(val, o->camera.target, 3)) return bad("--target", val);
-            have_target = 1;
-        } else if (takes("--fov")) {
-            if (!parse_doubles(val, &o->camera.fov_deg, 1) || !(o->camera.fov_deg >= 0.001) ||
-                o->camera.fov_deg > 179.0)
-                return bad("--fov", val);
-        } else if (takes("--size")) {
-            int w = 0, h = 0;
-            if (std::sscanf(val, "%dx%d", &w, &h) != 2 || w < 1 || h < 1 || w > 16384 || h > 16384)
-                return bad("--size", val);
-            o->camera.width = w;
-            o->camera.height = h;
-        } else if (takes("--sigma-scale")) {
-            if (!parse_doubles(val, &o->render.sigma_scale, 1) || !(o->render.sigma_scale > 0.0))
-                return bad("--sigma-scale", val);
-        } else if (takes("--tau-stop")) {
-            if (!parse_doubles(val, &o->render.tau_stop, 1) || o->render.tau_stop < 0.0)
-                return bad("--tau-stop", val);
-        } else if (!std::strcmp(a, "--no-ray-stop")) {
-            o->render.tau_stop = 0.0;
-        } else if (takes("--threads")) {
-            if (!parse_int(val, 1, 256, &o->render.threads)) return bad("--threads", val);
-        } else if (takes("--frames")) {
-            if (!parse_int(val, 1, 100000, &o->frames)) return bad("--frames", val);
-        } else if (takes("--grid")) {
-            o->grid = val;
-        } else if (takes("--optical-depth")) {
-            o->optical_depth = val;
-        } else if (takes("--stats")) {
-            o->stats = val;
-        } else if (takes("--pnanovdb")) {
-            o->shader_header = val;
-        } else if (a[0] == '-' || o->path) {
-            std::fprintf(stderr, "%s: '%s' is not allowed here (see --help)\n", tool, a);
-            return 2;
-        } else {
-            o->path = a;
-        }
-    }
-    if (!o->path || !have_eye || !have_target) {
-        std::fprintf(stderr, "%s: FILE.vdb, --eye and --target are needed (see --help)\n", tool);
-        return 2;
-    }
-    return -1;
-}

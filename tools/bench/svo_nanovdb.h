@@ -8,8 +8,11 @@
  *   svo_nanovdb_render_options opt = {0};
  *   opt.sigma_scale = 0.01; opt.tau_stop = 0.0;     // 0: integrate the whole ray
  *   opt.threads = 2;
- *   svo_nanovdb_render_tau(g, &view, &opt, tau, &err);  // width*height floats, top row first
- *   svo_nanovdb_write_pfm("tau.pfm", tau, 512, 384, &err);
+ *   svo_view_frame f;
+ *   svo_view_frame_alloc(&f, 512, 384, &err);          // runtime/view_output.h
+ *   svo_nanovdb_render_tau(g, &view, &opt, &f, &err);  // tau into f.aux, top row first
+ *   svo_view_write_pfm("tau.pfm", &f, &err);           // as svo-view --optical-depth writes it
+ *   svo_view_frame_free(&f);
  *   svo_nanovdb_free(g);
  *
  * Not part of svo: built only when Debian's libnanovdb-dev (nanovdb/NanoVDB.h) is found, for
@@ -34,6 +37,7 @@
 #include <stdint.h>
 
 #include "svo_common.h"
+#include "view_output.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -87,21 +91,12 @@ typedef struct svo_nanovdb_render_options {
     int threads;                /* 0: one per core */
 } svo_nanovdb_render_options;
 
-/* tau of every pixel's primary ray (width * height floats, row j = 0 first), by
- * nanovdb::HDDA in double precision on threads (rows interleaved). */
+/* tau of every pixel's primary ray into out->aux's first channel (out is a frame of v's
+ * size; the other channels are left as they are), by nanovdb::HDDA in double precision on
+ * threads (rows interleaved). */
 svo_status svo_nanovdb_render_tau(const svo_nanovdb_grid *g, const svo_peer_view *v,
-                                  const svo_nanovdb_render_options *opt, float *tau,
+                                  const svo_nanovdb_render_options *opt, svo_view_frame *out,
                                   svo_error *err);
-
-/* Writes tau (row 0 = top) as svo-view --optical-depth does: "Pf", little-endian, rows
- * bottom to top; atomically. */
-svo_status svo_nanovdb_write_pfm(const char *path, const float *tau, int width, int height,
-                                 svo_error *err);
-
-/* Writes {"device", "width", "height", "frames", "frame_ms": {"median", "min", "max",
- * "all"}} in the layout of svo-view --stats (tools/bench/bench.sh reads the median). */
-svo_status svo_nanovdb_write_stats(const char *path, const char *device, int width, int height,
-                                   const double *frame_ms, int frames, svo_error *err);
 
 /* What both peers' command lines take (the names and meanings of svo-view's options):
  *   PEER FILE.vdb --eye X,Y,Z --target X,Y,Z [--fov DEG] [--size WxH] [--sigma-scale S]
@@ -110,20 +105,27 @@ svo_status svo_nanovdb_write_stats(const char *path, const char *device, int wid
  * Defaults: fov 45, 512x384, sigma 1, tau stop ln(1000) (svo-view's, Beer-Lambert),
  * threads 2, frames 3 (after 1 warm-up). */
 typedef struct svo_peer_args {
+    const char *tool;          /* the peer's name, for its messages and its stats' "tool" */
     const char *path, *grid, *optical_depth, *stats, *shader_header;
     svo_peer_camera camera;
     svo_nanovdb_render_options render;
     int frames;
 } svo_peer_args;
 
-/* Parses argv into *out; prints usage (usage_extra appended: the peer's own options, such
- * as "--pnanovdb PATH") or a one-line error naming tool. Returns -1 to go on, else the exit
- * status (0 for --help, 2 for a usage error). --pnanovdb PATH sets shader_header. */
+/* Parses argv into *out (values through tools/common/tool_util.h's parsers); prints usage
+ * (usage_extra appended: the peer's own options, such as "--pnanovdb PATH") or a one-line
+ * error naming tool. Returns -1 to go on, else the exit status (0 for --help, 2 for a
+ * usage error). --pnanovdb PATH sets shader_header. */
 int svo_peer_parse_args(const char *tool, const char *usage_extra, int argc, char **argv,
                         svo_peer_args *out);
 
-/* The median of n values (sorts a copy); 0 when n == 0. */
-double svo_nanovdb_median(const double *v, int n);
+/* Writes what a->optical_depth and a->stats ask for with svo-view's own writers:
+ * svo_view_write_pfm of f, and svo_view_write_stats (svo-view --stats's JSON, which
+ * tools/bench/bench.sh reads the median from) of device, a's settings, info's active box as
+ * "dims" and the frames' times; keys a peer has no value for are 0, false or null. */
+svo_status svo_peer_write_outputs(const svo_peer_args *a, const svo_nanovdb_info *info,
+                                  const char *device, const svo_view_frame *f,
+                                  const double *frame_ms, svo_error *err);
 
 #ifdef __cplusplus
 }

@@ -77,6 +77,21 @@ int svo_tool_parse_size(const char *tool, const char *opt, const char *s, uint64
     return 1;
 }
 
+int svo_tool_parse_wxh(const char *s, int *w, int *h)
+{
+    char *end;
+    long a = strtol(s, &end, 10);
+    if (end == s || *end != 'x')
+        return 0;
+    const char *t = end + 1;
+    long b = strtol(t, &end, 10);
+    if (end == t || *end != 0 || a < 1 || b < 1 || a > 16384 || b > 16384)
+        return 0;
+    *w = (int)a;
+    *h = (int)b;
+    return 1;
+}
+
 int svo_tool_parse_max_memory(const char *tool, const char *s, uint64_t *out)
 {
     return svo_tool_parse_size(tool, "--max-memory", s, (uint64_t)64 << 20, (uint64_t)1 << 40, out);

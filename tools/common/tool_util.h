@@ -40,6 +40,8 @@ int svo_tool_parse_double(const char *tool, const char *opt, const char *s, doub
  * or "iB" may follow, any case): "512M", "2GiB". Rejects values outside [lo, hi]. */
 int svo_tool_parse_size(const char *tool, const char *opt, const char *s, uint64_t lo,
                         uint64_t hi, uint64_t *out);
+/* An image size "WxH", each 1..16384; prints nothing (each tool words its own error). */
+int svo_tool_parse_wxh(const char *s, int *w, int *h);
 /* "X,Y,Z"; a single "N" means N,N,N when allow_single is set. */
 int svo_tool_parse_long3(const char *tool, const char *opt, const char *s, long lo, long hi,
                          int allow_single, long out[3]);

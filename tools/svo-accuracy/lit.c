@@ -45,7 +45,9 @@
 #include <unistd.h>
 
 #include "svo_oracle_image.h"
+#include "svo_oracle_ray.h"
 #include "svo_packed.h"
+#include "tool_util.h"
 #include "view_scene.h"
 
 #define LIT_MAX_THREADS 256
@@ -72,8 +74,8 @@ typedef struct lit_scene {
     int n[3];
     const float *v;
     double m[12];           /* rows of [M^-1 | -M^-1 b]: scene to lattice */
-    double eye[3], eye_lat[3], fwd[3], right[3], up[3];
-    double tan_y, aspect;
+    double eye[3], eye_lat[3];
+    svo_oracle_camera cam;
     int width, height;
     int absorb, directional;
     int lit;                /* 0: albedo or light colour 0, so no light reaches the eye */
@@ -99,16 +101,12 @@ typedef struct lit_walk {
 static int walk_begin(lit_walk *w, const lit_scene *s, const double o[3], const double d[3],
                       double t0, double t1)
 {
-    for (int a = 0; a < 3; a++) {
-        if (d[a] == 0.0) {
-            if (!(o[a] >= 0.0 && o[a] < (double)s->n[a]))
-                return 0;
-            continue;
-        }
-        double ta = -o[a] / d[a], tb = ((double)s->n[a] - o[a]) / d[a];
-        t0 = fmax(t0, fmin(ta, tb));
-        t1 = fmin(t1, fmax(ta, tb));
-    }
+    const double lo[3] = {0.0, 0.0, 0.0}, hi[3] = {s->n[0], s->n[1], s->n[2]};
+    double b0, b1;
+    if (!svo_oracle_slab(o, d, lo, hi, &b0, &b1))
+        return 0;
+    t0 = fmax(t0, b0);
+    t1 = fmin(t1, b1);
     if (!(t0 < t1))
         return 0;
     for (int a = 0; a < 3; a++) {
@@ -234,14 +232,8 @@ static void scatter_piece(const lit_scene *s, const double d[3], const double ld
 /* Pixel (i, j), j = 0 the top row, through svo-view's pinhole camera (docs/viewer.md). */
 static void lit_pixel(const lit_scene *s, int i, int j, double c[3])
 {
-    double sx = (double)(2 * i + 1 - s->width) / s->width * s->tan_y * s->aspect;
-    double sy = (double)(s->height - 2 * j - 1) / s->height * s->tan_y;
     double d[3], ld[3];
-    for (int a = 0; a < 3; a++)
-        d[a] = s->fwd[a] + s->right[a] * sx + s->up[a] * sy;
-    double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    for (int a = 0; a < 3; a++)
-        d[a] /= len;
+    svo_oracle_camera_dir(&s->cam, i, j, d);
     to_lattice_dir(s->m, d, ld);
     c[0] = c[1] = c[2] = 0.0;
     double tcam = 1.0, tau = 0.0, ta, tb, rho;
@@ -316,13 +308,6 @@ static void lit_render(const lit_scene *s, int threads, float *rgb)
 
 /* ---- the scene from the file and the options ---- */
 
-static void cross3(const double a[3], const double b[3], double out[3])
-{
-    out[0] = a[1] * b[2] - a[2] * b[1];
-    out[1] = a[2] * b[0] - a[0] * b[2];
-    out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
 static double normalize3(double v[3])
 {
     double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
@@ -332,27 +317,19 @@ static double normalize3(double v[3])
     return l;
 }
 
-/* svo-view's camera frame from the eye and the target (svo_view_scene_fill's rule):
- * right = fwd x +y, +x when looking straight up or down; up = right x fwd. */
+/* svo-view's camera frame from the eye and the target (the oracles' copy of
+ * svo_view_scene_fill's rule). */
 static svo_status lit_camera(lit_scene *s, const double eye[3], const double target[3],
                              double fov_deg, svo_error *err)
 {
+    double f[3];
     for (int a = 0; a < 3; a++) {
         s->eye[a] = eye[a];
-        s->fwd[a] = target[a] - eye[a];
+        f[a] = target[a] - eye[a];
     }
-    if (!(normalize3(s->fwd) > 0.0))
+    if (!(normalize3(f) > 0.0))
         return svo_error_set(err, SVO_ERR_ARG, "eye and target are the same point");
-    const double up_world[3] = {0.0, 1.0, 0.0};
-    cross3(s->fwd, up_world, s->right);
-    if (normalize3(s->right) < 1e-12) {
-        s->right[0] = 1.0;
-        s->right[1] = s->right[2] = 0.0;
-    }
-    cross3(s->right, s->fwd, s->up);
-    normalize3(s->up);
-    s->tan_y = tan(fov_deg * M_PI / 360.0);
-    s->aspect = (double)s->width / (double)s->height;
+    svo_oracle_camera_init(&s->cam, eye, target, fov_deg, s->width, s->height);
     to_lattice_point(s->m, s->eye, s->eye_lat);
     return SVO_OK;
 }
@@ -473,21 +450,6 @@ static int parse_triple(const char *s, double lo, double hi, double out[3])
            parse_number(c, lo, hi, &out[2]);
 }
 
-static int parse_size(const char *s, int *w, int *h)
-{
-    char *end;
-    long a = strtol(s, &end, 10);
-    if (end == s || *end != 'x')
-        return 0;
-    const char *t = end + 1;
-    long b = strtol(t, &end, 10);
-    if (end == t || *end != 0 || a < 1 || b < 1 || a > 16384 || b > 16384)
-        return 0;
-    *w = (int)a;
-    *h = (int)b;
-    return 1;
-}
-
 /* An option with a number or a triple: 1 taken, 0 not one of these, 2 a bad value. */
 static int parse_value_option(const char *opt, const char *arg, lit_options *o)
 {
@@ -536,7 +498,7 @@ static int parse_other_option(const char *opt, const char *arg, lit_options *o)
 {
     double v;
     if (!strcmp(opt, "--size"))
-        return parse_size(arg, &o->width, &o->height) ? 1 : lit_bad(opt, arg, "WxH, 1..16384 each");
+        return svo_tool_parse_wxh(arg, &o->width, &o->height) ? 1 : lit_bad(opt, arg, "WxH, 1..16384 each");
     if (!strcmp(opt, "-o")) {
         o->out = arg;
         return 1;

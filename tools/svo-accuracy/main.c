@@ -1,7 +1,8 @@
 /* svo-accuracy: the exact reference of tools/bench/bench_accuracy.sh, and the error of a render
- * against it. Independent of the renderer's integration: its own double-precision rays,
- * slab tests and cell walks; only the placement (svo_view_place), default camera and
- * default sigma are svo-view's, so both look at the same scene.
+ * against it. Independent of the renderer's integration: the test oracles' double-precision
+ * rays and slab tests (tests/oracles/svo_oracle_ray.h) and its own cell walks; only the
+ * placement (svo_view_place), default camera and default sigma are svo-view's, so both look
+ * at the same scene.
  *
  *   svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] -o REF.pfm
  *       tau of every pixel's ray, exact in double: nearest, the sum over voxels of density
@@ -36,6 +37,7 @@
 
 #include "lit.h"
 #include "svo_oracle_image.h"
+#include "svo_oracle_ray.h"
 #include "svo_packed.h"
 #include "view_scene.h"
 
@@ -74,25 +76,6 @@ static double trilinear(const grid *g, const double p[3])
         s += w * at(g, b[0] + (k & 1), b[1] + ((k >> 1) & 1), b[2] + ((k >> 2) & 1));
     }
     return s;
-}
-
-static int slab(const double o[3], const double d[3], const double lo[3], const double hi[3],
-                double *t0, double *t1)
-{
-    double a0 = -INFINITY, a1 = INFINITY;
-    for (int a = 0; a < 3; a++) {
-        if (d[a] == 0) {
-            if (o[a] < lo[a] || o[a] >= hi[a])
-                return 0;
-            continue;
-        }
-        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
-        a0 = fmax(a0, fmin(ta, tb));
-        a1 = fmin(a1, fmax(ta, tb));
-    }
-    *t0 = a0;
-    *t1 = a1;
-    return a0 < a1;
 }
 
 /* Walks the lattice lo + k * cell (shift 0: voxel faces; 0.5: texel centres) from t0 to t1
@@ -194,23 +177,8 @@ static int cmd_ref(int argc, char **argv)
         g.cell[a] = pl.cell[a];
     }
     /* svo-view's camera (docs/viewer.md), in double. */
-    double f[3], r[3], u[3], l = 0;
-    for (int a = 0; a < 3; a++) {
-        f[a] = st.target[a] - st.eye[a];
-        l += f[a] * f[a];
-    }
-    for (int a = 0; a < 3; a++)
-        f[a] /= sqrt(l);
-    r[0] = -f[2];
-    r[1] = 0;
-    r[2] = f[0];
-    l = sqrt(r[0] * r[0] + r[2] * r[2]);
-    r[0] /= l;
-    r[2] /= l;
-    u[0] = r[1] * f[2] - r[2] * f[1];
-    u[1] = r[2] * f[0] - r[0] * f[2];
-    u[2] = r[0] * f[1] - r[1] * f[0];
-    double th = tan(st.fov_deg * M_PI / 360.0);
+    svo_oracle_camera cam;
+    svo_oracle_camera_init(&cam, st.eye, st.target, st.fov_deg, w, h);
     double plo[3], phi[3];
     for (int a = 0; a < 3; a++) {
         plo[a] = pl.platform_c[a] - pl.platform_h[a];
@@ -219,17 +187,11 @@ static int cmd_ref(int argc, char **argv)
     float *tau = calloc((size_t)w * h, sizeof(float));
     for (int j = 0; j < h; j++)
         for (int i = 0; i < w; i++) {
-            double sx = (double)(2 * i + 1 - w) / w * th * w / h;
-            double sy = (double)(h - 2 * j - 1) / h * th, d[3];
-            for (int a = 0; a < 3; a++)
-                d[a] = f[a] + r[a] * sx + u[a] * sy;
-            l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-            for (int a = 0; a < 3; a++)
-                d[a] /= l;
-            double t0, t1, p0, p1;
-            if (!slab(st.eye, d, pl.box_min, pl.box_max, &t0, &t1) || t1 <= 0)
+            double d[3], t0, t1, p0, p1;
+            svo_oracle_camera_dir(&cam, i, j, d);
+            if (!svo_oracle_slab(st.eye, d, pl.box_min, pl.box_max, &t0, &t1) || t1 <= 0)
                 continue;
-            if (slab(st.eye, d, plo, phi, &p0, &p1) && p1 > 0 && p0 < t0)
+            if (svo_oracle_slab(st.eye, d, plo, phi, &p0, &p1) && p1 > 0 && p0 < t0)
                 continue; /* the platform is in front */
             tau[(size_t)j * w + i] = (float)walk(&g, st.eye, d, fmax(t0, 0.0), t1, linear);
         }

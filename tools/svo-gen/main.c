@@ -565,6 +565,10 @@ static int parse_args(int argc, char **argv, gen_args *a)
     }
     if (optind < argc)
         return svo_tool_usage_error(TOOL, "unexpected argument '%s'", argv[optind]);
+    /* Checked here: the library reads low = high = 0 as "the defaults". */
+    if (!(a->opt.low < a->opt.high))
+        return svo_tool_usage_error(TOOL, "--low %g must be below --high %g", a->opt.low,
+                                    a->opt.high);
     if (a->json && a->out && strcmp(a->out, "-") == 0)
         return svo_tool_usage_error(TOOL, "--json: not allowed with -o - (both write to standard "
                                           "output)");

@@ -125,21 +125,6 @@ static void usage(FILE *f)
 "\n" SVO_TOOL_EXIT_HELP);
 }
 
-static int parse_size(const char *s, int *w, int *h)
-{
-    char *end;
-    long a = strtol(s, &end, 10);
-    if (end == s || *end != 'x')
-        return 0;
-    const char *t = end + 1;
-    long b = strtol(t, &end, 10);
-    if (end == t || *end != 0 || a < 1 || b < 1 || a > 16384 || b > 16384)
-        return 0;
-    *w = (int)a;
-    *h = (int)b;
-    return 1;
-}
-
 static void print_note(const char *message, void *user)
 {
     (void)user;
@@ -360,7 +345,7 @@ static int parse_args(int argc, char **argv, svo_view_options *o, int *volume_si
         switch (c) {
         case OPT_HEADLESS: o->headless = 1; break;
         case OPT_SIZE:
-            if (!parse_size(optarg, &o->width, &o->height))
+            if (!svo_tool_parse_wxh(optarg, &o->width, &o->height))
                 return svo_tool_usage_error(tool, "--size: '%s' is not WxH (allowed: 1..16384 each)",
                                             optarg);
             break;

@@ -18,7 +18,7 @@ extern "C" {
  * before fork): the parent copies it once the child is done and trusts none of it. Next to
  * it the child sends its result through a pipe: for an import the .svol records and then
  * the 192-byte header (svo_volume_write_stream), for a listing count svo_vdb_grid_info.
- * A child with test_fault SVO_VDB_FAULT_REPLY copies its input file's first
+ * A child with the fault SVO_VDB_FAULT_REPLY copies its input file's first
  * offsetof(magic) - offsetof(seccomp) bytes over the fields from seccomp on, sends the rest
  * of the file as its result and sets magic: the tests and fuzz_vdb forge replies that way. */
 #define SVO_VDB_SANDBOX_MAGIC 0x56444253u /* "SBDV" */
@@ -34,6 +34,27 @@ typedef struct svo_vdb_sandbox_reply {
     uint64_t count;               /* listing: grids sent */
     volatile uint32_t magic;      /* SVO_VDB_SANDBOX_MAGIC, written last */
 } svo_vdb_sandbox_reply;
+
+/* What a test makes the sandboxed child do instead of reading (svo_vdb_import_faulted). */
+enum {
+    SVO_VDB_FAULT_NONE = 0,
+    SVO_VDB_FAULT_SYSCALL,     /* call socket(): the filter kills it */
+    SVO_VDB_FAULT_OPEN,        /* open a file by name: the filter kills it */
+    SVO_VDB_FAULT_CRASH,       /* write through a null pointer: SIGSEGV */
+    SVO_VDB_FAULT_SPIN,        /* loop on the CPU until a limit stops it */
+    SVO_VDB_FAULT_SLEEP,       /* sleep until the wall-clock limit kills it */
+    SVO_VDB_FAULT_ALLOC,       /* allocate and touch memory until the limit refuses it */
+    SVO_VDB_FAULT_NO_SECCOMP,  /* behave as if the kernel refused the filter, then read */
+    SVO_VDB_FAULT_REPLY        /* send the input file's bytes back as its reply (a lying child) */
+};
+
+/* svo_vdb_import and svo_vdb_list_ex with the child told to misbehave (fault:
+ * SVO_VDB_FAULT_*; SVO_VDB_FAULT_NONE is the public call): the tests' and fuzz_vdb's hook. */
+svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options *opt, int fault,
+                                  svo_volume *out, svo_vdb_import_report *report,
+                                  svo_error *err);
+svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *opt, int fault,
+                                svo_vdb_grid_info **grids, size_t *count, svo_error *err);
 
 svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
                              svo_volume *out, svo_vdb_import_report *report, svo_error *err);
