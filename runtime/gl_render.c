@@ -34,11 +34,14 @@ static GLenum gl_take_error(void)
     return first;
 }
 
-/* Program index of a lighting, mode and traversal: absorb's traversals, then its texture
- * mode; then scatter's. */
-static int variant_of(int lighting, int mode, int traversal)
+/* Program index of a lighting, shadow method, mode and traversal: absorb's traversals, then
+ * its texture mode; then scatter's with shadow rays (or none); then scatter's reading the
+ * shadow cache, without split leaves and with them (splits: svo_scene.lighting.z). */
+static int variant_of(int lighting, int shadows, int splits, int mode, int traversal)
 {
     int base = lighting == SVO_LIGHTING_SCATTER ? SVO_TRAVERSAL_COUNT + 1 : 0;
+    if (lighting == SVO_LIGHTING_SCATTER && shadows == SVO_SHADOWS_CACHE)
+        base = (splits != 0 && mode == SVO_MODE_OCTREE ? 3 : 2) * (SVO_TRAVERSAL_COUNT + 1);
     if (mode == SVO_MODE_TEXTURE)
         return base + SVO_TRAVERSAL_COUNT;
     return base + (traversal >= 0 && traversal < SVO_TRAVERSAL_COUNT ? traversal
@@ -54,12 +57,15 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
     if (s != SVO_OK)
         return s;
     int k = variant % (SVO_TRAVERSAL_COUNT + 1);
-    char defs[160];
-    snprintf(defs, sizeof defs,
+    int block = variant / (SVO_TRAVERSAL_COUNT + 1);
+    char defs[200];
+    int n = snprintf(defs, sizeof defs,
              "#define SVO_ONLY_LIGHTING %d\n#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
              variant > SVO_TRAVERSAL_COUNT ? SVO_LIGHTING_SCATTER : SVO_LIGHTING_ABSORB,
              k == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
              k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k);
+    if (block > 0 && n > 0 && (size_t)n < sizeof defs)
+        snprintf(defs + n, sizeof defs - (size_t)n, "#define SVO_ONLY_SHADOW_CACHE %d\n", block - 1);
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     const char *srcs[3] = {src, defs, src + head};
@@ -88,8 +94,8 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
     r->max_3d_texture = t3;
     /* The default variant now, so a GL that cannot build the shader is found at start
      * (svo-view then falls back to --cpu); the others when a frame first needs them. */
-    svo_status s = build_program(r, variant_of(SVO_LIGHTING_ABSORB, SVO_MODE_OCTREE,
-                                               SVO_TRAVERSAL_DEFAULT), err);
+    svo_status s = build_program(r, variant_of(SVO_LIGHTING_ABSORB, SVO_SHADOWS_RAY, 0,
+                                               SVO_MODE_OCTREE, SVO_TRAVERSAL_DEFAULT), err);
     if (s != SVO_OK)
         return s;
 
@@ -247,7 +253,7 @@ void svo_gl_set_filter(svo_gl_renderer *r, int linear)
 
 svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err)
 {
-    int v = variant_of(scene->lighting.x, scene->mode.x, scene->mode.y);
+    int v = variant_of(scene->lighting.x, scene->image.z, scene->lighting.z, scene->mode.x, scene->mode.y);
     if (!r->programs[v]) {
         svo_status s = build_program(r, v, err);
         if (s != SVO_OK)
@@ -272,6 +278,11 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
         glBindImageTexture(3, r->state_tex[0], 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32F);
         glBindImageTexture(4, r->state_tex[1], 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32F);
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, r->pending_ssbo);
+        /* The shadow cache (svo_gl_shadow_cache), or the dummies where there is none. */
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, r->tlight_ssbo ? r->tlight_ssbo : r->dummy_ssbo);
+        glActiveTexture(GL_TEXTURE1);
+        glBindTexture(GL_TEXTURE_3D, r->tlight_tex ? r->tlight_tex : r->dummy_tex);
+        glActiveTexture(GL_TEXTURE0);
     }
     return SVO_OK;
 }

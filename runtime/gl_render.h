@@ -28,15 +28,21 @@
 extern "C" {
 #endif
 
-/* Programs: one per lighting, mode and traversal (octree with each traversal, then texture). */
-#define SVO_GL_VARIANTS (2 * (SVO_TRAVERSAL_COUNT + 1))
+/* Programs: one per lighting (scatter three times: with shadow rays or none, reading the
+ * shadow cache, and reading one with split leaves), mode and traversal (octree with each
+ * traversal, then texture). */
+#define SVO_GL_VARIANTS (4 * (SVO_TRAVERSAL_COUNT + 1))
 
 typedef struct svo_gl_renderer {
-    unsigned programs[SVO_GL_VARIANTS]; /* absorb's variants, then scatter's; 0 until used */
+    unsigned programs[SVO_GL_VARIANTS]; /* absorb's variants, then scatter's (rays, then the
+                                           cache's, then with split leaves); 0 until used */
     unsigned ubo, ssbo, volume_tex, color_tex, aux_tex, dummy_tex, dummy_ssbo, fbo;
     unsigned radiance_tex;     /* rgba32f: each pixel's linear colour, written when asked */
     unsigned state_tex[2];     /* rgba32f: a scatter pixel's state between passes */
     unsigned pending_ssbo;     /* the count of pixels a scatter pass left unfinished */
+    unsigned tlight_ssbo;      /* scatter: the shadow cache to bind (SSBO 2) and the T_light */
+    unsigned tlight_tex;       /* texture (unit 1); 0: none. Set by svo_gl_shadow_cache, which
+                                  owns them */
     int scatter;               /* the frame's lighting is scatter: tiles take passes */
     int passes;                /* dispatches of the last frame (all tiles, all passes) */
     int want_radiance;         /* 1: the frame writes radiance_tex (svo_gl_read_frame reads

@@ -15,6 +15,8 @@
 #include "cpu_render.h"
 #include "gl_context.h"
 #include "gl_render.h"
+#include "gl_shadow_cache.h"
+#include "shadow_cache.h"
 #include "svo_packed.h"
 #include "view_output.h"
 #include "view_scene.h"
@@ -48,8 +50,31 @@ const char *svo_view_lighting_name(int lighting)
 
 const char *svo_view_shadows_name(int shadows)
 {
-    return shadows == SVO_SHADOWS_OFF ? "off" : (shadows == SVO_SHADOWS_RAY ? "ray" : NULL);
+    switch (shadows) {
+    case SVO_SHADOWS_OFF: return "off";
+    case SVO_SHADOWS_RAY: return "ray";
+    case SVO_SHADOWS_CACHE: return "cache";
+    default: return NULL;
+    }
 }
+
+/* What the shadow cache of a mode was built for: when any of it changes, it is rebuilt. */
+typedef struct cache_key {
+    int traversal, directional, up, no_ray_stop;
+    double light[3], light_dir[3], sigma_scale, shadow_step;
+} cache_key;
+
+/* The shadow cache (--shadows cache), per mode (SVO_MODE_*): made on first use. */
+typedef struct app_cache {
+    svo_shadow_cache_lists lists;  /* the octree's work lists */
+    float *cpu[2];                 /* the --cpu path's cache buffer and T_light texels */
+    int32_t tex_dims[3];           /* the T_light texture's texels */
+    svo_gl_shadow_cache gl;
+    int made[2], valid[2];
+    cache_key key[2];
+    double ms;                     /* the last rebuild's time */
+    int rebuilt;                   /* 1 once a rebuild was made */
+} app_cache;
 
 typedef struct app {
     const svo_view_options *o;
@@ -67,6 +92,7 @@ typedef struct app {
     svo_cpu_ctx cpu;
     svo_view_frame frame;
     int up; /* the placement's svo_view_up (the U key cycles it) */
+    app_cache cache;
 } app;
 
 static double now_seconds(void)
@@ -143,12 +169,18 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     a->st.mode = o->mode;
     a->st.traversal = o->traversal > 0 ? o->traversal - 1 : SVO_TRAVERSAL_DEFAULT;
     a->st.composite = o->composite;
-    a->st.shadows = o->shadows > 0 ? o->shadows - 1 : SVO_SHADOWS_RAY;
-    if (o->no_shadows)
-        a->st.shadows = SVO_SHADOWS_OFF;
     a->st.volume_only = o->volume_only;
     a->st.no_ray_stop = o->no_ray_stop;
     app_load_lighting(a);
+    /* The default: the cache where the lit smoke reads one (octree), shadow rays else. */
+    int cache = a->st.lighting == SVO_LIGHTING_SCATTER && a->st.mode == SVO_MODE_OCTREE;
+    a->st.shadows = o->shadows > 0 ? o->shadows - 1 : (cache ? SVO_SHADOWS_CACHE : SVO_SHADOWS_RAY);
+    if (o->no_shadows)
+        a->st.shadows = SVO_SHADOWS_OFF;
+    if (o->shadow_depth > (int)a->packed.depth)
+        return svo_error_set(err, SVO_ERR_ARG, "--shadow-depth: %d is not allowed (allowed: 1..%u, "
+                             "the tree's depth)", o->shadow_depth, (unsigned)a->packed.depth);
+    a->st.shadow_depth = o->shadow_depth;
     a->filter_linear = o->filter_linear;
     a->cpu.tex_linear = o->filter_linear;
     s = svo_view_frame_alloc(&a->frame, width, height, err);
@@ -194,10 +226,94 @@ static svo_status app_fill(app *a, svo_error *err)
     return svo_view_scene_fill(&a->pl, &a->st, &a->packed, &a->cpu.scene, err);
 }
 
+/* The settings the mode's shadow cache depends on (the camera is not one of them: the cache
+ * holds T_light, which the eye does not change). */
+static cache_key app_cache_key(const app *a)
+{
+    cache_key k;
+    memset(&k, 0, sizeof k);
+    const svo_view_state *st = &a->st;
+    k.traversal = st->mode == SVO_MODE_OCTREE ? st->traversal : 0;
+    k.directional = st->directional;
+    k.up = a->up;
+    k.no_ray_stop = st->no_ray_stop;
+    if (st->directional) /* the light keys move the point light, which it does not use */
+        memcpy(k.light_dir, st->light_dir, sizeof k.light_dir);
+    else
+        memcpy(k.light, st->light, sizeof k.light);
+    k.sigma_scale = st->sigma_scale;
+    if (st->mode == SVO_MODE_TEXTURE)
+        k.shadow_step = st->shadow_step > 0.0 ? st->shadow_step : 2.0 * st->step;
+    return k;
+}
+
+/* Makes the mode's cache (its lists and buffers) the first time it is used. */
+static svo_status app_cache_make(app *a, int mode, svo_error *err)
+{
+    app_cache *c = &a->cache;
+    if (c->made[mode])
+        return SVO_OK;
+    svo_status s = SVO_OK;
+    if (mode == SVO_MODE_OCTREE) {
+        s = svo_shadow_cache_lists_make(&a->packed, a->st.shadow_depth, &c->lists, err);
+        if (s == SVO_OK && a->use_gpu)
+            s = svo_gl_shadow_cache_octree(&c->gl, &a->gr, &c->lists, a->packed.int_count, err);
+        else if (s == SVO_OK)
+            s = svo_shadow_cache_octree_alloc(&c->lists, a->packed.int_count, &c->cpu[mode], err);
+    } else {
+        int edge;
+        s = svo_shadow_cache_texture_size(a->packed.dims, c->tex_dims, &edge, err);
+        size_t n = (size_t)c->tex_dims[0] * (size_t)c->tex_dims[1] * (size_t)c->tex_dims[2];
+        if (s == SVO_OK && a->use_gpu)
+            s = svo_gl_shadow_cache_texture(&c->gl, &a->gr, c->tex_dims, err);
+        else if (s == SVO_OK)
+            s = svo_shadow_cache_alloc(n, &c->cpu[mode], err);
+    }
+    c->made[mode] = s == SVO_OK;
+    return s;
+}
+
+/* Rebuilds the shadow cache of the scene's mode when the frame reads it (scatter lighting,
+ * --shadows cache) and what it depends on changed since it was built; the scene must be
+ * filled. Points the CPU path at the mode's cache. */
+static svo_status app_cache_update(app *a, svo_error *err)
+{
+    app_cache *c = &a->cache;
+    int mode = a->st.mode;
+    if (a->st.lighting != SVO_LIGHTING_SCATTER || a->st.shadows != SVO_SHADOWS_CACHE)
+        return SVO_OK;
+    svo_status s = app_cache_make(a, mode, err);
+    if (s != SVO_OK)
+        return s;
+    a->cpu.tlight = c->cpu[mode];
+    a->cpu.tlight_count = mode == SVO_MODE_OCTREE ? c->lists.count : 0;
+    a->cpu.scene.lighting.z = mode == SVO_MODE_OCTREE && c->lists.split_count > 0;
+    memcpy(a->cpu.tlight_dims, c->tex_dims, sizeof c->tex_dims);
+    cache_key k = app_cache_key(a);
+    if (c->valid[mode] && memcmp(&k, &c->key[mode], sizeof k) == 0)
+        return SVO_OK;
+    double t0 = now_seconds();
+    if (a->use_gpu)
+        s = svo_gl_shadow_cache_rebuild(&c->gl, &a->gr, &a->cpu.scene, err);
+    else if (mode == SVO_MODE_OCTREE)
+        s = svo_shadow_cache_cpu_rebuild(&a->cpu, &c->lists, c->cpu[mode], a->o->threads, err);
+    else
+        s = svo_shadow_cache_cpu_texture(&a->cpu, c->tex_dims, c->cpu[mode], a->o->threads, err);
+    if (s != SVO_OK)
+        return s;
+    c->ms = 1000.0 * (now_seconds() - t0);
+    c->rebuilt = 1;
+    c->valid[mode] = 1;
+    c->key[mode] = k;
+    return SVO_OK;
+}
+
 /* One whole frame, waited for. */
 static svo_status app_render(app *a, svo_error *err)
 {
     svo_status s = app_fill(a, err);
+    if (s == SVO_OK)
+        s = app_cache_update(a, err);
     if (s != SVO_OK)
         return s;
     if (!a->use_gpu)
@@ -229,8 +345,13 @@ static svo_status app_start_gpu(app *a, svo_error *err)
 
 static void app_free(app *a)
 {
-    if (a->have_gr)
+    if (a->have_gr) {
+        svo_gl_shadow_cache_destroy(&a->cache.gl, &a->gr);
         svo_gl_renderer_destroy(&a->gr);
+    }
+    svo_shadow_cache_lists_free(&a->cache.lists);
+    free(a->cache.cpu[0]);
+    free(a->cache.cpu[1]);
     svo_gl_context_destroy(&a->gc);
     svo_view_frame_free(&a->frame);
     free(a->texels);
@@ -297,6 +418,9 @@ static void fill_stats(const app *a, int w, int h, int warm, int frames, const d
     for (int k = 0; k < 3; k++)
         st->light_dir[k] = l > 0.0 ? a->st.light_dir[k] / l : 0.0;
     st->radiance = o->radiance;
+    st->shadow_depth = a->cache.lists.depth > 0 ? a->cache.lists.depth : (int)a->packed.depth;
+    st->cache_ms = a->cache.rebuilt ? a->cache.ms : -1.0;
+    memcpy(st->cache_texels, a->cache.tex_dims, sizeof st->cache_texels);
 }
 
 static svo_status run_headless(app *a, svo_error *err)
@@ -334,6 +458,15 @@ static svo_status run_headless(app *a, svo_error *err)
     a->gr.want_radiance = o->radiance != NULL;
 
     int warm = o->stats || o->json ? 1 : 0;
+    /* The shadow cache before the frames (as the window makes it at start); when the frames
+     * are timed, after a warm-up rebuild, as they come after a warm-up frame. */
+    s = app_fill(a, err);
+    for (int k = 0; k < 1 + warm && s == SVO_OK; k++) {
+        a->cache.valid[a->st.mode] = 0;
+        s = app_cache_update(a, err);
+    }
+    if (s != SVO_OK)
+        return s;
     int frames = o->frames > 0 ? o->frames : 1;
     double *ms = calloc((size_t)frames, sizeof *ms);
     if (!ms)
@@ -424,8 +557,8 @@ static void on_resize(GLFWwindow *w, int width, int height)
 
 static const char keys_help[] =
     "svo-view keys: drag orbit, wheel zoom, arrows/PageUp/PageDown move the light, "
-    "M mode, T traversal, F filter, C composite, L lighting, H shadows, -/= step, ,/. sigma, "
-    "U up axis, R reset view, P screenshot, Q/Esc quit";
+    "M mode, T traversal, F filter, C composite, L lighting, H shadows (ray, cache, off), "
+    "-/= step, ,/. sigma, U up axis, R reset view, P screenshot, Q/Esc quit";
 
 static void save_shot(app *a, int *count)
 {
@@ -501,12 +634,17 @@ static int handle_key(app *a, GLFWwindow *w, int key, svo_view_state *initial, i
     case GLFW_KEY_F:
         a->filter_linear = !a->filter_linear;
         a->cpu.tex_linear = a->filter_linear;
-        if (a->use_gpu)
+        if (a->use_gpu) {
             svo_gl_set_filter(&a->gr, a->filter_linear);
+            if (svo_gl_shadow_cache_filter(&a->cache.gl, a->filter_linear, &err) != SVO_OK)
+                note(a, "%s", err.message);
+        }
         return 1;
     case GLFW_KEY_C: st->composite = 1 - st->composite; return 1;
-    case GLFW_KEY_H:
-        st->shadows = st->shadows == SVO_SHADOWS_OFF ? SVO_SHADOWS_RAY : SVO_SHADOWS_OFF;
+    case GLFW_KEY_H: /* ray, cache, off; the cache is rebuilt when the frame needs it */
+        st->shadows = st->shadows == SVO_SHADOWS_RAY     ? SVO_SHADOWS_CACHE
+                      : st->shadows == SVO_SHADOWS_CACHE ? SVO_SHADOWS_OFF
+                                                         : SVO_SHADOWS_RAY;
         return 1;
     case GLFW_KEY_L:
         st->lighting = st->lighting == SVO_LIGHTING_SCATTER ? SVO_LIGHTING_ABSORB : SVO_LIGHTING_SCATTER;
@@ -578,20 +716,24 @@ static svo_status window_events(app *a, window *w, int *changed, svo_error *err)
     return SVO_OK;
 }
 
-/* The mode, the frame rate and the device in the title, at most 4 times a second. */
+/* The mode, the frame rate and the device in the title, at most 4 times a second; with
+ * the cache, its last rebuild's time. */
 static void window_title(app *a, window *w)
 {
     double t = now_seconds();
     if (t - w->title_time > 0.25) {
-        char title[512];
+        char title[512], cache[64] = "";
+        if (a->st.lighting == SVO_LIGHTING_SCATTER && a->st.shadows == SVO_SHADOWS_CACHE &&
+            a->cache.rebuilt)
+            snprintf(cache, sizeof cache, " (rebuilt in %.0f ms)", a->cache.ms);
         snprintf(title, sizeof title,
-                 "svo-view - %s%s%s - %s - shadows %s - %.1f fps (%.1f ms) - step %.3g - %s",
+                 "svo-view - %s%s%s - %s - shadows %s%s - %.1f fps (%.1f ms) - step %.3g - %s",
                  svo_view_mode_name(a->st.mode),
                  a->st.mode == SVO_MODE_OCTREE ? "/" : (a->filter_linear ? "/linear" : "/nearest"),
                  a->st.mode == SVO_MODE_OCTREE ? svo_view_traversal_name(a->st.traversal) : "",
                  a->st.lighting == SVO_LIGHTING_SCATTER ? "scatter"
                                                         : svo_view_composite_name(a->st.composite),
-                 svo_view_shadows_name(a->st.shadows), 1000.0 / w->last_ms, w->last_ms,
+                 svo_view_shadows_name(a->st.shadows), cache, 1000.0 / w->last_ms, w->last_ms,
                  a->st.step, device_name(a));
         glfwSetWindowTitle(a->gc.window, title);
         w->title_time = t;
@@ -605,6 +747,8 @@ static svo_status window_frame(app *a, window *w, int changed, svo_error *err)
     svo_status s;
     if (changed || !w->frame_open) {
         s = app_fill(a, err);
+        if (s == SVO_OK)
+            s = app_cache_update(a, err); /* after a light move, a sigma change, ... */
         if (s != SVO_OK)
             return s;
         w->frame_open = 1;

@@ -40,7 +40,8 @@ typedef struct svo_view_options {
     int frames;           /* 0: 1 */
     int threads;          /* CPU path; 0: one per core */
     int no_shadows;       /* --no-shadows: as shadows = 1 + SVO_SHADOWS_OFF */
-    int shadows;          /* 1 + SVO_SHADOWS_*; 0: shadow rays */
+    int shadows;          /* 1 + SVO_SHADOWS_*; 0: the cache with scatter lighting in octree
+                             mode, else shadow rays */
     int lighting;         /* 1 + SVO_LIGHTING_*; 0: SVO_LIGHTING_DEFAULT (svo_shared.h) */
     int has_light_dir;    /* a directional light toward light_dir instead of the point light */
     double light_dir[3];
@@ -51,6 +52,8 @@ typedef struct svo_view_options {
     double ambient[3];    /* else 0.15 each */
     double background[3]; /* else 0.18, 0.22, 0.30 */
     double shadow_step;   /* texture mode's shadow-ray step; 0: twice the step */
+    int shadow_depth;     /* --shadow-depth: the octree's shadow cache's level, 1..the tree's
+                             depth (more: SVO_ERR_ARG, "--shadow-depth: ..."); 0: the depth */
     int volume_only;      /* --volume-only: the smoke over the background, no platform */
     int no_ray_stop;      /* --no-ray-stop: integrate whole rays (no stop at opacity 0.999) */
     int tile;             /* GPU tile edge in pixels; 0: 128 */

@@ -266,6 +266,15 @@ static void put_lighting(text *t, const svo_view_stats *s, int texture)
     put_string(t, s->shadow_method);
     if (texture && scatter) /* absorb's platform shadows march at the step */
         put(t, ",\n  \"shadow_step\": %.9g", s->shadow_step);
+    if (scatter && s->shadow_method && strcmp(s->shadow_method, "cache") == 0) {
+        if (texture)
+            put(t, ",\n  \"cache_texels\": [%d, %d, %d]", (int)s->cache_texels[0],
+                (int)s->cache_texels[1], (int)s->cache_texels[2]);
+        else
+            put(t, ",\n  \"shadow_depth\": %d", s->shadow_depth);
+        if (s->cache_ms >= 0.0)
+            put(t, ",\n  \"cache_ms\": %.6f", s->cache_ms);
+    }
     put(t, ",\n  \"background\": ");
     put_vec3(t, s->background);
 }

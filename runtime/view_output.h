@@ -70,7 +70,10 @@ typedef struct svo_view_stats {
     double sigma_scale;
     int shadows, volume_only, ray_stop;
     const char *lighting;    /* "absorb" / "scatter" */
-    const char *shadow_method; /* "ray" / "off" */
+    const char *shadow_method; /* "ray" / "off" / "cache" */
+    int shadow_depth;        /* cache, octree mode: the cache's level */
+    double cache_ms;         /* cache: the rebuild's time; < 0: none was made */
+    int32_t cache_texels[3]; /* cache, texture mode: the T_light texture's size */
     double shadow_step;      /* texture mode */
     double albedo, phase_g, light_color[3], ambient[3]; /* scatter */
     double background[3];

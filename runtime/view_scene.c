@@ -4,6 +4,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "shadow_cache.h"
+
 static int finite3(const double v[3])
 {
     return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
@@ -402,8 +404,9 @@ static const char *lighting_problem(const svo_view_state *st)
 {
     if (st->lighting != SVO_LIGHTING_ABSORB && st->lighting != SVO_LIGHTING_SCATTER)
         return "the lighting is not absorb or scatter";
-    if (st->shadows != SVO_SHADOWS_OFF && st->shadows != SVO_SHADOWS_RAY)
-        return "the shadow method is not off or ray";
+    if (st->shadows != SVO_SHADOWS_OFF && st->shadows != SVO_SHADOWS_RAY &&
+        st->shadows != SVO_SHADOWS_CACHE)
+        return "the shadow method is not off, ray or cache";
     if (!(st->albedo >= 0.0 && st->albedo <= 1.0))
         return "the albedo is not in 0..1";
     if (!(st->phase_g >= -0.99 && st->phase_g <= 0.99))
@@ -417,6 +420,28 @@ static const char *lighting_problem(const svo_view_state *st)
     if (!(st->shadow_step >= 0.0) || !isfinite(st->shadow_step))
         return "the shadow step is not finite and >= 0";
     return NULL;
+}
+
+/* What the shadow cache's rebuild reads (svo_shadow_cache.h): the lattice-to-scene map,
+ * the point light in lattice space relative to the anchor (in double, as the eye's), and
+ * texture mode's T_light texture's box. */
+static void fill_cache(const svo_view_placement *pl, const svo_view_state *st, const svo_packed *p,
+                       const double anchor[3], svo_scene *out)
+{
+    const double *m = pl->to_scene, *u = pl->to_lattice;
+    out->to_scene_x = v4(m[0], m[1], m[2], 0.0);
+    out->to_scene_y = v4(m[4], m[5], m[6], 0.0);
+    out->to_scene_z = v4(m[8], m[9], m[10], 0.0);
+    double ll[3];
+    for (int a = 0; a < 3; a++)
+        ll[a] = u[4 * a] * st->light[0] + u[4 * a + 1] * st->light[1] + u[4 * a + 2] * st->light[2] +
+                u[4 * a + 3] - anchor[a];
+    out->lat_light = v4(ll[0], ll[1], ll[2], 0.0);
+    int32_t td[3] = {1, 1, 1};
+    int edge = 1;
+    svo_shadow_cache_texture_size(p->dims, td, &edge, NULL); /* a valid tree's dims are >= 1 */
+    out->tlight_box = v4(1.0 / ((double)edge * td[0]), 1.0 / ((double)edge * td[1]),
+                         1.0 / ((double)edge * td[2]), edge);
 }
 
 /* The lighting half of the uniform block (light, lighting, light_color, ambient, shadow,
@@ -520,6 +545,7 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->image.y = st->height;
     out->image.w = p->int_count <= (size_t)INT32_MAX ? (int32_t)p->int_count : INT32_MAX;
     fill_lighting(st, lt, out);
+    fill_cache(pl, st, p, anchor, out);
     return SVO_OK;
 }
 

@@ -71,7 +71,7 @@ typedef struct svo_view_state {
     int mode;              /* SVO_MODE_* */
     int traversal;         /* SVO_TRAVERSAL_* */
     int composite;         /* SVO_COMPOSITE_* (absorb lighting) */
-    int shadows;           /* SVO_SHADOWS_*: 0 none, 1 shadow rays */
+    int shadows;           /* SVO_SHADOWS_*: 0 none, 1 shadow rays, 2 the shadow cache */
     int volume_only;       /* 1: only the smoke over the background (no platform) */
     int no_ray_stop;       /* 1: rays integrate the whole volume (no stop at opacity 0.999) */
     int lighting;          /* SVO_LIGHTING_* */
@@ -83,6 +83,7 @@ typedef struct svo_view_state {
     double ambient[3];     /* scatter: the unshadowed sky term, each >= 0 */
     double background[3];  /* what rays that miss everything see */
     double shadow_step;    /* texture mode's shadow-ray step, scene units; 0: twice step */
+    int shadow_depth;      /* the octree's shadow cache's level (shadow_cache.h); 0: per leaf */
 } svo_view_state;
 
 #define SVO_VIEW_DEFAULT_VOLUME_SIZE 8.0

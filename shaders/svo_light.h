@@ -5,8 +5,13 @@
  *   C = sum over segments of T_cam(start) (1 - exp(-sigma_t l)) A (p light T_light(mid) + ambient)
  *
  * with p Henyey-Greenstein times 4 pi (1 at g = 0) and T_light by a shadow ray from the
- * segment's midpoint to the light (--shadows ray) or 1 (--shadows off). svo_scene.h adds
- * T_cam(end) times what lies behind.
+ * segment's midpoint to the light (--shadows ray), read from the shadow cache (--shadows
+ * cache: the leaf's slot of the cache buffer, or the T_light texture at the midpoint; see
+ * svo_shared.h and svo_shadow_cache.h) or 1 (--shadows off). svo_scene.h adds T_cam(end)
+ * times what lies behind. SVO_ONLY_SHADOW_CACHE, when defined (svo-view's scatter
+ * programs), fixes at compile time whether T_light is the cache's (1: a cache without
+ * split leaves, 2: with them) or a ray's or 1 (0), so that a cache program holds no shadow
+ * ray inside its camera ray's loop.
  *
  *   svo_lit_march m = svo_integrate_lit(SVO_CTX o, d, sd, -SVO_BIG, 0.0f, tau_stop, budget);
  *   // lattice o, d; scene sd. m.color: the sum above; m.tau: the ray's optical depth;
@@ -69,6 +74,7 @@ SVO_INLINE float svo_one_minus_exp(float x)
     return 1.0f - svo_expf(-x);
 }
 
+
 /* Optical depth from the lattice point o along the lattice direction d (t the scene
  * distance) over [0, dist] inside the data box: the smoke's shadow rays and, in scatter
  * lighting, the platform's. Texture mode marches at the shadow step (SVO_SCENE.shadow.x). */
@@ -125,18 +131,128 @@ SVO_STRUCT_BEGIN(svo_lit_ray)
     int first_step;
 SVO_STRUCT_END(svo_lit_ray)
 
-/* One segment [ta, tb] of extinction ext (per scene unit) added to r, whose tau with the
- * ray's tau0 is the optical depth in front of it: T_cam = exp(-tau), the segment's
- * opacity, and the light scattered toward the eye at its midpoint, in shadow by a ray
- * through the same traversal. w_in . w_out = (-l) . (-sd) = l . sd for the direction l
- * toward the light. */
-SVO_INLINE svo_lit_march svo_lit_leaf(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float ext,
-                                      float ta, float tb)
+#if !defined(SVO_ONLY_LIGHTING) || SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
+/* T_light from the T_light texture at the lattice point p (texture mode's cache). */
+SVO_INLINE float svo_tlight_texture(SVO_CTX_PARAM svo_vec3 p)
+{
+    svo_vec3 lo = svo_xyz(SVO_SCENE.data_min);
+    return SVO_TEX3_TLIGHT((p.x - lo.x) * SVO_SCENE.tlight_box.x, (p.y - lo.y) * SVO_SCENE.tlight_box.y,
+                           (p.z - lo.z) * SVO_SCENE.tlight_box.z);
+}
+
+/* The optical depth toward the light at a sub-cube's centre: entry (i, j, k) of the split
+ * of 2^ln per axis whose table starts at float e (indices clamped to the split, as
+ * GL_CLAMP_TO_EDGE clamps a texture's). */
+SVO_INLINE float svo_tlight_sub(SVO_CTX_PARAM int e, int ln, int i, int j, int k)
+{
+    int last = (1 << ln) - 1;
+    i = i < 0 ? 0 : (i > last ? last : i);
+    j = j < 0 ? 0 : (j > last ? last : j);
+    k = k < 0 ? 0 : (k > last ? last : k);
+    return SVO_TLIGHT(e + 2 + (((i << ln) + j) << ln) + k);
+}
+
+/* The sub-cube coordinate of the lattice point u (from the root's corner) along one axis of
+ * a leaf of edge 2^ls split 2^ln times: in sub-cube edges from the leaf's corner, less 1/2
+ * (so the centres are at integers). The voxel holding u is clamped as a float (see
+ * svo_parallel_cell) to find the corner. */
+SVO_INLINE float svo_tlight_sub_coord(float u, float last, int ls, int ln)
+{
+    int v = svo_ftoi(svo_maxf(0.0f, svo_minf(last, svo_floorf(u))));
+    float corner = svo_itof(v & ~((1 << ls) - 1));
+    return (u - corner) * svo_itof(1 << ln) / svo_itof(1 << ls) - 0.5f;
+}
+
+/* The octree's cached T_light for the leaf at slot and a segment's midpoint p in it
+ * (lattice): the slot's float, or, for a split leaf (a negative float), exp(-tau) of the
+ * trilinear blend of the optical depths at its sub-cubes' centres around p (the cache
+ * buffer's layout: svo_shared.h). Blending tau, not T_light, keeps a linear change of tau
+ * across a uniform leaf exact. */
+SVO_INLINE float svo_tlight_leaf(SVO_CTX_PARAM svo_vec3 p, int slot)
+{
+    float v = SVO_TLIGHT(slot);
+#if defined(SVO_ONLY_SHADOW_CACHE) && SVO_ONLY_SHADOW_CACHE == 1
+    /* A program for a cache without split leaves (svo_scene.lighting.z 0): llvmpipe runs
+     * every branch of the leaf step at every step of the traversal, reads included. */
+    return v;
+#else
+    if (v >= 0.0f)
+        return v;
+    int e = SVO_SCENE.image.w + svo_ftoi(svo_minf(-v, 16777216.0f)) - 1;
+    int ls = svo_ftoi(SVO_TLIGHT(e));
+    int ln = svo_ftoi(SVO_TLIGHT(e + 1));
+    float last = svo_itof((1 << svo_stack_depth(SVO_SCENE.mode.w)) - 1);
+    svo_vec3 u = svo_sub(p, svo_xyz(SVO_SCENE.data_min));
+    float fx = svo_tlight_sub_coord(u.x, last, ls, ln);
+    float fy = svo_tlight_sub_coord(u.y, last, ls, ln);
+    float fz = svo_tlight_sub_coord(u.z, last, ls, ln);
+    float bx = svo_floorf(fx), by = svo_floorf(fy), bz = svo_floorf(fz);
+    float ax = fx - bx, ay = fy - by, az = fz - bz;
+    int i = svo_ftoi(svo_maxf(-1.0f, bx)), j = svo_ftoi(svo_maxf(-1.0f, by)), k = svo_ftoi(svo_maxf(-1.0f, bz));
+    float c00 = svo_tlight_sub(SVO_CTX e, ln, i, j, k) * (1.0f - ax) + svo_tlight_sub(SVO_CTX e, ln, i + 1, j, k) * ax;
+    float c10 = svo_tlight_sub(SVO_CTX e, ln, i, j + 1, k) * (1.0f - ax) +
+                svo_tlight_sub(SVO_CTX e, ln, i + 1, j + 1, k) * ax;
+    float c01 = svo_tlight_sub(SVO_CTX e, ln, i, j, k + 1) * (1.0f - ax) +
+                svo_tlight_sub(SVO_CTX e, ln, i + 1, j, k + 1) * ax;
+    float c11 = svo_tlight_sub(SVO_CTX e, ln, i, j + 1, k + 1) * (1.0f - ax) +
+                svo_tlight_sub(SVO_CTX e, ln, i + 1, j + 1, k + 1) * ax;
+    float tau = (c00 * (1.0f - ay) + c10 * ay) * (1.0f - az) + (c01 * (1.0f - ay) + c11 * ay) * az;
+    return svo_expf(-tau);
+#endif
+}
+
+/* --shadows cache: T_light of the leaf at slot (octree), or of the texture at the
+ * segment's midpoint p (texture mode). */
+SVO_INLINE float svo_cached_tlight(SVO_CTX_PARAM svo_vec3 p, int slot)
+{
+#if defined(SVO_ONLY_MODE)
+#if SVO_ONLY_MODE == SVO_MODE_TEXTURE
+    return svo_tlight_texture(SVO_CTX p);
+#else
+    return svo_tlight_leaf(SVO_CTX p, slot);
+#endif
+#else
+    if (SVO_SCENE.mode.x == SVO_MODE_TEXTURE)
+        return svo_tlight_texture(SVO_CTX p);
+    return svo_tlight_leaf(SVO_CTX p, slot);
+#endif
+}
+
+/* The phase at a segment's midpoint (scene distance lr.t0 + tm from the eye): 1 at g = 0,
+ * where the light's direction is not needed. w_in . w_out = (-l) . (-sd) = l . sd for the
+ * direction l toward the light. */
+SVO_INLINE float svo_lit_phase(SVO_CTX_PARAM svo_lit_ray lr, float tm)
+{
+    float g = SVO_SCENE.light_color.w;
+    float p = 1.0f;
+    if (g != 0.0f)
+        p = svo_phase_hg(g, svo_dot(svo_light_from(SVO_CTX svo_scale(lr.sd, lr.t0 + tm)).l, lr.sd));
+    return p;
+}
+
+/* A segment of optical depth x with --shadows cache: T_cam = exp(-tau) of the optical depth
+ * in front of it (as svo_lit_rays has it), T_light from the cache at its midpoint tm (the
+ * leaf at slot), the phase p. */
+SVO_INLINE svo_lit_march svo_lit_cached(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float x, float tm,
+                                        float p, int slot)
+{
+    float lit = p * svo_cached_tlight(SVO_CTX svo_madd(lr.o, lr.d, tm), slot);
+    float w = svo_expf(-(lr.tau0 + r.tau)) * svo_one_minus_exp(x) * SVO_SCENE.ambient.w;
+    svo_vec3 c = svo_add(svo_scale(svo_xyz(SVO_SCENE.light_color), lit), svo_xyz(SVO_SCENE.ambient));
+    r.color = svo_madd(r.color, c, w);
+    return r;
+}
+
+/* A segment [ta, tb] of extinction ext with --shadows ray or off: T_cam = exp(-tau) of the
+ * optical depth in front of it (the ray's tau0 with r's), T_light by a shadow ray from its
+ * midpoint through the same traversal (or 1). */
+SVO_INLINE svo_lit_march svo_lit_rays(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float ext, float ta,
+                                      float tb)
 {
     float tm = 0.5f * (ta + tb);
     svo_light_path lp = svo_light_from(SVO_CTX svo_scale(lr.sd, lr.t0 + tm));
     float t_light = 1.0f;
-    if (SVO_SCENE.image.z != SVO_SHADOWS_OFF) {
+    if (SVO_SCENE.image.z == SVO_SHADOWS_RAY) {
         svo_march m = svo_shadow_march(SVO_CTX svo_madd(lr.o, lr.d, tm), svo_to_lattice(SVO_CTX lp.l),
                                        lp.dist);
         t_light = svo_expf(-m.tau);
@@ -148,6 +264,28 @@ SVO_INLINE svo_lit_march svo_lit_leaf(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_marc
     float lit = svo_phase_hg(SVO_SCENE.light_color.w, svo_dot(lp.l, lr.sd)) * t_light;
     svo_vec3 c = svo_add(svo_scale(svo_xyz(SVO_SCENE.light_color), lit), svo_xyz(SVO_SCENE.ambient));
     r.color = svo_madd(r.color, c, w);
+    return r;
+}
+
+/* One segment [ta, tb] of extinction ext (per scene unit), the leaf at slot (texture mode:
+ * the step's number), added to r, whose tau with the ray's tau0 is the optical depth in
+ * front of it: its opacity and the light scattered toward the eye at its midpoint, in
+ * shadow by a ray through the same traversal or by the cache. */
+SVO_INLINE svo_lit_march svo_lit_leaf(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float ext,
+                                      float ta, float tb, int slot)
+{
+#if defined(SVO_ONLY_SHADOW_CACHE) && SVO_ONLY_SHADOW_CACHE != 0
+    float tm = 0.5f * (ta + tb);
+    r = svo_lit_cached(SVO_CTX lr, r, ext * (tb - ta), tm, svo_lit_phase(SVO_CTX lr, tm), slot);
+#elif defined(SVO_ONLY_SHADOW_CACHE)
+    r = svo_lit_rays(SVO_CTX lr, r, ext, ta, tb);
+#else
+    float tm = 0.5f * (ta + tb);
+    if (SVO_SCENE.image.z == SVO_SHADOWS_CACHE)
+        r = svo_lit_cached(SVO_CTX lr, r, ext * (tb - ta), tm, svo_lit_phase(SVO_CTX lr, tm), slot);
+    else
+        r = svo_lit_rays(SVO_CTX lr, r, ext, ta, tb);
+#endif
     r.segments++;
     r.t_end = tb;
     r.pause = r.nodes + r.samples >= lr.budget ? 1 : 0;
@@ -164,12 +302,11 @@ SVO_INLINE svo_lit_march svo_lit_begin(svo_lit_march r)
     return r;
 }
 
-#if !defined(SVO_ONLY_LIGHTING) || SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
 /* The lit instances of the traversals: their leaf step is svo_lit_leaf. */
 #define SVO_TRAV_RESULT svo_lit_march
 #define SVO_TRAV_PARAMS , svo_lit_ray lit
 #define SVO_TRAV_INIT(r) r = svo_lit_begin(r)
-#define SVO_TRAV_LEAF(r, ext, ta, tb) r = svo_lit_leaf(SVO_CTX lit, r, ext, ta, tb)
+#define SVO_TRAV_LEAF(r, ext, ta, tb, slot) r = svo_lit_leaf(SVO_CTX lit, r, ext, ta, tb, slot)
 #define SVO_TRAV_PAUSE(r) (r.pause != 0)
 #define SVO_TRAV_FIRST_STEP lit.first_step
 #define SVO_TRAV_REVELLES svo_traverse_revelles_lit

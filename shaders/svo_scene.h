@@ -294,7 +294,10 @@ SVO_INLINE svo_scatter_state svo_scatter_begin(void)
 /* --lighting scatter (svo_light.h's model), one pass: the light the smoke scatters toward
  * the eye over the next stretch of the camera ray; once the ray is done, plus T_cam(end)
  * times what lies behind (the platform, or the background). The volume's and the
- * platform's order as in svo_render_pixel_absorb. */
+ * platform's order as in svo_render_pixel_absorb. The platform's shadow ray is a call of
+ * the plain traversal of its own, with the cache too: cast through the lit instance's call
+ * (as absorb shares one call for both rays), it took the lit leaf step's cost at each of
+ * its steps, which llvmpipe pays whether a lane shades or not, and the frame was slower. */
 SVO_INLINE svo_scatter_state svo_scatter_pass(SVO_CTX_PARAM int i, int j, svo_scatter_state st)
 {
     if (st.done != 0)

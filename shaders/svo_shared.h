@@ -32,14 +32,16 @@
  * (svo_light.h); the light (.y): a point at light.xyz, or at infinity toward light.xyz. */
 #define SVO_LIGHTING_ABSORB 0
 #define SVO_LIGHTING_SCATTER 1
-/* absorb until the shadow cache lands: scatter with shadow rays costs 15-51x a frame
- * (docs/lighting.md), too slow for a default. */
+/* absorb for now: scatter with its shadow cache costs 1.3-1.5x an absorb frame (with shadow
+ * rays 15-51x; docs/lighting.md), but making it the default touches many tests. */
 #define SVO_LIGHTING_DEFAULT SVO_LIGHTING_ABSORB
 #define SVO_LIGHT_POINT 0
 #define SVO_LIGHT_DIRECTIONAL 1
-/* Shadows (svo_scene.image.z): none (T_light = 1), or a shadow ray per sample. */
+/* Shadows (svo_scene.image.z): none (T_light = 1), a shadow ray per sample, or T_light
+ * read from the shadow cache (svo_shadow_cache.h; the cache buffer below). */
 #define SVO_SHADOWS_OFF 0
 #define SVO_SHADOWS_RAY 1
+#define SVO_SHADOWS_CACHE 2
 /* The smoke's shadow rays stop past this optical depth (T_light < 5e-18; svo_scene.shadow.y
  * unless --no-ray-stop): an error far below any colour's rounding. */
 #define SVO_SHADOW_TAU_STOP 40.0
@@ -76,6 +78,10 @@
 #define SVO_NODE_COUNT min(u_scene.image.w, int(svo_nodes.length()))
 /* Normalized texture coordinates of the data box; the sampler holds the filter mode. */
 #define SVO_TEX3(u, v, w) textureLod(u_volume, vec3((u), (v), (w)), 0.0).r
+/* The shadow cache (see "The cache buffer" below): slot i's T_light (1 past the buffer),
+ * and the T_light texture at normalized coordinates of its own box (svo_scene.tlight_box). */
+#define SVO_TLIGHT(i) ((i) >= 0 && (i) < int(svo_tlight.length()) ? svo_tlight[(i)] : 1.0)
+#define SVO_TEX3_TLIGHT(u, v, w) textureLod(u_tlight, vec3((u), (v), (w)), 0.0).r
 
 #define svo_v3(x, y, z) vec3((x), (y), (z))
 #define svo_xyz(v) ((v).xyz)
@@ -132,6 +138,9 @@ float svo_fmaf(float a, float b, float c)
 #ifndef SVO_TEX3
 #define SVO_TEX3(u, v, w) svo_cpu_tex_fetch(ctx, (u), (v), (w))
 #endif
+#define SVO_TLIGHT(i) svo_cpu_tlight(ctx, (i))
+#define SVO_TEX3_TLIGHT(u, v, w) \
+    svo_cpu_sample3(ctx->tlight, ctx->tlight_dims, ctx->tex_linear, (u), (v), (w))
 
 typedef struct svo_vec3 { float x, y, z; } svo_vec3;
 typedef struct svo_vec4 { float x, y, z, w; } svo_vec4;
@@ -216,11 +225,19 @@ SVO_STRUCT_BEGIN(svo_scene)
     svo_ivec4 image;     /* x, y: width, height; z: SVO_SHADOWS_*; w: ints in the node
                             array (the traversal reads no slot at or past it) */
     svo_ivec4 lighting;  /* x: SVO_LIGHTING_*, y: SVO_LIGHT_* (directional: light.xyz is
-                            the unit scene direction toward the light); z, w: 0 */
+                            the unit scene direction toward the light); z: 1 when the
+                            octree's shadow cache has split leaves (svo-view then runs the
+                            program that reads them); w: 0 */
     svo_vec4 light_color; /* rgb: the light's colour (scatter); w: the phase's g */
     svo_vec4 ambient;    /* rgb: the unshadowed sky term (scatter); w: the smoke's albedo */
     svo_vec4 shadow;     /* x: texture mode's shadow-ray step; y: tau at which the smoke's
                             shadow rays stop; z, w: 0 */
+    svo_vec4 to_scene_x; /* xyz: row 0 of the lattice-to-scene linear map (the inverse of */
+    svo_vec4 to_scene_y; /*      lat_x/y/z's); the shadow cache's point light measures its */
+    svo_vec4 to_scene_z; /*      distances with it; w: 0 */
+    svo_vec4 lat_light;  /* xyz: the point light in lattice space, relative to the anchor */
+    svo_vec4 tlight_box; /* texture mode's T_light texture: xyz: 1 / its lattice extent per
+                            axis (it starts at data_min); w: its texel's edge in voxels */
 SVO_STRUCT_END(svo_scene)
 
 /* The node buffer (SSBO binding 0; svo_cpu_ctx.nodes and .masks in C): the packed array
@@ -232,10 +249,26 @@ SVO_STRUCT_END(svo_scene)
  * padded to whole ints: svo_node_mask_bytes(int_count) bytes, svo_node_buffer_bytes(int_count)
  * in all. A buffer that ends before the block reads every group as occupied. */
 
+/* The cache buffer (SSBO binding 2; svo_cpu_ctx.tlight in C), read with --shadows cache in
+ * octree mode: one float per slot of the packed array (int_count floats), then a side
+ * table. Float s >= 0 is the T_light of the leaf at slot s, so that a camera ray reads
+ * cache[s] where it reads the leaf's value. A coarse leaf may be split instead (its cube
+ * larger than the cache's grain: shadow_cache.h): float s is then -(e + 1), and the side
+ * table at int_count + e holds log2 of the leaf's edge in voxels (L), log2 of the split
+ * per axis (N), then 2^(3N) optical depths toward the light at the centres of sub-cubes
+ * (i, j, k) of edge 2^(L - N) voxels (i along x), at e + 2 + (i 2^N + j) 2^N + k: the
+ * segment's midpoint blends them (svo_tlight_leaf). Slots that
+ * are not leaves hold what the rebuild left there (a parent at the cache's level holds the
+ * value its leaves copy) and are never read by a camera ray. A float past the buffer reads
+ * 1. Texture mode's cache is a second 3D texture instead
+ * (sampler unit 1, svo_cpu_ctx.tlight with tlight_dims), over the box that starts at
+ * data_min and spans 1 / tlight_box.xyz voxels, filtered as the density is. How both are
+ * filled: svo_shadow_cache.h. */
+
 #ifndef SVO_GLSL
 #include <stddef.h>
 
-/* What the C build reads in place of the GPU's uniform block, SSBO and 3D texture. */
+/* What the C build reads in place of the GPU's uniform block, SSBOs and 3D textures. */
 typedef struct svo_cpu_ctx {
     svo_scene scene;
     const int32_t *nodes;   /* the packed array (octree mode) */
@@ -244,6 +277,11 @@ typedef struct svo_cpu_ctx {
     const float *texels;    /* dims[0]*dims[1]*dims[2] densities, x fastest (texture mode) */
     int32_t tex_dims[3];
     int tex_linear;         /* 0: GL_NEAREST, 1: GL_LINEAR, both with GL_CLAMP_TO_EDGE */
+    const float *tlight;    /* --shadows cache: octree mode, the cache buffer (tlight_count
+                               floats); texture mode, the T_light texels (tlight_dims, x
+                               fastest); NULL: T_light reads 1 */
+    size_t tlight_count;
+    int32_t tlight_dims[3];
 } svo_cpu_ctx;
 
 /* Bytes of the occupancy block of an array of int_count ints, and of the whole buffer. */
@@ -269,42 +307,61 @@ SVO_INLINE void svo_node_mask_fill(const int32_t *nodes, size_t int_count, uint8
 
 /* GL's sampling of a 3D texture with GL_CLAMP_TO_EDGE: nearest takes texel floor(u * N);
  * linear blends the 8 texels around u * N - 0.5 with clamped indices. */
-SVO_INLINE float svo_cpu_texel(const svo_cpu_ctx *ctx, int x, int y, int z)
+SVO_INLINE float svo_cpu_texel3(const float *texels, const int32_t dims[3], int x, int y, int z)
 {
-    int nx = ctx->tex_dims[0], ny = ctx->tex_dims[1], nz = ctx->tex_dims[2];
+    int nx = dims[0], ny = dims[1], nz = dims[2];
     x = x < 0 ? 0 : (x >= nx ? nx - 1 : x);
     y = y < 0 ? 0 : (y >= ny ? ny - 1 : y);
     z = z < 0 ? 0 : (z >= nz ? nz - 1 : z);
-    return ctx->texels[((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx + (size_t)x];
+    return texels[((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx + (size_t)x];
 }
 
-/* The C stand-in for texture(u_volume, (u, v, w)).r; 0 without texels. A program with a
- * texture of its own defines SVO_TEX3(u, v, w) before including these headers instead. */
-SVO_INLINE float svo_cpu_tex_fetch(const svo_cpu_ctx *ctx, float u, float v, float w)
+SVO_INLINE float svo_cpu_texel(const svo_cpu_ctx *ctx, int x, int y, int z)
 {
-    if (!ctx->texels)
+    return svo_cpu_texel3(ctx->texels, ctx->tex_dims, x, y, z);
+}
+
+/* texture(sampler, (u, v, w)).r of a texture of dims texels (x fastest), nearest or
+ * linear; 0 without texels. */
+SVO_INLINE float svo_cpu_sample3(const float *t, const int32_t dims[3], int linear, float u,
+                                 float v, float w)
+{
+    if (!t)
         return 0.0f;
-    float fx = u * (float)ctx->tex_dims[0];
-    float fy = v * (float)ctx->tex_dims[1];
-    float fz = w * (float)ctx->tex_dims[2];
-    if (!ctx->tex_linear)
-        return svo_cpu_texel(ctx, (int)floorf(fx), (int)floorf(fy), (int)floorf(fz));
+    float fx = u * (float)dims[0];
+    float fy = v * (float)dims[1];
+    float fz = w * (float)dims[2];
+    if (!linear)
+        return svo_cpu_texel3(t, dims, (int)floorf(fx), (int)floorf(fy), (int)floorf(fz));
     fx -= 0.5f;
     fy -= 0.5f;
     fz -= 0.5f;
     float bx = floorf(fx), by = floorf(fy), bz = floorf(fz);
     float ax = fx - bx, ay = fy - by, az = fz - bz;
     int x = (int)bx, y = (int)by, z = (int)bz;
-    float c00 = svo_cpu_texel(ctx, x, y, z) * (1.0f - ax) + svo_cpu_texel(ctx, x + 1, y, z) * ax;
-    float c10 =
-        svo_cpu_texel(ctx, x, y + 1, z) * (1.0f - ax) + svo_cpu_texel(ctx, x + 1, y + 1, z) * ax;
-    float c01 =
-        svo_cpu_texel(ctx, x, y, z + 1) * (1.0f - ax) + svo_cpu_texel(ctx, x + 1, y, z + 1) * ax;
-    float c11 = svo_cpu_texel(ctx, x, y + 1, z + 1) * (1.0f - ax) +
-                svo_cpu_texel(ctx, x + 1, y + 1, z + 1) * ax;
+    float c00 = svo_cpu_texel3(t, dims, x, y, z) * (1.0f - ax) + svo_cpu_texel3(t, dims, x + 1, y, z) * ax;
+    float c10 = svo_cpu_texel3(t, dims, x, y + 1, z) * (1.0f - ax) +
+                svo_cpu_texel3(t, dims, x + 1, y + 1, z) * ax;
+    float c01 = svo_cpu_texel3(t, dims, x, y, z + 1) * (1.0f - ax) +
+                svo_cpu_texel3(t, dims, x + 1, y, z + 1) * ax;
+    float c11 = svo_cpu_texel3(t, dims, x, y + 1, z + 1) * (1.0f - ax) +
+                svo_cpu_texel3(t, dims, x + 1, y + 1, z + 1) * ax;
     float c0 = c00 * (1.0f - ay) + c10 * ay;
     float c1 = c01 * (1.0f - ay) + c11 * ay;
     return c0 * (1.0f - az) + c1 * az;
+}
+
+/* The C stand-in for texture(u_volume, (u, v, w)).r; 0 without texels. A program with a
+ * texture of its own defines SVO_TEX3(u, v, w) before including these headers instead. */
+SVO_INLINE float svo_cpu_tex_fetch(const svo_cpu_ctx *ctx, float u, float v, float w)
+{
+    return svo_cpu_sample3(ctx->texels, ctx->tex_dims, ctx->tex_linear, u, v, w);
+}
+
+/* The cache buffer's float i (1 without a cache or past it). */
+SVO_INLINE float svo_cpu_tlight(const svo_cpu_ctx *ctx, int i)
+{
+    return ctx->tlight && i >= 0 && (size_t)i < ctx->tlight_count ? ctx->tlight[i] : 1.0f;
 }
 #endif
 

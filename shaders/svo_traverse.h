@@ -213,13 +213,14 @@ SVO_INLINE int svo_stack_depth(int depth)
  * function (SVO_TRAV_REVELLES, _HDDA, _LATTICE, and _TEXTURE below), its result (SVO_TRAV_RESULT, with tau,
  * nodes and samples), its parameters after tau_stop (SVO_TRAV_PARAMS) and what it does to
  * the result r at its start (SVO_TRAV_INIT(r)) and at each leaf span [ta, tb] of
- * extinction ext before adding the leaf's optical depth (SVO_TRAV_LEAF(r, ext, ta, tb)),
+ * extinction ext before adding the leaf's optical depth (SVO_TRAV_LEAF(r, ext, ta, tb,
+ * slot), slot the leaf's index in the node array; texture mode: the step's number),
  * and when, besides tau > tau_stop, it stops after a leaf (SVO_TRAV_PAUSE(r)). Here none
  * does anything, which leaves the optical depth's code as it was. */
 #define SVO_TRAV_RESULT svo_march
 #define SVO_TRAV_PARAMS
 #define SVO_TRAV_INIT(r)
-#define SVO_TRAV_LEAF(r, ext, ta, tb)
+#define SVO_TRAV_LEAF(r, ext, ta, tb, slot)
 #define SVO_TRAV_PAUSE(r) (0 != 0)
 #define SVO_TRAV_REVELLES svo_traverse_revelles
 #define SVO_TRAV_HDDA svo_traverse_hdda
@@ -262,7 +263,7 @@ SVO_INLINE svo_march svo_integrate_octree(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, 
 #define SVO_TRAV_RESULT svo_march
 #define SVO_TRAV_PARAMS
 #define SVO_TRAV_INIT(r)
-#define SVO_TRAV_LEAF(r, ext, ta, tb)
+#define SVO_TRAV_LEAF(r, ext, ta, tb, slot)
 #define SVO_TRAV_PAUSE(r) (0 != 0)
 #define SVO_TRAV_FIRST_STEP 0
 #define SVO_TRAV_TEXTURE svo_march_texture_step

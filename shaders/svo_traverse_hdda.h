@@ -120,11 +120,12 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_HDDA(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, f
 
     for (int visit = 0; visit < SVO_MAX_VISITS; visit++) {
         /* 1. Descend to the node holding v. */
-        int v = 1;
+        int v = 1, slot = 0;
         for (int k = 0; k < SVO_STACK_DEPTH && v > 0; k++) {
             int shift = depth - level;
             int oct = (((vx >> shift) & 1) << 2) | (((vy >> shift) & 1) << 1) | ((vz >> shift) & 1);
-            v = SVO_NODE(base[level] + oct);
+            slot = base[level] + oct;
+            v = SVO_NODE(slot);
             r.nodes++;
             if (v > 0) {
                 if (level >= depth || v > node_count - 8) {
@@ -148,7 +149,7 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_HDDA(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, f
         if (v < 0) {
             float len = te - t;
             if (len > 0.0f) {
-                SVO_TRAV_LEAF(r, svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION), t, te);
+                SVO_TRAV_LEAF(r, svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION), t, te, slot);
                 r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
                 r.samples++;
                 if (r.tau > tau_stop || SVO_TRAV_PAUSE(r))

@@ -96,7 +96,7 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_REVELLES(SVO_CTX_PARAM svo_vec3 o, svo_vec3 
             float len = svo_minf(ce1, tmax) - svo_maxf(ce0, tmin);
             if (len > 0.0f) {
                 SVO_TRAV_LEAF(r, svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION),
-                              svo_maxf(ce0, tmin), svo_minf(ce1, tmax));
+                              svo_maxf(ce0, tmin), svo_minf(ce1, tmax), sbase[sp] + (c ^ a));
                 /* not itof(-v): v may be INT32_MIN; capped: see SVO_MAX_EXTINCTION */
                 r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
                 r.samples++;

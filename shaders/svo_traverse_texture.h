@@ -36,7 +36,7 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_TEXTURE(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d
         float tb = svo_minf(tmin + svo_itof(k + 1) * step_len, tmax);
         svo_vec3 p = svo_madd(o, d, 0.5f * (ta + tb));
         float density = SVO_TEX3((p.x - lo.x) * ix, (p.y - lo.y) * iy, (p.z - lo.z) * iz);
-        SVO_TRAV_LEAF(r, svo_minf(sigma * density, SVO_MAX_EXTINCTION), ta, tb);
+        SVO_TRAV_LEAF(r, svo_minf(sigma * density, SVO_MAX_EXTINCTION), ta, tb, k);
         r.tau += svo_minf(sigma * density, SVO_MAX_EXTINCTION) * (tb - ta);
         r.samples++;
         if (r.tau > tau_stop || SVO_TRAV_PAUSE(r))

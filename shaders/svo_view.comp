@@ -9,8 +9,11 @@
 // lighting a pixel takes passes (svo_scatter_pass in svo_scene.h): the host dispatches
 // the tile with u_pass = 0, 1, ... until svo_pending (SSBO 1, zeroed before each pass)
 // stays 0; a pixel keeps its state between passes in image units 3 and 4 (rgba32f: t,
-// tau, nodes, samples; colour, done) and writes the outputs in the pass that finishes it. Row j of the images is image
-// row j (j = 0 the top row). Everything that is not plumbing lives in svo_scene.h, which
+// tau, nodes, samples; colour, done) and writes the outputs in the pass that finishes it.
+// Scatter programs also read the shadow cache (svo_shared.h, "The cache buffer"): the cache
+// buffer at SSBO 2 (octree mode) and the T_light texture at unit 1 (texture mode); with
+// SVO_ONLY_SHADOW_CACHE 1 or 2 (split leaves) they read it in place of shadow rays. Row j
+// of the images is image row j (j = 0 the top row). Everything that is not plumbing lives in svo_scene.h, which
 // runtime/cpu_render.c compiles as C for --cpu. #include is resolved by svo-view
 // (runtime/shader_source.c), not by the GLSL compiler.
 
@@ -40,6 +43,10 @@ layout(std430, binding = 1) buffer svo_pending_block {
     uint svo_pending;
 };
 layout(location = 2) uniform int u_pass;
+layout(std430, binding = 2) readonly buffer svo_tlight_block {
+    float svo_tlight[];
+};
+layout(binding = 1) uniform sampler3D u_tlight;
 #endif
 
 #include "svo_scene.h"

@@ -7,3 +7,11 @@ if(TARGET svo-accuracy)
   set_tests_properties(test_lit_reference PROPERTIES TIMEOUT 300 LABELS view
     ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endif()
+# Issue 15's shadow cache (--shadows cache): test_lighting's cache part (the executable and
+# its other parts: view.cmake).
+if(TARGET svo_view)
+  add_test(NAME test_lighting_cache COMMAND test_lighting cache
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(test_lighting_cache PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS view
+    ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endif()

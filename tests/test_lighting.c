@@ -10,6 +10,8 @@
  *   test_lighting agree      the GPU (llvmpipe) and --cpu radiance within 1e-4
  *   test_lighting reference  ray within 1e-3 of svo-accuracy lit on small grids
  *   test_lighting options    bad values: exit 2 and one line naming the option; the report
+ *   test_lighting cache      --shadows cache within its bound of ray and of the reference,
+ *                            exact where it must be, GPU = CPU, finite, its options
  *
  * The GL cases need headless OpenGL 4.3 (llvmpipe through EGL); without it they fail, or
  * skip (exit 77) with SVO_TEST_ALLOW_NO_GL=1, as test_view's do. The fixtures are written
@@ -116,8 +118,13 @@ static int view(const char *svo, const char *opts, const char *tag, image *im)
     snprintf(rad, sizeof rad, "%s.pfm", svo_test_path(tag));
     snprintf(tau, sizeof tau, "%s_tau.pfm", svo_test_path(tag));
     snprintf(png, sizeof png, "%s.png", svo_test_path(tag));
-    /* Scatter unless the case names its lighting; the tag "default" renders the default. */
-    const char *lit = strstr(opts, "--lighting") || !strcmp(tag, "default") ? "" : "--lighting scatter ";
+    /* Scatter unless the case names its lighting; the tag "default" renders the default. The
+     * scatter the helper adds casts shadow rays (the accuracy anchor) unless the case names
+     * its shadows. */
+    int shadows = strstr(opts, "--shadows") || strstr(opts, "--no-shadows");
+    const char *lit = strstr(opts, "--lighting") || !strcmp(tag, "default") ? ""
+                      : shadows                                             ? "--lighting scatter "
+                                                                            : "--lighting scatter --shadows ray ";
     snprintf(cmd, sizeof cmd,
              "'%s' --headless %s%s --radiance '%s' --optical-depth '%s' --screenshot '%s' '%s'",
              svo_test_bin("svo-view"), lit, opts, rad, tau, png, svo);
@@ -553,8 +560,8 @@ static int cmd_agree(void)
     }
     /* The dense case did take passes: some pixel's work is several budgets. */
     char cmd[2048];
-    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --lighting scatter --size 48x36 --light 0,5,0 "
-             "--sigma-scale 0.2 --no-ray-stop --json '%s'", svo_test_bin("svo-view"), dense);
+    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --lighting scatter --shadows ray --size 48x36 "
+             "--light 0,5,0 --sigma-scale 0.2 --no-ray-stop --json '%s'", svo_test_bin("svo-view"), dense);
     const char *log, *at;
     CHECK(svo_test_run(cmd, &log) == 0);
     at = strstr(log, "\"nodes_visited\": {\"mean\": ");
@@ -569,10 +576,11 @@ static int cmd_agree(void)
 
 /* ---- reference: svo-accuracy lit ----------------------------------------------------- */
 
-/* Max |view - reference| over every value of svo-view --cpu/--gpu OPTS against
+/* Max |view - reference| over every value of svo-view --cpu/--gpu OPTS VIEW_OPTS against
  * svo-accuracy lit OPTS (its own walk, in double, 16 sub-intervals per voxel); -1 when a
  * tool failed. */
-static double against_reference(const char *svo, const char *dev, const char *opts)
+static double against_reference_with(const char *svo, const char *dev, const char *opts,
+                                     const char *view_opts)
 {
     char ref[700], cmd[4096];
     snprintf(ref, sizeof ref, "%s.pfm", svo_test_path("ref"));
@@ -581,8 +589,9 @@ static double against_reference(const char *svo, const char *dev, const char *op
     const char *log;
     int rc = svo_test_run(cmd, &log);
     CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
-    char vopts[1024];
-    snprintf(vopts, sizeof vopts, "%s --size 33x25 --volume-only --no-ray-stop %s", dev, opts);
+    char vopts[2200];
+    snprintf(vopts, sizeof vopts, "%s --size 33x25 --volume-only --no-ray-stop %s %s", dev, opts,
+             view_opts);
     image im;
     if (rc != 0 || !view(svo, vopts, "lit", &im))
         return -1;
@@ -598,6 +607,11 @@ static double against_reference(const char *svo, const char *dev, const char *op
     free(r);
     image_free(&im);
     return worst;
+}
+
+static double against_reference(const char *svo, const char *dev, const char *opts)
+{
+    return against_reference_with(svo, dev, opts, "");
 }
 
 static int reference_available(void)
@@ -676,6 +690,309 @@ static int cmd_reference(void)
     return svo_test_finish("test_lighting reference");
 }
 
+/* ---- cache: --shadows cache ----------------------------------------------------------- */
+
+/* The cache's bound (docs/lighting.md, "The shadow cache"): where the smoke is laterally
+ * uniform across a cached cube (its density a function of the coordinate along the light's
+ * direction l only, over the cube), T_light at the cube's centre c and at a segment's
+ * midpoint m in it differ by the factor exp(+-x), x = sigma rho_max |(m - c) . l| <=
+ * sigma rho_max (w_x |l_x| + w_y |l_y| + w_z |l_z|), w the cube's half edges (clipped to the
+ * data) and rho_max its largest density; summed over a pixel's segments, whose weights add
+ * up to A (1 - T_cam(end)):
+ *     |C_cache - C_ray| <= A E p_max (e^x - 1) (1 - T_cam(end)).
+ * x is given per case (scene units); a case with x 0 has no bound (a shadow's edge or a
+ * near point light across a cube) and is held to a measured limit. Returns the largest
+ * |cache - ray| over the values and, in *over, the values past the bound. */
+static double cache_vs_ray(const image *c, const image *r, double x, double pmax, int *over)
+{
+    double worst = 0;
+    *over = 0;
+    for (int k = 0; k < c->w * c->h; k++) {
+        double b = ALBEDO * pmax * (exp(x) - 1.0) * (1.0 - exp(-(double)r->tau[k])) + 1e-6;
+        for (int ch = 0; ch < 3; ch++) {
+            double e = fabs((double)c->rgb[3 * k + ch] - r->rgb[3 * k + ch]);
+            worst = fmax(worst, e);
+            *over += x > 0.0 && !(e <= b);
+        }
+    }
+    return worst;
+}
+
+/* A case: the scene's options (the reference's too), the cache's own (--shadow-depth), the
+ * bound's x (0: none, held to limit instead), the phase's g, and whether to hold the cache
+ * to the reference as well. */
+typedef struct cache_spec {
+    const char *name, *svo, *opts, *cache_opts;
+    double x, g, limit;
+    int ref;
+} cache_spec;
+
+/* Renders the case with --shadows ray and cache on dev; the worst |cache - ray|, checked
+ * against the bound x (or the limit) and, with ref, |cache - reference| against the same
+ * plus ray's 1e-3. */
+static void cache_case(const cache_spec *q, const char *dev)
+{
+    char o[700];
+    image c = {0}, r = {0};
+    const char *name = q->name, *svo = q->svo, *opts = q->opts;
+    double x = q->x, g = q->g, limit = q->limit;
+    snprintf(o, sizeof o, "%s --size 33x25 --volume-only --no-ray-stop --shadows ray %s", dev, opts);
+    int ok = view(svo, o, "cray", &r);
+    snprintf(o, sizeof o, "%s --size 33x25 --volume-only --no-ray-stop --shadows cache %s %s", dev, opts,
+             q->cache_opts);
+    ok = ok && view(svo, o, "ccache", &c);
+    if (ok) {
+        int over;
+        double pmax = phase_hg(fabs(g), 1.0), worst = cache_vs_ray(&c, &r, x, pmax, &over);
+        double bound = ALBEDO * pmax * (exp(x) - 1.0);
+        printf("cache %s (%s): max |cache - ray| %.3g, bound %s%.3g\n", name, dev, worst,
+               x > 0.0 ? "A p_max (e^x - 1) = " : "(none; limit) ", x > 0.0 ? bound : limit);
+        CHECKF(x > 0.0 ? over == 0 : worst <= limit, "%s [%s] %s: %.3g (%d values past the bound)",
+               name, opts, dev, worst, over);
+        if (q->ref) {
+            snprintf(o, sizeof o, "--shadows cache %s", q->cache_opts);
+            double e = against_reference_with(svo, dev, opts, o);
+            printf("cache %s (%s): max |cache - reference| %.3g\n", name, dev, e);
+            CHECKF(e >= 0 && e <= (x > 0.0 ? bound : limit) + 1e-3, "%s [%s] %s: %.3g off the reference",
+                   name, opts, dev, e);
+        }
+    }
+    image_free(&c);
+    image_free(&r);
+}
+
+/* The bound on small grids, and the cases it does not cover, measured. */
+static void cache_bounds(const char *dev)
+{
+    const int d1[3] = {1, 1, 1}, ds[3] = {16, 16, 1}, dc[3] = {16, 16, 16}, db[3] = {32, 32, 32};
+    const char *one = write_grid("one", GRID_ONE, d1, 0);
+    const char *slab = write_grid("slab", GRID_SLAB, ds, 0);
+    const char *checker = write_grid("checker", GRID_CHECKER, dc, 0);
+    const char *block = write_grid("block", GRID_BLOCK, db, 0);
+#define SLAB_CAM "--eye 0,5,20 --target 0,5,0 --fov 15 --sigma-scale 0.05 "
+#define BLOCK_CAM "--eye 0,3.5,14 --target 0,1.8,0 --fov 20 --sigma-scale 0.1 "
+    const cache_spec cases[] = {
+        /* One voxel of edge 8 lit along y: x = sigma rho h / 2 = 0.04. */
+        {"a single voxel lit from above", one, "--sigma-scale 0.01 --light-dir 0,1,0", "", 0.04, 0, 0, 1},
+        {"the same, g 0.5", one, "--sigma-scale 0.01 --light-dir 0,1,0 --phase-g 0.5", "", 0.04, 0.5, 0, 1},
+        /* The slab's voxels (0.5 across, 1 thick) lit along z: x = 0.05 * 0.5 / 2. */
+        {"the slab lit from behind", slab, SLAB_CAM "--light-dir 0,0,-1", "", 0.0125, 0, 0, 1},
+        {"the slab lit from the front, g 0.9", slab, SLAB_CAM "--light-dir 0,0,1 --phase-g 0.9", "", 0.0125,
+         0.9, 0, 1},
+        /* The block lit from above: a voxel's shadow rays stay in its column, so x =
+         * 0.1 * 8.08 * 0.25 / 2 (the densest voxel's). */
+        {"a block between the light and the smoke", block, BLOCK_CAM "--light-dir 0,1,0", "", 0.101, 0, 0, 1},
+        /* No bound: a near point light (its direction turns across a voxel), the light
+         * inside the volume, a shadow's edge across voxels. */
+        {"a single voxel, the default light", one, "--sigma-scale 0.01", "", 0, 0, 2e-2, 1},
+        {"the light inside the volume", checker, "--sigma-scale 0.1 --light 0.3,5.2,0.1", "", 0, 0, 2e-2, 1},
+        {"the block's shadow edge (point light)", block, BLOCK_CAM "--light 0,30,0", "", 0, 0, 3e-2, 1},
+        /* Coarser levels: the checker (uniform to 1%) lit from above, 2^(4 - D) voxels of
+         * 0.5 a cube: x = 0.1 (1.01 h_D / 2 + 0.01 h), the columns' sums differing by one
+         * voxel's 1%. */
+        {"the checker lit from above", checker, "--sigma-scale 0.1 --light-dir 0,1,0", "", 0.1 * (1.01 * 0.25 + 0.005),
+         0, 0, 1},
+        {"the same, --shadow-depth 3", checker, "--sigma-scale 0.1 --light-dir 0,1,0", "--shadow-depth 3",
+         0.1 * (1.01 * 0.5 + 0.005), 0, 0, 0},
+        {"the same, --shadow-depth 2", checker, "--sigma-scale 0.1 --light-dir 0,1,0", "--shadow-depth 2",
+         0.1 * (1.01 * 1.0 + 0.005), 0, 0, 0},
+        {"the same, --shadow-depth 1", checker, "--sigma-scale 0.1 --light-dir 0,1,0", "--shadow-depth 1",
+         0.1 * (1.01 * 2.0 + 0.005), 0, 0, 1},
+    };
+#undef SLAB_CAM
+#undef BLOCK_CAM
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++)
+        cache_case(&cases[k], dev);
+}
+
+/* Where the cache must equal ray: a segment whose midpoint is its leaf's centre under a
+ * directional light (the same shadow ray from the same point): the single voxel seen head-on,
+ * the centre pixel of an odd image (the other pixels: within the bound). And
+ * --shadow-depth at the tree's depth is the default, to the bit. */
+static void cache_exact(const char *dev, int exact)
+{
+    const int d1[3] = {1, 1, 1}, d[3] = {24, 24, 24};
+    const char *one = write_grid("one", GRID_ONE, d1, 0);
+    const char *sparse = write_grid("sparse", GRID_SPARSE, d, 0);
+    static const char *const lights[] = {"--light-dir 0,0,1", "--light-dir 0.3,1,-0.2 --phase-g 0.6"};
+    for (int l = 0; l < 2; l++) {
+        char o[512];
+        image c = {0}, r = {0};
+        snprintf(o, sizeof o, "%s --size 33x25 --volume-only --eye 0,5,20 --target 0,5,0 --fov 40 "
+                 "--sigma-scale 0.05 %s --shadows ", dev, lights[l]);
+        char oc[600];
+        snprintf(oc, sizeof oc, "%scache", o);
+        strcat(o, "ray");
+        if (view(one, o, "xray", &r) && view(one, oc, "xcache", &c)) {
+            int k = 12 * 33 + 16;
+            double e = 0;
+            for (int ch = 0; ch < 3; ch++)
+                e = fmax(e, fabs((double)c.rgb[3 * k + ch] - r.rgb[3 * k + ch]));
+            printf("cache exact (%s, %s): head-on pixel %.9g vs ray %.9g (off %.3g)\n", dev, lights[l],
+                   c.rgb[3 * k], r.rgb[3 * k], e);
+            CHECKF(r.tau[k] > 0.0f && (exact ? e == 0.0 : e <= 1e-6), "%s %s: head-on cache %.9g, ray %.9g",
+                   dev, lights[l], c.rgb[3 * k], r.rgb[3 * k]);
+        }
+        image_free(&c);
+        image_free(&r);
+    }
+    image a = {0}, b = {0};
+    char o[256];
+    snprintf(o, sizeof o, "%s --size 40x30 --shadows cache --light 2,12,3", dev);
+    char o2[300];
+    snprintf(o2, sizeof o2, "%s --shadow-depth 5", o);
+    if (view(sparse, o, "dflt", &a) && view(sparse, o2, "d5", &b)) {
+        size_t n = (size_t)a.w * (size_t)a.h;
+        CHECKF(memcmp(a.rgb, b.rgb, 3 * n * sizeof(float)) == 0 && memcmp(a.png, b.png, 3 * n) == 0,
+               "%s: --shadow-depth 5 (the tree's depth) is not the default", dev);
+    }
+    image_free(&a);
+    image_free(&b);
+}
+
+/* The GPU and --cpu caches agree within 1e-4, over traversals, lights, levels, texture mode
+ * and the dense grid whose pixels take passes. */
+static void cache_agree(void)
+{
+    const int d[3] = {24, 24, 24}, dd[3] = {64, 64, 64};
+    const char *svo = write_grid("sparse", GRID_SPARSE, d, 0);
+    const char *dense = write_grid("dense", GRID_DENSE, dd, 0);
+    static const char *const cases[] = {
+        "", "--traversal revelles", "--traversal hdda --phase-g 0.7", "--volume-only --light 0,5,0",
+        "--light-dir 1,0.4,-2 --phase-g 0.8", "--shadow-depth 2", "--mode texture",
+        "--mode texture --filter linear --shadow-step 0.3", "--mode texture --half --phase-g -0.4",
+    };
+    int n = (int)(sizeof cases / sizeof *cases);
+    for (int q = 0; q <= n; q++) {
+        const char *file = q == n ? dense : svo;
+        const char *extra = q == n ? "--light 0,5,0 --sigma-scale 0.2 --no-ray-stop" : cases[q];
+        image g = {0}, c = {0};
+        char o[512];
+        snprintf(o, sizeof o, "--gpu --size 48x36 --shadows cache %s", extra);
+        int ok = view(file, o, "cagree_gpu", &g);
+        snprintf(o, sizeof o, "--cpu --size 48x36 --shadows cache %s", extra);
+        ok = ok && view(file, o, "cagree_cpu", &c);
+        if (ok) {
+            int bad = 0, nv = 3 * g.w * g.h;
+            double worst = 0;
+            for (int k = 0; k < nv; k++) {
+                double e = fabs(g.rgb[k] - c.rgb[k]) / fmax(1.0, fabs(c.rgb[k]));
+                worst = fmax(worst, e);
+                bad += !(e <= 1e-4);
+            }
+            /* Texture mode: a sample on a texel's face may take either side (test_view agree). */
+            int allowed = strstr(extra, "texture") ? nv / 100 : 0;
+            printf("cache agree [%s]: worst %.3g, %d of %d values beyond 1e-4\n", extra, worst, bad, nv);
+            CHECKF(bad <= allowed, "cache [%s]: %d values beyond 1e-4 (worst %.3g)", extra, bad, worst);
+        }
+        image_free(&g);
+        image_free(&c);
+    }
+}
+
+/* The finite part's extremes with the cache: every value finite and in range. */
+static void cache_finite(int gl)
+{
+    const int d[3] = {4, 4, 4};
+    const char *thin = write_grid("thin", GRID_CUBE, d, 1e-30f);
+    const char *dense = write_grid("dense4", GRID_CUBE, d, 1e30f);
+    static const char *const lights[] = {"--light 4,9,4", "--light 0,5,0", "--light 1e5,1e5,1e5",
+                                         "--light-dir 1,1,1", "--light 4,9,4 --eye 1e5,1e5,1e5 --target 0,5,0"};
+    static const char *const more[] = {"--sigma-scale 1", "--sigma-scale 1e30 --phase-g 0.99 --volume-only",
+                                       "--mode texture --phase-g -0.99", "--shadow-depth 1"};
+    int runs = 0, bad_runs = 0;
+    for (int g = 0; g < 1 + gl; g++)
+        for (int f = 0; f < 2; f++)
+            for (size_t l = 0; l < sizeof lights / sizeof *lights; l++)
+                for (size_t m = 0; m < sizeof more / sizeof *more; m++) {
+                    char o[512];
+                    snprintf(o, sizeof o, "%s --size 24x18 --shadows cache %s %s", g ? "--gpu" : "--cpu",
+                             lights[l], more[m]);
+                    image im;
+                    if (!view(f ? dense : thin, o, "cfinite", &im))
+                        continue;
+                    int bad = not_finite(&im, strstr(more[m], "0.99") ? 0.99 : 0.0);
+                    runs++;
+                    bad_runs += bad > 0;
+                    CHECKF(bad == 0, "density %s, %s: %d values not finite or out of range",
+                           f ? "1e30" : "1e-30", o, bad);
+                    image_free(&im);
+                }
+    printf("cache finite: %d renders, %d with a value not finite or out of range\n", runs, bad_runs);
+}
+
+/* Coarse leaves (identical neighbours merged: one value for the whole cube) and texture
+ * mode's T_light texture, measured against ray (reported; held to loose limits). */
+static void cache_measured(const char *dev)
+{
+    const int d2[3] = {16, 16, 2}, db[3] = {32, 32, 32};
+    const char *thick = write_grid("thick", GRID_SLAB, d2, 0);
+    const char *block = write_grid("block", GRID_BLOCK, db, 0);
+    const cache_spec cases[] = {
+        /* The 16x16x2 slab's 2^3 blocks are single leaves (x = sigma * 1.5 per leaf). */
+        {"coarse leaves: a 16x16x2 slab, sigma 1.5, lit from behind", thick,
+         "--eye 0,5,20 --target 0,5,0 --fov 15 --sigma-scale 1.5 --light-dir 0,0,-1", "", 0, 0, 0.1, 1},
+        {"coarse leaves: the same lit obliquely", thick,
+         "--eye 0,5,20 --target 0,5,0 --fov 15 --sigma-scale 1.5 --light-dir 1,0.5,-1", "", 0, 0, 0.1, 0},
+        {"texture mode: the block lit from above", block,
+         "--eye 0,3.5,14 --target 0,1.8,0 --fov 20 --sigma-scale 0.1 --light-dir 0,1,0 --mode texture", "", 0, 0,
+         3e-2, 0},
+        {"texture mode, linear: the block's shadow edge", block,
+         "--eye 0,3.5,14 --target 0,1.8,0 --fov 20 --sigma-scale 0.1 --light 0,30,0 --mode texture "
+         "--filter linear", "", 0, 0, 3e-2, 0},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++)
+        cache_case(&cases[k], dev);
+}
+
+/* The cache's option errors: exit 2, one line naming the option. */
+static void cache_options(void)
+{
+    const int d[3] = {8, 8, 8};
+    const char *svo = write_grid("sparse8", GRID_SPARSE, d, 0);
+    struct { const char *args, *names; } cases[] = {
+        {"--shadow-depth 0", "--shadow-depth"},  {"--shadow-depth 17", "--shadow-depth"},
+        {"--shadow-depth x", "--shadow-depth"},  {"--shadow-depth 4", "--shadow-depth"},
+        {"--shadow-depth 2 --shadows ray", "--shadow-depth"}, {"--shadow-depth 2 --no-shadows", "--shadow-depth"},
+        {"--no-shadows --shadows cache", "--shadows"}, {"--shadows Cache", "--shadows"},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; q++) {
+        char cmd[2048];
+        snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --lighting scatter --screenshot '%s' %s '%s'",
+                 svo_test_bin("svo-view"), svo_test_path("x.png"), cases[q].args, svo);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        int lines = 0;
+        for (const char *p = log; *p; p++)
+            lines += *p == '\n';
+        CHECKF(rc == 2 && strstr(log, cases[q].names) && lines == 1, "[%s]: exit %d, %d lines: %s",
+               cases[q].args, rc, lines, log);
+    }
+}
+
+static int cmd_cache(void)
+{
+    const int d1[3] = {1, 1, 1};
+    const char *one = write_grid("one", GRID_ONE, d1, 0);
+    int gl = gl_available(one);
+    if (!gl && !svo_test_allow_no_gl())
+        return 1;
+    cache_options();
+    int ref = reference_available();
+    for (int g = 0; g < 1 + gl; g++) {
+        const char *dev = g ? "--gpu" : "--cpu";
+        if (ref) {
+            cache_bounds(dev);
+            cache_measured(dev);
+        }
+        cache_exact(dev, g == 0);
+    }
+    if (gl)
+        cache_agree();
+    cache_finite(gl);
+    return svo_test_finish("test_lighting cache");
+}
+
 /* ---- options ------------------------------------------------------------------------- */
 
 static int cmd_options(void)
@@ -690,7 +1007,7 @@ static int cmd_options(void)
         {"--light-dir 1,nan,0", "--light-dir"}, {"--light-dir 1,2", "--light-dir"},
         {"--light-color -1,1,1", "--light-color"}, {"--light-color 1,1e31,1", "--light-color"},
         {"--ambient 0.1,0.1", "--ambient"},  {"--background x,0,0", "--background"},
-        {"--lighting glow", "--lighting"},   {"--shadows cache", "--shadows"},
+        {"--lighting glow", "--lighting"},   {"--shadows rays", "--shadows"},
         {"--shadow-step 0", "--shadow-step"}, {"--no-shadows --shadows ray", "--shadows"},
         {"--radiance r.png", "--radiance"},
     };
@@ -722,7 +1039,8 @@ static int cmd_options(void)
     CHECKF(svo_test_run(cmd, &log) == 0 && strstr(log, "\"lighting\": \"scatter\"") &&
                strstr(log, "\"albedo\": 0.9") && strstr(log, "\"phase_g\": 0.25") &&
                strstr(log, "\"light_color\": [1, 1, 1]") && strstr(log, "\"ambient\": [0.1") &&
-               strstr(log, "\"shadow_method\": \"ray\"") && strstr(log, "\"background\": [0.17") &&
+               strstr(log, "\"shadow_method\": \"cache\"") && strstr(log, "\"shadow_depth\": 3") &&
+               strstr(log, "\"cache_ms\": ") && strstr(log, "\"background\": [0.17") &&
                strstr(log, "\"light_dir\": [0, 1, 0]") && !strstr(log, "\"light\":") &&
                strstr(log, "\"radiance\": "),
            "report: %s", log);
@@ -739,6 +1057,7 @@ int main(int argc, char **argv)
     if (strcmp(what, "agree") == 0) return cmd_agree();
     if (strcmp(what, "reference") == 0) return cmd_reference();
     if (strcmp(what, "options") == 0) return cmd_options();
-    fprintf(stderr, "usage: test_lighting absorb|energy|slab|finite|agree|reference|options\n");
+    if (strcmp(what, "cache") == 0) return cmd_cache();
+    fprintf(stderr, "usage: test_lighting absorb|energy|slab|finite|agree|reference|options|cache\n");
     return 2;
 }

@@ -42,9 +42,15 @@ static void usage(FILE *f)
 "  --step S                 texture mode's march step in scene units (default 0.1)\n"
 "  --filter nearest|linear  texture filtering (default nearest)\n"
 "  --half                   R16F texture instead of R32F\n"
-"  --shadows ray|off        T_light by a shadow ray from each segment (default), or 1 (no\n"
-"                           shadows: the platform and the smoke lit as if no smoke)\n"
+"  --shadows cache|ray|off  T_light from a cache computed per leaf of the octree (or per\n"
+"                           texel of a second 3D texture) when the light or sigma changes\n"
+"                           (default with scatter in octree mode), by a shadow ray from\n"
+"                           each segment (the default otherwise; the accuracy anchor), or\n"
+"                           1 (no shadows: the platform and the smoke lit as if no smoke)\n"
 "  --no-shadows             the same as --shadows off\n"
+"  --shadow-depth D         the octree's cache at level D, 1..the tree's depth (default:\n"
+"                           its depth, a value per leaf): every leaf below a node of level\n"
+"                           D takes the node's value (cheaper to rebuild, coarser)\n"
 "  --shadow-step S          texture mode's shadow-ray step in scene units (default 2 x\n"
 "                           --step)\n"
 "  --volume-only            only the smoke over the background: no platform, no sphere\n"
@@ -110,8 +116,8 @@ static void usage(FILE *f)
 "(/dev/..., an existing file that is not a regular one) is written as it is.\n"
 "\n"
 "Window keys: drag orbit, wheel zoom, arrows/PageUp/PageDown light, M mode, T traversal,\n"
-"F filter, C composite, L lighting, H shadows, -/= step, ,/. sigma, U up axis, R reset,\n"
-"P screenshot, Q quit.\n"
+"F filter, C composite, L lighting, H shadows (ray, cache, off), -/= step, ,/. sigma,\n"
+"U up axis, R reset, P screenshot, Q quit.\n"
 "\n"
 "Environment:\n"
 "  SVO_VIEW_EGL=device|surfaceless|default\n"
@@ -137,7 +143,7 @@ enum {
     OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_VOLUME_ONLY, OPT_NO_RAY_STOP, OPT_TILE,
     OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_JSON, OPT_HELP, OPT_VERSION,
     OPT_LIGHTING, OPT_ALBEDO, OPT_LIGHT_DIR, OPT_LIGHT_COLOR, OPT_PHASE_G, OPT_AMBIENT,
-    OPT_BACKGROUND, OPT_RADIANCE, OPT_SHADOWS, OPT_SHADOW_STEP
+    OPT_BACKGROUND, OPT_RADIANCE, OPT_SHADOWS, OPT_SHADOW_STEP, OPT_SHADOW_DEPTH
 };
 
 static const struct option longopts[] = {
@@ -181,6 +187,7 @@ static const struct option longopts[] = {
     {"radiance", required_argument, 0, OPT_RADIANCE},
     {"shadows", required_argument, 0, OPT_SHADOWS},
     {"shadow-step", required_argument, 0, OPT_SHADOW_STEP},
+    {"shadow-depth", required_argument, 0, OPT_SHADOW_DEPTH},
     {0, 0, 0, 0}};
 
 /* What the parse_* functions return besides an exit code: the option was taken, or it is
@@ -288,9 +295,17 @@ static int parse_lighting_option(int c, const char *arg, svo_view_options *o)
         return ARG_TAKEN;
     case OPT_SHADOWS:
         if (strcmp(arg, "ray") == 0) o->shadows = 1 + SVO_SHADOWS_RAY;
+        else if (strcmp(arg, "cache") == 0) o->shadows = 1 + SVO_SHADOWS_CACHE;
         else if (strcmp(arg, "off") == 0) o->shadows = 1 + SVO_SHADOWS_OFF;
-        else return svo_tool_usage_error(tool, "--shadows: '%s' is not allowed (allowed: ray, off)", arg);
+        else return svo_tool_usage_error(tool, "--shadows: '%s' is not allowed (allowed: cache, ray, off)", arg);
         return ARG_TAKEN;
+    case OPT_SHADOW_DEPTH: {
+        long d;
+        if (!svo_tool_parse_long(tool, "--shadow-depth", arg, 1, SVO_STACK_DEPTH, &d))
+            return SVO_EXIT_USAGE;
+        o->shadow_depth = (int)d;
+        return ARG_TAKEN;
+    }
     case OPT_ALBEDO:
         o->has_albedo = 1;
         return svo_tool_parse_double(tool, "--albedo", arg, 0.0, 1.0, &o->albedo) ? ARG_TAKEN : SVO_EXIT_USAGE;
@@ -392,8 +407,12 @@ static int check_options(const svo_view_options *o, int volume_size_set)
         return svo_tool_usage_error(tool, "--gpu: not allowed with --cpu");
     if (o->has_light && o->has_light_dir)
         return svo_tool_usage_error(tool, "--light-dir: not allowed with --light (one light only)");
-    if (o->no_shadows && o->shadows == 1 + SVO_SHADOWS_RAY)
-        return svo_tool_usage_error(tool, "--shadows ray: not allowed with --no-shadows");
+    if (o->no_shadows && o->shadows > 0 && o->shadows != 1 + SVO_SHADOWS_OFF)
+        return svo_tool_usage_error(tool, "--shadows %s: not allowed with --no-shadows",
+                                    svo_view_shadows_name(o->shadows - 1));
+    if (o->shadow_depth > 0 && ((o->shadows > 0 && o->shadows != 1 + SVO_SHADOWS_CACHE) ||
+                                o->no_shadows))
+        return svo_tool_usage_error(tool, "--shadow-depth: only with --shadows cache");
     /* An absurd image is refused before anything is allocated: the frame holds 8-bit RGBA
      * and 4 floats a pixel (20 bytes; 4 more floats with --radiance), and the GPU as much
      * again. */
@@ -493,6 +512,9 @@ int main(int argc, char **argv)
     read_environment(&o, &hooks);
     svo_error err = {0};
     if (svo_view_run_hooked(&o, &hooks, &err) != SVO_OK) {
+        /* The one option checked against the file: the tree's depth bounds --shadow-depth. */
+        if (err.status == SVO_ERR_ARG && strncmp(err.message, "--shadow-depth", 14) == 0)
+            return svo_tool_usage_error(tool, "%s", err.message);
         fprintf(stderr, "%s: %s\n", tool, err.message);
         return SVO_EXIT_FAIL;
     }
