@@ -32,6 +32,46 @@ void svo_advise_huge(void *p, size_t n)
 #endif
 }
 
+void *svo_huge_alloc(size_t n)
+{
+    if (n < SVO_HUGE_MIN)
+        return calloc(n ? n : 1, 1);
+#if defined(__linux__) && defined(MAP_ANONYMOUS)
+    const size_t huge = (size_t)2 << 20;
+    if (n > SIZE_MAX - 2 * huge)
+        return NULL;
+    const size_t len = (n + huge - 1) & ~(huge - 1);
+    /* Room to slide to a 2 MiB boundary; the ends that are not needed go back at once. */
+    unsigned char *raw = mmap(NULL, len + huge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED)
+        return NULL;
+    unsigned char *p = (unsigned char *)(((uintptr_t)raw + huge - 1) & ~(uintptr_t)(huge - 1));
+    if (p > raw)
+        munmap(raw, (size_t)(p - raw));
+    if (raw + len + huge > p + len)
+        munmap(p + len, (size_t)(raw + len + huge - (p + len)));
+    svo_advise_huge(p, len);
+    return p;
+#else
+    return calloc(n, 1);
+#endif
+}
+
+void svo_huge_free(void *p, size_t n)
+{
+    if (!p)
+        return;
+#if defined(__linux__) && defined(MAP_ANONYMOUS)
+    if (n >= SVO_HUGE_MIN) {
+        const size_t huge = (size_t)2 << 20;
+        munmap(p, (n + huge - 1) & ~(huge - 1));
+        return;
+    }
+#endif
+    (void)n;
+    free(p);
+}
+
 int svo_parallel_threads(void)
 {
     long n = sysconf(_SC_NPROCESSORS_ONLN);
@@ -263,7 +303,8 @@ typedef struct deflate_job {
     const unsigned char *in;
     size_t in_len;
     int level, strategy;
-    unsigned char *out;
+    unsigned char **out;      /* the writer's buffer for this slot, grown here when short */
+    size_t *out_cap;
     size_t out_len;
     uint32_t adler, crc;
     int ok;
@@ -282,11 +323,16 @@ static void *deflate_block(void *arg)
     if (deflateInit2(&z, j->level, Z_DEFLATED, -15, 8, j->strategy) != Z_OK)
         return NULL;
     size_t cap = deflateBound(&z, (uLong)j->in_len) + 16;
-    j->out = malloc(cap);
-    if (j->out) {
+    if (*j->out_cap < cap) {
+        svo_huge_free(*j->out, *j->out_cap);
+        *j->out_cap = 0;
+        if ((*j->out = svo_huge_alloc(cap)))
+            *j->out_cap = cap;
+    }
+    if (*j->out) {
         z.next_in = (unsigned char *)(uintptr_t)j->in;
         z.avail_in = (uInt)j->in_len;
-        z.next_out = j->out;
+        z.next_out = *j->out;
         z.avail_out = (uInt)cap;
         int zr = deflate(&z, Z_SYNC_FLUSH);
         j->out_len = cap - z.avail_out;
@@ -305,7 +351,7 @@ static svo_status deflate_blocks(svo_payload_writer *pw, int count, const unsign
     pthread_t tid[SVO_DEFLATE_MAX_THREADS];
     int started[SVO_DEFLATE_MAX_THREADS] = {0};
     for (int i = 0; i < count; i++) {
-        jobs[i] = (deflate_job){in[i], len[i], pw->level, pw->strategy, NULL, 0, 0, 0, 0};
+        jobs[i] = (deflate_job){in[i], len[i], pw->level, pw->strategy, &pw->zout[i], &pw->zout_cap[i], 0, 0, 0, 0};
         if (i > 0)
             started[i] = pthread_create(&tid[i], NULL, deflate_block, &jobs[i]) == 0;
     }
@@ -323,13 +369,12 @@ static svo_status deflate_blocks(svo_payload_writer *pw, int count, const unsign
             st = svo_error_set(err, SVO_ERR_NOMEM, "%s: zlib compression failed (out of memory?)",
                                pw->out->path);
         if (st == SVO_OK)
-            st = svo_atomic_write(pw->out, jobs[i].out, jobs[i].out_len, err);
+            st = svo_atomic_write(pw->out, pw->zout[i], jobs[i].out_len, err);
         if (st == SVO_OK) {
             pw->payload_size += jobs[i].out_len;
             pw->adler = (uint32_t)adler32_combine(pw->adler, jobs[i].adler, (z_off_t)len[i]);
             pw->crc = (uint32_t)crc32_combine(pw->crc, jobs[i].crc, (z_off_t)len[i]);
         }
-        free(jobs[i].out);
     }
     return st;
 }
@@ -380,8 +425,14 @@ svo_status svo_payload_writer_write(svo_payload_writer *pw, const void *data, si
             continue;
         }
         int b = pw->pending - 1;
-        if (!pw->in[b] && !(pw->in[b] = malloc(SVO_DEFLATE_BLOCK)))
-            return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for compression", pw->out->path);
+        if (!pw->in[b]) {
+            /* Huge pages when the data comes in big pieces (it will fill the block); a small
+             * payload touches a few small pages, which cost less than one huge page. */
+            pw->in_huge[b] = n >= ((size_t)256 << 10);
+            pw->in[b] = pw->in_huge[b] ? svo_huge_alloc(SVO_DEFLATE_BLOCK) : malloc(SVO_DEFLATE_BLOCK);
+            if (!pw->in[b])
+                return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for compression", pw->out->path);
+        }
         size_t take = SVO_DEFLATE_BLOCK - pw->fill < n ? SVO_DEFLATE_BLOCK - pw->fill : n;
         memcpy(pw->in[b] + pw->fill, p, take);
         pw->fill += take;
@@ -421,7 +472,13 @@ svo_status svo_payload_writer_end(svo_payload_writer *pw, svo_error *err)
 void svo_payload_writer_free(svo_payload_writer *pw)
 {
     for (int i = 0; i < SVO_DEFLATE_MAX_THREADS; i++) {
-        free(pw->in[i]);
-        pw->in[i] = NULL;
+        if (pw->in_huge[i])
+            svo_huge_free(pw->in[i], SVO_DEFLATE_BLOCK);
+        else
+            free(pw->in[i]);
+        svo_huge_free(pw->zout[i], pw->zout_cap[i]);
+        pw->in[i] = pw->zout[i] = NULL;
+        pw->in_huge[i] = 0;
+        pw->zout_cap[i] = 0;
     }
 }

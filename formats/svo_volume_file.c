@@ -42,7 +42,8 @@ static size_t encode_record(unsigned char *rec, const int32_t *c, const float *v
 enum { ENCODE_BRICKS = 2048 };
 
 typedef struct encode_part {
-    unsigned char *buf;       /* ENCODE_BRICKS * RECORD_MAX */
+    unsigned char *buf;       /* cap bytes: room for ENCODE_BRICKS records (svo_huge_alloc) */
+    size_t cap;
     size_t lo, hi, len;
     uint64_t active;
     float mn, mx;
@@ -101,15 +102,15 @@ static encode_job *encode_job_new(const svo_volume *v, int threads, int crc)
     /* A small volume's records need less room than a whole part. */
     size_t bricks = v->brick_count < ENCODE_BRICKS ? (v->brick_count ? v->brick_count : 1) : ENCODE_BRICKS;
     for (int t = 0; t < threads; t++) {
-        job->part[t].buf = malloc(bricks * RECORD_MAX);
+        job->part[t].cap = bricks * RECORD_MAX;
+        job->part[t].buf = svo_huge_alloc(job->part[t].cap);
         job->part[t].mn = INFINITY;
         if (!job->part[t].buf) {
             for (int k = 0; k < t; k++)
-                free(job->part[k].buf);
+                svo_huge_free(job->part[k].buf, job->part[k].cap);
             free(job);
             return NULL;
         }
-        svo_advise_huge(job->part[t].buf, bricks * RECORD_MAX);
     }
     return job;
 }
@@ -125,7 +126,7 @@ static void encode_job_free(encode_job *job, int threads, uint64_t *active, floa
         *active += job->part[t].active;
         *vmin = job->part[t].mn < *vmin ? job->part[t].mn : *vmin;
         *vmax = job->part[t].mx > *vmax ? job->part[t].mx : *vmax;
-        free(job->part[t].buf);
+        svo_huge_free(job->part[t].buf, job->part[t].cap);
     }
     free(job);
     if (!*active)
@@ -386,8 +387,11 @@ static void values_range(void *ctx, int t)
             lim[a] = left < SVO_BRICK ? left : SVO_BRICK;
         }
         int edge = lim[0] < SVO_BRICK || lim[1] < SVO_BRICK || lim[2] < SVO_BRICK;
-        /* Values go straight into the (zeroed) volume; only the mask's set bits are visited. */
+        /* Values go straight into the volume, zeroed here brick by brick (it is in the cache
+         * now); only the mask's set bits are visited. */
         float *vals = v->brick_values ? &v->brick_values[(size_t)SVO_BRICK_VOXELS * b] : NULL;
+        if (vals)
+            memset(vals, 0, SVO_BRICK_VOXELS * sizeof *vals);
         const unsigned char *src = rec + RECORD_FIXED;
         float mn = p->mn, mx = p->mx;
         for (int w = 0; w < 8; w++)
@@ -567,6 +571,25 @@ static svo_status read_payload(svol_read *s, const void *data, int expand, const
     return st;
 }
 
+/* count x size bytes for free() (the volume's arrays, the records' offsets), not zeroed.
+ * From 256 KiB on, whole aligned 2 MiB pages, which the kernel can back with huge pages: 512
+ * times fewer page faults, where each costs far more than zeroing its page. */
+static void *alloc_for_free(size_t count, size_t size)
+{
+    const size_t huge = (size_t)2 << 20;
+    if (size && count > (SIZE_MAX - huge) / size)
+        return NULL;
+    size_t bytes = count * size;
+    if (bytes < ((size_t)256 << 10))
+        return malloc(bytes ? bytes : 1);
+    bytes = (bytes + huge - 1) & ~(huge - 1);
+    void *p = NULL;
+    if (posix_memalign(&p, huge, bytes) != 0)
+        return NULL;
+    svo_advise_huge(p, bytes);
+    return p;
+}
+
 /* 2. The records' shape, in order: counts, masks, positions, ascending order; s->offs gets
  *    where each starts. */
 static svo_status check_records(svol_read *s, svo_error *err)
@@ -611,8 +634,10 @@ static svo_status check_records(svol_read *s, svo_error *err)
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: payload is shorter than its records",
                                  path, (unsigned long long)(encoding ? s->r.pos : header_size + at + RECORD_FIXED));
         if (n == offs_cap) {
-            size_t want = offs_cap ? 2 * offs_cap : 1024;
-            uint64_t *grown = realloc(offs, want * sizeof *offs);
+            /* All of them at once: parse_header checked that the decoded payload, which is in
+             * memory now, holds at least RECORD_FIXED + 4 bytes per brick. */
+            size_t want = offs_cap ? 2 * offs_cap : (size_t)s->bricks;
+            uint64_t *grown = offs_cap ? realloc(offs, want * sizeof *offs) : alloc_for_free(want, sizeof *offs);
             if (!grown)
                 return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
             s->offs = offs = grown;
@@ -628,9 +653,9 @@ static svo_status check_records(svol_read *s, svo_error *err)
     return SVO_OK;
 }
 
-/* 3. The bricks, exactly as many as the records, zeroed by the allocator (with expand; else
- *    their coordinates only); the values checked (and with expand, stored) on threads, each
- *    brick independent of the others. */
+/* 3. The bricks, exactly as many as the records (with expand; else their coordinates only);
+ *    the values checked (and with expand, stored) on threads, each brick independent of the
+ *    others. */
 static svo_status read_values(svol_read *s, int expand, svo_error *err)
 {
     const char *path = s->path;
@@ -641,8 +666,9 @@ static svo_status read_values(svol_read *s, int expand, svo_error *err)
     s->seen_max = 0.0f;
     svo_status st = SVO_OK;
     if (n > 0) {
-        v->brick_coords = malloc(n * 3 * sizeof *v->brick_coords);
-        v->brick_values = expand ? calloc(n * SVO_BRICK_VOXELS, sizeof *v->brick_values) : NULL;
+        v->brick_coords = alloc_for_free(n, 3 * sizeof *v->brick_coords);
+        /* Not zeroed here: values_range zeroes each brick as it fills it. */
+        v->brick_values = expand ? alloc_for_free(n, SVO_BRICK_VOXELS * sizeof *v->brick_values) : NULL;
         if (!v->brick_coords || (expand && !v->brick_values))
             st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu bricks (%zu MiB)", path, n,
                                expand ? n * SVO_BRICK_VOXELS * sizeof(float) >> 20 : n * 12 >> 20);
@@ -650,8 +676,6 @@ static svo_status read_values(svol_read *s, int expand, svo_error *err)
     }
     values_job *job = NULL;
     if (st == SVO_OK && n > 0) {
-        if (expand)
-            svo_advise_huge(v->brick_values, n * SVO_BRICK_VOXELS * sizeof *v->brick_values);
         v->brick_count = n;
         for (size_t b = 0; b < n; b++)
             for (int a = 0; a < 3; a++)

@@ -323,6 +323,7 @@ void test_memory_limit()
     const svo_vdb_import_options opt = options(256ull << 20);
     Import r = run_import(path, &opt);
     expect_failure(r, path, "exceeded the memory limit of 256 MiB (--max-memory)", "1 GiB string");
+    svo_vdb_reap_children(); /* its usage counts once it is reaped */
     const long child = max_rss_kib(RUSAGE_CHILDREN), self_after = max_rss_kib(RUSAGE_SELF);
     printf("  3 KB file asking for 1 GiB, limit 256 MiB: %s; the child's peak RSS %ld MiB, this "
            "process %ld -> %ld MiB\n",
@@ -419,6 +420,63 @@ void test_hooks()
     CHECK(r.status == SVO_ERR_IO && contains(r.err.message, "No such file"));
     r = run_import(svo_test_tmpdir());
     CHECK(r.status == SVO_ERR_IO && contains(r.err.message, "directory"));
+}
+
+/* --- the CPU-time limit ------------------------------------------------------------- */
+
+/* The spinning hook's import in a process of its own whose RLIMIT_CPU is {soft, hard}: the
+ * sandbox's own limit (the wall-clock limit times the online CPUs, plus a second) lets a
+ * spinning child meet the wall-clock limit first (test_hooks), but a caller's stricter limit
+ * stays in the child, so there the CPU limit fires first. "STATUS MESSAGE", through a pipe. */
+std::string spin_under_cpu_limit(const std::string &path, rlim_t soft, rlim_t hard, int fault)
+{
+    int p[2];
+    if (pipe(p) != 0) return "pipe failed";
+    fflush(stdout);
+    pid_t pid = fork();
+    if (pid == 0) {
+        close(p[0]);
+        char msg[512] = "setrlimit failed";
+        struct rlimit l = {soft, hard};
+        if (setrlimit(RLIMIT_CPU, &l) == 0) {
+            const svo_vdb_import_options opt = options(0, 30.0);
+            Import r = run_import(path, &opt, fault);
+            snprintf(msg, sizeof msg, "%d %s", (int)r.status, r.err.message);
+            svo_volume_free(&r.vol);
+        }
+        ssize_t n = write(p[1], msg, strlen(msg));
+        _exit(n > 0 ? 0 : 1);
+    }
+    close(p[1]);
+    std::string got;
+    char buf[512];
+    for (ssize_t n; (n = read(p[0], buf, sizeof buf)) > 0;) got.append(buf, (size_t)n);
+    close(p[0]);
+    int status = 0;
+    if (pid < 0 || waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return "the test's process died";
+    return got;
+}
+
+void test_cpu_limit()
+{
+    openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
+    g->setName("density");
+    g->tree().setValue(Coord(0, 0, 0), 1.0f);
+    std::string path = write_fixture("cpu.vdb", {g});
+    struct rlimit now;
+    CHECK(getrlimit(RLIMIT_CPU, &now) == 0);
+    const std::string failed = std::to_string((int)SVO_ERR_FORMAT) + " " + path + ": OpenVDB could not read it: ";
+    /* SIGXCPU at the soft limit; the message names the limit that held. */
+    std::string m = spin_under_cpu_limit(path, 1, now.rlim_max, SVO_VDB_FAULT_SPIN);
+    CHECKF(m == failed + "exceeded the CPU time limit of 1 s", "SIGXCPU: '%s'", m.c_str());
+    printf("  soft limit: %s\n", m.c_str() + std::min(m.size(), failed.size()));
+    /* A child that ignores SIGXCPU: SIGKILL at the hard limit. */
+    if (now.rlim_max == RLIM_INFINITY || now.rlim_max >= 2) {
+        m = spin_under_cpu_limit(path, 1, 2, SVO_VDB_FAULT_SPIN_NO_XCPU);
+        CHECKF(m == failed + "killed by SIGKILL in the sandbox (out of memory, or the CPU time limit of 1 s)",
+               "SIGKILL: '%s'", m.c_str());
+        printf("  hard limit: %s\n", m.c_str() + std::min(m.size(), failed.size()));
+    }
 }
 
 /* --- a lying child ------------------------------------------------------------------ */
@@ -717,6 +775,7 @@ int main()
     } tests[] = {{"memory_limit", test_memory_limit},
                  {"forged_files", test_forged_files},
                  {"hooks", test_hooks},
+                 {"cpu_limit", test_cpu_limit},
                  {"lying_child", test_lying_child},
                  {"memory_reader", test_memory_reader},
                  {"same_both_ways", test_same_both_ways}};

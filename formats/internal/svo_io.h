@@ -23,6 +23,15 @@
  * as they are). */
 int svo_host_is_little_endian(void);
 
+/* A zeroed scratch buffer of n bytes for the writers and readers: from SVO_HUGE_MIN bytes on,
+ * whole aligned 2 MiB pages from mmap advised for huge pages, because on a cold heap (a fresh
+ * process's, or one whose read ran in a sandboxed child) each 4 KiB page fault costs far more
+ * than zeroing its page; below that, calloc. NULL when out of memory. svo_huge_free takes the
+ * same n (p may be NULL). */
+enum { SVO_HUGE_MIN = 1 << 20 };
+void *svo_huge_alloc(size_t n);
+void svo_huge_free(void *p, size_t n);
+
 typedef struct svo_reader {
     FILE *f;
     const char *path;
@@ -75,8 +84,11 @@ typedef struct svo_payload_writer {
     uint32_t adler;
     int pending;                      /* full blocks waiting, plus the one being filled */
     size_t fill;                      /* bytes in the block being filled */
-    unsigned char *in[SVO_DEFLATE_MAX_THREADS];
+    unsigned char *in[SVO_DEFLATE_MAX_THREADS];   /* SVO_DEFLATE_BLOCK each */
     size_t in_len[SVO_DEFLATE_MAX_THREADS];
+    int in_huge[SVO_DEFLATE_MAX_THREADS];         /* in[i] came from svo_huge_alloc (else malloc) */
+    unsigned char *zout[SVO_DEFLATE_MAX_THREADS]; /* each slot's compressed block, kept for the next */
+    size_t zout_cap[SVO_DEFLATE_MAX_THREADS];
 } svo_payload_writer;
 
 /* zlib_level: 0 = default (level 1, Z_RLE strategy), 1..9 (default strategy), -1 = raw.

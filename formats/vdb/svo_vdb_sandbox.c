@@ -24,6 +24,7 @@
 #include <fcntl.h>
 #include <malloc.h>
 #include <poll.h>
+#include <pthread.h>
 #include <sched.h>
 #include <signal.h>
 #include <stdarg.h>
@@ -43,7 +44,6 @@
 #ifdef SVO_HAVE_SECCOMP
 #include <linux/filter.h>
 #include <linux/seccomp.h>
-#include <pthread.h>
 #include <seccomp.h>
 #endif
 
@@ -322,6 +322,9 @@ static svo_status child_fault(int fault)
     case SVO_VDB_FAULT_CRASH:
         *(volatile int *)nowhere = 1;
         break;
+    case SVO_VDB_FAULT_SPIN_NO_XCPU:
+        signal(SIGXCPU, SIG_IGN);
+        /* fall through */
     case SVO_VDB_FAULT_SPIN:
         for (volatile uint64_t i = 0;; i++) {
         }
@@ -594,6 +597,37 @@ typedef struct child {
     reply r;                  /* the page, copied once the result is complete */
 } child;
 
+/* More room for the result: a mapping of its own, 64 KiB of small pages first (a listing, a
+ * small volume: one huge page would cost more than the few small ones it holds), then whole
+ * 2 MiB pages advised for huge pages (a fault per 2 MiB), grown by mremap without a copy.
+ * 0 when it cannot grow. */
+static int grow_result(child *c)
+{
+    const size_t small = (size_t)64 << 10, huge = (size_t)2 << 20;
+    size_t want = c->cap < small ? small : c->cap < huge ? huge : 2 * c->cap;
+    if (want > c->head + c->max)
+        want = c->head + c->max;
+    void *g;
+    if (c->cap >= huge) {
+        g = mremap(c->data, c->cap, want, MREMAP_MAYMOVE);
+        if (g != MAP_FAILED)
+            svo_advise_huge(g, want);
+    } else {
+        g = mmap(NULL, want, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (g != MAP_FAILED && want >= huge)
+            svo_advise_huge(g, want);
+        if (g != MAP_FAILED && c->data) {
+            memcpy(g, c->data, c->head + c->len);
+            munmap(c->data, c->cap);
+        }
+    }
+    if (g == MAP_FAILED)
+        return 0;
+    c->data = g;
+    c->cap = want;
+    return 1;
+}
+
 /* Reads what is there: the result into c->data (at most c->max bytes, else too_much), the
  * stderr into c->said (the rest is dropped). */
 static void drain(child *c, int result)
@@ -605,24 +639,10 @@ static void drain(child *c, int result)
         size_t room = sizeof tmp;
         if (result) {
             if (c->head + c->len >= c->cap) {
-                if (c->len >= c->max) {
+                if (c->len >= c->max || !grow_result(c)) {
                     c->too_much = 1;
                     return;
                 }
-                /* A mapping of its own, grown by mremap: no copy as it grows, and huge
-                 * pages (a fault per 2 MiB) where the kernel has them. */
-                size_t want = c->cap ? 2 * c->cap : (size_t)2 << 20;
-                if (want > c->head + c->max)
-                    want = c->head + c->max;
-                void *g = c->data ? mremap(c->data, c->cap, want, MREMAP_MAYMOVE)
-                                  : mmap(NULL, want, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-                if (g == MAP_FAILED) {
-                    c->too_much = 1;
-                    return;
-                }
-                c->data = g;
-                c->cap = want;
-                svo_advise_huge(c->data, c->cap);
             }
             dst = c->data + c->head + c->len;
             room = c->cap - c->head - c->len;
@@ -730,6 +750,85 @@ static void child_release(child *c)
     c->out_r = c->err_r = c->pidfd = -1;
     c->page = NULL;
     c->data = NULL;
+}
+
+/* Children whose answer was complete when their read returned, still winding down (the
+ * kernel unmapping what they used), which the caller need not wait for: each was sent
+ * SIGKILL (it has nothing left to do, and no wall-clock limit watches it any more) and is
+ * reaped without blocking by the next read, or waited for when the list is full. Only
+ * through a pidfd, which names the process itself, never a pid that someone else's
+ * waitpid(-1) could have freed for reuse. */
+enum { PENDING_MAX = 16 };
+static struct {
+    pthread_mutex_t lock;
+    int n;
+    int pidfd[PENDING_MAX];
+} g_pending = {PTHREAD_MUTEX_INITIALIZER, 0, {0}};
+
+#ifndef P_PIDFD
+#define P_PIDFD 3
+#endif
+
+/* 1 once the process behind pidfd is reaped (here, or already by someone else), 0 while it
+ * still runs (block: waits for it). */
+static int reap_pidfd(int pidfd, int block)
+{
+    siginfo_t si;
+    memset(&si, 0, sizeof si);
+    int r;
+    do
+        r = waitid((idtype_t)P_PIDFD, (id_t)pidfd, &si, WEXITED | (block ? 0 : WNOHANG));
+    while (r < 0 && errno == EINTR);
+    return r < 0 || si.si_pid != 0;
+}
+
+/* Reaps the listed children that are done. */
+static void reap_pending(void)
+{
+    pthread_mutex_lock(&g_pending.lock);
+    for (int i = 0; i < g_pending.n;) {
+        if (reap_pidfd(g_pending.pidfd[i], 0)) {
+            close(g_pending.pidfd[i]);
+            g_pending.pidfd[i] = g_pending.pidfd[--g_pending.n];
+        } else {
+            i++;
+        }
+    }
+    pthread_mutex_unlock(&g_pending.lock);
+}
+
+void svo_vdb_reap_children(void)
+{
+    pthread_mutex_lock(&g_pending.lock);
+    while (g_pending.n > 0) {
+        reap_pidfd(g_pending.pidfd[g_pending.n - 1], 1);
+        close(g_pending.pidfd[--g_pending.n]);
+    }
+    pthread_mutex_unlock(&g_pending.lock);
+}
+
+/* Ends a child that is still running after its complete answer and lists it for reaping;
+ * 0 when that cannot be done (no pidfd: the caller waits, as before). */
+static int defer_child(child *c)
+{
+#ifdef SYS_pidfd_send_signal
+    if (c->pidfd < 0 || (syscall(SYS_pidfd_send_signal, c->pidfd, SIGKILL, NULL, 0) != 0 && errno != ESRCH))
+        return 0;
+    pthread_mutex_lock(&g_pending.lock);
+    if (g_pending.n == PENDING_MAX) {
+        reap_pidfd(g_pending.pidfd[0], 1);
+        close(g_pending.pidfd[0]);
+        g_pending.pidfd[0] = g_pending.pidfd[--g_pending.n];
+    }
+    g_pending.pidfd[g_pending.n++] = c->pidfd;
+    pthread_mutex_unlock(&g_pending.lock);
+    c->pidfd = -1;
+    c->reaped = 1;
+    return 1;
+#else
+    (void)c;
+    return 0;
+#endif
 }
 
 /* The child's end, as one message: how it died, or what it failed to send. SVO_OK when it
@@ -844,6 +943,10 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     double cpu = c->seconds * (double)(cpus > 0 ? cpus : 1);
     j->threads = cpus < 1 ? 1 : cpus > 8 ? 8 : (int)cpus;
     j->cpu_seconds = cpu > 1e7 ? (rlim_t)1e7 : (rlim_t)(cpu + 1.0);
+    /* A stricter limit of the caller's stays in the child (set_limit): the messages name it. */
+    struct rlimit caller;
+    if (getrlimit(RLIMIT_CPU, &caller) == 0 && caller.rlim_cur != RLIM_INFINITY && caller.rlim_cur < j->cpu_seconds)
+        j->cpu_seconds = caller.rlim_cur;
     j->max_memory = sb->max_memory ? sb->max_memory : default_max_memory(file_size);
     uint64_t base = address_space_now();
     j->as_limit = j->max_memory > UINT64_MAX - base ? 0 : base + j->max_memory;
@@ -857,6 +960,7 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
 #ifdef SVO_HAVE_SECCOMP
     pthread_once(&g_filter.once, compile_filter);
 #endif
+    reap_pending();
     j->prepared = svo_vdb_parent_prepare();
     c->deadline = now_seconds() + c->seconds;
     c->pid = fork();
@@ -891,17 +995,30 @@ static svo_status child_collect(child *c, const job *j, const sandbox *sb, svo_e
     return st;
 }
 
-/* Waits for the child's exit; SVO_OK only if it exited 0. Releases everything. */
+/* The end of a child whose answer is complete: if it has exited, SVO_OK only if it exited
+ * 0 (a signal after its answer is still reported); if it is still winding down, it is not
+ * waited for (defer_child). Releases everything. */
 static svo_status child_finish(child *c, const job *j, svo_error *err)
 {
     svo_status st = SVO_OK;
     if (!c->reaped) {
-        double last = 0.0;
-        child_wait(c, 0, NULL, &last);
-        c->r.bad_syscall = c->page->bad_syscall; /* it may have died after its answer */
-        st = child_verdict(c, j, err);
+        pid_t w = waitpid(c->pid, &c->status, WNOHANG);
+        int deferred = 0;
+        if (w == c->pid) {
+            c->reaped = 1;
+            if (!c->err_eof)
+                drain(c, 0);
+        } else if (w != 0 || !(deferred = defer_child(c))) {
+            double last = 0.0;
+            child_wait(c, 0, NULL, &last);
+        }
+        if (!deferred) {
+            c->r.bad_syscall = c->page->bad_syscall; /* it may have died after its answer */
+            st = child_verdict(c, j, err);
+        }
     }
     child_release(c);
+    reap_pending();
     return st;
 }
 

@@ -10,6 +10,8 @@
 # belongs, once fixed, in tests/fuzz/regressions/<harness>/. Prints one line per harness:
 # executions, execs/s, corpus size, result; a failed one also the lines of its log that
 # say why (a report without a stack frame included: nothing here may end the script early).
+# SVO_FUZZ_HARNESSES (default: all of them, "svo svol options traverse vdb") picks which run:
+#   SVO_FUZZ_HARNESSES=vdb tools/dev fuzz 600      # the OpenVDB bridge alone, ten minutes
 set -eu
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$root/build-fuzz}
@@ -20,7 +22,13 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
     -DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link -DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link \
     -DSVO_SANITIZE=ON -DSVO_FUZZ=ON -DSVO_WERROR=OFF >/dev/null
-harnesses="svo svol options traverse vdb"
+harnesses="${SVO_FUZZ_HARNESSES:-svo svol options traverse vdb}"
+for h in $harnesses; do
+    case " svo svol options traverse vdb " in
+    *" $h "*) ;;
+    *) echo "tests/fuzz/run.sh: no harness '$h' (svo svol options traverse vdb)" >&2; exit 2 ;;
+    esac
+done
 targets="svo-gen svo-pack"
 for h in $harnesses; do targets="$targets fuzz_$h"; done
 # shellcheck disable=SC2086
@@ -30,7 +38,7 @@ bin="$build/bin"
 seeds="$build/seeds"
 rm -rf "$seeds"
 mkdir -p "$seeds" "$build/artifacts"
-for h in $harnesses; do mkdir -p "$seeds/$h" "$build/corpus/$h"; done
+for h in svo svol options traverse vdb; do mkdir -p "$seeds/$h" "$build/corpus/$h"; done
 
 # .svol and .svo seeds: small, odd-shaped, empty, raw and compressed, lossy and coarse.
 # (The tools are this ASan build's: leak checks of their own are not the point here.)

@@ -13,8 +13,9 @@
  * .vdb in the shared test files (--shared DIR; default ../shared/testdata/vdb beside the
  * source tree, skipped when absent) in process (no_sandbox) and sandboxed, alternated
  * (AB, BA, ...) --sandbox-reps times; median and best wall-clock seconds of each, the CPU
- * seconds (this process and its children), and the ratio of the medians. Twice: in this
- * process, whose in-process imports reuse a warm heap while every sandboxed one starts a
+ * seconds (this process and its children), the ratio of the medians and the median of the
+ * pairs' differences (each sandboxed import against the in-process one beside it). Twice: in
+ * this process, whose in-process imports reuse a warm heap while every sandboxed one starts a
  * fresh child (the cost as a loop over files in one process sees it), and in a new process
  * per import (bench_vdb --import-once, spawned: the cost as svo-pack IN.vdb and svo-gen
  * --import see it, each a fresh process whose own import starts cold too).
@@ -33,6 +34,7 @@
 #include <dirent.h>
 #include <spawn.h>
 #include <string>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -118,6 +120,20 @@ struct SandboxRow {
 
 extern "C" char **environ;
 
+/* Waits for every child left: a sandboxed import does not wait for its child to wind down
+ * (the next read reaps it), and a spawned import's child comes back to this process (a
+ * subreaper, main) when that process ends first. Returns their CPU seconds. */
+double reap_leftovers()
+{
+    double sum = 0.0;
+    int status;
+    struct rusage u;
+    while (wait4(-1, &status, 0, &u) > 0)
+        sum += (double)u.ru_utime.tv_sec + 1e-6 * (double)u.ru_utime.tv_usec + (double)u.ru_stime.tv_sec +
+               1e-6 * (double)u.ru_stime.tv_usec;
+    return sum;
+}
+
 /* One import in a new process (this program with --import-once), timed with its children. */
 bool spawned_import(const std::string &path, int sandboxed, double *wall, double *cpu)
 {
@@ -132,7 +148,7 @@ bool spawned_import(const std::string &path, int sandboxed, double *wall, double
     }
     *wall = now() - t0;
     auto sec = [](const timeval &t) { return (double)t.tv_sec + 1e-6 * (double)t.tv_usec; };
-    *cpu = sec(u.ru_utime) + sec(u.ru_stime);
+    *cpu = sec(u.ru_utime) + sec(u.ru_stime) + reap_leftovers();
     return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
@@ -148,6 +164,14 @@ double best(const std::vector<double> &v)
     return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end());
 }
 
+/* The median of b[i] - a[i]: each rep's sandboxed import against the in-process one beside it. */
+double median_difference(const std::vector<double> &a, const std::vector<double> &b)
+{
+    std::vector<double> d;
+    for (size_t i = 0; i < a.size() && i < b.size(); i++) d.push_back(b[i] - a[i]);
+    return median(d);
+}
+
 /* One import, timed; false (with the message) when it fails. */
 bool timed_import(const std::string &path, int sandboxed, double *wall, double *cpu, std::string *error)
 {
@@ -159,6 +183,7 @@ bool timed_import(const std::string &path, int sandboxed, double *wall, double *
     double c0 = cpu_seconds(), t0 = now();
     svo_status st = svo_vdb_import(path.c_str(), &opt, &v, &rep, &err);
     *wall = now() - t0;
+    reap_leftovers(); /* its child, now in RUSAGE_CHILDREN */
     *cpu = cpu_seconds() - c0;
     svo_volume_free(&v);
     if (st != SVO_OK) *error = err.message;
@@ -312,13 +337,15 @@ void print_json(const Result &r)
                "\"in_process_best_s\": %.6f, \"sandboxed_best_s\": %.6f, "
                "\"in_process_cpu_s\": %.6f, \"sandboxed_cpu_s\": %.6f, \"ratio\": %.4f, "
                "\"per_process_in_process_median_s\": %.6f, \"per_process_sandboxed_median_s\": %.6f, "
-               "\"per_process_ratio\": %.4f}",
+               "\"per_process_ratio\": %.4f, \"paired_difference_s\": %.6f, "
+               "\"per_process_paired_difference_s\": %.6f}",
                i ? ", " : "", s.file.c_str(), s.bytes, s.ok ? "true" : "false", (int)s.wall[1].size(),
                median(s.wall[0]), median(s.wall[1]), best(s.wall[0]), best(s.wall[1]),
                median(s.cpu[0]), median(s.cpu[1]),
                median(s.wall[0]) > 0 ? median(s.wall[1]) / median(s.wall[0]) : 0.0,
                median(s.wall[2]), median(s.wall[3]),
-               median(s.wall[2]) > 0 ? median(s.wall[3]) / median(s.wall[2]) : 0.0);
+               median(s.wall[2]) > 0 ? median(s.wall[3]) / median(s.wall[2]) : 0.0,
+               median_difference(s.wall[0], s.wall[1]), median_difference(s.wall[2], s.wall[3]));
     }
     printf("]}\n");
 }
@@ -342,15 +369,15 @@ void print_text(const Result &r)
         printf("\nsvo_vdb_import in process vs sandboxed, alternated, %d each, %s (seconds: "
                "median, best; cpu: median, with children); goal: ratio <= 1.10\n",
                a.sandbox_reps, k ? "a new process per import" : "all in this process");
-        printf("%-26s %9s %17s %17s %12s %12s %6s %8s\n", "file", "bytes", "in process",
-               "sandboxed", "cpu in proc", "cpu sandbox", "ratio", "+ms");
+        printf("%-26s %9s %17s %17s %12s %12s %6s %8s %8s\n", "file", "bytes", "in process",
+               "sandboxed", "cpu in proc", "cpu sandbox", "ratio", "+ms", "pair+ms");
         for (const SandboxRow &s : r.sandbox) {
             const int i = 2 * k, j = 2 * k + 1;
             double x = median(s.wall[i]), y = median(s.wall[j]);
-            printf("%-26s %9ld %8.4f %8.4f %8.4f %8.4f %12.4f %12.4f %6.2f %8.1f%s\n",
+            printf("%-26s %9ld %8.4f %8.4f %8.4f %8.4f %12.4f %12.4f %6.2f %8.1f %8.1f%s\n",
                    s.file.c_str(), s.bytes, x, best(s.wall[i]), y, best(s.wall[j]), median(s.cpu[i]),
                    median(s.cpu[j]), x > 0 ? y / x : 0.0, 1e3 * (y - x),
-                   s.ok ? "" : "  (fails: its error's cost)");
+                   1e3 * median_difference(s.wall[i], s.wall[j]), s.ok ? "" : "  (fails: its error's cost)");
         }
     }
 }
@@ -384,6 +411,9 @@ int main(int argc, char **argv)
     int rc = parse_args(argc, argv, &args);
     if (rc >= 0)
         return rc;
+    /* A spawned import's sandbox child outlives it when it is not waited for: it comes back
+     * here then, and its CPU time is counted (reap_leftovers). */
+    prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0);
 
     svo_error err = {};
     svo_volume vol = {};

@@ -45,7 +45,8 @@ enum {
     SVO_VDB_FAULT_SLEEP,       /* sleep until the wall-clock limit kills it */
     SVO_VDB_FAULT_ALLOC,       /* allocate and touch memory until the limit refuses it */
     SVO_VDB_FAULT_NO_SECCOMP,  /* behave as if the kernel refused the filter, then read */
-    SVO_VDB_FAULT_REPLY        /* send the input file's bytes back as its reply (a lying child) */
+    SVO_VDB_FAULT_REPLY,       /* send the input file's bytes back as its reply (a lying child) */
+    SVO_VDB_FAULT_SPIN_NO_XCPU /* ignore SIGXCPU, then spin: the CPU limit's SIGKILL stops it */
 };
 
 /* svo_vdb_import and svo_vdb_list_ex with the child told to misbehave (fault:
@@ -55,6 +56,11 @@ svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options
                                   svo_error *err);
 svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *opt, int fault,
                                 svo_vdb_grid_info **grids, size_t *count, svo_error *err);
+
+/* A child whose answer was complete is not waited for: it winds down while the caller goes
+ * on, and the next read reaps it. This waits for every such child (the tests read the
+ * children's resource usage, which counts only reaped ones). */
+void svo_vdb_reap_children(void);
 
 svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
                              svo_volume *out, svo_vdb_import_report *report, svo_error *err);
