@@ -474,6 +474,43 @@ static int not_finite(const image *im, double g)
     return bad;
 }
 
+/* The box is [-4, 4] x [1, 9] x [-4, 4]: (4,9,4) its corner, (0,5,0) its centre (a lattice
+ * corner), then far, directional, and the eye far away. */
+static const char *const EXTREME_LIGHTS[] = {"--light 4,9,4", "--light 0,5,0", "--light 1e5,1e5,1e5",
+                                             "--light-dir 1,1,1", "--light 4,9,4 --eye 1e5,1e5,1e5 --target 0,5,0"};
+
+/* Renders the thin and the dense cube under every extreme light with each of more[] (after
+ * extra), on the CPU and, with gl, the GPU: every value finite and in range; with more[bg_m]
+ * the thin cube is the background. Prints "NAME: N renders, ...". */
+static void finite_sweep(const char *name, const char *tag, const char *thin, const char *dense,
+                         const char *extra, const char *const *more, size_t n_more, size_t bg_m,
+                         int gl)
+{
+    int runs = 0, bad_runs = 0;
+    for (int g = 0; g < 1 + gl; g++)
+        for (int f = 0; f < 2; f++)
+            for (size_t l = 0; l < sizeof EXTREME_LIGHTS / sizeof *EXTREME_LIGHTS; l++)
+                for (size_t m = 0; m < n_more; m++) {
+                    char opts[512];
+                    snprintf(opts, sizeof opts, "%s --size 24x18%s %s %s", g ? "--gpu" : "--cpu",
+                             extra, EXTREME_LIGHTS[l], more[m]);
+                    image im;
+                    if (!view(f ? dense : thin, opts, tag, &im))
+                        continue;
+                    int bad = not_finite(&im, strstr(more[m], "0.99") ? 0.99 : 0.0);
+                    runs++;
+                    bad_runs += bad > 0;
+                    CHECKF(bad == 0, "density %s, %s: %d values not finite or out of range",
+                           f ? "1e30" : "1e-30", opts, bad);
+                    /* Thin smoke at sigma 1 is the background; dense, where hit, absorbs all. */
+                    if (f == 0 && m == bg_m)
+                        for (int k = 0; k < 3 * im.w * im.h; k++)
+                            CHECKF(fabsf(im.rgb[k] - BG[k % 3]) <= 1e-6f, "%s: %g", opts, im.rgb[k]);
+                    image_free(&im);
+                }
+    printf("%s: %d renders, %d with a value not finite or out of range\n", name, runs, bad_runs);
+}
+
 static int cmd_finite(void)
 {
     const int d[3] = {4, 4, 4};
@@ -482,35 +519,9 @@ static int cmd_finite(void)
     int gl = gl_available(thin);
     if (!gl && !svo_test_allow_no_gl())
         return 1;
-    /* The box is [-4, 4] x [1, 9] x [-4, 4]: (4,9,4) its corner, (0,5,0) its centre (a
-     * lattice corner), then far, directional, and the eye far away. */
-    static const char *const lights[] = {"--light 4,9,4", "--light 0,5,0", "--light 1e5,1e5,1e5",
-                                         "--light-dir 1,1,1", "--light 4,9,4 --eye 1e5,1e5,1e5 --target 0,5,0"};
     static const char *const more[] = {"--volume-only", "--volume-only --sigma-scale 1",
                                        "--sigma-scale 1e30 --phase-g 0.99", "--phase-g -0.99 --mode texture"};
-    int runs = 0, bad_runs = 0;
-    for (int g = 0; g < 1 + gl; g++)
-        for (int f = 0; f < 2; f++)
-            for (size_t l = 0; l < sizeof lights / sizeof *lights; l++)
-                for (size_t m = 0; m < sizeof more / sizeof *more; m++) {
-                    char opts[512];
-                    snprintf(opts, sizeof opts, "%s --size 24x18 %s %s", g ? "--gpu" : "--cpu",
-                             lights[l], more[m]);
-                    image im;
-                    if (!view(f ? dense : thin, opts, "finite", &im))
-                        continue;
-                    int bad = not_finite(&im, strstr(more[m], "0.99") ? 0.99 : 0.0);
-                    runs++;
-                    bad_runs += bad > 0;
-                    CHECKF(bad == 0, "density %s, %s: %d values not finite or out of range",
-                           f ? "1e30" : "1e-30", opts, bad);
-                    /* Thin smoke at sigma 1 is the background; dense, where hit, absorbs all. */
-                    if (f == 0 && m == 1)
-                        for (int k = 0; k < 3 * im.w * im.h; k++)
-                            CHECKF(fabsf(im.rgb[k] - BG[k % 3]) <= 1e-6f, "%s: %g", opts, im.rgb[k]);
-                    image_free(&im);
-                }
-    printf("finite: %d renders, %d with a value not finite or out of range\n", runs, bad_runs);
+    finite_sweep("finite", "finite", thin, dense, "", more, sizeof more / sizeof *more, 1, gl);
     return svo_test_finish("test_lighting finite");
 }
 
@@ -896,29 +907,11 @@ static void cache_finite(int gl)
     const int d[3] = {4, 4, 4};
     const char *thin = write_grid("thin", GRID_CUBE, d, 1e-30f);
     const char *dense = write_grid("dense4", GRID_CUBE, d, 1e30f);
-    static const char *const lights[] = {"--light 4,9,4", "--light 0,5,0", "--light 1e5,1e5,1e5",
-                                         "--light-dir 1,1,1", "--light 4,9,4 --eye 1e5,1e5,1e5 --target 0,5,0"};
     static const char *const more[] = {"--sigma-scale 1", "--sigma-scale 1e30 --phase-g 0.99 --volume-only",
                                        "--mode texture --phase-g -0.99", "--shadow-depth 1"};
-    int runs = 0, bad_runs = 0;
-    for (int g = 0; g < 1 + gl; g++)
-        for (int f = 0; f < 2; f++)
-            for (size_t l = 0; l < sizeof lights / sizeof *lights; l++)
-                for (size_t m = 0; m < sizeof more / sizeof *more; m++) {
-                    char o[512];
-                    snprintf(o, sizeof o, "%s --size 24x18 --shadows cache %s %s", g ? "--gpu" : "--cpu",
-                             lights[l], more[m]);
-                    image im;
-                    if (!view(f ? dense : thin, o, "cfinite", &im))
-                        continue;
-                    int bad = not_finite(&im, strstr(more[m], "0.99") ? 0.99 : 0.0);
-                    runs++;
-                    bad_runs += bad > 0;
-                    CHECKF(bad == 0, "density %s, %s: %d values not finite or out of range",
-                           f ? "1e30" : "1e-30", o, bad);
-                    image_free(&im);
-                }
-    printf("cache finite: %d renders, %d with a value not finite or out of range\n", runs, bad_runs);
+    /* No background check here (bg_m past the list): the platform is in view. */
+    finite_sweep("cache finite", "cfinite", thin, dense, " --shadows cache", more,
+                 sizeof more / sizeof *more, sizeof more / sizeof *more, gl);
 }
 
 /* Coarse leaves (identical neighbours merged: one value for the whole cube) and texture
