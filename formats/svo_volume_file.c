@@ -18,22 +18,32 @@ enum { RECORD_FIXED = 12 + 4 + 64, RECORD_MAX = RECORD_FIXED + 4 * SVO_BRICK_VOX
 
 static int64_t bricks_along(int32_t dim) { return ((int64_t)dim + SVO_BRICK - 1) / SVO_BRICK; }
 
-/* Encodes one brick; returns the record's length. */
-static size_t encode_record(unsigned char *rec, const int32_t *c, const float *vals)
+/* Encodes one brick and widens *mn, *mx by its active values; returns the record's length.
+ * The mask first, then only its set bits: smoke's mixed bricks make a branch per voxel
+ * mispredict (the sandbox's stream of a 256^3 import spent 23 ms on it). */
+static size_t encode_record(unsigned char *rec, const int32_t *c, const float *vals, float *mn, float *mx)
 {
-    uint64_t mask[8] = {0};
-    uint32_t count = 0;
     unsigned char *out = rec + RECORD_FIXED;
-    for (int i = 0; i < SVO_BRICK_VOXELS; i++)
-        if (vals[i] > 0.0f) {
-            mask[i >> 6] |= 1ull << (i & 63);
-            svo_put_f32(out + 4 * count++, vals[i]);
+    uint32_t count = 0;
+    float lo = *mn, hi = *mx;
+    for (int w = 0; w < 8; w++) {
+        const float *v = vals + 64 * w;
+        uint64_t mask = 0;
+        for (int k = 0; k < 64; k++)
+            mask |= (uint64_t)(v[k] > 0.0f) << k;
+        svo_put_u64(rec + 16 + 8 * w, mask);
+        for (; mask; mask &= mask - 1) {
+            float d = v[__builtin_ctzll(mask)];
+            svo_put_f32(out + 4 * count++, d);
+            lo = d < lo ? d : lo;
+            hi = d > hi ? d : hi;
         }
+    }
     for (int a = 0; a < 3; a++)
         svo_put_i32(rec + 4 * a, c[a]);
     svo_put_u32(rec + 12, count);
-    for (int w = 0; w < 8; w++)
-        svo_put_u64(rec + 16 + 8 * w, mask[w]);
+    *mn = lo;
+    *mx = hi;
     return RECORD_FIXED + 4 * (size_t)count;
 }
 
@@ -64,13 +74,7 @@ static void encode_range(void *ctx, int t)
     for (size_t b = p->lo; b < p->hi; b++) {
         const float *vals = &j->v->brick_values[(size_t)SVO_BRICK_VOXELS * b];
         unsigned char *rec = p->buf + p->len;
-        size_t n = encode_record(rec, &j->v->brick_coords[3 * b], vals);
-        const unsigned char *q = rec + RECORD_FIXED;
-        for (size_t k = 0; k < (n - RECORD_FIXED) / 4; k++) {
-            float d = svo_get_f32(q + 4 * k);
-            p->mn = d < p->mn ? d : p->mn;
-            p->mx = d > p->mx ? d : p->mx;
-        }
+        size_t n = encode_record(rec, &j->v->brick_coords[3 * b], vals, &p->mn, &p->mx);
         p->active += (n - RECORD_FIXED) / 4;
         p->len += n;
     }

@@ -18,6 +18,7 @@ extern "C" {
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
+#include <openvdb/io/Stream.h>
 
 #include "vdb_testutil.h"
 
@@ -763,16 +764,65 @@ void test_same_both_ways()
     printf("  %zu shared files, %d imported, identical with and without the sandbox\n", files.size(), ok);
 }
 
+/* Runs fn in a child of this process (which has not run TBB yet while this test is first)
+ * and returns its exit status: 0 when fn returned true. */
+int in_fresh_process(bool (*fn)(const std::string &), const std::string &path)
+{
+    fflush(stdout);
+    pid_t pid = fork();
+    if (pid == 0)
+        _exit(fn(path) ? 0 : 1);
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0) {
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+bool write_stream_file(const std::string &path)
+{
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    openvdb::io::Stream(f).write(openvdb::GridPtrVec{fixture_grid()});
+    return f.good();
+}
+
+bool list_sandboxed(const std::string &path)
+{
+    svo_vdb_list_options lo = {};
+    svo_vdb_grid_info *g = nullptr;
+    size_t n = 0;
+    svo_error e = {};
+    svo_status st = svo_vdb_list_ex(path.c_str(), &lo, &g, &n, &e);
+    if (st != SVO_OK)
+        printf("  %s\n", e.message);
+    fflush(stdout); /* the child leaves by _exit */
+    svo_vdb_list_free(g);
+    return st == SVO_OK && n == 1;
+}
+
+/* A listing in a process that has not run TBB: a file written by io::Stream is read whole,
+ * and freeing its tree runs TBB, whose first use in a child would open libtbbmalloc under
+ * the filter; the parent's set-up must have done it (docs/sandbox.md). Each step in a fresh
+ * child of this process, so the test must run first. */
+void test_stream_listing()
+{
+    std::string path = svo_test_path("stream.vdb");
+    CHECK(in_fresh_process(write_stream_file, path) == 0);
+    int rc = in_fresh_process(list_sandboxed, path);
+    CHECKF(rc == 0, "%s: a first, sandboxed listing failed (child status %d)", path.c_str(), rc);
+}
+
 } // namespace
 
 int main()
 {
     openvdb::initialize();
-    /* First: the memory test reads this process's children's peak RSS. */
+    /* First: a listing before any import; then the memory test, which reads this process's
+     * children's peak RSS (a listing's child is small). */
     struct {
         const char *name;
         void (*fn)();
-    } tests[] = {{"memory_limit", test_memory_limit},
+    } tests[] = {{"stream_listing", test_stream_listing},
+                 {"memory_limit", test_memory_limit},
                  {"forged_files", test_forged_files},
                  {"hooks", test_hooks},
                  {"cpu_limit", test_cpu_limit},

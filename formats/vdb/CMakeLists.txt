@@ -37,6 +37,9 @@ else()
   message(WARNING "No libseccomp (libseccomp-dev): the OpenVDB sandbox runs without its "
                   "system-call filter (tools/dev setup installs it)")
 endif()
+# Programs that read .vdb files bind every symbol at start (full RELRO): a forked child then
+# resolves nothing lazily, which cost each sandboxed read 2.6-5.2 ms (docs/sandbox.md).
+target_link_options(svo_vdb INTERFACE $<BUILD_INTERFACE:LINKER:-z,now>)
 # C executables that link the static svo_vdb are linked by the C++ driver: CMake picks the
 # linker language from the static libraries too, and this makes it explicit.
 set_target_properties(svo_vdb PROPERTIES LINKER_LANGUAGE CXX)

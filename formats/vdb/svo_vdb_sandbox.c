@@ -22,6 +22,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <malloc.h>
 #include <poll.h>
 #include <pthread.h>
@@ -80,6 +81,7 @@ typedef struct job {
     uint64_t max_memory;
     rlim_t cpu_seconds;
     int threads;                /* encoding threads: the online CPUs, which the parent counts */
+    size_t heap_reserve;        /* bytes of heap the child advises huge (0: none) */
     int prepared;               /* the parent's OpenVDB and TBB set-up is done (children inherit it) */
     int fault;
     reply *r;
@@ -385,6 +387,33 @@ static void child_write_all(int fd, const void *data, size_t n)
     }
 }
 
+/* The child's heap grows into 2 MiB pages: a fresh process spends most of an import in page
+ * faults on OpenVDB's leaves (13,700 for a 256^3 file, docs/sandbox.md), and one reserve at
+ * the heap's top, advised huge, takes them 2 MiB at a time. One arena, so that TBB's workers
+ * allocate there too; blocks up to 32 MiB come from it. Untouched, the reserve costs
+ * address space only. */
+static void child_heap(size_t reserve)
+{
+    const size_t huge = 2 * MIB, block = 31 * MIB;
+    if (reserve < huge || reserve > INT_MAX)
+        return;
+    mallopt(M_ARENA_MAX, 1);
+    mallopt(M_MMAP_THRESHOLD, 32 * MIB);
+    mallopt(M_TRIM_THRESHOLD, INT_MAX);
+    mallopt(M_TOP_PAD, (int)reserve);
+    /* Larger than any free chunk the caller left: it extends the top by itself plus the pad. */
+    unsigned char *p = malloc(block);
+    mallopt(M_TOP_PAD, 128 << 10);
+    if (!p)
+        return;
+    uintptr_t lo = ((uintptr_t)p + huge - 1) & ~(uintptr_t)(huge - 1);
+    free(p);
+    uintptr_t hi = (uintptr_t)sbrk(0) & ~(uintptr_t)(huge - 1);
+    /* Only if the block came from the heap's top (a sanitizer's allocator maps its own). */
+    if (hi > lo && hi - lo <= reserve + block)
+        madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
+}
+
 __attribute__((noreturn)) static void child_main(const job *j)
 {
     reply *r = j->r;
@@ -423,6 +452,7 @@ __attribute__((noreturn)) static void child_main(const job *j)
     /* The caller's free heap, shared with it since fork: reused here, each page would be
      * copied on first write; returned, it comes back as fresh zero pages, which are cheaper. */
     malloc_trim(0);
+    child_heap(j->heap_reserve);
 
     if (!j->prepared)
         svo_vdb_child_prepare();
@@ -948,6 +978,10 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     if (getrlimit(RLIMIT_CPU, &caller) == 0 && caller.rlim_cur != RLIM_INFINITY && caller.rlim_cur < j->cpu_seconds)
         j->cpu_seconds = caller.rlim_cur;
     j->max_memory = sb->max_memory ? sb->max_memory : default_max_memory(file_size);
+    /* A quarter of the memory limit at most, which leaves the rest to OpenVDB's big blocks. */
+    uint64_t reserve = 64 * MIB + (file_size > GIB ? GIB : file_size) * 16;
+    reserve = reserve > j->max_memory / 4 ? j->max_memory / 4 : reserve;
+    j->heap_reserve = j->kind == JOB_IMPORT ? (size_t)reserve : 0;
     uint64_t base = address_space_now();
     j->as_limit = j->max_memory > UINT64_MAX - base ? 0 : base + j->max_memory;
     j->out_w = out_pipe[1];
