@@ -140,6 +140,27 @@ static void test_values(void)
         }
     }
     report("other parameters and seeds", &e);
+
+    /* The AVX-512 kernel's two cells: octave-0 units where frequencies double exactly and
+     * coordinates are 0 or >= 2^-40, else the per-octave double cell, also for part of a
+     * group (x = 0 exactly, -0, tiny and subnormal coordinates; a frequency not doubled). */
+    memset(&e, 0, sizeof e);
+    static const double tiny_y[] = {0.0, -0.0, 1e-300, 3e-13, 4.9e-324, 7.0};
+    static const double tiny_ox[] = {0.0, 1e-13, -1e-13, 2.5e-10, 0.5};
+    for (size_t a = 0; a < sizeof tiny_y / sizeof tiny_y[0]; a++)
+        for (size_t b = 0; b < sizeof tiny_ox / sizeof tiny_ox[0]; b++)
+            check_row(&n, &o, -20, 45, tiny_ox[b], tiny_y[a], tiny_y[(a + b) % 6], &e, 1);
+    svo_noise_octaves odd = o;
+    odd.frequency[3] *= 1.5;
+    svo_noise_rows probe;
+    CHECK(svo_noise_rows_init(&probe, &n, &o, SVO_NOISE_KERNEL_SCALAR, -INFINITY, 0, NULL) ==
+              SVO_OK && probe.octaves_scaled);
+    CHECK(svo_noise_rows_init(&probe, &n, &odd, SVO_NOISE_KERNEL_SCALAR, -INFINITY, 0, NULL) ==
+              SVO_OK && !probe.octaves_scaled);
+    for (int z = 0; z < 8; z++)
+        for (int y = 0; y < 8; y++)
+            check_row(&n, &odd, 0, 64, 0.0, (double)y, (double)z, &e, 1);
+    report("cell paths (zero, tiny, odd frequency)", &e);
 }
 
 /* Thresholded output: with and without the early exit, every kernel, the same bits as

@@ -125,11 +125,12 @@ typedef struct row_slot {
     int done;
     size_t count, capacity;   /* non-empty bricks held */
     int32_t *coords;          /* 3 per brick */
-    float *values;            /* SVO_BRICK_VOXELS per brick */
     uint64_t active;
     double sum;
     float min, max;
-    float *scratch;           /* the row's bricks while they are filled, kept across rows */
+    /* All of the row's bricks, by x index, kept across rows; the non-empty ones (coords)
+     * are copied from here straight into the volume, so no second copy is made. */
+    float *scratch;
 } row_slot;
 
 typedef struct gen_shared {
@@ -176,6 +177,16 @@ static void eval_line(const gen_shared *g, int32_t x0, int n, int32_t y, int32_t
  * voxel count. Brick order, then z, y, x: the sums are the same for any thread count. */
 static uint64_t brick_stats(const float *v, double *sum, float *mn, float *mx)
 {
+    /* Most bricks are empty: a branch-free test that all their bits are 0 skips the
+     * per-voxel loop below, whose branch mispredicts at every run of stored voxels. */
+    uint32_t any = 0;
+    for (int i = 0; i < SVO_BRICK_VOXELS; i++) {
+        uint32_t bits;
+        memcpy(&bits, v + i, sizeof bits);
+        any |= bits;
+    }
+    if (!any)
+        return 0;
     uint64_t active = 0;
     for (int i = 0; i < SVO_BRICK_VOXELS; i++) {
         float val = v[i];
@@ -207,7 +218,7 @@ static uint64_t fill_brick(const gen_shared *g, const int32_t b[3], float *v, do
     return brick_stats(v, sum, mn, mx);
 }
 
-static int slot_push(row_slot *s, const int32_t b[3], const float *values)
+static int slot_push(row_slot *s, const int32_t b[3])
 {
     if (s->count == s->capacity) {
         size_t cap = s->capacity ? 2 * s->capacity : 16;
@@ -215,14 +226,9 @@ static int slot_push(row_slot *s, const int32_t b[3], const float *values)
         if (!c)
             return 0;
         s->coords = c;
-        float *v = realloc(s->values, cap * SVO_BRICK_VOXELS * sizeof *v);
-        if (!v)
-            return 0;
-        s->values = v;
         s->capacity = cap;
     }
     memcpy(s->coords + 3 * s->count, b, 3 * sizeof *b);
-    memcpy(s->values + SVO_BRICK_VOXELS * s->count, values, SVO_BRICK_VOXELS * sizeof *values);
     s->count++;
     return 1;
 }
@@ -247,20 +253,25 @@ static int compute_row(const gen_shared *g, uint64_t r, row_slot *s)
             return 0;
     }
     float *bricks = s->scratch;
-    memset(bricks, 0, nbx * SVO_BRICK_VOXELS * sizeof(float));
     float *line = bricks + nbx * SVO_BRICK_VOXELS;
     int32_t y0 = b[1] * SVO_BRICK, z0 = b[2] * SVO_BRICK;
     int ny = o->dims[1] - y0 < SVO_BRICK ? o->dims[1] - y0 : SVO_BRICK;
     int nz = o->dims[2] - z0 < SVO_BRICK ? o->dims[2] - z0 : SVO_BRICK;
+    size_t full = (size_t)o->dims[0] / SVO_BRICK; /* bricks whole along x */
+    /* Only a row with partial bricks leaves voxels unwritten. */
+    if (full < nbx || ny < SVO_BRICK || nz < SVO_BRICK)
+        memset(bricks, 0, nbx * SVO_BRICK_VOXELS * sizeof(float));
     for (int z = 0; z < nz; z++)
         for (int y = 0; y < ny; y++) {
             eval_line(g, 0, o->dims[0], y0 + y, z0 + z, line);
-            for (size_t bx = 0; bx < nbx; bx++) {
-                int32_t x0 = (int32_t)bx * SVO_BRICK;
-                int nx = o->dims[0] - x0 < SVO_BRICK ? o->dims[0] - x0 : SVO_BRICK;
-                memcpy(bricks + bx * SVO_BRICK_VOXELS + SVO_BRICK * (y + SVO_BRICK * z),
-                       line + x0, (size_t)nx * sizeof(float));
-            }
+            float *dst = bricks + SVO_BRICK * (y + SVO_BRICK * z);
+            /* A constant size, so the copy of a brick line is two moves, not a call. */
+            for (size_t bx = 0; bx < full; bx++)
+                memcpy(dst + bx * SVO_BRICK_VOXELS, line + bx * SVO_BRICK,
+                       SVO_BRICK * sizeof(float));
+            if (full < nbx)
+                memcpy(dst + full * SVO_BRICK_VOXELS, line + full * SVO_BRICK,
+                       (size_t)(o->dims[0] % SVO_BRICK) * sizeof(float));
         }
     int ok = 1;
     for (b[0] = 0; b[0] < g->nb[0] && ok; b[0]++) {
@@ -268,7 +279,7 @@ static int compute_row(const gen_shared *g, uint64_t r, row_slot *s)
         uint64_t a = brick_stats(v, &s->sum, &s->min, &s->max);
         if (a) {
             s->active += a;
-            ok = slot_push(s, b, v);
+            ok = slot_push(s, b);
         }
     }
     return ok;
@@ -366,7 +377,6 @@ static void free_slots(row_slot *slots, uint64_t n)
         return;
     for (uint64_t i = 0; i < n; i++) {
         free(slots[i].coords);
-        free(slots[i].values);
         free(slots[i].scratch);
     }
     free(slots);
@@ -468,8 +478,11 @@ static svo_status append_row(svo_volume *vol, const row_slot *s, size_t *prefaul
     }
     prefault(vol, prefaulted, (vol->brick_count + s->count) * SVO_BRICK_VOXELS * sizeof(float));
     memcpy(vol->brick_coords + 3 * vol->brick_count, s->coords, s->count * 3 * sizeof(int32_t));
-    memcpy(vol->brick_values + (size_t)SVO_BRICK_VOXELS * vol->brick_count, s->values,
-           s->count * SVO_BRICK_VOXELS * sizeof(float));
+    float *dst = vol->brick_values + (size_t)SVO_BRICK_VOXELS * vol->brick_count;
+    for (size_t i = 0; i < s->count; i++)
+        memcpy(dst + (size_t)SVO_BRICK_VOXELS * i,
+               s->scratch + (size_t)SVO_BRICK_VOXELS * (size_t)s->coords[3 * i],
+               SVO_BRICK_VOXELS * sizeof(float));
     vol->brick_count += s->count;
     return SVO_OK;
 }

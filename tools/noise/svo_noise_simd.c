@@ -106,6 +106,14 @@ svo_status svo_noise_rows_init(svo_noise_rows *r, const svo_noise *n, const svo_
     }
     for (int i = 0; i < o->count; i++)
         r->amp32[i] = 32.0f * o->amplitude_f[i];
+    /* Then every octave's cell is octave 0's scaled by 2^k (svo_noise_avx512.c); a normal
+     * frequency[0] keeps the products of the coordinates scalable. */
+    r->octaves_scaled = o->frequency[0] >= 0x1p-900 && o->count <= 32;
+    for (int i = 0; i < o->count; i++) {
+        r->octaves_scaled &= o->frequency[i] == ldexp(o->frequency[0], i);
+        r->cell_bias[i] = ldexp(1.5, 52 - i);
+        r->octave_unit[i] = ldexpf(1.0f, i);
+    }
 
     /* The final value is fl(fl(total * h) + m) with float h, m. total <= c_final keeps it
      * at or below the threshold with a margin (1e-4 of the normalised range, scaled by the

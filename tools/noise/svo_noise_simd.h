@@ -15,9 +15,11 @@
  * Exactness: every kernel computes exactly svo_noise_octaves_evalf's operations in the
  * same order (cell, simplex ranking and corner offsets in double as the reference does, the
  * kernels in float; a fused multiply-add appears only where the unfused form rounds the same:
- * products by the 0/+-1 gradient components are exact). So all kernels give the same bits
- * as svo_noise_octaves_evalf, and as each other: a volume's bytes depend neither on the
- * thread count nor on the machine (tests/test_noise_simd.c checks every kernel the CPU has).
+ * products by the 0/+-1 gradient components are exact; avx512 computes the cell from
+ * octave 0's values scaled by 2^k, which gives the same doubles: see svo_noise_avx512.c).
+ * So all kernels give the same bits as svo_noise_octaves_evalf, and as each other: a
+ * volume's bytes depend neither on the thread count nor on the machine
+ * (tests/test_noise_simd.c checks every kernel the CPU has).
  * Precondition as in svo_noise.h: |coordinate| <= SVO_NOISE_MAX_COORD; outside it (or NaN)
  * the values are unspecified and may differ between kernels.
  *
@@ -78,6 +80,9 @@ struct svo_noise_rows {
     double threshold;
     float threshold_f;          /* largest float <= threshold: v > it iff (double)v > threshold */
     int early_exit;
+    int octaves_scaled;         /* frequency[k] is frequency[0] * 2^k, exactly (avx512) */
+    double cell_bias[SVO_NOISE_MAX_OCTAVES]; /* 1.5 * 2^(52-k) */
+    float octave_unit[SVO_NOISE_MAX_OCTAVES]; /* 2^k */
     /* Partial sum (normalised, octaves 0..k) at or below cut[k]: the voxel ends <= threshold. */
     float cut[SVO_NOISE_MAX_OCTAVES];
     float amp32[SVO_NOISE_MAX_OCTAVES]; /* 32 * amplitude_f: the scale folded in (exact) */
