@@ -172,8 +172,9 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     a->st.volume_only = o->volume_only;
     a->st.no_ray_stop = o->no_ray_stop;
     app_load_lighting(a);
-    /* The default: the cache where the lit smoke reads one (octree), shadow rays else. */
-    int cache = a->st.lighting == SVO_LIGHTING_SCATTER && a->st.mode == SVO_MODE_OCTREE;
+    /* The default: the cache for the lit smoke (a shadow ray per segment costs it 15-51x),
+     * shadow rays for absorb's platform. */
+    int cache = a->st.lighting == SVO_LIGHTING_SCATTER;
     a->st.shadows = o->shadows > 0 ? o->shadows - 1 : (cache ? SVO_SHADOWS_CACHE : SVO_SHADOWS_RAY);
     if (o->no_shadows)
         a->st.shadows = SVO_SHADOWS_OFF;

@@ -40,8 +40,8 @@ typedef struct svo_view_options {
     int frames;           /* 0: 1 */
     int threads;          /* CPU path; 0: one per core */
     int no_shadows;       /* --no-shadows: as shadows = 1 + SVO_SHADOWS_OFF */
-    int shadows;          /* 1 + SVO_SHADOWS_*; 0: the cache with scatter lighting in octree
-                             mode, else shadow rays */
+    int shadows;          /* 1 + SVO_SHADOWS_*; 0: the cache with scatter lighting, else
+                             shadow rays */
     int lighting;         /* 1 + SVO_LIGHTING_*; 0: SVO_LIGHTING_DEFAULT (svo_shared.h) */
     int has_light_dir;    /* a directional light toward light_dir instead of the point light */
     double light_dir[3];

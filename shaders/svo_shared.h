@@ -32,9 +32,8 @@
  * (svo_light.h); the light (.y): a point at light.xyz, or at infinity toward light.xyz. */
 #define SVO_LIGHTING_ABSORB 0
 #define SVO_LIGHTING_SCATTER 1
-/* absorb for now: scatter with its shadow cache costs 1.3-1.5x an absorb frame (with shadow
- * rays 15-51x; docs/lighting.md), but making it the default touches many tests. */
-#define SVO_LIGHTING_DEFAULT SVO_LIGHTING_ABSORB
+/* scatter: with its shadow cache it costs 1.3-1.5x an absorb frame (docs/lighting.md). */
+#define SVO_LIGHTING_DEFAULT SVO_LIGHTING_SCATTER
 #define SVO_LIGHT_POINT 0
 #define SVO_LIGHT_DIRECTIONAL 1
 /* Shadows (svo_scene.image.z): none (T_light = 1), a shadow ray per sample, or T_light

@@ -213,16 +213,18 @@ static int cmd_absorb(void)
             CHECKF(off == 0 && smoky > 100, "%s: %d values off, %d smoky pixels", opts, off, smoky);
             image_free(&im);
         }
-    /* The default is absorb (the same bytes); scatter: the same optical depth, to the bit,
-     * another colour. */
-    image a = {0}, s = {0}, dflt = {0};
-    if (view(svo, "--cpu --size 40x30 --lighting absorb", "abs_full", &a) &&
+    /* The default is scatter with the shadow cache (the same bytes); absorb and scatter: the
+     * same optical depth, to the bit, another colour. */
+    image a = {0}, s = {0}, dflt = {0}, sc = {0};
+    if (view(svo, "--cpu --size 40x30 --lighting scatter --shadows cache", "sc_full", &sc) &&
         view(svo, "--cpu --size 40x30", "default", &dflt)) {
-        int same = memcmp(a.rgb, dflt.rgb, sizeof(float) * 3 * (size_t)(a.w * a.h)) == 0 &&
-                   memcmp(a.png, dflt.png, 3 * (size_t)(a.w * a.h)) == 0;
-        CHECKF(same, "the default is not absorb's image");
+        int same = memcmp(sc.rgb, dflt.rgb, sizeof(float) * 3 * (size_t)(sc.w * sc.h)) == 0 &&
+                   memcmp(sc.png, dflt.png, 3 * (size_t)(sc.w * sc.h)) == 0;
+        CHECKF(same, "the default is not scatter's image with the cache");
     }
     image_free(&dflt);
+    image_free(&sc);
+    view(svo, "--cpu --size 40x30 --lighting absorb", "abs_full", &a);
     if (a.rgb && view(svo, "--cpu --size 40x30 --lighting scatter", "scatter", &s)) {
         int same_tau = memcmp(a.tau, s.tau, sizeof(float) * (size_t)(a.w * a.h)) == 0;
         int diff = 0, png_ok = 1;

@@ -45,8 +45,8 @@ produce() {
     esac
 }
 # same_output KIND REF GOT: the bytes of a run to a plain file. A .vdb holds a random UUID
-# (same size, same grids); the stats JSON's frame times, peak memory and its own name
-# (under "outputs") vary (the other lines do not).
+# (same size, same grids); the stats JSON's frame times, the shadow cache's build time,
+# peak memory and its own name (under "outputs") vary (the other lines do not).
 same_output() {
     case $1 in
     vdb)
@@ -54,8 +54,8 @@ same_output() {
             [ "$("$info" "$2" | tail -n +2)" = "$("$info" "$3" | tail -n +2)" ] ;;
     json)
         grep -q '"nodes_visited"' "$3" &&
-            [ "$(grep -v '"frame_ms"\|"peak_rss_bytes"\|"outputs"' "$2")" = \
-                "$(grep -v '"frame_ms"\|"peak_rss_bytes"\|"outputs"' "$3")" ] ;;
+            [ "$(grep -v '"frame_ms"\|"cache_ms"\|"peak_rss_bytes"\|"outputs"' "$2")" = \
+                "$(grep -v '"frame_ms"\|"cache_ms"\|"peak_rss_bytes"\|"outputs"' "$3")" ] ;;
     *) cmp -s "$2" "$3" ;;
     esac
 }

@@ -888,9 +888,9 @@ static void frame_case(const tcase *c0, const fcam *cam, const char *device)
     else
         CHECK(svo_packed_write(svo, &c0->tree, NULL, &err) == SVO_OK);
     snprintf(cmd, sizeof cmd,
-             "'%s' --headless %s --size %dx%d --volume-size %.17g --eye %.17g,%.17g,%.17g "
-             "--target %.17g,%.17g,%.17g --fov %.17g %s%.17g --optical-depth '%s' "
-             "--screenshot '%s' --stats '%s' '%s'",
+             "'%s' --headless %s --lighting absorb --size %dx%d --volume-size %.17g "
+             "--eye %.17g,%.17g,%.17g --target %.17g,%.17g,%.17g --fov %.17g %s%.17g "
+             "--optical-depth '%s' --screenshot '%s' --stats '%s' '%s'",
              view_bin(), device, cam->w, cam->h, cam->volume_size, cam->eye[0], cam->eye[1],
              cam->eye[2], cam->target[0], cam->target[1], cam->target[2], cam->fov,
              cam->sigma > 0 ? "--sigma-scale " : "--frames 1 --threads ",
