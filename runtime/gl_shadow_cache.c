@@ -9,8 +9,10 @@
 #include "gl_context.h"
 #include "shader_source.h"
 
-/* The program of a mode and traversal: svo_shadow_cache.comp with SVO_ONLY_MODE and
- * SVO_ONLY_TRAVERSAL after its #version line, as svo-view's programs have them. */
+/* The program of a mode and traversal (k: a traversal, SVO_TRAVERSAL_COUNT texture mode,
+ * SVO_TRAVERSAL_COUNT + 1 the copies): svo_shadow_cache.comp with SVO_ONLY_MODE and
+ * SVO_ONLY_TRAVERSAL (or SVO_CACHE_COPIES) after its #version line, as svo-view's programs
+ * have them. */
 static svo_status cache_program(svo_gl_shadow_cache *c, int k, svo_error *err)
 {
     if (c->programs[k])
@@ -19,10 +21,11 @@ static svo_status cache_program(svo_gl_shadow_cache *c, int k, svo_error *err)
     svo_status s = svo_shader_expand("svo_shadow_cache.comp", &src, err);
     if (s != SVO_OK)
         return s;
-    char defs[120];
-    snprintf(defs, sizeof defs, "#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
+    char defs[160];
+    snprintf(defs, sizeof defs, "#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n%s",
              k == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
-             k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k);
+             k >= SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k,
+             k == SVO_TRAVERSAL_COUNT + 1 ? "#define SVO_CACHE_COPIES 1\n" : "");
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     const char *srcs[3] = {src, defs, src + head};
@@ -148,13 +151,15 @@ svo_status svo_gl_shadow_cache_filter(svo_gl_shadow_cache *c, int linear, svo_er
  * chunk is bound at its binding (stride bytes an item), the texels need none. */
 static void cache_stage(int stage, size_t count, unsigned buf, int binding, size_t stride)
 {
-    glUniform1i(0, stage);
+    if (stage != 1) /* the copies' program has no u_stage, no u_first */
+        glUniform1i(0, stage);
     for (size_t first = 0; first < count; first += SVO_GL_CACHE_CHUNK) {
         size_t n = count - first < SVO_GL_CACHE_CHUNK ? count - first : SVO_GL_CACHE_CHUNK;
         if (buf)
             glBindBufferRange(GL_SHADER_STORAGE_BUFFER, (GLuint)binding, buf,
                               (GLintptr)(first * stride), (GLsizeiptr)(n * stride));
-        glUniform1i(1, (GLint)first);
+        if (stage != 1)
+            glUniform1i(1, (GLint)first);
         glUniform1i(2, (GLint)n);
         glDispatchCompute((GLuint)((n + 63) / 64), 1, 1);
     }
@@ -173,6 +178,8 @@ svo_status svo_gl_shadow_cache_rebuild(svo_gl_shadow_cache *c, svo_gl_renderer *
         return svo_error_set(err, SVO_ERR_ARG, "--shadows cache: the %s's cache is not made",
                              texture ? "texture" : "octree");
     svo_status s = cache_program(c, k, err);
+    if (s == SVO_OK && !texture && c->copy_count > 0)
+        s = cache_program(c, SVO_TRAVERSAL_COUNT + 1, err);
     if (s != SVO_OK)
         return s;
     glUseProgram(c->programs[k]);
@@ -190,7 +197,10 @@ svo_status svo_gl_shadow_cache_rebuild(svo_gl_shadow_cache *c, svo_gl_renderer *
         glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
     } else {
         cache_stage(0, c->point_count, c->points_ssbo, 3, 16);
-        cache_stage(1, c->copy_count, c->copies_ssbo, 4, 8);
+        if (c->copy_count > 0) {
+            glUseProgram(c->programs[SVO_TRAVERSAL_COUNT + 1]);
+            cache_stage(1, c->copy_count, c->copies_ssbo, 4, 8);
+        }
     }
     glFinish();
     GLenum e = glGetError();
@@ -202,7 +212,7 @@ svo_status svo_gl_shadow_cache_rebuild(svo_gl_shadow_cache *c, svo_gl_renderer *
 
 void svo_gl_shadow_cache_destroy(svo_gl_shadow_cache *c, svo_gl_renderer *r)
 {
-    for (int k = 0; k <= SVO_TRAVERSAL_COUNT; k++)
+    for (int k = 0; k <= SVO_TRAVERSAL_COUNT + 1; k++)
         if (c->programs[k])
             glDeleteProgram(c->programs[k]);
     GLuint bufs[3] = {c->points_ssbo, c->copies_ssbo, c->tlight_ssbo};

@@ -25,7 +25,7 @@ extern "C" {
 #define SVO_GL_CACHE_CHUNK 65536
 
 typedef struct svo_gl_shadow_cache {
-    unsigned programs[SVO_TRAVERSAL_COUNT + 1]; /* octree per traversal, then texture */
+    unsigned programs[SVO_TRAVERSAL_COUNT + 2]; /* octree per traversal, texture, the copies */
     unsigned points_ssbo, copies_ssbo;
     unsigned tlight_ssbo;       /* the cache buffer (svo_shared.h): the lists' count floats */
     unsigned tlight_tex;        /* the T_light texture (R32F) */

@@ -143,6 +143,28 @@ svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, svo_shado
     return SVO_OK;
 }
 
+size_t svo_shadow_cache_point_budget(int width, int height)
+{
+    double n = SVO_SHADOW_CACHE_POINTS_PER_PIXEL * (double)(width > 0 ? width : 0) * (double)(height > 0 ? height : 0);
+    return n > (double)SVO_SHADOW_CACHE_POINTS_MIN ? (size_t)n : SVO_SHADOW_CACHE_POINTS_MIN;
+}
+
+svo_status svo_shadow_cache_default_depth(const svo_packed *p, size_t budget, int *depth, svo_error *err)
+{
+    if (p->depth < 1)
+        return svo_error_set(err, SVO_ERR_ARG, "the shadow cache of a tree of depth %u", (unsigned)p->depth);
+    int d = (int)p->depth;
+    /* A counting walk per level tried, from the deepest: most trees stop after one or two. */
+    for (; d > 1 && p->int_count >= 8; d--) {
+        walk_out w = {0};
+        walk_tree(p, d, &w);
+        if (w.point_count <= budget)
+            break;
+    }
+    *depth = d;
+    return SVO_OK;
+}
+
 void svo_shadow_cache_lists_free(svo_shadow_cache_lists *l)
 {
     free(l->points);

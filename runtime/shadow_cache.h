@@ -50,6 +50,16 @@ svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, svo_shado
                                        svo_error *err);
 void svo_shadow_cache_lists_free(svo_shadow_cache_lists *l);
 
+/* The default level (no --shadow-depth): the deepest whose lists have at most the point
+ * budget of an image of pixels (a shadow ray per point, a camera ray per pixel: a rebuild
+ * within a few frames' time; docs/lighting.md, "The shadow cache"), level 1 if none has. */
+#define SVO_SHADOW_CACHE_POINTS_PER_PIXEL 2.5
+/* Budgets below this many points are raised to it: a tree that small rebuilds in well under
+ * a second at any image size, so it keeps a value per leaf. */
+#define SVO_SHADOW_CACHE_POINTS_MIN ((size_t)1 << 18)
+size_t svo_shadow_cache_point_budget(int width, int height);
+svo_status svo_shadow_cache_default_depth(const svo_packed *p, size_t budget, int *depth, svo_error *err);
+
 /* Allocates count floats of 1 (T_light where nothing is cached): the T_light texels.
  * free() it. */
 svo_status svo_shadow_cache_alloc(size_t count, float **out, svo_error *err);

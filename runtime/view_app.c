@@ -256,7 +256,12 @@ static svo_status app_cache_make(app *a, int mode, svo_error *err)
         return SVO_OK;
     svo_status s = SVO_OK;
     if (mode == SVO_MODE_OCTREE) {
-        s = svo_shadow_cache_lists_make(&a->packed, a->st.shadow_depth, &c->lists, err);
+        int depth = a->st.shadow_depth; /* 0: the level the image's point budget allows */
+        if (depth == 0)
+            s = svo_shadow_cache_default_depth(
+                &a->packed, svo_shadow_cache_point_budget(a->frame.width, a->frame.height), &depth, err);
+        if (s == SVO_OK)
+            s = svo_shadow_cache_lists_make(&a->packed, depth, &c->lists, err);
         if (s == SVO_OK && a->use_gpu)
             s = svo_gl_shadow_cache_octree(&c->gl, &a->gr, &c->lists, a->packed.int_count, err);
         else if (s == SVO_OK)

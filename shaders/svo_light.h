@@ -5,7 +5,8 @@
  *   C = sum over segments of T_cam(start) (1 - exp(-sigma_t l)) A (p light T_light(mid) + ambient)
  *
  * with p Henyey-Greenstein times 4 pi (1 at g = 0) and T_light by a shadow ray from the
- * segment's midpoint to the light (--shadows ray), read from the shadow cache (--shadows
+ * segment's midpoint to the light (--shadows ray; a thick octree segment is split into
+ * pieces, a ray each: svo_lit_segment), read from the shadow cache (--shadows
  * cache: the leaf's slot of the cache buffer, or the T_light texture at the midpoint; see
  * svo_shared.h and svo_shadow_cache.h) or 1 (--shadows off). svo_scene.h adds T_cam(end)
  * times what lies behind. SVO_ONLY_SHADOW_CACHE, when defined (svo-view's scatter
@@ -231,7 +232,7 @@ SVO_INLINE float svo_lit_phase(SVO_CTX_PARAM svo_lit_ray lr, float tm)
 }
 
 /* A segment of optical depth x with --shadows cache: T_cam = exp(-tau) of the optical depth
- * in front of it (as svo_lit_rays has it), T_light from the cache at its midpoint tm (the
+ * in front of it (as svo_lit_segment has it), T_light from the cache at its midpoint tm (the
  * leaf at slot), the phase p. */
 SVO_INLINE svo_lit_march svo_lit_cached(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float x, float tm,
                                         float p, int slot)
@@ -243,27 +244,119 @@ SVO_INLINE svo_lit_march svo_lit_cached(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_ma
     return r;
 }
 
-/* A segment [ta, tb] of extinction ext with --shadows ray or off: T_cam = exp(-tau) of the
- * optical depth in front of it (the ray's tau0 with r's), T_light by a shadow ray from its
- * midpoint through the same traversal (or 1). */
-SVO_INLINE svo_lit_march svo_lit_rays(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float ext, float ta,
-                                      float tb)
+/* The sub-segments of an octree segment of optical depth x under --shadows ray: enough that
+ * each has at most SVO_SPLIT_TAU, at most SVO_SPLIT_MAX (1: not split). One T_light per
+ * segment errs by a factor of about exp(x^2 / 24) on a thick merged leaf (docs/lighting.md,
+ * "Accuracy"), so thick segments take a shadow ray per sub-segment. Texture mode's segments
+ * are its march's steps, which --step sets: not split. */
+#define SVO_SPLIT_TAU 0.03125f
+#define SVO_SPLIT_MAX 64
+SVO_INLINE int svo_lit_split_count(SVO_CTX_PARAM float x)
 {
-    float tm = 0.5f * (ta + tb);
-    svo_light_path lp = svo_light_from(SVO_CTX svo_scale(lr.sd, lr.t0 + tm));
-    float t_light = 1.0f;
-    if (SVO_SCENE.image.z == SVO_SHADOWS_RAY) {
-        svo_march m = svo_shadow_march(SVO_CTX svo_madd(lr.o, lr.d, tm), svo_to_lattice(SVO_CTX lp.l),
-                                       lp.dist);
-        t_light = svo_expf(-m.tau);
-        r.nodes += m.nodes;
-        r.samples += m.samples;
-    }
-    float a = SVO_SCENE.ambient.w;
-    float w = svo_expf(-(lr.tau0 + r.tau)) * svo_one_minus_exp(ext * (tb - ta)) * a;
-    float lit = svo_phase_hg(SVO_SCENE.light_color.w, svo_dot(lp.l, lr.sd)) * t_light;
+    if (SVO_SCENE.image.z != SVO_SHADOWS_RAY || !(x > SVO_SPLIT_TAU))
+        return 1;
+#if defined(SVO_ONLY_MODE)
+#if SVO_ONLY_MODE == SVO_MODE_TEXTURE
+    return 1;
+#endif
+#else
+    if (SVO_SCENE.mode.x == SVO_MODE_TEXTURE)
+        return 1;
+#endif
+    return svo_ftoi(svo_minf(svo_itof(SVO_SPLIT_MAX), -svo_floorf(-x / SVO_SPLIT_TAU)));
+}
+
+/* (1 - exp(-z)) / z, 1 at z = 0. */
+SVO_INLINE float svo_lit_g(float z)
+{
+    return z > 0.0f ? svo_one_minus_exp(z) / z : 1.0f;
+}
+
+/* A sub-segment of camera optical depth y whose optical depth toward the light changes by q
+ * across it, linearly (q from its neighbours' shadow rays): the integral of T_cam T_light
+ * over it against the midpoint's (1 - exp(-y)) T_light(mid), exp(q/2) g(y + q) / g(y),
+ * so that a uniform leaf's linear change of tau is integrated exactly. q is clamped to
+ * |q| <= y, what the leaf's own smoke can change (more is an edge, which a line would
+ * overshoot), to T_light <= 1 at both ends, and to 1; y to 1e6, where the ratio is 1 to
+ * 1e-6 (g(inf) would be 0 / 0). */
+SVO_INLINE float svo_lit_linear(float y, float q, float tau_mid)
+{
+    y = svo_minf(y, 1e6f);
+    float lim = svo_minf(svo_minf(y, 2.0f * tau_mid), 1.0f);
+    q = svo_maxf(-lim, svo_minf(lim, q));
+    return svo_expf(0.5f * q) * svo_lit_g(y + q) / svo_lit_g(y);
+}
+
+/* Where piece k of n of the segment [ta, tb] begins (piece k - 1 ends): ta, ta + k h, tb. */
+SVO_INLINE float svo_lit_cut(float ta, float tb, float h, int k, int n)
+{
+    return k == 0 ? ta : (k == n ? tb : ta + svo_itof(k) * h);
+}
+
+/* A piece of camera optical depth y: T_cam = exp(-(tau0 + front)), T_light t_light, the
+ * phase p. */
+SVO_INLINE svo_lit_march svo_lit_piece(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float y, float front,
+                                       float t_light, float p)
+{
+    float w = svo_expf(-(lr.tau0 + front)) * svo_one_minus_exp(y) * SVO_SCENE.ambient.w;
+    float lit = p * t_light;
     svo_vec3 c = svo_add(svo_scale(svo_xyz(SVO_SCENE.light_color), lit), svo_xyz(SVO_SCENE.ambient));
     r.color = svo_madd(r.color, c, w);
+    return r;
+}
+
+/* A segment [ta, tb] of extinction ext with --shadows ray or off, in n equal pieces
+ * (svo_lit_split_count; 1: the segment itself), each with its exact T_cam = exp(-tau) of the
+ * optical depth in front of it (the ray's tau0 with r's and the pieces' before), its phase
+ * and T_light by a shadow ray from its midpoint through the same traversal (or 1). The
+ * rays are cast one piece ahead (one call site, which llvmpipe runs at every step of the
+ * traversal whether a lane needs it or not), so that a piece of a split segment knows its
+ * neighbours' and follows T_light's slope (svo_lit_linear). When the pass's budget runs out
+ * before the last piece the pass pauses inside the leaf at r.t_end (r.pause 1), with r.tau
+ * set so that the traversal's adding ext (tb - ta) leaves the optical depth up to there:
+ * the next pass goes on from that point. */
+SVO_INLINE svo_lit_march svo_lit_segment(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_march r, float ext, float ta,
+                                         float tb, int n)
+{
+    float tau = r.tau;
+    float h = (tb - ta) / svo_itof(n);
+    /* Pieces k - 2 and k - 1: optical depths toward the light (past 64, T_light < 2e-28,
+     * taken as 64 for the slope), and k - 1's own depth and phase. */
+    float c2 = 0.0f, c1 = 0.0f, raw1 = 0.0f, p1 = 1.0f;
+    for (int k = 0; k <= n; k++) {
+        float raw = 0.0f, pk = 1.0f;
+        if (k < n) {
+            float tm = 0.5f * (svo_lit_cut(ta, tb, h, k, n) + svo_lit_cut(ta, tb, h, k + 1, n));
+            svo_light_path lp = svo_light_from(SVO_CTX svo_scale(lr.sd, lr.t0 + tm));
+            if (SVO_SCENE.image.z == SVO_SHADOWS_RAY) {
+                svo_march m = svo_shadow_march(SVO_CTX svo_madd(lr.o, lr.d, tm), svo_to_lattice(SVO_CTX lp.l),
+                                               lp.dist);
+                raw = m.tau;
+                r.nodes += m.nodes;
+                r.samples += m.samples;
+            }
+            pk = svo_phase_hg(SVO_SCENE.light_color.w, svo_dot(lp.l, lr.sd));
+        }
+        float ck = svo_minf(raw, 64.0f);
+        if (k > 0) {
+            float s0 = svo_lit_cut(ta, tb, h, k - 1, n), s1 = svo_lit_cut(ta, tb, h, k, n);
+            float y = ext * (s1 - s0);
+            float t_light = SVO_SCENE.image.z == SVO_SHADOWS_RAY ? svo_expf(-raw1) : 1.0f;
+            if (n > 1)
+                t_light *= svo_lit_linear(y, k == 1 ? ck - c1 : (k == n ? c1 - c2 : 0.5f * (ck - c2)), c1);
+            r = svo_lit_piece(SVO_CTX lr, r, y, k == 1 ? tau : tau + ext * (s0 - ta), t_light, p1);
+            if (k < n && r.nodes + r.samples >= lr.budget) {
+                r.tau = tau + ext * (s1 - ta) - ext * (tb - ta);
+                r.t_end = s1;
+                r.pause = 1;
+                return r;
+            }
+        }
+        c2 = c1;
+        c1 = ck;
+        raw1 = raw;
+        p1 = pk;
+    }
     return r;
 }
 
@@ -278,17 +371,24 @@ SVO_INLINE svo_lit_march svo_lit_leaf(SVO_CTX_PARAM svo_lit_ray lr, svo_lit_marc
     float tm = 0.5f * (ta + tb);
     r = svo_lit_cached(SVO_CTX lr, r, ext * (tb - ta), tm, svo_lit_phase(SVO_CTX lr, tm), slot);
 #elif defined(SVO_ONLY_SHADOW_CACHE)
-    r = svo_lit_rays(SVO_CTX lr, r, ext, ta, tb);
+    r = svo_lit_segment(SVO_CTX lr, r, ext, ta, tb, svo_lit_split_count(SVO_CTX ext * (tb - ta)));
 #else
     float tm = 0.5f * (ta + tb);
     if (SVO_SCENE.image.z == SVO_SHADOWS_CACHE)
         r = svo_lit_cached(SVO_CTX lr, r, ext * (tb - ta), tm, svo_lit_phase(SVO_CTX lr, tm), slot);
     else
-        r = svo_lit_rays(SVO_CTX lr, r, ext, ta, tb);
+        r = svo_lit_segment(SVO_CTX lr, r, ext, ta, tb, svo_lit_split_count(SVO_CTX ext * (tb - ta)));
 #endif
     r.segments++;
+#if defined(SVO_ONLY_SHADOW_CACHE) && SVO_ONLY_SHADOW_CACHE != 0
     r.t_end = tb;
     r.pause = r.nodes + r.samples >= lr.budget ? 1 : 0;
+#else
+    if (r.pause == 0) { /* else svo_lit_segment paused inside the leaf */
+        r.t_end = tb;
+        r.pause = r.nodes + r.samples >= lr.budget ? 1 : 0;
+    }
+#endif
     return r;
 }
 

@@ -8,7 +8,8 @@
 //   0: octree points: item k of the chunk of points bound at SSBO 3 (4 ints each) writes
 //      its T_light into the cache buffer (SSBO 2) at its slot;
 //   1: octree copies: item k of the chunk of pairs bound at SSBO 4 (to, from) copies the
-//      cache's float (after stage 0, with a barrier between);
+//      cache's float (after stage 0, with a barrier between), a program of its own
+//      (SVO_CACHE_COPIES defined);
 //   2: texture mode: texel u_first + k (x fastest, u_dims texels) of the T_light texture,
 //      image unit 0 (r32f).
 // #include is resolved by svo-view (runtime/shader_source.c), not by the GLSL compiler.
@@ -49,18 +50,26 @@ layout(location = 3) uniform ivec3 u_dims;
 
 #include "svo_shadow_cache.h"
 
+#ifdef SVO_CACHE_COPIES
+/* Stage 1 is a program of its own (SVO_CACHE_COPIES; it has no u_stage or u_first): in one
+ * program with the shadow ray, llvmpipe ran the ray's code under an empty mask in every copy,
+ * and 2.1M copies cost about what 0.1M points did. */
 void main()
 {
     int k = int(gl_GlobalInvocationID.x);
     if (k >= u_count)
         return;
-    if (u_stage == 1) {
-        int to = svo_cache_copies[2 * k];
-        int from = svo_cache_copies[2 * k + 1];
-        if (to >= 0 && to < svo_tlight.length() && from >= 0 && from < svo_tlight.length())
-            svo_tlight[to] = svo_tlight[from];
+    int to = svo_cache_copies[2 * k];
+    int from = svo_cache_copies[2 * k + 1];
+    if (to >= 0 && to < svo_tlight.length() && from >= 0 && from < svo_tlight.length())
+        svo_tlight[to] = svo_tlight[from];
+}
+#else
+void main()
+{
+    int k = int(gl_GlobalInvocationID.x);
+    if (k >= u_count)
         return;
-    }
     /* One call site of the shadow ray for both stages (each call site is a copy of the
      * traversal, which every invocation pays for). */
     int index = 0;
@@ -84,3 +93,4 @@ void main()
         imageStore(u_tlight_image, texel, vec4(exp(-tau), 0.0, 0.0, 1.0));
     }
 }
+#endif

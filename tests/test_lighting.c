@@ -38,7 +38,7 @@ static const double ALBEDO = 0.9, AMBIENT = 0.15;
 
 /* ---- Fixtures ------------------------------------------------------------------------ */
 
-enum { GRID_SPARSE, GRID_SLAB, GRID_ONE, GRID_CHECKER, GRID_BLOCK, GRID_DENSE, GRID_CUBE };
+enum { GRID_SPARSE, GRID_SLAB, GRID_ONE, GRID_CHECKER, GRID_BLOCK, GRID_DENSE, GRID_CUBE, GRID_BOX };
 
 /* The density of voxel (x, y, z) of a grid of kind k and dims d; v scales GRID_CUBE's. */
 static float grid_value(int k, int x, int y, int z, const int d[3], float v)
@@ -57,6 +57,9 @@ static float grid_value(int k, int x, int y, int z, const int d[3], float v)
             return (x + y + z) % 2 ? 8.0f : 8.08f;
         return 0.0f;
     case GRID_DENSE: return (float)(0.5 + svo_test_rnd());
+    case GRID_BOX: /* a uniform box an eighth of the grid in from each side (64^3: leaves of 16^3) */
+        return x >= d[0] / 8 && x < d[0] - d[0] / 8 && y >= d[1] * 3 / 16 && y < d[1] - d[1] * 3 / 16 &&
+               z >= d[2] / 8 && z < d[2] - d[2] / 8 ? 1.0f : 0.0f;
     default: return v;
     }
 }
@@ -367,7 +370,9 @@ static int cmd_energy(void)
  *   back:  A p E e^(-2 H sigma) (1 - e^(-(1 - mu) tau_c)) / (1 - mu)   (tau_c e^(-2 H sigma) at mu = 1),
  * plus A a (1 - e^(-tau_c)) + e^(-tau_c) b. On one segment of optical depth x the two
  * differ by the factor exp(m (2 + m) x^2 / 24 + O(x^4)), m = mu front, -mu back: within
- * x^2 / 8 for the largest segment's x. */
+ * x^2 / 8 for the largest segment's x. At sigma 1.5 (x up to 0.77) the renderer splits
+ * the segments (SVO_SPLIT_TAU, svo_light.h) and follows T_light's linear change across
+ * each piece, so it is held to the integral; the sum is what one shadow ray a segment gave. */
 #define SLAB_H 0.25
 static const double S_EYE[3] = {0.0, 5.0, 20.0};
 
@@ -434,7 +439,7 @@ static int cmd_slab(void)
                 double disc[3], cont[3];
                 slab_expect(im.w, im.h, i, j, sigma, g, back, disc, cont);
                 for (int c = 0; c < 3; c++) {
-                    worst = fmax(worst, fabs(im.rgb[3 * (j * im.w + i) + c] - disc[c]) / disc[c]);
+                    worst = fmax(worst, fabs(im.rgb[3 * (j * im.w + i) + c] - cont[c]) / cont[c]);
                     gap = fmax(gap, fabs(disc[c] - cont[c]) / cont[c]);
                 }
             }
@@ -442,17 +447,17 @@ static int cmd_slab(void)
         double th = tan(7.5 * M_PI / 180.0), aspect = 33.0 / 25.0;
         double x = sigma * 2.0 * SLAB_H * sqrt(1.0 + th * th * (1.0 + aspect * aspect));
         bound = x * x / 8.0;
-        /* Head-on (the centre pixel, one segment of x0 = 2 H sigma): the closed forms of
-         * the sum, front A p E (1 - e^(-2 x0)) / (2 cosh(x0 / 2)), back A p E 2 sinh(x0 / 2) e^(-x0). */
+        /* Head-on (the centre pixel, x0 = 2 H sigma): the closed forms of the integral,
+         * front A p E (1 - e^(-2 x0)) / 2, back A p E x0 e^(-x0) (the single sample's sum:
+         * (1 - e^(-2 x0)) / (2 cosh(x0 / 2)) and 2 sinh(x0 / 2) e^(-x0)). */
         double x0 = 2.0 * SLAB_H * sigma, p0 = phase_hg(g, back ? 1.0 : -1.0);
-        double head = ALBEDO * p0 * (back ? 2.0 * sinh(x0 / 2.0) * exp(-x0) : (1.0 - exp(-2.0 * x0)) / (2.0 * cosh(x0 / 2.0)));
+        double head = ALBEDO * p0 * (back ? x0 * exp(-x0) : 0.5 * (1.0 - exp(-2.0 * x0)));
         double want0 = head + ALBEDO * AMBIENT * (1.0 - exp(-x0)) + exp(-x0) * BG[0];
         double got0 = im.rgb[3 * (12 * im.w + 16)];
-        printf("slab %s g %g: worst relative %.3g against the sum; the sum within %.3g of the "
-               "integral (bound x^2/8 = %.3g); head-on %.7g, closed form %.7g\n",
+        printf("slab %s g %g: worst relative %.3g against the integral (a shadow ray a segment: "
+               "%.3g, bound x^2/8 = %.3g); head-on %.7g, closed form %.7g\n",
                back ? "back-lit" : "front-lit", g, worst, gap, bound, got0, want0);
-        CHECKF(worst <= 2e-5, "%s: %.3g off the segments' sum", opts, worst);
-        CHECKF(gap <= bound, "%s: the sum %.3g off the integral, over x^2/8 = %.3g", opts, gap, bound);
+        CHECKF(worst <= 2e-5, "%s: %.3g off the integral", opts, worst);
         CHECKF(fabs(got0 - want0) <= 2e-5 * want0, "%s: head-on %.9g, closed form %.9g", opts, got0, want0);
         image_free(&im);
     }
@@ -627,6 +632,108 @@ static double against_reference(const char *svo, const char *dev, const char *op
     return against_reference_with(svo, dev, opts, "");
 }
 
+/* Max |view - reference| / max(1, |reference|) of svo-view --shadows ray against svo-accuracy
+ * lit OPTS REF_OPTS (its sub-intervals), *worst_abs the absolute; -1 when a tool failed. */
+static double against_reference_rel(const char *svo, const char *dev, const char *opts, const char *ref_opts,
+                                    double *worst_abs)
+{
+    char ref[700], cmd[4096];
+    snprintf(ref, sizeof ref, "%s.pfm", svo_test_path("ref"));
+    snprintf(cmd, sizeof cmd, "'%s' lit '%s' --size 33x25 %s %s -o '%s'", svo_test_bin("svo-accuracy"),
+             svo, opts, ref_opts, ref);
+    const char *log;
+    int rc = svo_test_run(cmd, &log);
+    CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
+    char vopts[2200];
+    snprintf(vopts, sizeof vopts, "%s --size 33x25 --volume-only --no-ray-stop --shadows ray %s", dev, opts);
+    image im;
+    *worst_abs = -1;
+    if (rc != 0 || !view(svo, vopts, "lit", &im))
+        return -1;
+    int w, h;
+    float *r = svo_test_read_pfm_channels(ref, 3, &w, &h);
+    double worst = -1;
+    if (r && w == im.w && h == im.h) {
+        worst = *worst_abs = 0;
+        for (int k = 0; k < 3 * w * h; k++) {
+            double e = fabs((double)im.rgb[k] - r[k]);
+            *worst_abs = fmax(*worst_abs, e);
+            worst = fmax(worst, e / fmax(1.0, fabs((double)r[k])));
+        }
+    }
+    CHECKF(worst >= 0, "%s: the reference's image is missing or of another size", ref);
+    free(r);
+    image_free(&im);
+    return worst;
+}
+
+/* The leaves of the tree at path, for a fixture that must have merged ones. */
+static long leaf_count(const char *path)
+{
+    svo_packed p = {0};
+    svo_error err = {0};
+    long n = -1;
+    if (svo_packed_read(path, NULL, &p, NULL, &err) == SVO_OK) {
+        n = 0;
+        for (size_t k = 0; k < p.int_count; k++)
+            n += p.nodes[k] < 0;
+    }
+    CHECKF(n >= 0, "%s: %s", path, err.message);
+    svo_packed_free(&p);
+    return n;
+}
+
+/* Thick merged leaves: one leaf spans many voxels (identical neighbours merged), so one
+ * T_light per segment was far off (the 16x16x2 slab: 0.029 at g 0, 5.5 at g 0.9); ray
+ * splits such segments (svo_light.h, SVO_SPLIT_TAU). Against the reference at 256
+ * sub-intervals per voxel (at its 16 the reference's own midpoint rule is 9e-3 off where
+ * p is 190), within 1e-3 of max(1, the value): the values reach 57 at g 0.9, where the
+ * float phase's rounding near its peak alone is 2e-5 of them. The box (leaves of 16^3,
+ * sigma 4) takes more than one pass (nodes past SVO_SCATTER_BUDGET), paused inside leaves. */
+static void reference_thick(int gl)
+{
+    const int ds[3] = {16, 16, 2}, dc[3] = {16, 16, 16}, db[3] = {64, 64, 64};
+    const char *slab = write_grid("thick", GRID_SLAB, ds, 0);
+    const char *cube = write_grid("cube16", GRID_CUBE, dc, 1.0f);
+    const char *box = write_grid("box64", GRID_BOX, db, 0);
+    CHECKF(leaf_count(slab) == 64 && leaf_count(cube) == 8, "the thick fixtures' leaves: %ld, %ld (want 64 "
+           "of 2^3, 8 of 8^3)", leaf_count(slab), leaf_count(cube));
+    static const char sl[] = "--eye 0,5,20 --target 0,5,0 --fov 15 --sigma-scale 1.5 ";
+    static const char cb[] = "--eye 0,5,20 --target 0,5,0 --fov 30 --sigma-scale 1.5 ";
+    struct { const char *name, *svo, *cam, *opts, *ref; double limit; } cases[] = {
+        {"the 16x16x2 slab (2^3 leaves) lit from behind, g 0", slab, sl, "--light-dir 0,0,-1", "--subsamples 256", 1e-3},
+        {"the same, g 0.9", slab, sl, "--light-dir 0,0,-1 --phase-g 0.9", "--subsamples 256", 1e-3},
+        {"the same lit obliquely, g 0.9", slab, sl, "--light-dir 1,0.5,-1 --phase-g 0.9", "--subsamples 256", 1e-3},
+        {"a 16^3 cube (8^3 leaves) lit from behind, g 0.9", cube, cb, "--light-dir 0,0,-1 --phase-g 0.9",
+         "--subsamples 256", 1e-3},
+        {"the cube under the default point light, g 0", cube, "--sigma-scale 1.5 ", "", "--subsamples 256", 1e-3},
+        {"the same, g 0.9", cube, "--sigma-scale 1.5 ", "--phase-g 0.9", "--subsamples 256", 1e-3},
+        {"a box of 16^3 leaves (64^3), sigma 0.4", box, "--sigma-scale 0.4 ", "--light-dir 0.3,1,0.2", "", 1e-3},
+        {"limit: the box at sigma 4, its shadow's kinks in its leaves", box, "--sigma-scale 4 ",
+         "--light-dir 0.3,1,0.2", "--subsamples 64", 3e-3},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof *cases; q++)
+        for (int g = 0; g < 1 + gl; g++) {
+            char opts[512];
+            snprintf(opts, sizeof opts, "%s%s", cases[q].cam, cases[q].opts);
+            double abs_err = -1;
+            double worst = against_reference_rel(cases[q].svo, g ? "--gpu" : "--cpu", opts, cases[q].ref, &abs_err);
+            printf("reference, thick leaves: %s (%s): max |ray - reference| %.3g, relative to max(1, it) %.3g\n",
+                   cases[q].name, g ? "gpu" : "cpu", abs_err, worst);
+            CHECKF(worst >= 0 && worst <= cases[q].limit, "%s [%s] %s: %.3g", cases[q].name, opts,
+                   g ? "gpu" : "cpu", worst);
+        }
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --size 33x25 --volume-only --no-ray-stop --lighting scatter "
+             "--shadows ray --sigma-scale 4 --light-dir 0.3,1,0.2 --json '%s'", svo_test_bin("svo-view"), box);
+    const char *log;
+    int rc = svo_test_run(cmd, &log);
+    const char *mx = strstr(log, "\"nodes_visited\"");
+    mx = mx ? strstr(mx, "\"max\"") : NULL;
+    double most = mx ? atof(mx + 6) : 0; /* past "max": */
+    CHECKF(rc == 0 && most > SVO_SCATTER_BUDGET, "the box at sigma 4 takes one pass a pixel: nodes %.0f", most);
+}
+
 static int reference_available(void)
 {
     char cmd[1024];
@@ -684,6 +791,7 @@ static int cmd_reference(void)
             CHECKF(worst >= 0 && worst <= cases[q].limit, "%s [%s] %s: %.3g", cases[q].name, opts,
                    g ? "gpu" : "cpu", worst);
         }
+    reference_thick(gl);
     /* The block does shadow the smoke in view. */
     image lit = {0}, off = {0};
     char opts[512];
@@ -820,7 +928,8 @@ static void cache_bounds(const char *dev)
 
 /* Where the cache must equal ray: a segment whose midpoint is its leaf's centre under a
  * directional light (the same shadow ray from the same point): the single voxel seen head-on,
- * the centre pixel of an odd image (the other pixels: within the bound). And
+ * the centre pixel of an odd image (the other pixels: within the bound), thin enough (x 0.024)
+ * that ray does not split the segment (SVO_SPLIT_TAU). And
  * --shadow-depth at the tree's depth is the default, to the bit. */
 static void cache_exact(const char *dev, int exact)
 {
@@ -832,7 +941,7 @@ static void cache_exact(const char *dev, int exact)
         char o[512];
         image c = {0}, r = {0};
         snprintf(o, sizeof o, "%s --size 33x25 --volume-only --eye 0,5,20 --target 0,5,0 --fov 40 "
-                 "--sigma-scale 0.05 %s --shadows ", dev, lights[l]);
+                 "--sigma-scale 0.003 %s --shadows ", dev, lights[l]);
         char oc[600];
         snprintf(oc, sizeof oc, "%scache", o);
         strcat(o, "ray");
@@ -940,6 +1049,51 @@ static void cache_measured(const char *dev)
         cache_case(&cases[k], dev);
 }
 
+/* The report's shadow_depth of svo-view --cpu OPTS FILE; -1 when it failed. */
+static int reported_depth(const char *svo, const char *opts)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --lighting scatter --volume-only %s --json '%s'",
+             svo_test_bin("svo-view"), opts, svo);
+    const char *log;
+    int rc = svo_test_run(cmd, &log);
+    const char *at = strstr(log, "\"shadow_depth\"");
+    CHECKF(rc == 0 && at, "%s: exit %d: %s", cmd, rc, log);
+    return rc == 0 && at ? atoi(at + 15) : -1; /* past "shadow_depth": */
+}
+
+/* The default level (docs/lighting.md, "The shadow cache"): the deepest whose points (a
+ * shadow ray each) number at most 2.5 a pixel, and at least 2^18. A sparse 128^3 grid (a
+ * leaf per filled voxel, none merged, 64^3 nodes at most a level above): level 7, a value per
+ * leaf, where the image's budget holds its leaves, else level 6, whose image is that of
+ * --shadow-depth 6 to the bit; --shadow-depth still forces a level. */
+static void cache_default_depth(void)
+{
+    const int d[3] = {128, 128, 128};
+    const char *svo = write_grid("sparse128", GRID_SPARSE, d, 0);
+    long leaves = leaf_count(svo);
+    CHECKF(leaves > 262144 && leaves <= 491520, "the fixture's leaves: %ld (want 2^18..2.5 x 512 x 384)", leaves);
+    struct { const char *opts; int want; } cases[] = {
+        {"--size 33x25", leaves <= 262144 ? 7 : 6},
+        {"--size 512x384", leaves <= (long)(2.5 * 512 * 384) ? 7 : 6},
+        {"--size 33x25 --shadow-depth 7", 7},
+        {"--size 512x384 --shadow-depth 5", 5},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof *cases; q++) {
+        int got = reported_depth(svo, cases[q].opts);
+        printf("cache default depth: %ld leaves, %s: level %d\n", leaves, cases[q].opts, got);
+        CHECKF(got == cases[q].want, "%s: shadow_depth %d, want %d (%ld leaves)", cases[q].opts, got, cases[q].want,
+               leaves);
+    }
+    image a = {0}, b = {0};
+    if (view(svo, "--cpu --size 33x25 --volume-only --shadows cache", "dd", &a) &&
+        view(svo, "--cpu --size 33x25 --volume-only --shadows cache --shadow-depth 6", "d6", &b))
+        CHECKF(memcmp(a.rgb, b.rgb, sizeof(float) * 3 * (size_t)a.w * (size_t)a.h) == 0,
+               "the default at 33x25 is not --shadow-depth 6");
+    image_free(&a);
+    image_free(&b);
+}
+
 /* The cache's option errors: exit 2, one line naming the option. */
 static void cache_options(void)
 {
@@ -973,6 +1127,7 @@ static int cmd_cache(void)
     if (!gl && !svo_test_allow_no_gl())
         return 1;
     cache_options();
+    cache_default_depth();
     int ref = reference_available();
     for (int g = 0; g < 1 + gl; g++) {
         const char *dev = g ? "--gpu" : "--cpu";
