@@ -196,8 +196,18 @@ svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_err
     return SVO_OK;
 }
 
-svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
-                                 const int32_t dims[3], int half, svo_error *err)
+/* The proxy texture: whether the GL could hold a dims texture, asked without its memory. */
+static int proxy_holds(const int32_t dims[3], int half)
+{
+    gl_take_error();
+    glTexImage3D(GL_PROXY_TEXTURE_3D, 0, half ? GL_R16F : GL_R32F, dims[0], dims[1], dims[2], 0, GL_RED,
+                 half ? GL_HALF_FLOAT : GL_FLOAT, NULL);
+    GLint width = 0;
+    glGetTexLevelParameteriv(GL_PROXY_TEXTURE_3D, 0, GL_TEXTURE_WIDTH, &width);
+    return gl_take_error() == GL_NO_ERROR && width != 0;
+}
+
+svo_status svo_gl_texture_check(svo_gl_renderer *r, const int32_t dims[3], int half, svo_error *err)
 {
     for (int a = 0; a < 3; a++)
         if (dims[a] > r->max_3d_texture)
@@ -205,6 +215,24 @@ svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
                                  "texture mode: %dx%dx%d voxels exceed this GL's "
                                  "GL_MAX_3D_TEXTURE_SIZE (%d on %s); try --mode octree",
                                  dims[0], dims[1], dims[2], r->max_3d_texture, r->device);
+    if (!proxy_holds(dims, half)) {
+        unsigned long long bytes = (unsigned long long)dims[0] * (unsigned long long)dims[1] *
+                                   (unsigned long long)dims[2] * (half ? 2u : 4u);
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "texture mode: %dx%dx%d voxels need a %s texture of %llu bytes, which "
+                             "this GL (%s) cannot hold; try --mode octree%s",
+                             dims[0], dims[1], dims[2], half ? "R16F" : "R32F", bytes, r->device,
+                             !half && proxy_holds(dims, 1) ? " or --half" : "");
+    }
+    return SVO_OK;
+}
+
+svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
+                                 const int32_t dims[3], int half, svo_error *err)
+{
+    svo_status st = svo_gl_texture_check(r, dims, half, err);
+    if (st != SVO_OK)
+        return st;
     size_t n = (size_t)dims[0] * (size_t)dims[1] * (size_t)dims[2];
     uint16_t *halves = NULL;
     if (half) {

@@ -63,8 +63,12 @@ svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo
  * GL_MAX_SHADER_STORAGE_BLOCK_SIZE or the GL runs out of memory. */
 svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err);
 
+/* SVO_ERR_LIMIT, naming the bytes and the alternative, when a dims texture (R16F with half,
+ * else R32F) exceeds GL_MAX_3D_TEXTURE_SIZE or the GL's proxy texture refuses it: called
+ * before the texels are made, so a texture the GL cannot hold costs no memory. */
+svo_status svo_gl_texture_check(svo_gl_renderer *r, const int32_t dims[3], int half, svo_error *err);
 /* texels: dims product floats (svo_view_make_texels); half: store as R16F. Fails with
- * SVO_ERR_LIMIT when a dimension exceeds GL_MAX_3D_TEXTURE_SIZE or memory runs out. */
+ * SVO_ERR_LIMIT as svo_gl_texture_check does, or when memory runs out. */
 svo_status svo_gl_upload_texture(svo_gl_renderer *r, const float *texels,
                                  const int32_t dims[3], int half, svo_error *err);
 void svo_gl_set_filter(svo_gl_renderer *r, int linear);

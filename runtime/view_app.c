@@ -207,7 +207,9 @@ static svo_status app_prepare_mode(app *a, int mode, svo_error *err)
         return SVO_OK;
     }
     if (!a->texels) {
-        svo_status s = svo_view_make_texels(&a->packed, a->o->half, &a->texels, err);
+        svo_status s = a->use_gpu ? svo_gl_texture_check(&a->gr, a->packed.dims, a->o->half, err) : SVO_OK;
+        if (s == SVO_OK)
+            s = svo_view_make_texels(&a->packed, a->o->half, &a->texels, err);
         if (s != SVO_OK)
             return s;
         a->cpu.texels = a->texels;

@@ -1601,6 +1601,54 @@ static int cmd_hostile(void)
 
 /* ---- limits: a file too large for the GL is refused for that mode only ------------ */
 
+/* A 1024^3 grid holding one brick (a 4 GiB R32F texture, a file of a few hundred bytes) at
+ * path; 1 when written. */
+static int write_huge_sparse(const char *path)
+{
+    svo_error err = {0};
+    svo_volume vol = {0};
+    int32_t dims[3] = {1024, 1024, 1024}, c[3] = {60, 61, 62};
+    float brick[SVO_BRICK_VOXELS];
+    for (int i = 0; i < SVO_BRICK_VOXELS; i++)
+        brick[i] = 0.5f;
+    svo_packed tree = {0};
+    svo_build_options bo = {0};
+    int ok = svo_volume_init(&vol, dims, &err) == SVO_OK && svo_volume_add_brick(&vol, c, brick, &err) == SVO_OK &&
+             svo_build(&vol, &bo, &tree, NULL, &err) == SVO_OK && svo_packed_write(path, &tree, NULL, &err) == SVO_OK;
+    CHECKF(ok, "%s: %s", path, err.message);
+    svo_volume_free(&vol);
+    svo_packed_free(&tree);
+    return ok;
+}
+
+/* Texture mode asks the GL (its proxy texture) before it makes the texels: a texture it
+ * cannot hold is refused at once, naming the bytes and octree mode, which renders it. */
+static void check_texture_refused(void)
+{
+    char svo[700], png[700], cmd[2048];
+    snprintf(svo, sizeof svo, "%s.svo", svo_test_path("huge_sparse"));
+    snprintf(png, sizeof png, "%s.png", svo_test_path("huge_sparse"));
+    if (!write_huge_sparse(svo))
+        return;
+    for (int half = 0; half < 2; half++) {
+        snprintf(cmd, sizeof cmd, "'%s' --headless --gpu --size 16x12 --mode texture%s --screenshot '%s' '%s'",
+                 view_bin(), half ? " --half" : "", png, svo);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        /* llvmpipe holds neither 4 nor 2 GiB; a GL that holds it renders instead. (Before,
+         * the texels were made first, 4.2 GB and 21 s here, and the upload then failed with
+         * GL_OUT_OF_MEMORY: that message fails this check.) */
+        int refused = rc == 1 && strstr(log, half ? "2147483648 bytes" : "4294967296 bytes") &&
+                      strstr(log, "cannot hold") && strstr(log, "--mode octree");
+        CHECKF(refused || rc == 0, "%s: exit %d: %s", cmd, rc, log);
+        printf("texture %s 1024^3: %s\n", half ? "R16F" : "R32F", refused ? "refused" : "rendered");
+    }
+    snprintf(cmd, sizeof cmd, "'%s' --headless --gpu --size 16x12 --mode octree --screenshot '%s' '%s'", view_bin(),
+             png, svo);
+    const char *log;
+    CHECKF(svo_test_run(cmd, &log) == 0, "%s: %s", cmd, log);
+}
+
 static int cmd_limits(void)
 {
     if (!gl_available())
@@ -1654,6 +1702,7 @@ static int cmd_limits(void)
     CHECKF(svo_view_run(&o, &err) != SVO_OK && strstr(err.message, "no EGL platform"),
            "egl_platform none: %s", err.message);
     free_fixture(&f);
+    check_texture_refused();
     return svo_test_finish("test_view limits");
 }
 
