@@ -93,8 +93,10 @@ SchedulerType=sched/builtin
 ReturnToService=2
 SlurmdParameters=config_overrides
 MailProg=/bin/true
-# sbatch --wait polls every 2 s while min_job_age / 3 <= 2, else every 8, then 32 s.
-MinJobAge=6
+# sbatch --wait polls every 2 s while min_job_age / 3 <= 2, else every 8, then 32 s; a
+# finished job's record must outlive a poll on a loaded machine: 6 s lost one under load 6
+# ("Job 2 no longer found and exit code not found": --wait then exits 0).
+MinJobAge=30
 NodeName=localhost NodeAddr=127.0.0.1 CPUs=2 State=UNKNOWN
 PartitionName=test Nodes=localhost Default=YES MaxTime=10 State=UP
 EOF
