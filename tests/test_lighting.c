@@ -594,16 +594,17 @@ static int cmd_agree(void)
 
 /* ---- reference: svo-accuracy lit ----------------------------------------------------- */
 
-/* Max |view - reference| over every value of svo-view --cpu/--gpu OPTS VIEW_OPTS against
- * svo-accuracy lit OPTS (its own walk, in double, 16 sub-intervals per voxel); -1 when a
- * tool failed. */
-static double against_reference_with(const char *svo, const char *dev, const char *opts,
-                                     const char *view_opts)
+/* svo-view --cpu/--gpu OPTS VIEW_OPTS against svo-accuracy lit OPTS REF_OPTS (its own walk,
+ * in double, 16 sub-intervals per voxel unless REF_OPTS says otherwise): the max |view -
+ * reference| over every value, and in *worst_rel (may be NULL) the max of it over
+ * max(1, |reference|); -1 when a tool failed. */
+static double against_reference_full(const char *svo, const char *dev, const char *opts, const char *ref_opts,
+                                     const char *view_opts, double *worst_rel)
 {
     char ref[700], cmd[4096];
     snprintf(ref, sizeof ref, "%s.pfm", svo_test_path("ref"));
-    snprintf(cmd, sizeof cmd, "'%s' lit '%s' --size 33x25 %s -o '%s'", svo_test_bin("svo-accuracy"),
-             svo, opts, ref);
+    snprintf(cmd, sizeof cmd, "'%s' lit '%s' --size 33x25 %s %s -o '%s'", svo_test_bin("svo-accuracy"),
+             svo, opts, ref_opts, ref);
     const char *log;
     int rc = svo_test_run(cmd, &log);
     CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
@@ -611,20 +612,33 @@ static double against_reference_with(const char *svo, const char *dev, const cha
     snprintf(vopts, sizeof vopts, "%s --size 33x25 --volume-only --no-ray-stop %s %s", dev, opts,
              view_opts);
     image im;
+    if (worst_rel)
+        *worst_rel = -1;
     if (rc != 0 || !view(svo, vopts, "lit", &im))
         return -1;
     int w, h;
     float *r = svo_test_read_pfm_channels(ref, 3, &w, &h);
-    double worst = -1;
+    double worst = -1, rel = -1;
     if (r && w == im.w && h == im.h) {
-        worst = 0;
-        for (int k = 0; k < 3 * w * h; k++)
-            worst = fmax(worst, fabs((double)im.rgb[k] - r[k]));
+        worst = rel = 0;
+        for (int k = 0; k < 3 * w * h; k++) {
+            double e = fabs((double)im.rgb[k] - r[k]);
+            worst = fmax(worst, e);
+            rel = fmax(rel, e / fmax(1.0, fabs((double)r[k])));
+        }
     }
     CHECKF(worst >= 0, "%s: the reference's image is missing or of another size", ref);
     free(r);
     image_free(&im);
+    if (worst_rel)
+        *worst_rel = rel;
     return worst;
+}
+
+static double against_reference_with(const char *svo, const char *dev, const char *opts,
+                                     const char *view_opts)
+{
+    return against_reference_full(svo, dev, opts, "", view_opts, NULL);
 }
 
 static double against_reference(const char *svo, const char *dev, const char *opts)
@@ -637,34 +651,9 @@ static double against_reference(const char *svo, const char *dev, const char *op
 static double against_reference_rel(const char *svo, const char *dev, const char *opts, const char *ref_opts,
                                     double *worst_abs)
 {
-    char ref[700], cmd[4096];
-    snprintf(ref, sizeof ref, "%s.pfm", svo_test_path("ref"));
-    snprintf(cmd, sizeof cmd, "'%s' lit '%s' --size 33x25 %s %s -o '%s'", svo_test_bin("svo-accuracy"),
-             svo, opts, ref_opts, ref);
-    const char *log;
-    int rc = svo_test_run(cmd, &log);
-    CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
-    char vopts[2200];
-    snprintf(vopts, sizeof vopts, "%s --size 33x25 --volume-only --no-ray-stop --shadows ray %s", dev, opts);
-    image im;
-    *worst_abs = -1;
-    if (rc != 0 || !view(svo, vopts, "lit", &im))
-        return -1;
-    int w, h;
-    float *r = svo_test_read_pfm_channels(ref, 3, &w, &h);
-    double worst = -1;
-    if (r && w == im.w && h == im.h) {
-        worst = *worst_abs = 0;
-        for (int k = 0; k < 3 * w * h; k++) {
-            double e = fabs((double)im.rgb[k] - r[k]);
-            *worst_abs = fmax(*worst_abs, e);
-            worst = fmax(worst, e / fmax(1.0, fabs((double)r[k])));
-        }
-    }
-    CHECKF(worst >= 0, "%s: the reference's image is missing or of another size", ref);
-    free(r);
-    image_free(&im);
-    return worst;
+    double rel;
+    *worst_abs = against_reference_full(svo, dev, opts, ref_opts, "--shadows ray", &rel);
+    return rel;
 }
 
 /* The leaves of the tree at path, for a fixture that must have merged ones. */

@@ -80,6 +80,17 @@ typedef struct half_cell {
     __m512i ci, cj, ck;
 } half_cell;
 
+/* The ranking masks and the float offsets from the double offsets, as noise3_fast has them. */
+static inline void cell_offsets(half_cell *c, __m512d dx, __m512d dy, __m512d dz)
+{
+    c->xy = _mm512_cmp_pd_mask(dx, dy, _CMP_GE_OQ);
+    c->yz = _mm512_cmp_pd_mask(dy, dz, _CMP_GE_OQ);
+    c->xz = _mm512_cmp_pd_mask(dx, dz, _CMP_GE_OQ);
+    c->x0 = _mm512_cvtpd_ps(dx);
+    c->y0 = _mm512_cvtpd_ps(dy);
+    c->z0 = _mm512_cvtpd_ps(dz);
+}
+
 /* The reference's operations for 8 voxels at one octave's frequency f. */
 static inline half_cell cell8(__m512d px, __m512d f, __m512d yin, __m512d zin)
 {
@@ -95,12 +106,7 @@ static inline half_cell cell8(__m512d px, __m512d f, __m512d yin, __m512d zin)
     __m512d dx = _mm512_sub_pd(xin, _mm512_sub_pd(fi, t));
     __m512d dy = _mm512_sub_pd(yin, _mm512_sub_pd(fj, t));
     __m512d dz = _mm512_sub_pd(zin, _mm512_sub_pd(fk, t));
-    c.xy = _mm512_cmp_pd_mask(dx, dy, _CMP_GE_OQ);
-    c.yz = _mm512_cmp_pd_mask(dy, dz, _CMP_GE_OQ);
-    c.xz = _mm512_cmp_pd_mask(dx, dz, _CMP_GE_OQ);
-    c.x0 = _mm512_cvtpd_ps(dx);
-    c.y0 = _mm512_cvtpd_ps(dy);
-    c.z0 = _mm512_cvtpd_ps(dz);
+    cell_offsets(&c, dx, dy, dz);
     /* The integer cells are exact in [-2^51, 2^51]: two's complement in the low bits. */
     c.ci = _mm512_castpd_si512(_mm512_add_pd(fi, magic));
     c.cj = _mm512_castpd_si512(_mm512_add_pd(fj, magic));
@@ -141,12 +147,7 @@ static inline half_cell cell8_scaled(const half_base *b, __m512d yin0, __m512d z
     __m512d dx = _mm512_sub_pd(b->xin, _mm512_sub_pd(fi, t));
     __m512d dy = _mm512_sub_pd(yin0, _mm512_sub_pd(fj, t));
     __m512d dz = _mm512_sub_pd(zin0, _mm512_sub_pd(fk, t));
-    c.xy = _mm512_cmp_pd_mask(dx, dy, _CMP_GE_OQ);
-    c.yz = _mm512_cmp_pd_mask(dy, dz, _CMP_GE_OQ);
-    c.xz = _mm512_cmp_pd_mask(dx, dz, _CMP_GE_OQ);
-    c.x0 = _mm512_cvtpd_ps(dx);
-    c.y0 = _mm512_cvtpd_ps(dy);
-    c.z0 = _mm512_cvtpd_ps(dz);
+    cell_offsets(&c, dx, dy, dz);
     c.ci = _mm512_castpd_si512(bi);
     c.cj = _mm512_castpd_si512(bj);
     c.ck = _mm512_castpd_si512(bk);
