@@ -687,11 +687,49 @@ typedef struct window {
     double frame_start, last_ms, title_time;
 } window;
 
+/* The GLFW key of a name of svo_view_hooks.keys (n characters), or GLFW_KEY_UNKNOWN. */
+static int key_of_name(const char *name, size_t n)
+{
+    static const struct { const char *name; int key; } named[] = {
+        {"RIGHT", GLFW_KEY_RIGHT}, {"LEFT", GLFW_KEY_LEFT}, {"UP", GLFW_KEY_UP}, {"DOWN", GLFW_KEY_DOWN},
+        {"PAGE_UP", GLFW_KEY_PAGE_UP}, {"PAGE_DOWN", GLFW_KEY_PAGE_DOWN}, {"ESCAPE", GLFW_KEY_ESCAPE},
+        {"MINUS", GLFW_KEY_MINUS}, {"EQUAL", GLFW_KEY_EQUAL}, {"COMMA", GLFW_KEY_COMMA},
+        {"PERIOD", GLFW_KEY_PERIOD}};
+    if (n == 1 && name[0] >= 'A' && name[0] <= 'Z')
+        return GLFW_KEY_A + (name[0] - 'A');
+    if (n == 1 && name[0] >= '0' && name[0] <= '9')
+        return GLFW_KEY_0 + (name[0] - '0');
+    for (size_t i = 0; i < sizeof named / sizeof named[0]; i++)
+        if (strlen(named[i].name) == n && strncmp(named[i].name, name, n) == 0)
+            return named[i].key;
+    return GLFW_KEY_UNKNOWN;
+}
+
+/* The next key of the hook's script once the open frame is finished (quits at its end). */
+static void scripted_key(app *a, window *w)
+{
+    const char *k = a->hooks.keys;
+    if (!k || w->frame_open || w->in.nkeys > 0)
+        return;
+    if (!*k) {
+        glfwSetWindowShouldClose(a->gc.window, 1);
+        return;
+    }
+    size_t n = strcspn(k, ",");
+    int key = key_of_name(k, n);
+    if (key == GLFW_KEY_UNKNOWN)
+        note(a, "SVO_VIEW_KEYS: '%.*s' is not a key name: skipped", (int)n, k);
+    else
+        w->in.keys[w->in.nkeys++] = key;
+    a->hooks.keys = k[n] ? k + n + 1 : k + n;
+}
+
 /* Applies the input since the last frame; *changed is 1 when the picture changes. */
 static svo_status window_events(app *a, window *w, int *changed, svo_error *err)
 {
     GLFWwindow *win = a->gc.window;
     glfwPollEvents();
+    scripted_key(a, w);
     *changed = 0;
     for (int k = 0; k < w->in.nkeys; k++)
         *changed |= handle_key(a, win, w->in.keys[k], &w->initial, &w->shot);

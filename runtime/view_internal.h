@@ -21,6 +21,10 @@ extern "C" {
 typedef struct svo_view_hooks {
     int64_t limit_ssbo_bytes;   /* > 0: GL_MAX_SHADER_STORAGE_BLOCK_SIZE at most this */
     int limit_3d_texture;       /* > 0: GL_MAX_3D_TEXTURE_SIZE at most this */
+    /* The window: keys pressed, one each time a frame is finished, comma-separated GLFW
+     * names without "GLFW_KEY_" (A..Z, 0..9, RIGHT, LEFT, UP, DOWN, PAGE_UP, PAGE_DOWN,
+     * ESCAPE, MINUS, EQUAL, COMMA, PERIOD), so a test can drive it without a user. */
+    const char *keys;
 } svo_view_hooks;
 
 /* svo_view_run with hooks; hooks may be NULL. */

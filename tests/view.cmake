@@ -30,4 +30,9 @@ if(TARGET svo_view)
   if(TARGET svo-accuracy)
     add_dependencies(test_lighting svo-accuracy)
   endif()
+  # The window (GLFW) on an X server in memory, driven by SVO_VIEW_KEYS (skipped without
+  # xvfb-run, which tools/dev setup test installs).
+  add_test(NAME test_window COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_window.sh)
+  set_tests_properties(test_window PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS view
+    ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endif()

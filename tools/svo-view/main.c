@@ -128,6 +128,8 @@ static void usage(FILE *f)
 "  SVO_VIEW_LIMIT_SSBO=BYTES, SVO_VIEW_LIMIT_3D_TEXTURE=N\n"
 "                           act as if the GL's SSBO size and 3D texture edge limits were\n"
 "                           that low (tests reach the \"too large for this GL\" refusals)\n"
+"  SVO_VIEW_KEYS=P,RIGHT,P,Q  the window: these keys (GLFW names), one per finished frame,\n"
+"                           then quit (tests drive the window with it)\n"
 "\n"
 "FILE must be a packed octree: pack a volume (.svol) or an OpenVDB file (.vdb) first\n"
 "with svo-pack IN -o FILE.svo.\n"
@@ -495,6 +497,7 @@ static void read_environment(svo_view_options *o, svo_view_hooks *hooks)
     hooks->limit_ssbo_bytes = lim ? strtoll(lim, NULL, 10) : 0;
     lim = getenv("SVO_VIEW_LIMIT_3D_TEXTURE");
     hooks->limit_3d_texture = lim ? atoi(lim) : 0;
+    hooks->keys = getenv("SVO_VIEW_KEYS");
 }
 
 int main(int argc, char **argv)
