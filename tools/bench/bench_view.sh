@@ -15,6 +15,9 @@
 # "ratio" is octree frame time / texture frame time (how many times slower the octree is);
 # the thesis's ratio is its texture fps / octree fps. A mode that a file does not fit (the
 # SSBO or 3D texture limit of the GL) prints the viewer's one-line reason instead of a time.
+# These tables render --lighting absorb, the thesis's model; the last table times the lit
+# smoke (issue 15's targets) at 512x384 on res 256 (128 with --quick): scatter with the
+# shadow cache and with shadow rays, and the cache's rebuild, against the absorb frame.
 set -eu
 
 if [ $# -lt 1 ]; then
@@ -62,7 +65,7 @@ run() {
     json="$work/last.json"
     rm -f "$json"
     if "$bin/svo-view" --headless $device --size "$1" --mode "$2" --volume-size "$3" \
-        --frames $frames --stats "$json" "$4" >"$work/last.log" 2>&1; then
+        --lighting absorb --frames $frames --stats "$json" "$4" >"$work/last.log" 2>&1; then
         sed -n 's/.*"median": \([0-9.]*\).*/\1/p' "$json"
     else
         echo "    ($2: $(tail -n 1 "$work/last.log"))" >&2
@@ -107,4 +110,46 @@ for size in $sizes; do
     for v in 16 32 64; do
         row "$size" "v$v" "res $vres^3, V $v" "$vres" "$v"
     done
+done
+
+# lit MODE N OPTS... -> "median_ms cache_ms" of svo-view on noise N^3 at 512x384, or "- -"
+lit() {
+    mode=$1 n=$2
+    shift 2
+    json="$work/lit.json"
+    rm -f "$json"
+    if "$bin/svo-view" --headless $device --size 512x384 --mode "$mode" --stats "$json" "$@" \
+        "$(volume "$n")" >"$work/last.log" 2>&1; then
+        med=$(sed -n 's/.*"frame_ms": {"median": \([0-9.]*\).*/\1/p' "$json")
+        [ -n "$med" ] || med=$(sed -n 's/.*"median": \([0-9.]*\).*/\1/p' "$json" | head -n 1)
+        cache=$(sed -n 's/.*"cache_ms": \([0-9.]*\).*/\1/p' "$json")
+        echo "$med ${cache:--}"
+    else
+        echo "    ($mode $*: $(tail -n 1 "$work/last.log"))" >&2
+        echo "- -"
+    fi
+}
+
+n=256
+[ $quick = 1 ] && n=128
+echo
+echo "lit smoke, res $n^3, 512x384 (ms; x: over the same mode's absorb frame; goals: scatter +"
+echo "cache <= 1.5x, the cache's rebuild <= 5 absorb frames, octree cache <= texture cache)"
+echo "  mode     absorb    scatter+cache (x)   rebuild (frames)   scatter+ray (x)"
+for mode in octree texture; do
+    set -- $(lit $mode $n --lighting absorb --frames $frames)
+    abs=$1
+    set -- $(lit $mode $n --lighting scatter --shadows cache --frames $frames)
+    sc=$1 reb=$2
+    # A shadow ray per segment costs 15-51x: one frame.
+    set -- $(lit $mode $n --lighting scatter --shadows ray --frames 1)
+    ray=$1
+    awk -v m="$mode" -v a="$abs" -v s="$sc" -v b="$reb" -v r="$ray" 'BEGIN {
+        x = (a == "-" || s == "-") ? "  -  " : sprintf("%5.2f", s / a)
+        y = (a == "-" || b == "-") ? "  -  " : sprintf("%5.1f", b / a)
+        z = (a == "-" || r == "-") ? "  -  " : sprintf("%5.1f", r / a)
+        printf "  %-7s %8s   %9s (%s)   %8s (%s)   %9s (%s)\n", m, ms(a), ms(s), x, ms(b), y, ms(r), z
+    }
+    function ms(v) { return v == "-" ? "-" : sprintf("%.1f", v)
+    }'
 done
