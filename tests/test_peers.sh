@@ -67,14 +67,14 @@ case_() {
     shift 6
     common="--size $size --sigma-scale $sigma $stop $*"
     # shellcheck disable=SC2086
-    "$bin/svo-view" --headless --cpu --world-units --volume-only $common \
+    "$bin/svo-view" --headless --lighting absorb --cpu --world-units --volume-only $common \
         --optical-depth "$work/$name.cpu.pfm" "$svo"
     # shellcheck disable=SC2086
     "$bin/bench_nanovdb" "$vdb" --frames 1 $common --optical-depth "$work/$name.nano.pfm" >/dev/null
     agree "$name: bench_nanovdb vs svo-view --cpu" "$work/$name.cpu.pfm" "$work/$name.nano.pfm"
     if [ $gl = 1 ]; then
         # shellcheck disable=SC2086
-        "$bin/svo-view" --headless --gpu --world-units --volume-only $common \
+        "$bin/svo-view" --headless --lighting absorb --gpu --world-units --volume-only $common \
             --optical-depth "$work/$name.gl.pfm" "$svo"
         # shellcheck disable=SC2086
         "$bin/bench_pnanovdb" "$vdb" --frames 1 $common --optical-depth "$work/$name.pnano.pfm" >/dev/null

@@ -166,9 +166,9 @@ peers() {
                           --optical-depth "$p/$prog.pfm" >/dev/null ;;
                 pnano) "$bin/bench_pnanovdb" "$vdb" $common --stats "$p/$prog.json" \
                           --optical-depth "$p/$prog.pfm" >/dev/null ;;
-                cpu) "$bin/svo-view" --headless --cpu --threads 2 --world-units --volume-only $common \
+                cpu) "$bin/svo-view" --headless --lighting absorb --cpu --threads 2 --world-units --volume-only $common \
                           --stats "$p/$prog.json" --optical-depth "$p/$prog.pfm" "$svo" ;;
-                gl) "$bin/svo-view" --headless --gpu --world-units --volume-only $common \
+                gl) "$bin/svo-view" --headless --lighting absorb --gpu --world-units --volume-only $common \
                           --stats "$p/$prog.json" --optical-depth "$p/$prog.pfm" "$svo" ;;
                 esac
                 echo "$prog $(sed -n 's/.*"median": \([0-9.]*\).*/\1/p' "$p/$prog.json")" >> "$p/$name.times"

@@ -60,7 +60,7 @@ point() {
     asset=$1 file=$2 mode=$3 filter=$4 format=$5 step=$6 tol=$7 md=$8
     shift 8
     rm -f "$work/p.json" "$work/p.pfm" "$work/p.png"
-    if ! "$bin/svo-view" --headless $device --size $size --no-shadows --frames 5 \
+    if ! "$bin/svo-view" --headless --lighting absorb $device --size $size --no-shadows --frames 5 \
         --stats "$work/p.json" --optical-depth "$work/p.pfm" --screenshot "$work/p.png" \
         --mode "$mode" --filter "$filter" "$@" "$file" >"$work/p.log" 2>&1; then
         echo "  skipped $asset $mode $filter $format $step: $(tail -n 1 "$work/p.log")" >&2
@@ -81,7 +81,7 @@ for a in $assets; do
     info=$("$bin/svo-pack" "$f" -o "$work/tmp.svo" --json -q 2>/dev/null || true)
     "$bin/svo-accuracy" ref "$f" --size $size -o "$work/$a.ref.pfm"
     "$bin/svo-accuracy" ref "$f" --size $size --linear -o "$work/$a.refl.pfm"
-    "$bin/svo-view" --headless $device --size $size --no-shadows --sigma-scale 1e-30 \
+    "$bin/svo-view" --headless --lighting absorb $device --size $size --no-shadows --sigma-scale 1e-30 \
         --screenshot "$work/$a.behind.png" "$f" >/dev/null 2>&1
     # The default sigma is the full asset's: keep it for the coarser variants.
     "$bin/svo-view" --headless $device --size 8x8 --stats "$work/s.json" "$f" >/dev/null 2>&1

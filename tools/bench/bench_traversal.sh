@@ -45,7 +45,7 @@ jget() { sed -n "s/.*\"$1\": *{\"mean\": *\([^,}]*\).*/\1/p" | head -n 1; }
 median_of() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
 
 "$bin/svo-accuracy" ref "$f" --size $size -o "$work/ref.pfm"
-"$bin/svo-view" --headless --gpu --size $size --no-shadows --sigma-scale 1e-30 \
+"$bin/svo-view" --headless --lighting absorb --gpu --size $size --no-shadows --sigma-scale 1e-30 \
     --screenshot "$work/behind.png" "$f" >/dev/null 2>&1
 voxel=$(awk -v n="$res" 'BEGIN { printf "%.6g", 8.0 / n }')
 # Coarse to fine: the search for equal accuracy walks them in this order.
@@ -61,7 +61,7 @@ run() {
     *) opts="--mode octree --traversal $1" ;;
     esac
     # shellcheck disable=SC2086
-    "$bin/svo-view" --headless --gpu --size $size --frames 3 --stats "$work/s.json" \
+    "$bin/svo-view" --headless --lighting absorb --gpu --size $size --frames 3 --stats "$work/s.json" \
         --optical-depth "$work/t.pfm" $opts "$f" >"$work/log" 2>&1 ||
         { echo "bench_traversal.sh: $1: $(tail -n 1 "$work/log")" >&2; exit 1; }
     ms=$(sed -n 's/.*"median": *\([0-9.]*\).*/\1/p' "$work/s.json" | head -n 1)
