@@ -13,8 +13,14 @@
 # the full-resolution asset: the voxel integral for octree and nearest, the trilinear
 # integral for linear. Output: BUILD_DIR/bench-accuracy/accuracy.csv and one PNG plot per
 # asset (error against frame time, gnuplot), accuracy_ASSET.png.
+# The lit smoke (issue 15) the same way, lit.csv and lit_ASSET.png: --lighting scatter
+# --volume-only --no-ray-stop, octree with --shadows ray, cache (its default level) and
+# cache one and two levels coarser, texture (nearest, R32F) at --step 0.4 .. one voxel with
+# ray and cache; errors (mean and max |colour error|, the same of the 8-bit images, their
+# PSNR) against svo-accuracy lit (double, 16 sub-intervals per voxel):
+#   asset,mode,shadows,shadow_depth,step,frame_ms,cache_ms,mean_abs,max_abs,mean_abs8,max_abs8,psnr8
 set -eu
-if [ $# -lt 1 ]; then sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+if [ $# -lt 1 ]; then sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
 build=$1
 shift
 full=0 device=--gpu
@@ -35,6 +41,8 @@ mkdir -p "$work"
 size=256x192
 csv="$work/accuracy.csv"
 echo "asset,mode,filter,format,step,tolerance,max_depth,frame_ms,array_bytes,tau_mean_abs,tau_max_abs,tau_rel,pix_differ,psnr" >"$csv"
+lcsv="$work/lit.csv"
+echo "asset,mode,shadows,shadow_depth,step,frame_ms,cache_ms,mean_abs,max_abs,mean_abs8,max_abs8,psnr8" >"$lcsv"
 
 jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" | head -n 1; }
 
@@ -72,6 +80,42 @@ point() {
     err=$("$bin/svo-accuracy" compare "$ref" "$work/p.pfm" "$work/$asset.behind.png")
     echo "$asset,$mode,$filter,$format,$step,$tol,$md,$ms,$bytes,$err" >>"$csv"
     echo "  $asset $mode $filter $format step=$step tol=$tol depth=$md: $ms ms, $err"
+}
+
+# lit_point ASSET FILE.svo MODE SHADOWS DEPTH STEP [svo-view options...]: one row of lit.csv.
+lit_point() {
+    asset=$1 file=$2 mode=$3 shadows=$4 sd=$5 step=$6
+    shift 6
+    rm -f "$work/l.json" "$work/l.pfm"
+    if ! "$bin/svo-view" --headless --lighting scatter --volume-only --no-ray-stop $device \
+        --size $size --frames 3 --stats "$work/l.json" --radiance "$work/l.pfm" --mode "$mode" \
+        --shadows "$shadows" "$@" "$file" >"$work/l.log" 2>&1; then
+        echo "  skipped lit $asset $mode $shadows $sd $step: $(tail -n 1 "$work/l.log")" >&2
+        return 0
+    fi
+    ms=$(jget median <"$work/l.json")
+    cache=$(jget cache_ms <"$work/l.json")
+    [ "$sd" = default ] && sd=$(jget shadow_depth <"$work/l.json")
+    err=$("$bin/svo-accuracy" lit-compare "$work/$asset.lit.pfm" "$work/l.pfm" | cut -d, -f1-5)
+    echo "$asset,$mode,$shadows,$sd,$step,$ms,${cache:--},$err" >>"$lcsv"
+    echo "  lit $asset $mode $shadows depth=$sd step=$step: $ms ms, cache ${cache:--} ms, $err"
+}
+
+# The lit sweep of one asset (its default sigma, the tree's depth, the voxel's step).
+lit_sweep() {
+    a=$1 f=$2 sigma=$3 depth=$4 voxel=$5
+    "$bin/svo-accuracy" lit "$f" --size $size --sigma-scale "$sigma" -o "$work/$a.lit.pfm"
+    lit_point "$a" "$f" octree ray "$depth" 0 --sigma-scale "$sigma"
+    lit_point "$a" "$f" octree cache default 0 --sigma-scale "$sigma"
+    for dd in 1 2; do
+        [ $((depth - dd)) -ge 1 ] &&
+            lit_point "$a" "$f" octree cache $((depth - dd)) 0 --sigma-scale "$sigma" --shadow-depth $((depth - dd))
+    done
+    for step in 0.4 0.1 0.025 "$voxel"; do
+        for sh in ray cache; do
+            lit_point "$a" "$f" texture $sh - "$step" --step "$step" --sigma-scale "$sigma"
+        done
+    done
 }
 
 echo "speed against accuracy: $size, device $device, machine $(nproc) cores (loaded: shared)"
@@ -118,6 +162,7 @@ for a in $assets; do
             done
         done
     done
+    lit_sweep "$a" "$f" "$sigma" "$depth" "$voxel"
 done
 rm -f "$work/t.svo" "$work/tmp.svo"
 
@@ -144,8 +189,26 @@ plot "$work/$a.csv" using (oct(\$8, 0)):(\$10 > 1e-9 ? \$10 : 1e-9) with points 
      "$work/$a.csv" using (tex("linear", "r16f", \$8)):10 with points pt 10 title "texture linear R16F (vs trilinear)"
 EOF
         echo "plot: $work/accuracy_$a.png"
+        grep "^$a," "$lcsv" >"$work/$a.lit.csv" || continue
+        gnuplot <<EOF
+set terminal pngcairo size 900,620 noenhanced font ",10"
+set output "$work/lit_$a.png"
+set datafile separator ","
+set logscale xy
+set xlabel "frame ms (median of 3, $size, $device; shared, loaded 2-core machine)"
+set ylabel "mean |colour error| vs svo-accuracy lit"
+set title "$a, lit (scatter, volume only): error against frame time"
+set key outside right top box opaque
+set grid
+pick(m, sh, t) = strcol(2) eq m && strcol(3) eq sh ? t : 1/0
+plot "$work/$a.lit.csv" using (pick("octree", "ray", \$6)):(\$8 > 1e-9 ? \$8 : 1e-9) with points pt 7 ps 1.5 title "octree, shadow rays", \
+     "$work/$a.lit.csv" using (pick("octree", "cache", \$6)):8 with linespoints pt 5 title "octree, cache (default, -1, -2 levels)", \
+     "$work/$a.lit.csv" using (pick("texture", "ray", \$6)):8 with points pt 9 title "texture, shadow rays (--step)", \
+     "$work/$a.lit.csv" using (pick("texture", "cache", \$6)):8 with points pt 11 title "texture, cache (--step)"
+EOF
+        echo "plot: $work/lit_$a.png"
     done
 else
     echo "bench_accuracy.sh: gnuplot not found (tools/dev setup bench installs gnuplot-nox): CSV only" >&2
 fi
-echo "csv: $csv"
+echo "csv: $csv $lcsv"
