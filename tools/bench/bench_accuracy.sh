@@ -106,10 +106,14 @@ lit_sweep() {
     a=$1 f=$2 sigma=$3 depth=$4 voxel=$5
     "$bin/svo-accuracy" lit "$f" --size $size --sigma-scale "$sigma" -o "$work/$a.lit.pfm"
     lit_point "$a" "$f" octree ray "$depth" 0 --sigma-scale "$sigma"
+    sd=""
     lit_point "$a" "$f" octree cache default 0 --sigma-scale "$sigma"
+    # One and two levels coarser than the default level (lit_point left it in sd).
+    dl=$sd
+    case $dl in ''|*[!0-9]*) dl=$depth ;; esac
     for dd in 1 2; do
-        [ $((depth - dd)) -ge 1 ] &&
-            lit_point "$a" "$f" octree cache $((depth - dd)) 0 --sigma-scale "$sigma" --shadow-depth $((depth - dd))
+        [ $((dl - dd)) -ge 1 ] &&
+            lit_point "$a" "$f" octree cache $((dl - dd)) 0 --sigma-scale "$sigma" --shadow-depth $((dl - dd))
     done
     for step in 0.4 0.1 0.025 "$voxel"; do
         for sh in ray cache; do
