@@ -534,6 +534,42 @@ static int cmd_finite(void)
 
 /* ---- agree: the GPU and --cpu -------------------------------------------------------- */
 
+/* The GPU and --cpu radiance within 1e-4 (relative past 1) for every case of extra, with
+ * SHADOWS before them, on svo; then once on dense, whose pixels take several passes on
+ * llvmpipe. WHAT names the sweep in the output, TAG its files. */
+static void agree_sweep(const char *what, const char *tag, const char *shadows, const char *svo,
+                        const char *dense, const char *const *cases, int n)
+{
+    for (int q = 0; q <= n; q++) {
+        const char *file = q == n ? dense : svo;
+        const char *extra = q == n ? "--light 0,5,0 --sigma-scale 0.2 --no-ray-stop" : cases[q];
+        image g = {0}, c = {0};
+        char opts[512], tg[64], tc[64];
+        snprintf(tg, sizeof tg, "%s_gpu", tag);
+        snprintf(tc, sizeof tc, "%s_cpu", tag);
+        snprintf(opts, sizeof opts, "--gpu --size 48x36 %s%s", shadows, extra);
+        int ok = view(file, opts, tg, &g);
+        snprintf(opts, sizeof opts, "--cpu --size 48x36 %s%s", shadows, extra);
+        ok = ok && view(file, opts, tc, &c);
+        if (ok) {
+            int bad = 0, nv = 3 * g.w * g.h;
+            double worst = 0;
+            for (int k = 0; k < nv; k++) {
+                double e = fabs(g.rgb[k] - c.rgb[k]) / fmax(1.0, fabs(c.rgb[k]));
+                worst = fmax(worst, e);
+                bad += !(e <= 1e-4);
+            }
+            /* Texture mode: a sample within rounding of a texel's face may take the
+             * neighbour on one side (test_view agree), in 1% of the values at most. */
+            int allowed = strstr(extra, "texture") ? nv / 100 : 0;
+            printf("%s [%s]: worst %.3g, %d of %d values beyond 1e-4\n", what, extra, worst, bad, nv);
+            CHECKF(bad <= allowed, "%s [%s]: %d values beyond 1e-4 (worst %.3g)", what, extra, bad, worst);
+        }
+        image_free(&g);
+        image_free(&c);
+    }
+}
+
 static int cmd_agree(void)
 {
     const int d[3] = {24, 24, 24}, dd[3] = {64, 64, 64};
@@ -548,34 +584,7 @@ static int cmd_agree(void)
         "--mode texture", "--mode texture --filter linear --shadow-step 0.3",
         "--mode texture --step 0.05 --half",
     };
-    int n = (int)(sizeof cases / sizeof *cases);
-    for (int q = 0; q <= n; q++) {
-        /* The last case: dense smoke, whose pixels take several passes on llvmpipe. */
-        const char *file = q == n ? dense : svo, *extra = q == n ? "--light 0,5,0 --sigma-scale 0.2 --no-ray-stop" : cases[q];
-        int texture = strstr(extra, "texture") != NULL;
-        image g, c;
-        char opts[512];
-        snprintf(opts, sizeof opts, "--gpu --size 48x36 %s", extra);
-        int ok = view(file, opts, "agree_gpu", &g);
-        snprintf(opts, sizeof opts, "--cpu --size 48x36 %s", extra);
-        ok = ok && view(file, opts, "agree_cpu", &c);
-        if (ok) {
-            int bad = 0, nv = 3 * g.w * g.h;
-            double worst = 0;
-            for (int k = 0; k < nv; k++) {
-                double e = fabs(g.rgb[k] - c.rgb[k]) / fmax(1.0, fabs(c.rgb[k]));
-                worst = fmax(worst, e);
-                bad += !(e <= 1e-4);
-            }
-            /* Texture mode: a sample within rounding of a texel's face may take the
-             * neighbour on one side (test_view agree), in 1% of the values at most. */
-            int allowed = texture ? nv / 100 : 0;
-            printf("agree [%s]: worst %.3g, %d of %d values beyond 1e-4\n", extra, worst, bad, nv);
-            CHECKF(bad <= allowed, "[%s]: %d values beyond 1e-4 (worst %.3g)", extra, bad, worst);
-        }
-        image_free(&g);
-        image_free(&c);
-    }
+    agree_sweep("agree", "agree", "", svo, dense, cases, (int)(sizeof cases / sizeof *cases));
     /* The dense case did take passes: some pixel's work is several budgets. */
     char cmd[2048];
     snprintf(cmd, sizeof cmd, "'%s' --headless --cpu --lighting scatter --shadows ray --size 48x36 "
@@ -973,32 +982,7 @@ static void cache_agree(void)
         "--light-dir 1,0.4,-2 --phase-g 0.8", "--shadow-depth 2", "--mode texture",
         "--mode texture --filter linear --shadow-step 0.3", "--mode texture --half --phase-g -0.4",
     };
-    int n = (int)(sizeof cases / sizeof *cases);
-    for (int q = 0; q <= n; q++) {
-        const char *file = q == n ? dense : svo;
-        const char *extra = q == n ? "--light 0,5,0 --sigma-scale 0.2 --no-ray-stop" : cases[q];
-        image g = {0}, c = {0};
-        char o[512];
-        snprintf(o, sizeof o, "--gpu --size 48x36 --shadows cache %s", extra);
-        int ok = view(file, o, "cagree_gpu", &g);
-        snprintf(o, sizeof o, "--cpu --size 48x36 --shadows cache %s", extra);
-        ok = ok && view(file, o, "cagree_cpu", &c);
-        if (ok) {
-            int bad = 0, nv = 3 * g.w * g.h;
-            double worst = 0;
-            for (int k = 0; k < nv; k++) {
-                double e = fabs(g.rgb[k] - c.rgb[k]) / fmax(1.0, fabs(c.rgb[k]));
-                worst = fmax(worst, e);
-                bad += !(e <= 1e-4);
-            }
-            /* Texture mode: a sample on a texel's face may take either side (test_view agree). */
-            int allowed = strstr(extra, "texture") ? nv / 100 : 0;
-            printf("cache agree [%s]: worst %.3g, %d of %d values beyond 1e-4\n", extra, worst, bad, nv);
-            CHECKF(bad <= allowed, "cache [%s]: %d values beyond 1e-4 (worst %.3g)", extra, bad, worst);
-        }
-        image_free(&g);
-        image_free(&c);
-    }
+    agree_sweep("cache agree", "cagree", "--shadows cache ", svo, dense, cases, (int)(sizeof cases / sizeof *cases));
 }
 
 /* The finite part's extremes with the cache: every value finite and in range. */
