@@ -21,13 +21,18 @@ check() { checks=$((checks + 1)); }
 "$bin/svo-gen" --res 64 -q -o "$tmp/v.svol" && "$bin/svo-pack" "$tmp/v.svol" -q -o "$tmp/v.svo" ||
     { echo "$me: FAIL: could not make the volume"; exit 1; }
 
+# A sanitized build preloads a dlclose that keeps Mesa's driver mapped (see the file it names).
+preload=
+[ -n "${SVO_WINDOW_PRELOAD:-}" ] &&
+    preload="LD_PRELOAD=$SVO_WINDOW_PRELOAD ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0"
+
 # window DIR KEYS OPTS...: svo-view in a window under xvfb-run, in DIR, pressing KEYS.
 window() {
     _d=$1 _k=$2
     shift 2
     mkdir -p "$_d"
     (cd "$_d" && SVO_VIEW_KEYS=$_k timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" \
-        "$bin/svo-view" --size 320x240 "$@" "$tmp/v.svo" >"$_d/log" 2>&1)
+        env $preload "$bin/svo-view" --size 320x240 "$@" "$tmp/v.svo" >"$_d/log" 2>&1)
 }
 
 # The GPU: a frame, then each key's.

@@ -33,6 +33,15 @@ if(TARGET svo_view)
   # The window (GLFW) on an X server in memory, driven by SVO_VIEW_KEYS (skipped without
   # xvfb-run, which tools/dev setup test installs).
   add_test(NAME test_window COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_window.sh)
+  set(SVO_WINDOW_PRELOAD "")
+  if(SVO_SANITIZE)
+    # Mesa's GLX driver loses a static list when it is unloaded: tests/sanitize/keep_modules.c.
+    add_library(svo_keep_modules MODULE ${CMAKE_CURRENT_SOURCE_DIR}/sanitize/keep_modules.c)
+    target_compile_options(svo_keep_modules PRIVATE -fno-sanitize=all)
+    target_link_options(svo_keep_modules PRIVATE -fno-sanitize=all)
+    add_dependencies(svo-view svo_keep_modules)
+    set(SVO_WINDOW_PRELOAD $<TARGET_FILE:svo_keep_modules>)
+  endif()
   set_tests_properties(test_window PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS view
-    ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
+    ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR};SVO_WINDOW_PRELOAD=${SVO_WINDOW_PRELOAD}")
 endif()
