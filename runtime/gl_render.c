@@ -58,14 +58,17 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
         return s;
     int k = variant % (SVO_TRAVERSAL_COUNT + 1);
     int block = variant / (SVO_TRAVERSAL_COUNT + 1);
-    char defs[200];
+    char defs[400];
     int n = snprintf(defs, sizeof defs,
              "#define SVO_ONLY_LIGHTING %d\n#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
              variant > SVO_TRAVERSAL_COUNT ? SVO_LIGHTING_SCATTER : SVO_LIGHTING_ABSORB,
              k == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
              k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k);
     if (block > 0 && n > 0 && (size_t)n < sizeof defs)
-        snprintf(defs + n, sizeof defs - (size_t)n, "#define SVO_ONLY_SHADOW_CACHE %d\n", block - 1);
+        n += snprintf(defs + n, sizeof defs - (size_t)n, "#define SVO_ONLY_SHADOW_CACHE %d\n", block - 1);
+    unsigned key = 0;
+    if (k != SVO_TRAVERSAL_COUNT && n > 0 && (size_t)n < sizeof defs)
+        key = svo_gl_chunk_defines(r, variant > SVO_TRAVERSAL_COUNT, defs + n, sizeof defs - (size_t)n);
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     const char *srcs[3] = {src, defs, src + head};
@@ -73,8 +76,68 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
     /* Messages read "K:LINE"; K indexes the embedded files. */
     s = svo_gl_compute_program(srcs, lens, 3, "svo_view.comp", r->log, sizeof r->log,
                                &r->programs[variant], err);
+    r->program_key[variant] = key;
     free(src);
     return s;
+}
+
+svo_status svo_gl_chunks(svo_gl_renderer *r, uint64_t bytes, const char *what, int *chunks,
+                         svo_error *err)
+{
+    *chunks = 1;
+    if ((int64_t)bytes <= r->max_ssbo_bytes)
+        return SVO_OK;
+    int shift = 0;
+    while (shift < 30 && (4ll << (shift + 1)) <= r->max_ssbo_bytes)
+        shift++;
+    uint64_t chunk = 4ull << shift;
+    uint64_t n = (bytes + chunk - 1) / chunk;
+    if (n > SVO_MAX_CHUNKS || bytes / 4 > INT32_MAX)
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "%s are %llu bytes, more than %d blocks of this GL's "
+                             "GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld bytes on %s); try --mode "
+                             "texture or --cpu",
+                             what, (unsigned long long)bytes, SVO_MAX_CHUNKS,
+                             (long long)r->max_ssbo_bytes, r->device);
+    if (r->ssbo_align > 0 && chunk % (uint64_t)r->ssbo_align != 0)
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "%s are %llu bytes, more than one block of this GL's "
+                             "GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld bytes on %s), whose chunks "
+                             "of %llu bytes it cannot bind (offset alignment %d); try --cpu",
+                             what, (unsigned long long)bytes, (long long)r->max_ssbo_bytes,
+                             r->device, (unsigned long long)chunk, r->ssbo_align);
+    r->chunk_shift = shift;
+    *chunks = (int)n;
+    return SVO_OK;
+}
+
+unsigned svo_gl_chunk_defines(const svo_gl_renderer *r, int tlight, char *out, size_t size)
+{
+    int n = r->ssbo && r->node_chunks > 1 ? r->node_chunks : 1;
+    int m = !tlight ? 0 : r->tlight_ssbo && r->tlight_chunks > 1 ? r->tlight_chunks : 1;
+    if (out && size)
+        out[0] = 0;
+    if (n == 1 && m <= 1)
+        return 0;
+    if (out)
+        snprintf(out, size, "#define SVO_CHUNK_SHIFT %d\n#define SVO_NODE_CHUNKS %d\n"
+                 "#define SVO_TLIGHT_CHUNKS %d\n", r->chunk_shift, n, m);
+    return 1u + (unsigned)n + 8u * (unsigned)m + 64u * (unsigned)r->chunk_shift;
+}
+
+void svo_gl_bind_buffer(const svo_gl_renderer *r, unsigned key, int tlight, unsigned buf)
+{
+    int chunks = tlight ? r->tlight_chunks : r->node_chunks;
+    if (!buf || !key || chunks <= 1) {
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, tlight ? 2 : 0, buf ? buf : r->dummy_ssbo);
+        return;
+    }
+    uint64_t bytes = tlight ? r->tlight_bytes : r->node_bytes, chunk = 4ull << r->chunk_shift;
+    for (int k = 0; k < chunks; k++) {
+        uint64_t at = (uint64_t)k * chunk, n = bytes - at < chunk ? bytes - at : chunk;
+        GLuint binding = (GLuint)(tlight ? SVO_TLIGHT_CHUNK_BINDING(k) : SVO_NODE_CHUNK_BINDING(k));
+        glBindBufferRange(GL_SHADER_STORAGE_BUFFER, binding, buf, (GLintptr)at, (GLsizeiptr)n);
+    }
 }
 
 svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
@@ -89,6 +152,8 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
     GLint64 ssbo = 0;
     glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &ssbo);
     r->max_ssbo_bytes = ssbo;
+    glGetIntegerv(GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS, &r->max_blocks);
+    glGetIntegerv(GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT, &r->ssbo_align);
     GLint t3 = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &t3);
     r->max_3d_texture = t3;
@@ -169,13 +234,18 @@ svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_err
         return st;
     uint64_t bytes = svo_node_buffer_bytes(p->int_count);
     uint64_t node_bytes = bytes - mask_bytes;
-    if ((int64_t)bytes > r->max_ssbo_bytes) {
+    int chunks = 1;
+    st = svo_gl_chunks(r, bytes, "octree mode: the packed array and its occupancy bytes", &chunks, err);
+    /* A scatter frame binds the chunks, the pending count and a cache buffer. */
+    if (st == SVO_OK && chunks > 1 && r->max_blocks > 0 && chunks + 2 > r->max_blocks)
+        st = svo_error_set(err, SVO_ERR_LIMIT,
+                           "octree mode: the packed array and its occupancy bytes (%llu bytes) "
+                           "take %d shader storage blocks, more than this GL's "
+                           "GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS (%d on %s) leaves; try --cpu",
+                           (unsigned long long)bytes, chunks, r->max_blocks, r->device);
+    if (st != SVO_OK) {
         free(masks);
-        return svo_error_set(err, SVO_ERR_LIMIT,
-                             "octree mode: the packed array and its occupancy bytes are %llu "
-                             "bytes, more than this GL's GL_MAX_SHADER_STORAGE_BLOCK_SIZE "
-                             "(%lld bytes on %s); try --mode texture or --cpu",
-                             (unsigned long long)bytes, (long long)r->max_ssbo_bytes, r->device);
+        return st;
     }
     gl_take_error();
     if (!r->ssbo)
@@ -192,6 +262,8 @@ svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_err
         return svo_error_set(err, SVO_ERR_LIMIT, "octree mode: uploading %llu bytes failed: %s",
                              (unsigned long long)bytes, gl_error_name(e));
     }
+    r->node_chunks = chunks;
+    r->node_bytes = bytes;
     r->has_octree = 1;
     return SVO_OK;
 }
@@ -282,6 +354,12 @@ void svo_gl_set_filter(svo_gl_renderer *r, int linear)
 svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err)
 {
     int v = variant_of(scene->lighting.x, scene->image.z, scene->lighting.z, scene->mode.x, scene->mode.y);
+    int scatter = scene->lighting.x == SVO_LIGHTING_SCATTER;
+    unsigned key = scene->mode.x == SVO_MODE_TEXTURE ? 0 : svo_gl_chunk_defines(r, scatter, NULL, 0);
+    if (r->programs[v] && r->program_key[v] != key) {
+        glDeleteProgram(r->programs[v]);
+        r->programs[v] = 0;
+    }
     if (!r->programs[v]) {
         svo_status s = build_program(r, v, err);
         if (s != SVO_OK)
@@ -292,7 +370,7 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
     glBufferSubData(GL_UNIFORM_BUFFER, 0, sizeof *scene, scene);
     glBindBufferBase(GL_UNIFORM_BUFFER, 0, r->ubo);
     int octree = scene->mode.x == SVO_MODE_OCTREE && r->ssbo;
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, octree ? r->ssbo : r->dummy_ssbo);
+    svo_gl_bind_buffer(r, key, 0, octree ? r->ssbo : 0);
     glActiveTexture(GL_TEXTURE0);
     int texture = scene->mode.x == SVO_MODE_TEXTURE && r->volume_tex;
     glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);
@@ -307,7 +385,7 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
         glBindImageTexture(4, r->state_tex[1], 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32F);
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, r->pending_ssbo);
         /* The shadow cache (svo_gl_shadow_cache), or the dummies where there is none. */
-        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, r->tlight_ssbo ? r->tlight_ssbo : r->dummy_ssbo);
+        svo_gl_bind_buffer(r, key, 1, octree ? r->tlight_ssbo : 0);
         glActiveTexture(GL_TEXTURE1);
         glBindTexture(GL_TEXTURE_3D, r->tlight_tex ? r->tlight_tex : r->dummy_tex);
         glActiveTexture(GL_TEXTURE0);

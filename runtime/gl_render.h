@@ -51,6 +51,17 @@ typedef struct svo_gl_renderer {
     int tile;                  /* pixels; 0 at init means 128 */
     int has_octree, has_texture;
     int64_t max_ssbo_bytes;    /* GL_MAX_SHADER_STORAGE_BLOCK_SIZE, or lower */
+    /* A node or cache buffer larger than max_ssbo_bytes is bound in chunks of
+     * 2^chunk_shift ints (shaders/svo_chunks.h), and the programs that read it are built
+     * for that layout (program_key). */
+    int chunk_shift;
+    int node_chunks;           /* 1: the node buffer is one block, the programs as before */
+    int tlight_chunks;         /* the cache buffer's (svo_gl_shadow_cache sets it) */
+    uint64_t node_bytes;       /* the node buffer's, occupancy block included */
+    uint64_t tlight_bytes;
+    int max_blocks;            /* GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS */
+    int ssbo_align;            /* GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT */
+    unsigned program_key[SVO_GL_VARIANTS];
     int max_3d_texture;        /* GL_MAX_3D_TEXTURE_SIZE, or lower */
     char device[200];          /* GL_RENDERER */
     char log[8192];            /* the compiler's full log after a failed build */
@@ -59,8 +70,8 @@ typedef struct svo_gl_renderer {
 svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err);
 svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo_error *err);
 
-/* Fails with SVO_ERR_LIMIT (and uploads nothing) when the array is larger than
- * GL_MAX_SHADER_STORAGE_BLOCK_SIZE or the GL runs out of memory. */
+/* Fails with SVO_ERR_LIMIT (and uploads nothing) when the array needs more than
+ * SVO_MAX_CHUNKS blocks of GL_MAX_SHADER_STORAGE_BLOCK_SIZE or the GL runs out of memory. */
 svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err);
 
 /* SVO_ERR_LIMIT, naming the bytes and the alternative, when a dims texture (R16F with half,
@@ -94,6 +105,17 @@ void svo_gl_upload_frame(svo_gl_renderer *r, const svo_view_frame *f);
 void svo_gl_present(svo_gl_renderer *r, int fb_w, int fb_h);
 
 void svo_gl_renderer_destroy(svo_gl_renderer *r);
+/* The chunks a buffer of bytes takes (1 when it fits one block), for uploads; SVO_ERR_LIMIT
+ * naming what when it needs more than SVO_MAX_CHUNKS or its chunks cannot be bound. */
+svo_status svo_gl_chunks(svo_gl_renderer *r, uint64_t bytes, const char *what, int *chunks,
+                         svo_error *err);
+/* The defines that build an octree program for the buffers' layout into out ("" when every
+ * buffer is one block); tlight: the program reads the cache buffer. Returns the layout's key
+ * (0 for ""). */
+unsigned svo_gl_chunk_defines(const svo_gl_renderer *r, int tlight, char *out, size_t size);
+/* Binds the node buffer (tlight 0) or the cache buffer buf (tlight 1) as the program of key
+ * reads it: whole, or chunk by chunk. */
+void svo_gl_bind_buffer(const svo_gl_renderer *r, unsigned key, int tlight, unsigned buf);
 
 #ifdef __cplusplus
 }

@@ -13,19 +13,27 @@
  * SVO_TRAVERSAL_COUNT + 1 the copies): svo_shadow_cache.comp with SVO_ONLY_MODE and
  * SVO_ONLY_TRAVERSAL (or SVO_CACHE_COPIES) after its #version line, as svo-view's programs
  * have them. */
-static svo_status cache_program(svo_gl_shadow_cache *c, int k, svo_error *err)
+static svo_status cache_program(svo_gl_shadow_cache *c, const svo_gl_renderer *r, int k,
+                                svo_error *err)
 {
-    if (c->programs[k])
+    /* Octree programs are built for the node and cache buffers' chunks (svo_chunks.h). */
+    char chunks[160] = "";
+    unsigned key = k == SVO_TRAVERSAL_COUNT ? 0 : svo_gl_chunk_defines(r, 1, chunks, sizeof chunks);
+    if (c->programs[k] && c->program_key[k] == key)
         return SVO_OK;
+    if (c->programs[k])
+        glDeleteProgram(c->programs[k]);
+    c->programs[k] = 0;
     char *src = NULL;
     svo_status s = svo_shader_expand("svo_shadow_cache.comp", &src, err);
     if (s != SVO_OK)
         return s;
-    char defs[160];
-    snprintf(defs, sizeof defs, "#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n%s",
+    char defs[320];
+    snprintf(defs, sizeof defs, "#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n%s%s",
              k == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
              k >= SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k,
-             k == SVO_TRAVERSAL_COUNT + 1 ? "#define SVO_CACHE_COPIES 1\n" : "");
+             k == SVO_TRAVERSAL_COUNT + 1 ? "#define SVO_CACHE_COPIES 1\n" : "", chunks);
+    c->program_key[k] = key;
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     const char *srcs[3] = {src, defs, src + head};
@@ -66,14 +74,23 @@ svo_status svo_gl_shadow_cache_octree(svo_gl_shadow_cache *c, svo_gl_renderer *r
                                       const svo_shadow_cache_lists *l, size_t int_count,
                                       svo_error *err)
 {
-    /* The cache buffer is bound whole, as the node array is; the lists a chunk at a time. */
+    /* The cache buffer is bound as the node buffer is (whole, or in chunks); the lists a
+     * chunk at a time. */
     uint64_t cache_bytes = (uint64_t)l->count * 4u;
-    if ((int64_t)cache_bytes > r->max_ssbo_bytes)
-        return svo_error_set(err, SVO_ERR_LIMIT, "--shadows cache: the cache buffer is %llu bytes, "
-                             "more than this GL's GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld bytes)",
-                             (unsigned long long)cache_bytes, (long long)r->max_ssbo_bytes);
+    int chunks = 1;
+    svo_status s = svo_gl_chunks(r, cache_bytes, "--shadows cache: the cache buffer's floats", &chunks, err);
+    if (s != SVO_OK)
+        return s;
+    int nodes = r->node_chunks > 1 ? r->node_chunks : 1;
+    /* The rebuild's program binds both buffers' chunks, the points and the copies. */
+    if (chunks + nodes > 2 && r->max_blocks > 0 && chunks + nodes + 2 > r->max_blocks)
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "--shadows cache: the node and cache buffers take %d shader storage "
+                             "blocks, more than this GL's GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS (%d "
+                             "on %s) leaves; try --shadows ray",
+                             chunks + nodes, r->max_blocks, r->device);
     float *init;
-    svo_status s = svo_shadow_cache_octree_alloc(l, int_count, &init, err);
+    s = svo_shadow_cache_octree_alloc(l, int_count, &init, err);
     if (s != SVO_OK)
         return s;
     s = cache_buffer(&c->tlight_ssbo, init, cache_bytes, "cache buffer", err);
@@ -89,6 +106,8 @@ svo_status svo_gl_shadow_cache_octree(svo_gl_shadow_cache *c, svo_gl_renderer *r
     c->point_count = l->point_count;
     c->copy_count = l->copy_count;
     r->tlight_ssbo = c->tlight_ssbo;
+    r->tlight_chunks = chunks;
+    r->tlight_bytes = cache_bytes;
     return SVO_OK;
 }
 
@@ -177,17 +196,18 @@ svo_status svo_gl_shadow_cache_rebuild(svo_gl_shadow_cache *c, svo_gl_renderer *
     if (texture ? !c->tlight_tex || !r->volume_tex : !c->tlight_ssbo || !r->ssbo)
         return svo_error_set(err, SVO_ERR_ARG, "--shadows cache: the %s's cache is not made",
                              texture ? "texture" : "octree");
-    svo_status s = cache_program(c, k, err);
+    svo_status s = cache_program(c, r, k, err);
     if (s == SVO_OK && !texture && c->copy_count > 0)
-        s = cache_program(c, SVO_TRAVERSAL_COUNT + 1, err);
+        s = cache_program(c, r, SVO_TRAVERSAL_COUNT + 1, err);
     if (s != SVO_OK)
         return s;
     glUseProgram(c->programs[k]);
     glBindBuffer(GL_UNIFORM_BUFFER, r->ubo);
     glBufferSubData(GL_UNIFORM_BUFFER, 0, sizeof *scene, scene);
     glBindBufferBase(GL_UNIFORM_BUFFER, 0, r->ubo);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, texture ? r->dummy_ssbo : r->ssbo);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, texture ? r->dummy_ssbo : c->tlight_ssbo);
+    unsigned key = texture ? 0 : c->program_key[k];
+    svo_gl_bind_buffer(r, key, 0, texture ? 0 : r->ssbo);
+    svo_gl_bind_buffer(r, key, 1, texture ? 0 : c->tlight_ssbo);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);
     if (texture) {
@@ -222,6 +242,8 @@ void svo_gl_shadow_cache_destroy(svo_gl_shadow_cache *c, svo_gl_renderer *r)
     if (r) {
         r->tlight_ssbo = 0;
         r->tlight_tex = 0;
+        r->tlight_chunks = 0;
+        r->tlight_bytes = 0;
     }
     memset(c, 0, sizeof *c);
 }

@@ -26,6 +26,7 @@ extern "C" {
 
 typedef struct svo_gl_shadow_cache {
     unsigned programs[SVO_TRAVERSAL_COUNT + 2]; /* octree per traversal, texture, the copies */
+    unsigned program_key[SVO_TRAVERSAL_COUNT + 2]; /* the buffers' layout each was built for */
     unsigned points_ssbo, copies_ssbo;
     unsigned tlight_ssbo;       /* the cache buffer (svo_shared.h): the lists' count floats */
     unsigned tlight_tex;        /* the T_light texture (R32F) */

@@ -25,6 +25,10 @@ layout(std140, binding = 0) uniform svo_scene_block {
     svo_scene u_scene;
 };
 
+#ifdef SVO_CHUNK_SHIFT
+#define SVO_TLIGHT_WRITE 1
+#include "svo_chunks.h"
+#else
 layout(std430, binding = 0) readonly buffer svo_nodes_block {
     int svo_nodes[];
 };
@@ -32,6 +36,7 @@ layout(std430, binding = 0) readonly buffer svo_nodes_block {
 layout(std430, binding = 2) buffer svo_tlight_block {
     float svo_tlight[];
 };
+#endif
 
 layout(std430, binding = 3) readonly buffer svo_cache_points_block {
     int svo_cache_points[];
@@ -61,8 +66,8 @@ void main()
         return;
     int to = svo_cache_copies[2 * k];
     int from = svo_cache_copies[2 * k + 1];
-    if (to >= 0 && to < svo_tlight.length() && from >= 0 && from < svo_tlight.length())
-        svo_tlight[to] = svo_tlight[from];
+    if (to >= 0 && to < SVO_TLIGHT_LENGTH && from >= 0 && from < SVO_TLIGHT_LENGTH)
+        SVO_TLIGHT_STORE(to, SVO_TLIGHT(from));
 }
 #else
 void main()
@@ -87,8 +92,8 @@ void main()
     }
     float tau = svo_cache_tau_at(c);
     if (u_stage == 0) {
-        if (index >= 0 && index < svo_tlight.length())
-            svo_tlight[index] = svo_cache_point_value(index, tau);
+        if (index >= 0 && index < SVO_TLIGHT_LENGTH)
+            SVO_TLIGHT_STORE(index, svo_cache_point_value(index, tau));
     } else {
         imageStore(u_tlight_image, texel, vec4(exp(-tau), 0.0, 0.0, 1.0));
     }

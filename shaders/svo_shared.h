@@ -55,6 +55,12 @@
 /* Passes a pixel may take (each integrates at least one segment). */
 #define SVO_SCATTER_PASSES 65536
 
+/* A node buffer or cache buffer larger than one shader storage block is bound as up to
+ * SVO_MAX_CHUNKS blocks (shaders/svo_chunks.h): chunk k at these bindings. */
+#define SVO_MAX_CHUNKS 7
+#define SVO_NODE_CHUNK_BINDING(k) ((k) == 0 ? 0 : 4 + (k))
+#define SVO_TLIGHT_CHUNK_BINDING(k) ((k) == 0 ? 2 : 10 + (k))
+
 /* Deepest tree the traversal's fixed stack holds (= SVO_MAX_DEPTH of svo_common.h). */
 #define SVO_STACK_DEPTH 16
 
@@ -73,13 +79,18 @@
 #define SVO_CTX
 #define SVO_SCENE u_scene
 #define SVO_NODE(i) svo_nodes[(i)]
+/* Ints bound (the array and its occupancy block); svo_chunks.h redefines these three, and
+ * the cache buffer's below, for a buffer bound in chunks. */
+#define SVO_NODE_LENGTH int(svo_nodes.length())
 /* Ints the traversal may read: the scene's count, and never more than the bound buffer. */
-#define SVO_NODE_COUNT min(u_scene.image.w, int(svo_nodes.length()))
+#define SVO_NODE_COUNT min(u_scene.image.w, SVO_NODE_LENGTH)
 /* Normalized texture coordinates of the data box; the sampler holds the filter mode. */
 #define SVO_TEX3(u, v, w) textureLod(u_volume, vec3((u), (v), (w)), 0.0).r
 /* The shadow cache (see "The cache buffer" below): slot i's T_light (1 past the buffer),
  * and the T_light texture at normalized coordinates of its own box (svo_scene.tlight_box). */
 #define SVO_TLIGHT(i) ((i) >= 0 && (i) < int(svo_tlight.length()) ? svo_tlight[(i)] : 1.0)
+#define SVO_TLIGHT_LENGTH int(svo_tlight.length())
+#define SVO_TLIGHT_STORE(i, v) svo_tlight[(i)] = (v)
 #define SVO_TEX3_TLIGHT(u, v, w) textureLod(u_tlight, vec3((u), (v), (w)), 0.0).r
 
 #define svo_v3(x, y, z) vec3((x), (y), (z))
@@ -246,7 +257,8 @@ SVO_STRUCT_END(svo_scene)
  * set when slot 8 g + k is not 0; byte g is bits 8 (g % 4) .. 8 (g % 4) + 7 of the buffer's
  * int int_count + g / 4 (the bytes in order on a little-endian host), and the block is zero
  * padded to whole ints: svo_node_mask_bytes(int_count) bytes, svo_node_buffer_bytes(int_count)
- * in all. A buffer that ends before the block reads every group as occupied. */
+ * in all. A buffer that ends before the block reads every group as occupied. A buffer
+ * larger than GL_MAX_SHADER_STORAGE_BLOCK_SIZE is bound in chunks (svo_chunks.h). */
 
 /* The cache buffer (SSBO binding 2; svo_cpu_ctx.tlight in C), read with --shadows cache in
  * octree mode: one float per slot of the packed array (int_count floats), then a side

@@ -119,7 +119,7 @@ SVO_INLINE int svo_lattice_list(float t0, float t1, float mx, float my, float mz
 int svo_node_mask(int g)
 {
     int w = u_scene.image.w + (g >> 2);
-    return w >= 0 && w < int(svo_nodes.length()) ? ((svo_nodes[w] >> ((g & 3) * 8)) & 255) : 255;
+    return w >= 0 && w < SVO_NODE_LENGTH ? ((SVO_NODE(w) >> ((g & 3) * 8)) & 255) : 255;
 }
 #define SVO_MASK(g) svo_node_mask(g)
 #else

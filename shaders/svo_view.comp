@@ -11,7 +11,8 @@
 // stays 0; a pixel keeps its state between passes in image units 3 and 4 (rgba32f: t,
 // tau, nodes, samples; colour, done) and writes the outputs in the pass that finishes it.
 // Scatter programs also read the shadow cache (svo_shared.h, "The cache buffer"): the cache
-// buffer at SSBO 2 (octree mode) and the T_light texture at unit 1 (texture mode); with
+// buffer at SSBO 2 (octree mode; with SVO_CHUNK_SHIFT defined the node and cache buffers
+// are bound in chunks, shaders/svo_chunks.h) and the T_light texture at unit 1 (texture mode); with
 // SVO_ONLY_SHADOW_CACHE 1 or 2 (split leaves) they read it in place of shadow rays. Row j
 // of the images is image row j (j = 0 the top row). Everything that is not plumbing lives in svo_scene.h, which
 // runtime/cpu_render.c compiles as C for --cpu. #include is resolved by svo-view
@@ -26,9 +27,13 @@ layout(std140, binding = 0) uniform svo_scene_block {
     svo_scene u_scene;
 };
 
+#ifdef SVO_CHUNK_SHIFT
+#include "svo_chunks.h"
+#else
 layout(std430, binding = 0) readonly buffer svo_nodes_block {
     int svo_nodes[];
 };
+#endif
 
 layout(binding = 0) uniform sampler3D u_volume;
 layout(rgba8, binding = 0) writeonly uniform image2D u_color;
@@ -43,9 +48,11 @@ layout(std430, binding = 1) buffer svo_pending_block {
     uint svo_pending;
 };
 layout(location = 2) uniform int u_pass;
+#ifndef SVO_CHUNK_SHIFT
 layout(std430, binding = 2) readonly buffer svo_tlight_block {
     float svo_tlight[];
 };
+#endif
 layout(binding = 1) uniform sampler3D u_tlight;
 #endif
 

@@ -1658,10 +1658,12 @@ static int cmd_limits(void)
         return svo_test_finish("test_view limits");
     /* The SSBO holds the array and one occupancy byte per group of 8, padded to an int. */
     long long bytes = (long long)f.tree.int_count * 4 + (long long)(f.tree.int_count / 8 + 3) / 4 * 4;
+    /* Beyond one block the array is bound in chunks (cmd_chunks); 16 of them are too many. */
+    long long small = bytes / 16;
     struct { const char *env; long long value; const char *mode; int rc; const char *word; } cases[] = {
-        {"SVO_VIEW_LIMIT_SSBO", bytes - 4, "octree", 1, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"},
+        {"SVO_VIEW_LIMIT_SSBO", small, "octree", 1, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"},
         {"SVO_VIEW_LIMIT_SSBO", bytes, "octree", 0, NULL},
-        {"SVO_VIEW_LIMIT_SSBO", bytes - 4, "texture", 0, NULL},
+        {"SVO_VIEW_LIMIT_SSBO", small, "texture", 0, NULL},
         {"SVO_VIEW_LIMIT_3D_TEXTURE", 39, "texture", 1, "GL_MAX_3D_TEXTURE_SIZE"},
         {"SVO_VIEW_LIMIT_3D_TEXTURE", 40, "texture", 0, NULL},
         {"SVO_VIEW_LIMIT_3D_TEXTURE", 39, "octree", 0, NULL},
@@ -1686,7 +1688,7 @@ static int cmd_limits(void)
     o.height = 12;
     o.stats = svo_test_path("l2.json");
     svo_view_hooks hooks = {0};
-    hooks.limit_ssbo_bytes = bytes - 4;
+    hooks.limit_ssbo_bytes = small;
     svo_error err = {0};
     CHECKF(svo_view_run_hooked(&o, &hooks, &err) == SVO_ERR_LIMIT &&
                strstr(err.message, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"),
@@ -1706,8 +1708,6 @@ static int cmd_limits(void)
     return svo_test_finish("test_view limits");
 }
 
-/* ---- options --------------------------------------------------------------------------- */
-
 /* 1 when both files exist and hold the same bytes. */
 static int same_bytes(const char *a, const char *b)
 {
@@ -1725,6 +1725,149 @@ static int same_bytes(const char *a, const char *b)
         fclose(fb);
     return same;
 }
+
+/* ---- chunks: a node buffer beyond one shader storage block ---------------------------- */
+
+/* The chunks svo_chunks.h's rule gives a buffer of bytes under a block limit of limit
+ * bytes: chunks of the largest power of two ints the limit holds (1: no chunks). */
+static long long chunks_for(long long bytes, long long limit)
+{
+    if (bytes <= limit)
+        return 1;
+    long long chunk = 4;
+    while (chunk * 2 <= limit)
+        chunk *= 2;
+    return (bytes + chunk - 1) / chunk;
+}
+
+/* Each lighting, shadow method and traversal with the node buffer (and the cache buffer)
+ * forced into 2 to 7 chunks: the same image and optical depth, to the byte, as one block;
+ * more chunks than SVO_MAX_CHUNKS are refused. */
+static void chunks_forced(const fixture *f)
+{
+    long long bytes = (long long)f->tree.int_count * 4 + (long long)(f->tree.int_count / 8 + 3) / 4 * 4;
+    static const char *opts[] = {
+        "--lighting absorb", "--lighting absorb --traversal revelles", "--lighting absorb --traversal hdda",
+        "", "--shadows ray --traversal hdda", "--shadows cache --shadow-depth 3 --traversal revelles",
+    };
+    /* The first leaves the cache buffer one block beside a chunked node buffer. */
+    const long long limits[] = {bytes - 4, bytes / 2 - 4, bytes / 5, bytes / 7};
+    for (size_t q = 0; q < sizeof opts / sizeof opts[0]; q++) {
+        char ref_png[700], ref_pfm[700], png[700], pfm[700], cmd[4096];
+        snprintf(ref_png, sizeof ref_png, "%s_%zu.png", svo_test_path("chunks_ref"), q);
+        snprintf(ref_pfm, sizeof ref_pfm, "%s_%zu.pfm", svo_test_path("chunks_ref"), q);
+        snprintf(cmd, sizeof cmd, "'%s' --headless --gpu --size 48x36 %s --screenshot '%s' --optical-depth '%s' '%s'",
+                 view_bin(), opts[q], ref_png, ref_pfm, f->path);
+        const char *log;
+        int rc = svo_test_run(cmd, &log);
+        CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
+        if (rc != 0)
+            continue;
+        for (size_t k = 0; k < sizeof limits / sizeof limits[0]; k++) {
+            long long n = chunks_for(bytes, limits[k]);
+            snprintf(png, sizeof png, "%s_%zu_%zu.png", svo_test_path("chunks"), q, k);
+            snprintf(pfm, sizeof pfm, "%s_%zu_%zu.pfm", svo_test_path("chunks"), q, k);
+            snprintf(cmd, sizeof cmd,
+                     "SVO_VIEW_LIMIT_SSBO=%lld '%s' --headless --gpu --size 48x36 %s --screenshot '%s' "
+                     "--optical-depth '%s' '%s'",
+                     limits[k], view_bin(), opts[q], png, pfm, f->path);
+            rc = svo_test_run(cmd, &log);
+            if (n > SVO_MAX_CHUNKS) {
+                CHECKF(rc == 1 && strstr(log, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"), "%s: exit %d: %s", cmd, rc, log);
+                continue;
+            }
+            CHECKF(rc == 0, "%s: exit %d: %s", cmd, rc, log);
+            CHECKF(rc != 0 || (same_bytes(png, ref_png) && same_bytes(pfm, ref_pfm)),
+                   "'%s' in %lld chunks (a block of %lld bytes): not the one-block image", opts[q], n, limits[k]);
+            if (q == 0)
+                printf("chunks: %lld-byte node buffer under a %lld-byte block: %lld chunks\n", bytes, limits[k], n);
+        }
+    }
+}
+
+/* A 1024^3 grid with a slab 40 voxels deep of alternating densities (no two neighbours
+ * merge: 42 M leaves, a 170 MB array, beyond llvmpipe's 128 MiB block) at path. */
+static int write_big_slab(const char *path, long long *ints)
+{
+    svo_error err = {0};
+    svo_volume vol = {0};
+    int32_t dims[3] = {1024, 1024, 1024};
+    float brick[SVO_BRICK_VOXELS];
+    int ok = svo_volume_init(&vol, dims, &err) == SVO_OK;
+    for (int bz = 0; bz < 5 && ok; bz++)
+        for (int by = 0; by < 128 && ok; by++)
+            for (int bx = 0; bx < 128 && ok; bx++) {
+                for (int i = 0; i < SVO_BRICK_VOXELS; i++) {
+                    int x = bx * 8 + i % 8, y = by * 8 + i / 8 % 8, z = bz * 8 + i / 64;
+                    brick[i] = ((x ^ y ^ z) & 1) ? 0.004f : 0.002f + 0.001f * (float)((x + 3 * y) % 5) / 4.0f;
+                }
+                int32_t c[3] = {bx, by, bz};
+                ok = svo_volume_add_brick(&vol, c, brick, &err) == SVO_OK;
+            }
+    svo_packed tree = {0};
+    svo_build_options bo = {0};
+    ok = ok && svo_build(&vol, &bo, &tree, NULL, &err) == SVO_OK &&
+         svo_packed_write(path, &tree, NULL, &err) == SVO_OK;
+    CHECKF(ok, "%s: %s", path, err.message);
+    *ints = (long long)tree.int_count;
+    svo_volume_free(&vol);
+    svo_packed_free(&tree);
+    return ok;
+}
+
+/* The 1024^3 slab on this GL as it is, absorbed and lit: what the GPU draws agrees with
+ * --cpu (no limit on its array) within float rounding. */
+static void chunks_big(void)
+{
+    fixture f;
+    memset(&f, 0, sizeof f);
+    long long ints = 0;
+    snprintf(f.path, sizeof f.path, "%s.svo", svo_test_path("big_slab"));
+    if (!write_big_slab(f.path, &ints))
+        return;
+    const char *opts[2] = {"--size 48x36 --lighting absorb", "--size 48x36"};
+    for (int k = 0; k < 2; k++) {
+        float *tg = NULL, *tc = NULL;
+        unsigned char *pg = NULL, *pc = NULL;
+        int w = 0, h = 0;
+        if (run_both(&f, opts[k], k ? "big_lit" : "big", &tg, &tc, &pg, &pc, &w, &h)) {
+            double top = 0.0, worst = 0.0;
+            int colour = 0;
+            for (int i = 0; i < w * h; i++)
+                top = tc[i] > top ? tc[i] : top;
+            for (int i = 0; i < w * h; i++) {
+                if (tc[i] > 0.01 * top)
+                    worst = fmax(worst, fabs(tg[i] - tc[i]) / tc[i]);
+                for (int c = 0; c < 3; c++)
+                    colour = abs(pg[3 * i + c] - pc[3 * i + c]) > colour ? abs(pg[3 * i + c] - pc[3 * i + c]) : colour;
+            }
+            CHECKF(top > 0.1 && worst < 1e-3 && colour <= 1,
+                   "1024^3 slab '%s': GPU vs --cpu: max tau %g, max rel tau %g, max colour diff %d", opts[k], top,
+                   worst, colour);
+            printf("chunks: 1024^3 slab, %lld ints (%.0f MiB) '%s': GPU vs --cpu max rel tau %.3g, colour %d\n",
+                   ints, (double)ints * 4.0 / 1048576.0, opts[k], worst, colour);
+        }
+        free(tg);
+        free(tc);
+        free(pg);
+        free(pc);
+    }
+}
+
+static int cmd_chunks(void)
+{
+    if (!gl_available())
+        return svo_test_allow_no_gl() ? svo_test_skip("test_view chunks", "no headless GL") : 1;
+    fixture f;
+    if (make_fixture(&f, FX_SPARSE)) {
+        chunks_forced(&f);
+        free_fixture(&f);
+    }
+    chunks_big();
+    return svo_test_finish("test_view chunks");
+}
+
+/* ---- options --------------------------------------------------------------------------- */
 
 static int cmd_options(void)
 {
@@ -1826,6 +1969,7 @@ int main(int argc, char **argv)
     if (strcmp(what, "hostile") == 0) return cmd_hostile();
     if (strcmp(what, "options") == 0) return cmd_options();
     if (strcmp(what, "limits") == 0) return cmd_limits();
-    fprintf(stderr, "usage: test_view traverse|cpu|units|octree|texture|agree|image|frame|hostile|options|limits\n");
+    if (strcmp(what, "chunks") == 0) return cmd_chunks();
+    fprintf(stderr, "usage: test_view traverse|cpu|units|octree|texture|agree|image|frame|hostile|options|limits|chunks\n");
     return 2;
 }

@@ -203,7 +203,9 @@ batch) sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo -
 # Speed against accuracy (tools/bench/bench_accuracy.sh; not part of all: minutes): --full adds 512^3.
 accuracy) sh "$(dirname "$0")/bench_accuracy.sh" "$build" $([ $full -eq 1 ] && echo --full) ;;
 view)
-    if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick; else "$(dirname "$0")/bench_view.sh" "$build"; fi
+    if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick
+    elif [ $full -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --full
+    else "$(dirname "$0")/bench_view.sh" "$build"; fi
     ;;
 # The traversals against the texture on issue 7's default asset (tools/bench/bench_traversal.sh).
 traversal) sh "$(dirname "$0")/bench_traversal.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;

@@ -9,7 +9,9 @@
 #   default  512x384 and 1024x768; resolutions 32..256 at volume size 8; volume sizes
 #            16, 32, 64 at resolution 128; 3 frames
 #   --quick  512x384 only; resolutions 32..128; volume sizes 16..64 at 64; 2 frames
-#   --full   the default plus resolution 512 (svo-gen and svo-pack of 512^3 take a minute)
+#   --full   the default plus resolutions 512 and 1024 (svo-gen and svo-pack of 1024^3 take
+#            half a minute; its 414 MiB array is bound in chunks where a GL's shader storage
+#            block is smaller, docs/viewer.md)
 #   --cpu    time the --cpu path instead of the GPU
 #
 # "ratio" is octree frame time / texture frame time (how many times slower the octree is);
@@ -21,7 +23,7 @@
 set -eu
 
 if [ $# -lt 1 ]; then
-    sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
     exit 2
 fi
 build=$1
@@ -47,7 +49,7 @@ if [ $quick = 1 ]; then
     sizes="512x384"; resolutions="32 64 128"; vres=64; frames=2
 else
     sizes="512x384 1024x768"; resolutions="32 64 128 256"; vres=128; frames=3
-    [ $full = 1 ] && resolutions="$resolutions 512"
+    [ $full = 1 ] && resolutions="$resolutions 512 1024"
 fi
 
 volume() { # N -> path of the packed noise volume of N^3
