@@ -281,6 +281,27 @@ static svo_status app_cache_make(app *a, int mode, svo_error *err)
     return s;
 }
 
+/* After a resize: the octree cache at its default level follows the image's point budget,
+ * so a cache whose level that changes is made again (and rebuilt) when next read. */
+static svo_status app_cache_relevel(app *a, svo_error *err)
+{
+    app_cache *c = &a->cache;
+    if (a->st.shadow_depth != 0 || !c->made[SVO_MODE_OCTREE])
+        return SVO_OK;
+    int depth = 0;
+    svo_status s = svo_shadow_cache_default_depth(
+        &a->packed, svo_shadow_cache_point_budget(a->frame.width, a->frame.height), &depth, err);
+    if (s != SVO_OK || depth == c->lists.depth)
+        return s;
+    if (a->cpu.tlight == c->cpu[SVO_MODE_OCTREE])
+        a->cpu.tlight = NULL;
+    free(c->cpu[SVO_MODE_OCTREE]);
+    c->cpu[SVO_MODE_OCTREE] = NULL;
+    svo_shadow_cache_lists_free(&c->lists);
+    c->made[SVO_MODE_OCTREE] = c->valid[SVO_MODE_OCTREE] = 0;
+    return SVO_OK;
+}
+
 /* Rebuilds the shadow cache of the scene's mode when the frame reads it (scatter lighting,
  * --shadows cache) and what it depends on changed since it was built; the scene must be
  * filled. Points the CPU path at the mode's cache. */
@@ -716,8 +737,16 @@ static void scripted_key(app *a, window *w)
         return;
     }
     size_t n = strcspn(k, ",");
-    int key = key_of_name(k, n);
-    if (key == GLFW_KEY_UNKNOWN)
+    int key = key_of_name(k, n), sw = 0, sh = 0;
+    if (n > 5 && strncmp(k, "SIZE=", 5) == 0 && sscanf(k + 5, "%dx%d", &sw, &sh) == 2 && sw > 0 && sh > 0) {
+        /* A resize, waited for (X answers later), so the next key sees the new size. */
+        glfwSetWindowSize(a->gc.window, sw, sh);
+        for (int i = 0; i < 50 && (w->fbw != sw || w->fbh != sh) && !w->in.resized; i++) {
+            glfwWaitEventsTimeout(0.05);
+            glfwGetFramebufferSize(a->gc.window, &w->fbw, &w->fbh);
+        }
+        w->in.resized = 1;
+    } else if (key == GLFW_KEY_UNKNOWN)
         note(a, "SVO_VIEW_KEYS: '%.*s' is not a key name: skipped", (int)n, k);
     else
         w->in.keys[w->in.nkeys++] = key;
@@ -754,6 +783,8 @@ static svo_status window_events(app *a, window *w, int *changed, svo_error *err)
             svo_status s = svo_view_frame_alloc(&a->frame, w->fbw, w->fbh, err);
             if (s == SVO_OK)
                 s = svo_gl_renderer_resize(&a->gr, w->fbw, w->fbh, err);
+            if (s == SVO_OK)
+                s = app_cache_relevel(a, err);
             if (s != SVO_OK)
                 return s;
             *changed = 1;

@@ -23,7 +23,8 @@ typedef struct svo_view_hooks {
     int limit_3d_texture;       /* > 0: GL_MAX_3D_TEXTURE_SIZE at most this */
     /* The window: keys pressed, one each time a frame is finished, comma-separated GLFW
      * names without "GLFW_KEY_" (A..Z, 0..9, RIGHT, LEFT, UP, DOWN, PAGE_UP, PAGE_DOWN,
-     * ESCAPE, MINUS, EQUAL, COMMA, PERIOD), so a test can drive it without a user. */
+     * ESCAPE, MINUS, EQUAL, COMMA, PERIOD), or SIZE=WxH to resize the window, so a test
+     * can drive it without a user. */
     const char *keys;
 } svo_view_hooks;
 

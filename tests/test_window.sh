@@ -3,7 +3,8 @@
 # finished frame) on an X server in memory (xvfb-run, Mesa's llvmpipe through GLX): the
 # window's first frame is the headless image of the same options to the byte, on the GPU
 # and with --cpu; moving the light (the shadow cache rebuilt), the shadow, lighting and mode
-# keys each change the picture; P writes it; the script's end quits with status 0.
+# keys each change the picture; P writes it; a resize re-levels the shadow cache; the
+# script's end quits with status 0.
 bin="${SVO_BINARY_DIR:?}/bin"
 me=test_window
 for t in svo-gen svo-pack svo-view; do
@@ -68,6 +69,23 @@ check
 check
 cmp -s "$tmp/cpu.png" "$tmp/cpu/svo-view-000.png" ||
     fail "the window's --cpu frame is not the headless --cpu image"
+
+# A resize after a first frame: the shadow cache's default level follows the image's point budget (for this
+# 128^3 volume level 6 at 320x240, 7 at 640x480), so the resized window's frame is the
+# headless image of the new size, not the old level's.
+"$bin/svo-gen" --res 128 -q -o "$tmp/w.svol" && "$bin/svo-pack" "$tmp/w.svol" -q -o "$tmp/w.svo" ||
+    { echo "$me: FAIL: could not make the 128^3 volume"; exit 1; }
+mkdir -p "$tmp/size"
+(cd "$tmp/size" && SVO_VIEW_KEYS=P,SIZE=640x480,P timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" \
+    env $preload "$bin/svo-view" --size 320x240 "$tmp/w.svo" >"$tmp/size/log" 2>&1)
+rc=$?
+"$bin/svo-view" --headless --gpu --size 640x480 --screenshot "$tmp/size7.png" "$tmp/w.svo" >/dev/null 2>&1
+"$bin/svo-view" --headless --gpu --size 640x480 --shadow-depth 6 --screenshot "$tmp/size6.png" "$tmp/w.svo" >/dev/null 2>&1
+check
+[ $rc -eq 0 ] && cmp -s "$tmp/size7.png" "$tmp/size/svo-view-001.png" ||
+    fail "window: after SIZE=640x480 the frame is not the headless 640x480 image: exit $rc: $(tail -n 3 "$tmp/size/log")"
+check
+cmp -s "$tmp/size6.png" "$tmp/size7.png" && fail "window: the cache's levels 6 and 7 give the same 640x480 image"
 
 # A name that is not a key is said once and skipped.
 window "$tmp/bad" NOSUCHKEY,P
