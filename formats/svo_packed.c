@@ -101,31 +101,45 @@ svo_status svo_packed_validate_slot(const svo_packed *p, size_t *bad_slot, svo_e
     return SVO_OK;
 }
 
+/* Counts one group's slots at level `level`; returns its parent mask, bit j = slot j. */
+static unsigned stats_group(const int32_t *g, uint32_t level, svo_packed_stats *s)
+{
+    unsigned parents = 0;
+    int np = 0, nl = 0;
+    for (int j = 0; j < 8; j++) {
+        parents |= (unsigned)(g[j] > 0) << j;
+        np += g[j] > 0;
+        nl += g[j] < 0;
+    }
+    s->parents[level] += (uint64_t)np;
+    s->leaves[level] += (uint64_t)nl;
+    s->empties[level] += (uint64_t)(8 - np - nl);
+    if (nl && level > s->deepest_leaf)
+        s->deepest_leaf = level;
+    return parents;
+}
+
+/* A pre-order walk a group at a time (the slots' kinds are counted with masks, not branches,
+ * which a smoke volume's mix of kinds would mispredict). */
 void svo_packed_stats_compute(const svo_packed *p, svo_packed_stats *s)
 {
     memset(s, 0, sizeof *s);
-    struct { size_t base; int slot; } stack[SVO_MAX_DEPTH + 1];
-    int sp = 1;
+    struct { size_t base; unsigned parents; } stack[SVO_MAX_DEPTH + 1];
     stack[0].base = 0;
-    stack[0].slot = 0;
+    stack[0].parents = stats_group(p->nodes, 1, s);
+    int sp = 1;
     while (sp > 0) {
-        if (stack[sp - 1].slot == 8) {
+        unsigned *m = &stack[sp - 1].parents;
+        if (!*m) {
             sp--;
             continue;
         }
-        int32_t v = p->nodes[stack[sp - 1].base + (size_t)stack[sp - 1].slot++];
-        if (v > 0) {
-            s->parents[sp]++;
-            stack[sp].base = (size_t)v;
-            stack[sp].slot = 0;
-            sp++;
-        } else if (v < 0) {
-            s->leaves[sp]++;
-            if ((uint32_t)sp > s->deepest_leaf)
-                s->deepest_leaf = (uint32_t)sp;
-        } else {
-            s->empties[sp]++;
-        }
+        int j = __builtin_ctz(*m);
+        *m &= *m - 1;
+        size_t base = (size_t)p->nodes[stack[sp - 1].base + (size_t)j];
+        stack[sp].base = base;
+        stack[sp].parents = stats_group(p->nodes + base, (uint32_t)sp + 1, s);
+        sp++;
     }
 }
 

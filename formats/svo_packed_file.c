@@ -80,6 +80,33 @@ static uint32_t crc_ints(uint32_t crc, const int32_t *v, size_t n)
     return crc;
 }
 
+/* The CRC-32 of an array in pieces, one a thread, joined by crc32_combine. */
+typedef struct crc_job {
+    const int32_t *v;
+    size_t n, piece;
+    uint32_t crc[SVO_PARALLEL_MAX_THREADS];
+} crc_job;
+
+static void crc_piece(void *ctx, int i)
+{
+    crc_job *j = ctx;
+    size_t at = (size_t)i * j->piece, n = j->n - at < j->piece ? j->n - at : j->piece;
+    j->crc[i] = crc_ints((uint32_t)crc32(0L, Z_NULL, 0), j->v + at, n);
+}
+
+static uint32_t crc_ints_parallel(const int32_t *v, size_t n)
+{
+    int threads = n < ((size_t)1 << 20) ? 1 : svo_parallel_threads(); /* below 4 MiB, one is enough */
+    crc_job j = {v, n, (n + (size_t)threads - 1) / (size_t)threads, {0}};
+    svo_parallel_for(threads, crc_piece, &j);
+    uint32_t crc = j.crc[0];
+    for (int i = 1; i < threads; i++) {
+        size_t at = (size_t)i * j.piece, len = n - at < j.piece ? n - at : j.piece;
+        crc = (uint32_t)crc32_combine(crc, j.crc[i], (z_off_t)(4 * len));
+    }
+    return crc;
+}
+
 /* The pre-order walk that gives the k-th parent met the pointer 8 k. It needs the groups in
  * array order, the order they come in, so it runs as they arrive, one stack entry a level. */
 typedef struct split_walk {
@@ -89,9 +116,11 @@ typedef struct split_walk {
     uint64_t groups;       /* groups fed so far */
     uint64_t pending_slot; /* that parent's slot */
     int32_t pending_value; /* the writer's value in it, checked when the group comes */
+    uint32_t pending_origin[3]; /* its cube's lowest voxel: the next group's origin */
     struct {
         uint64_t base;
         unsigned parents;  /* the group's parent slots not yet walked into, bit j = slot j */
+        uint32_t origin[3];
         int32_t value[8];
     } stack[SVO_MAX_DEPTH];
 } split_walk;
@@ -117,6 +146,7 @@ static walk_result walk_feed(split_walk *w, unsigned parents, const int32_t *val
         return WALK_TOO_DEEP; /* the group is at the voxel level */
     w->stack[w->sp].base = 8 * w->groups;
     w->stack[w->sp].parents = parents;
+    memcpy(w->stack[w->sp].origin, w->pending_origin, sizeof w->pending_origin);
     if (value)
         memcpy(w->stack[w->sp].value, value, sizeof w->stack[w->sp].value);
     w->sp++;
@@ -130,12 +160,28 @@ static walk_result walk_feed(split_walk *w, unsigned parents, const int32_t *val
             *m &= *m - 1;
             w->pending_slot = w->stack[w->sp - 1].base + (uint64_t)j;
             w->pending_value = w->stack[w->sp - 1].value[j];
+            uint32_t size = (1u << w->depth) >> w->sp; /* the level's cube: validate_slot's layout */
+            for (int a = 0; a < 3; a++)
+                w->pending_origin[a] = w->stack[w->sp - 1].origin[a] + (uint32_t)(j >> (2 - a) & 1) * size;
             return WALK_OK;
         }
         w->sp--;
     }
     w->waiting = 0;
     return WALK_OK;
+}
+
+/* The slots of the group the walk takes next that lie outside [0, dims), bit j = slot j. */
+static unsigned walk_outside(const split_walk *w, const int32_t dims[3])
+{
+    static const unsigned axis_slots[3] = {0xf0u, 0xccu, 0xaau}; /* slot j's offset bit per axis */
+    uint32_t size = (1u << w->depth) >> (w->sp + 1);
+    unsigned out = 0;
+    for (int a = 0; a < 3; a++) {
+        uint32_t o = w->pending_origin[a];
+        out |= o >= (uint32_t)dims[a] ? 0xffu : o + size >= (uint32_t)dims[a] ? axis_slots[a] : 0u;
+    }
+    return out;
 }
 
 /* The walk's complaint about the group starting at slot `group_slot`, as "slot N: why". */
@@ -415,6 +461,8 @@ typedef struct split_reader {
     unsigned char *in;     /* one chunk's streams */
     unsigned char *codes;  /* SPLIT_CHUNK / 4 */
     unsigned char *planes; /* 4 x SPLIT_CHUNK */
+    uint64_t leaves;       /* leaves built so far */
+    int outside;           /* a non-empty slot lies outside the data bounds */
 } split_reader;
 
 static size_t split_in_cap(void)
@@ -461,38 +509,83 @@ static svo_status split_inflate_chunk(split_reader *sr, size_t c, size_t n, size
     return SVO_OK;
 }
 
+/* The original slot-by-slot decoding of the group at slot g of chunk c: run only for a group
+ * the fast path found something wrong in, so the message names the first bad slot. */
+static svo_status split_group_error(split_reader *sr, size_t c, uint64_t first, size_t g, size_t k,
+                                    size_t leaves, svo_error *err)
+{
+    const char *path = sr->r->path;
+    const unsigned char *pl = sr->planes;
+    for (size_t j = 0; j < 8; j++) {
+        unsigned code = sr->codes[(g + j) >> 2] >> (2 * ((g + j) & 3)) & 3u;
+        uint32_t q = 0;
+        if (code == CODE_LEAF && k == leaves)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has more leaves than its header's %zu",
+                                 path, (unsigned long long)sr->chunk_at, c, leaves);
+        if (code == CODE_LEAF) {
+            q = (uint32_t)pl[k] | (uint32_t)pl[SPLIT_CHUNK + k] << 8 | (uint32_t)pl[2 * SPLIT_CHUNK + k] << 16 |
+                (uint32_t)pl[3 * SPLIT_CHUNK + k] << 24;
+            k++;
+        }
+        if (code == CODE_LEAF && (q == 0 || q > (uint32_t)INT32_MAX))
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: leaf value %u is out of range (1..%d)",
+                                 path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j),
+                                 q, INT32_MAX);
+        if (code > CODE_PARENT)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: slot code 3 means nothing",
+                                 path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j));
+    }
+    return SVO_OK; /* not reached: the fast path only comes here for a bad group */
+}
+
+/* Decodes the group whose 16 code bits are w into dst[0..8), parents left 0, from leaf *k
+ * on; returns its parent mask (*filled: its non-empty slots), or -1 when a slot is bad (code
+ * 3, a leaf past the header's count, q out of range). Branch-free: codes defeat prediction. */
+static int split_group(unsigned w, const unsigned char *pl, size_t *k, size_t leaves, int32_t *dst,
+                       unsigned *filled)
+{
+    unsigned lo = w & 0x5555u, hi = w >> 1 & 0x5555u;
+    if (lo & hi)
+        return -1;
+    unsigned parents = 0, bad = 0, used = 0;
+    size_t at = *k;
+    for (int j = 0; j < 8; j++) {
+        unsigned leaf = lo >> (2 * j) & 1u;
+        uint32_t q = (uint32_t)pl[at] | (uint32_t)pl[SPLIT_CHUNK + at] << 8 |
+                     (uint32_t)pl[2 * SPLIT_CHUNK + at] << 16 | (uint32_t)pl[3 * SPLIT_CHUNK + at] << 24;
+        bad |= leaf & (q - 1u > (uint32_t)INT32_MAX - 1u);
+        dst[j] = (int32_t)(0u - (q & (0u - leaf)));
+        at += leaf;
+        parents |= (hi >> (2 * j) & 1u) << j;
+        used |= ((lo | hi) >> (2 * j) & 1u) << j;
+    }
+    if (bad || at > leaves)
+        return -1;
+    *k = at;
+    *filled = used;
+    return (int)parents;
+}
+
 /* Turns chunk c's codes and planes into ints (parents left 0) and walks its groups, which
- * fills in the pointers; first is the chunk's first slot. */
+ * fills in the pointers and notes any slot outside the data bounds; first is the chunk's
+ * first slot. */
 static svo_status split_build_chunk(split_reader *sr, size_t c, uint64_t first, size_t n, size_t leaves,
                                     svo_error *err)
 {
     const char *path = sr->r->path;
     int32_t *dst = sr->p->nodes + first;
-    const unsigned char *pl = sr->planes;
+    const int32_t *dims = sr->p->dims;
+    const size_t groups = sr->p->int_count / 8;
     size_t k = 0;
     for (size_t g = 0; g < n; g += 8) {
-        unsigned parents = 0;
-        for (size_t j = 0; j < 8; j++) {
-            unsigned code = sr->codes[(g + j) >> 2] >> (2 * ((g + j) & 3)) & 3u;
-            uint32_t q = 0;
-            if (code == CODE_LEAF && k == leaves)
-                return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has more leaves than its header's %zu",
-                                     path, (unsigned long long)sr->chunk_at, c, leaves);
-            if (code == CODE_LEAF) {
-                q = (uint32_t)pl[k] | (uint32_t)pl[SPLIT_CHUNK + k] << 8 | (uint32_t)pl[2 * SPLIT_CHUNK + k] << 16 |
-                    (uint32_t)pl[3 * SPLIT_CHUNK + k] << 24;
-                k++;
-            }
-            if (code == CODE_LEAF && (q == 0 || q > (uint32_t)INT32_MAX))
-                return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: leaf value %u is out of range (1..%d)",
-                                     path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j),
-                                     q, INT32_MAX);
-            if (code > CODE_PARENT)
-                return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: slot code 3 means nothing",
-                                     path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j));
-            parents |= (unsigned)(code == CODE_PARENT) << j;
-            dst[g + j] = code == CODE_LEAF ? -(int32_t)q : 0;
-        }
+        unsigned w = (unsigned)sr->codes[g >> 2] | (unsigned)sr->codes[(g >> 2) + 1] << 8;
+        unsigned filled = 0;
+        int m = split_group(w, sr->planes, &k, leaves, dst + g, &filled);
+        if (m < 0)
+            return split_group_error(sr, c, first, g, k, leaves, err);
+        unsigned parents = (unsigned)m;
+        if (sr->walk.waiting && (filled & walk_outside(&sr->walk, dims)))
+            sr->outside = 1;
         walk_result r = walk_feed(&sr->walk, parents, NULL);
         if (r != WALK_OK) {
             char why[160];
@@ -500,12 +593,13 @@ static svo_status split_build_chunk(split_reader *sr, size_t c, uint64_t first, 
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: %s", path,
                                  4 * (unsigned long long)(first + g), why);
         }
-        if (sr->walk.waiting && sr->walk.groups < sr->p->int_count / 8)
+        if (sr->walk.waiting && sr->walk.groups < groups)
             sr->p->nodes[sr->walk.pending_slot] = (int32_t)(8 * sr->walk.groups);
     }
     if (k != leaves)
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has %zu leaves, its header says %zu",
                              path, (unsigned long long)sr->chunk_at, c, k, leaves);
+    sr->leaves += leaves;
     return SVO_OK;
 }
 
@@ -520,14 +614,20 @@ static svo_status split_grow(split_reader *sr, size_t end, svo_error *err)
     int32_t *grown = realloc(sr->p->nodes, want * sizeof *grown);
     if (!grown)
         return svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory for %zu ints", sr->r->path, want);
+    /* Huge pages for the rest only once it is the last size: here mremap refuses a range so
+     * advised, and realloc would copy instead. The block stays malloc's, for free(). */
+    if (want == sr->p->int_count)
+        svo_advise_huge(grown, want * sizeof *grown);
     sr->p->nodes = grown;
     sr->capacity = want;
     return SVO_OK;
 }
 
-/* Decodes a split payload, chunk by chunk, into p->nodes; *crc gets the array's CRC-32. */
+/* Decodes a split payload, chunk by chunk, into p->nodes; *crc gets the array's CRC-32, and
+ * *proved is 1 when the walk leaves nothing for svo_packed_validate_slot to find (pointers,
+ * levels, reach and values follow from it; the data bounds and leaf count are checked). */
 static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_options *opt, uint32_t *crc,
-                             svo_error *err)
+                             int *proved, svo_error *err)
 {
     split_reader sr;
     memset(&sr, 0, sizeof sr);
@@ -537,7 +637,7 @@ static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_option
     svo_status st = SVO_OK;
     sr.in = malloc(split_in_cap());
     sr.codes = malloc(SPLIT_CHUNK / 4);
-    sr.planes = malloc(4 * (size_t)SPLIT_CHUNK);
+    sr.planes = calloc(4 * (size_t)SPLIT_CHUNK + 8, 1); /* split_group reads up to 7 past the last leaf */
     if (!sr.in || !sr.codes || !sr.planes || inflateInit(&sr.z) != Z_OK)
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", r->path);
     else
@@ -560,7 +660,8 @@ static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_option
         st = svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: %llu bytes follow the last chunk", r->path,
                            (unsigned long long)r->pos, (unsigned long long)(r->size - r->pos));
     if (st == SVO_OK)
-        *crc = crc_ints((uint32_t)crc32(0L, Z_NULL, 0), p->nodes, N);
+        *crc = crc_ints_parallel(p->nodes, N);
+    *proved = st == SVO_OK && !sr.outside && sr.leaves == p->leaf_count;
     if (sr.z_live)
         inflateEnd(&sr.z);
     free(sr.in);
@@ -879,8 +980,9 @@ svo_status svo_packed_read(const char *path, const svo_read_options *opt, svo_pa
         st = parse_header(path, h, header_size, minor, r.size, &p, &encoding, &payload, &crc, err);
     uint32_t got = 0;
     const int split = encoding == SVO_ENCODING_SPLIT;
+    int proved = 0;
     if (st == SVO_OK && split)
-        st = split_read(&r, &p, opt, &got, err);
+        st = split_read(&r, &p, opt, &got, &proved, err);
     if (st == SVO_OK && !split && !((pr = malloc(sizeof *pr)) && (chunk = malloc((size_t)CHUNK_INTS * 4))))
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", path);
     if (st == SVO_OK && !split)
@@ -914,7 +1016,7 @@ svo_status svo_packed_read(const char *path, const svo_read_options *opt, svo_pa
     if (st == SVO_OK && got != crc)
         st = svo_error_set(err, SVO_ERR_CHECKSUM, "%s: byte 248: array CRC-32 is %08x, the data gives %08x",
                            path, crc, got);
-    if (st == SVO_OK) {
+    if (st == SVO_OK && !proved) {
         svo_error verr;
         size_t slot;
         if (svo_packed_validate_slot(&p, &slot, &verr) != SVO_OK) {
