@@ -70,9 +70,9 @@ check
 cmp -s "$tmp/cpu.png" "$tmp/cpu/svo-view-000.png" ||
     fail "the window's --cpu frame is not the headless --cpu image"
 
-# A resize after a first frame: the shadow cache's default level follows the image's point budget (for this
-# 128^3 volume level 6 at 320x240, 7 at 640x480), so the resized window's frame is the
-# headless image of the new size, not the old level's.
+# A resize after a first frame: the shadow cache's default level follows the image's point
+# budget (for this 128^3 volume level 6 at 320x240, 7 at 640x480), so the resized window's
+# frame is the headless image of the new size, not the old level's.
 "$bin/svo-gen" --res 128 -q -o "$tmp/w.svol" && "$bin/svo-pack" "$tmp/w.svol" -q -o "$tmp/w.svo" ||
     { echo "$me: FAIL: could not make the 128^3 volume"; exit 1; }
 mkdir -p "$tmp/size"
