@@ -800,9 +800,10 @@ bool list_sandboxed(const std::string &path)
 }
 
 /* A listing in a process that has not run TBB: a file written by io::Stream is read whole,
- * and freeing its tree runs TBB, whose first use in a child would open libtbbmalloc under
- * the filter; the parent's set-up must have done it (docs/sandbox.md). Each step in a fresh
- * child of this process, so the test must run first. */
+ * and freeing its tree runs TBB, whose first use in a listing's child (which goes without
+ * TBB) opens libtbbmalloc under the filter and is killed; the listing must then retry in a
+ * child with TBB set up (docs/sandbox.md). Each step in a fresh child of this process, so
+ * the test must run first. */
 void test_stream_listing()
 {
     std::string path = svo_test_path("stream.vdb");

@@ -314,27 +314,32 @@ void first_arena()
 
 } // namespace
 
-extern "C" int svo_vdb_parent_prepare(void)
+extern "C" int svo_vdb_parent_prepare(int tbb)
 {
-    static std::once_flag once;
-    static bool ready = false;
+    static std::once_flag init_once, arena_once;
+    static bool init_ready = false, arena_ready = false;
     try {
-        std::call_once(once, [] {
+        std::call_once(init_once, [] {
             openvdb::initialize();
-            first_arena();
-            ready = true;
+            init_ready = true;
         });
+        if (tbb)
+            std::call_once(arena_once, [] {
+                first_arena();
+                arena_ready = true;
+            });
     } catch (...) {
         /* The child tries again; the read that follows reports whatever is wrong. */
     }
-    return ready ? 1 : 0;
+    return init_ready && (arena_ready || !tbb) ? 1 : 0;
 }
 
-extern "C" void svo_vdb_child_prepare(void)
+extern "C" void svo_vdb_child_prepare(int tbb)
 {
     try {
         openvdb::initialize();
-        first_arena();
+        if (tbb)
+            first_arena();
     } catch (...) {
     }
 }

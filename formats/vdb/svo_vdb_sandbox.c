@@ -82,7 +82,8 @@ typedef struct job {
     rlim_t cpu_seconds;
     int threads;                /* encoding threads: the online CPUs, which the parent counts */
     size_t heap_reserve;        /* bytes of heap the child advises huge (0: none) */
-    int prepared;               /* the parent's OpenVDB and TBB set-up is done (children inherit it) */
+    int tbb;                    /* the child may use TBB: its set-up is done before the filter */
+    int prepared;               /* the parent's OpenVDB (and TBB) set-up is done (children inherit it) */
     int fault;
     reply *r;
 } job;
@@ -455,7 +456,7 @@ __attribute__((noreturn)) static void child_main(const job *j)
     child_heap(j->heap_reserve);
 
     if (!j->prepared)
-        svo_vdb_child_prepare();
+        svo_vdb_child_prepare(j->tbb);
 
     r->seccomp = 0;
     r->seccomp_errno = 0;
@@ -995,7 +996,7 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     pthread_once(&g_filter.once, compile_filter);
 #endif
     reap_pending();
-    j->prepared = svo_vdb_parent_prepare();
+    j->prepared = svo_vdb_parent_prepare(j->tbb);
     c->deadline = now_seconds() + c->seconds;
     c->pid = fork();
     if (c->pid == 0)
@@ -1165,6 +1166,7 @@ svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options
     j.path = path;
     j.iopt = opt;
     j.in_fd = fd;
+    j.tbb = 1;
     j.fault = fault;
     child c;
     st = child_run(&c, &j, &sb, size, SVO_VOLUME_HEADER_SIZE, err);
@@ -1209,6 +1211,28 @@ svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options
     return SVO_OK;
 }
 
+/* A listing's child, without TBB first: most files list from their metadata alone. One
+ * that needs TBB (a grid read whole: a file without voxel counts, such as io::Stream
+ * writes) is killed by the filter when TBB's first use opens libtbbmalloc; it is listed
+ * again in a child with TBB set up, whose answer is final. Closes fd. */
+static svo_status list_child(child *c, job *j, const sandbox *sb, int fd, uint64_t size, svo_error *err)
+{
+    int again = fcntl(fd, F_DUPFD_CLOEXEC, 0);
+    j->in_fd = fd;
+    j->tbb = again < 0;
+    svo_status st = child_run(c, j, sb, size, 0, err);
+    if (st != SVO_OK && !j->tbb && c->reaped && c->status != -1 && WIFSIGNALED(c->status) &&
+        WTERMSIG(c->status) == SIGSYS) {
+        j->in_fd = again;
+        j->tbb = 1;
+        again = -1;
+        st = child_run(c, j, sb, size, 0, err);
+    }
+    if (again >= 0)
+        close(again);
+    return st;
+}
+
 svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *opt, int fault,
                                 svo_vdb_grid_info **grids, size_t *count, svo_error *err)
 {
@@ -1235,10 +1259,9 @@ svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *op
     memset(&j, 0, sizeof j);
     j.kind = JOB_LIST;
     j.path = path;
-    j.in_fd = fd;
     j.fault = fault;
     child c;
-    st = child_run(&c, &j, &sb, size, 0, err);
+    st = list_child(&c, &j, &sb, fd, size, err);
     if (st != SVO_OK)
         return st;
     const size_t one = sizeof(svo_vdb_grid_info);

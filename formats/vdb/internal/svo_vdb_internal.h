@@ -69,13 +69,14 @@ svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, 
 
 /* What OpenVDB and TBB read from files the first time they run (log4cplus's set-up; TBB
  * loads libtbbmalloc and reads /proc and /sys for its first arena), done once in the parent
- * so that every child inherits it ready: openvdb::initialize and an arena of one thread,
- * which starts no worker. (A child forked after TBB's workers started believes they still
- * exist and runs its parallel loops on its one thread: correct, slower.) Returns 1 once it
- * is done (every later call too), 0 when it failed. */
-int svo_vdb_parent_prepare(void);
+ * so that every child inherits it ready: openvdb::initialize, and with tbb an arena of one
+ * thread, which starts no worker. (A child forked after TBB's workers started believes they
+ * still exist and runs its parallel loops on its one thread: correct, slower.) A listing
+ * goes without TBB first (3-5 ms saved): svo_vdb_list retries with it where the child
+ * needed it. Returns 1 once what was asked is done (every later call too), 0 when it failed. */
+int svo_vdb_parent_prepare(int tbb);
 /* The same in the child, before its filter goes on, when the parent's failed. */
-void svo_vdb_child_prepare(void);
+void svo_vdb_child_prepare(int tbb);
 
 #ifdef __cplusplus
 }
