@@ -45,10 +45,10 @@ layout(std430, binding = 10) readonly buffer svo_nodes_block6 { int svo_nodes6[]
 /* Ints bound in all. */
 int svo_node_length()
 {
-    int n = svo_nodes0.length();
-#if SVO_NODE_CHUNKS > 1
-    n = (SVO_NODE_CHUNKS - 1) << SVO_CHUNK_SHIFT;
-#endif
+#if SVO_NODE_CHUNKS == 1
+    return svo_nodes0.length();
+#else
+    int n = (SVO_NODE_CHUNKS - 1) << SVO_CHUNK_SHIFT; /* the full chunks, then the last one's */
 #if SVO_NODE_CHUNKS == 2
     n += svo_nodes1.length();
 #elif SVO_NODE_CHUNKS == 3
@@ -63,6 +63,7 @@ int svo_node_length()
     n += svo_nodes6.length();
 #endif
     return n;
+#endif
 }
 
 /* Int i of the node buffer; 0 outside it. */
@@ -71,7 +72,7 @@ int svo_node_at(int i)
 #if SVO_NODE_CHUNKS == 1
     /* One block (the cache buffer is the chunked one), which may hold more than a chunk. */
     return i >= 0 && i < svo_nodes0.length() ? svo_nodes0[i] : 0;
-#endif
+#else
     int j = i & SVO_CHUNK_MASK;
     switch (i >> SVO_CHUNK_SHIFT) {
     case 0: return j < svo_nodes0.length() ? svo_nodes0[j] : 0;
@@ -95,6 +96,7 @@ int svo_node_at(int i)
 #endif
     }
     return 0;
+#endif
 }
 
 #undef SVO_NODE
@@ -133,10 +135,10 @@ layout(std430, binding = 16) SVO_TLIGHT_ACCESS buffer svo_tlight_block6 { float 
 /* Floats bound in all. */
 int svo_tlight_length()
 {
-    int n = svo_tlight0.length();
-#if SVO_TLIGHT_CHUNKS > 1
-    n = (SVO_TLIGHT_CHUNKS - 1) << SVO_CHUNK_SHIFT;
-#endif
+#if SVO_TLIGHT_CHUNKS == 1
+    return svo_tlight0.length();
+#else
+    int n = (SVO_TLIGHT_CHUNKS - 1) << SVO_CHUNK_SHIFT; /* the full chunks, then the last one's */
 #if SVO_TLIGHT_CHUNKS == 2
     n += svo_tlight1.length();
 #elif SVO_TLIGHT_CHUNKS == 3
@@ -151,6 +153,7 @@ int svo_tlight_length()
     n += svo_tlight6.length();
 #endif
     return n;
+#endif
 }
 
 /* Float i of the cache buffer; 1 outside it (no shadow), as SVO_TLIGHT reads. */
@@ -158,7 +161,7 @@ float svo_tlight_at(int i)
 {
 #if SVO_TLIGHT_CHUNKS == 1
     return i >= 0 && i < svo_tlight0.length() ? svo_tlight0[i] : 1.0;
-#endif
+#else
     int j = i & SVO_CHUNK_MASK;
     switch (i < 0 ? -1 : i >> SVO_CHUNK_SHIFT) {
     case 0: return j < svo_tlight0.length() ? svo_tlight0[j] : 1.0;
@@ -182,6 +185,7 @@ float svo_tlight_at(int i)
 #endif
     }
     return 1.0;
+#endif
 }
 
 #undef SVO_TLIGHT
@@ -195,8 +199,7 @@ void svo_tlight_store(int i, float v)
 {
 #if SVO_TLIGHT_CHUNKS == 1
     svo_tlight0[i] = v;
-    return;
-#endif
+#else
     int j = i & SVO_CHUNK_MASK;
     switch (i >> SVO_CHUNK_SHIFT) {
     case 0: svo_tlight0[j] = v; break;
@@ -219,6 +222,7 @@ void svo_tlight_store(int i, float v)
     case 6: svo_tlight6[j] = v; break;
 #endif
     }
+#endif
 }
 #undef SVO_TLIGHT_STORE
 #define SVO_TLIGHT_STORE(i, v) svo_tlight_store((i), (v))

@@ -27,13 +27,14 @@ preload=
 [ -n "${SVO_WINDOW_PRELOAD:-}" ] &&
     preload="LD_PRELOAD=$SVO_WINDOW_PRELOAD ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0"
 
-# window DIR KEYS OPTS...: svo-view in a window under xvfb-run, in DIR, pressing KEYS.
+# window DIR KEYS OPTS...: svo-view in a window under xvfb-run, in DIR, pressing KEYS, on $vol.
+vol="$tmp/v.svo"
 window() {
     _d=$1 _k=$2
     shift 2
     mkdir -p "$_d"
     (cd "$_d" && SVO_VIEW_KEYS=$_k timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" \
-        env $preload "$bin/svo-view" --size 320x240 "$@" "$tmp/v.svo" >"$_d/log" 2>&1)
+        env $preload "$bin/svo-view" --size 320x240 "$@" "$vol" >"$_d/log" 2>&1)
 }
 
 # The GPU: a frame, then each key's.
@@ -75,10 +76,10 @@ cmp -s "$tmp/cpu.png" "$tmp/cpu/svo-view-000.png" ||
 # frame is the headless image of the new size, not the old level's.
 "$bin/svo-gen" --res 128 -q -o "$tmp/w.svol" && "$bin/svo-pack" "$tmp/w.svol" -q -o "$tmp/w.svo" ||
     { echo "$me: FAIL: could not make the 128^3 volume"; exit 1; }
-mkdir -p "$tmp/size"
-(cd "$tmp/size" && SVO_VIEW_KEYS=P,SIZE=640x480,P timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" \
-    env $preload "$bin/svo-view" --size 320x240 "$tmp/w.svo" >"$tmp/size/log" 2>&1)
+vol="$tmp/w.svo"
+window "$tmp/size" P,SIZE=640x480,P
 rc=$?
+vol="$tmp/v.svo"
 "$bin/svo-view" --headless --gpu --size 640x480 --screenshot "$tmp/size7.png" "$tmp/w.svo" >/dev/null 2>&1
 "$bin/svo-view" --headless --gpu --size 640x480 --shadow-depth 6 --screenshot "$tmp/size6.png" "$tmp/w.svo" >/dev/null 2>&1
 check

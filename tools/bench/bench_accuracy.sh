@@ -170,19 +170,28 @@ for a in $assets; do
 done
 rm -f "$work/t.svo" "$work/tmp.svo"
 
+# plot_axes PNG FRAMES YLABEL TITLE KEY: the gnuplot set-up both plots share (log-log, error
+# against the frame time over FRAMES frames).
+plot_axes() {
+    cat <<EOF
+set terminal pngcairo size 900,620 noenhanced font ",10"
+set output "$1"
+set datafile separator ","
+set logscale xy
+set xlabel "frame ms (median of $2, $size, $device; shared, loaded 2-core machine)"
+set ylabel "$3"
+set title "$4"
+set key $5 box opaque
+set grid
+EOF
+}
+
 if command -v gnuplot >/dev/null 2>&1; then
     for a in $assets; do
         grep "^$a," "$csv" >"$work/$a.csv" || continue
-        gnuplot <<EOF
-set terminal pngcairo size 900,620 noenhanced font ",10"
-set output "$work/accuracy_$a.png"
-set datafile separator ","
-set logscale xy
-set xlabel "frame ms (median of 5, $size, $device; shared, loaded 2-core machine)"
-set ylabel "mean |tau error| vs the exact reference"
-set title "$a: error against frame time"
-set key inside top right box opaque
-set grid
+        { plot_axes "$work/accuracy_$a.png" 5 "mean |tau error| vs the exact reference" \
+              "$a: error against frame time" "inside top right"
+          cat <<EOF
 oct(t, m) = strcol(2) eq "octree" && (m == 0 ? \$6 == 0 : \$6 > 0) ? t : 1/0
 tex(f, r, t) = strcol(2) eq "texture" && strcol(3) eq f && strcol(4) eq r ? t : 1/0
 plot "$work/$a.csv" using (oct(\$8, 0)):(\$10 > 1e-9 ? \$10 : 1e-9) with points pt 7 ps 1.5 title "octree, tolerance 0 (full, coarser --max-depth)", \
@@ -192,24 +201,19 @@ plot "$work/$a.csv" using (oct(\$8, 0)):(\$10 > 1e-9 ? \$10 : 1e-9) with points 
      "$work/$a.csv" using (tex("linear", "r32f", \$8)):10 with points pt 11 title "texture linear R32F (vs trilinear)", \
      "$work/$a.csv" using (tex("linear", "r16f", \$8)):10 with points pt 10 title "texture linear R16F (vs trilinear)"
 EOF
+        } | gnuplot
         echo "plot: $work/accuracy_$a.png"
         grep "^$a," "$lcsv" >"$work/$a.lit.csv" || continue
-        gnuplot <<EOF
-set terminal pngcairo size 900,620 noenhanced font ",10"
-set output "$work/lit_$a.png"
-set datafile separator ","
-set logscale xy
-set xlabel "frame ms (median of 3, $size, $device; shared, loaded 2-core machine)"
-set ylabel "mean |colour error| vs svo-accuracy lit"
-set title "$a, lit (scatter, volume only): error against frame time"
-set key outside right top box opaque
-set grid
+        { plot_axes "$work/lit_$a.png" 3 "mean |colour error| vs svo-accuracy lit" \
+              "$a, lit (scatter, volume only): error against frame time" "outside right top"
+          cat <<EOF
 pick(m, sh, t) = strcol(2) eq m && strcol(3) eq sh ? t : 1/0
 plot "$work/$a.lit.csv" using (pick("octree", "ray", \$6)):(\$8 > 1e-9 ? \$8 : 1e-9) with points pt 7 ps 1.5 title "octree, shadow rays", \
      "$work/$a.lit.csv" using (pick("octree", "cache", \$6)):8 with linespoints pt 5 title "octree, cache (default, -1, -2 levels)", \
      "$work/$a.lit.csv" using (pick("texture", "ray", \$6)):8 with points pt 9 title "texture, shadow rays (--step)", \
      "$work/$a.lit.csv" using (pick("texture", "cache", \$6)):8 with points pt 11 title "texture, cache (--step)"
 EOF
+        } | gnuplot
         echo "plot: $work/lit_$a.png"
     done
 else
