@@ -37,8 +37,11 @@ static GLenum gl_take_error(void)
 /* Program index of a lighting, shadow method, mode and traversal: absorb's traversals, then
  * its texture mode; then scatter's with shadow rays (or none); then scatter's reading the
  * shadow cache, without split leaves and with them (splits: svo_scene.lighting.z). */
-static int variant_of(int lighting, int shadows, int splits, int mode, int traversal)
+static int variant_of(int lighting, int shadows, int splits, int mode, int traversal, int lod)
 {
+    if (lod && lighting == SVO_LIGHTING_ABSORB && mode == SVO_MODE_OCTREE &&
+        traversal == SVO_TRAVERSAL_LATTICE)
+        return SVO_GL_LOD_VARIANT;
     int base = lighting == SVO_LIGHTING_SCATTER ? SVO_TRAVERSAL_COUNT + 1 : 0;
     if (lighting == SVO_LIGHTING_SCATTER && shadows == SVO_SHADOWS_CACHE)
         base = (splits != 0 && mode == SVO_MODE_OCTREE ? 3 : 2) * (SVO_TRAVERSAL_COUNT + 1);
@@ -56,19 +59,21 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
     svo_status s = svo_shader_expand("svo_view.comp", &src, err);
     if (s != SVO_OK)
         return s;
-    int k = variant % (SVO_TRAVERSAL_COUNT + 1);
-    int block = variant / (SVO_TRAVERSAL_COUNT + 1);
+    int lod = variant == SVO_GL_LOD_VARIANT;
+    int k = lod ? SVO_TRAVERSAL_LATTICE : variant % (SVO_TRAVERSAL_COUNT + 1);
+    int block = lod ? 0 : variant / (SVO_TRAVERSAL_COUNT + 1);
+    int scatter = !lod && variant > SVO_TRAVERSAL_COUNT;
     char defs[400];
     int n = snprintf(defs, sizeof defs,
-             "#define SVO_ONLY_LIGHTING %d\n#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n",
-             variant > SVO_TRAVERSAL_COUNT ? SVO_LIGHTING_SCATTER : SVO_LIGHTING_ABSORB,
+             "#define SVO_ONLY_LIGHTING %d\n#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n%s",
+             scatter ? SVO_LIGHTING_SCATTER : SVO_LIGHTING_ABSORB,
              k == SVO_TRAVERSAL_COUNT ? SVO_MODE_TEXTURE : SVO_MODE_OCTREE,
-             k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k);
+             k == SVO_TRAVERSAL_COUNT ? SVO_TRAVERSAL_REVELLES : k, lod ? "#define SVO_LOD 1\n" : "");
     if (block > 0 && n > 0 && (size_t)n < sizeof defs)
         n += snprintf(defs + n, sizeof defs - (size_t)n, "#define SVO_ONLY_SHADOW_CACHE %d\n", block - 1);
     unsigned key = 0;
     if (k != SVO_TRAVERSAL_COUNT && n > 0 && (size_t)n < sizeof defs)
-        key = svo_gl_chunk_defines(r, variant > SVO_TRAVERSAL_COUNT, defs + n, sizeof defs - (size_t)n);
+        key = svo_gl_chunk_defines(r, scatter, defs + n, sizeof defs - (size_t)n);
     char *nl = strchr(src, '\n');
     size_t head = nl ? (size_t)(nl + 1 - src) : 0;
     const char *srcs[3] = {src, defs, src + head};
@@ -160,7 +165,7 @@ svo_status svo_gl_renderer_init(svo_gl_renderer *r, svo_error *err)
     /* The default variant now, so a GL that cannot build the shader is found at start
      * (svo-view then falls back to --cpu); the others when a frame first needs them. */
     svo_status s = build_program(r, variant_of(SVO_LIGHTING_ABSORB, SVO_SHADOWS_RAY, 0,
-                                               SVO_MODE_OCTREE, SVO_TRAVERSAL_DEFAULT), err);
+                                               SVO_MODE_OCTREE, SVO_TRAVERSAL_DEFAULT, 0), err);
     if (s != SVO_OK)
         return s;
 
@@ -268,6 +273,32 @@ svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_err
     return SVO_OK;
 }
 
+svo_status svo_gl_upload_means(svo_gl_renderer *r, const float *means, size_t count, svo_error *err)
+{
+    uint64_t bytes = (uint64_t)count * sizeof *means;
+    if ((int64_t)bytes > r->max_ssbo_bytes)
+        return svo_error_set(err, SVO_ERR_LIMIT,
+                             "--lod: the node means are %llu bytes, more than this GL's "
+                             "GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld bytes on %s); try --cpu",
+                             (unsigned long long)bytes, (long long)r->max_ssbo_bytes, r->device);
+    gl_take_error();
+    GLuint buf = 0;
+    glGenBuffers(1, &buf);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, buf);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, (GLsizeiptr)(bytes ? bytes : 4), count ? means : NULL,
+                 GL_STATIC_DRAW);
+    GLenum e = gl_take_error();
+    if (e != GL_NO_ERROR) {
+        glDeleteBuffers(1, &buf);
+        return svo_error_set(err, SVO_ERR_LIMIT, "--lod: uploading %llu bytes of node means failed: %s",
+                             (unsigned long long)bytes, gl_error_name(e));
+    }
+    if (r->means_ssbo)
+        glDeleteBuffers(1, &r->means_ssbo);
+    r->means_ssbo = buf;
+    return SVO_OK;
+}
+
 /* The proxy texture: whether the GL could hold a dims texture, asked without its memory. */
 static int proxy_holds(const int32_t dims[3], int half)
 {
@@ -353,7 +384,8 @@ void svo_gl_set_filter(svo_gl_renderer *r, int linear)
 
 svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_error *err)
 {
-    int v = variant_of(scene->lighting.x, scene->image.z, scene->lighting.z, scene->mode.x, scene->mode.y);
+    int v = variant_of(scene->lighting.x, scene->image.z, scene->lighting.z, scene->mode.x,
+                       scene->mode.y, scene->shadow.z > 0.0f && r->means_ssbo);
     int scatter = scene->lighting.x == SVO_LIGHTING_SCATTER;
     unsigned key = scene->mode.x == SVO_MODE_TEXTURE ? 0 : svo_gl_chunk_defines(r, scatter, NULL, 0);
     if (r->programs[v] && r->program_key[v] != key) {
@@ -371,6 +403,8 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
     glBindBufferBase(GL_UNIFORM_BUFFER, 0, r->ubo);
     int octree = scene->mode.x == SVO_MODE_OCTREE && r->ssbo;
     svo_gl_bind_buffer(r, key, 0, octree ? r->ssbo : 0);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, SVO_MEANS_BINDING,
+                     v == SVO_GL_LOD_VARIANT ? r->means_ssbo : r->dummy_ssbo);
     glActiveTexture(GL_TEXTURE0);
     int texture = scene->mode.x == SVO_MODE_TEXTURE && r->volume_tex;
     glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);
@@ -475,8 +509,8 @@ void svo_gl_renderer_destroy(svo_gl_renderer *r)
     for (int k = 0; k < SVO_GL_VARIANTS; k++)
         if (r->programs[k])
             glDeleteProgram(r->programs[k]);
-    GLuint bufs[4] = {r->ubo, r->ssbo, r->dummy_ssbo, r->pending_ssbo};
-    glDeleteBuffers(4, bufs);
+    GLuint bufs[5] = {r->ubo, r->ssbo, r->dummy_ssbo, r->pending_ssbo, r->means_ssbo};
+    glDeleteBuffers(5, bufs);
     GLuint texs[7] = {r->volume_tex, r->color_tex,    r->aux_tex,     r->dummy_tex,
                       r->radiance_tex, r->state_tex[0], r->state_tex[1]};
     glDeleteTextures(7, texs);

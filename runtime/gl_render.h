@@ -30,8 +30,9 @@ extern "C" {
 
 /* Programs: one per lighting (scatter three times: with shadow rays or none, reading the
  * shadow cache, and reading one with split leaves), mode and traversal (octree with each
- * traversal, then texture). */
-#define SVO_GL_VARIANTS (4 * (SVO_TRAVERSAL_COUNT + 1))
+ * traversal, then texture); last, absorb's lattice traversal with --lod (SVO_LOD). */
+#define SVO_GL_LOD_VARIANT (4 * (SVO_TRAVERSAL_COUNT + 1))
+#define SVO_GL_VARIANTS (SVO_GL_LOD_VARIANT + 1)
 
 typedef struct svo_gl_renderer {
     unsigned programs[SVO_GL_VARIANTS]; /* absorb's variants, then scatter's (rays, then the
@@ -40,6 +41,7 @@ typedef struct svo_gl_renderer {
     unsigned radiance_tex;     /* rgba32f: each pixel's linear colour, written when asked */
     unsigned state_tex[2];     /* rgba32f: a scatter pixel's state between passes */
     unsigned pending_ssbo;     /* the count of pixels a scatter pass left unfinished */
+    unsigned means_ssbo;       /* --lod: the node means (SSBO 3); 0: not uploaded */
     unsigned tlight_ssbo;      /* scatter: the shadow cache to bind (SSBO 2) and the T_light */
     unsigned tlight_tex;       /* texture (unit 1); 0: none. Set by svo_gl_shadow_cache, which
                                   owns them */
@@ -73,6 +75,10 @@ svo_status svo_gl_renderer_resize(svo_gl_renderer *r, int width, int height, svo
 /* Fails with SVO_ERR_LIMIT (and uploads nothing) when the array needs more than
  * SVO_MAX_CHUNKS blocks of GL_MAX_SHADER_STORAGE_BLOCK_SIZE or the GL runs out of memory. */
 svo_status svo_gl_upload_octree(svo_gl_renderer *r, const svo_packed *p, svo_error *err);
+
+/* --lod's node means (svo_node_means_fill: count floats) for the SVO_LOD program. Fails
+ * with SVO_ERR_LIMIT, uploading nothing, beyond one shader storage block or the GL's memory. */
+svo_status svo_gl_upload_means(svo_gl_renderer *r, const float *means, size_t count, svo_error *err);
 
 /* SVO_ERR_LIMIT, naming the bytes and the alternative, when a dims texture (R16F with half,
  * else R32F) exceeds GL_MAX_3D_TEXTURE_SIZE or the GL's proxy texture refuses it: called

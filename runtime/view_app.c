@@ -89,6 +89,7 @@ typedef struct app {
     int have_gr;
     float *texels;
     uint8_t *masks; /* the --cpu path's occupancy bytes (svo_view_node_masks) */
+    float *means;   /* --lod's node means (svo_view_node_means) */
     svo_cpu_ctx cpu;
     svo_view_frame frame;
     int up; /* the placement's svo_view_up (the U key cycles it) */
@@ -182,6 +183,13 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
         return svo_error_set(err, SVO_ERR_ARG, "--shadow-depth: %d is not allowed (allowed: 1..%u, "
                              "the tree's depth)", o->shadow_depth, (unsigned)a->packed.depth);
     a->st.shadow_depth = o->shadow_depth;
+    /* --lod integrates nodes whole where exact absorb lighting reads leaves: nothing else has
+     * it (svo-view's options refuse the others; this is the library's own check). */
+    if (o->lod > 0.0 && (a->st.lighting != SVO_LIGHTING_ABSORB || a->st.mode != SVO_MODE_OCTREE ||
+                         a->st.traversal != SVO_TRAVERSAL_LATTICE))
+        return svo_error_set(err, SVO_ERR_ARG, "--lod: only with absorb lighting, octree mode and "
+                             "the lattice traversal");
+    a->st.lod = o->lod;
     a->filter_linear = o->filter_linear;
     a->cpu.tex_linear = o->filter_linear;
     s = svo_view_frame_alloc(&a->frame, width, height, err);
@@ -201,6 +209,14 @@ static svo_status app_prepare_mode(app *a, int mode, svo_error *err)
             if (s != SVO_OK)
                 return s;
             a->cpu.masks = a->masks;
+        }
+        if (a->st.lod > 0.0 && !a->means) {
+            svo_status s = svo_view_node_means(&a->packed, &a->means, &a->cpu.mean_count, err);
+            if (s == SVO_OK && a->use_gpu)
+                s = svo_gl_upload_means(&a->gr, a->means, a->cpu.mean_count, err);
+            if (s != SVO_OK)
+                return s;
+            a->cpu.means = a->means;
         }
         if (a->use_gpu && !a->gr.has_octree)
             return svo_gl_upload_octree(&a->gr, &a->packed, err);
@@ -385,6 +401,7 @@ static void app_free(app *a)
     svo_view_frame_free(&a->frame);
     free(a->texels);
     free(a->masks);
+    free(a->means);
     svo_packed_free(&a->packed);
 }
 
@@ -406,6 +423,7 @@ static void fill_stats(const app *a, int w, int h, int warm, int frames, const d
     st->device = device_name(a);
     st->mode = svo_view_mode_name(a->st.mode);
     st->traversal = svo_view_traversal_name(a->st.traversal);
+    st->lod = a->st.lod;
     st->step = a->st.step;
     st->filter = a->filter_linear ? "linear" : "nearest";
     st->half = o->half;

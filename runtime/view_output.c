@@ -317,6 +317,8 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
     } else {
         put(&t, ",\n  \"traversal\": ");
         put_string(&t, s->traversal);
+        if (s->lod > 0.0)
+            put(&t, ",\n  \"lod\": %.9g", s->lod);
     }
     put(&t, ",\n  \"composite\": ");
     put_string(&t, s->composite);

@@ -63,6 +63,7 @@ typedef struct svo_view_stats {
     const char *device;      /* "cpu" or the GL_RENDERER string */
     const char *mode;        /* "octree" / "texture" */
     const char *traversal;   /* octree mode */
+    double lod;              /* octree mode: --lod's F; 0: exact (no "lod" key) */
     double step;             /* texture mode: march step, scene units */
     const char *filter;      /* texture mode: "nearest" / "linear" */
     int half;                /* texture mode: R16F */

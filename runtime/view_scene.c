@@ -546,6 +546,25 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
     out->image.w = p->int_count <= (size_t)INT32_MAX ? (int32_t)p->int_count : INT32_MAX;
     fill_lighting(st, lt, out);
     fill_cache(pl, st, p, anchor, out);
+    if (!(st->lod >= 0.0 && st->lod <= SVO_VIEW_MAX_LOD))
+        return svo_error_set(err, SVO_ERR_ARG, "--lod: %g is not allowed (allowed: 0..%g)", st->lod,
+                             SVO_VIEW_MAX_LOD);
+    double cell = fmax(pl->cell[0], fmax(pl->cell[1], pl->cell[2]));
+    if (st->lod > 0.0 && st->lighting == SVO_LIGHTING_ABSORB && st->mode == SVO_MODE_OCTREE &&
+        st->traversal == SVO_TRAVERSAL_LATTICE)
+        out->shadow.z = finite_float(st->lod * 2.0 * th / (double)st->height / cell);
+    return SVO_OK;
+}
+
+svo_status svo_view_node_means(const svo_packed *p, float **out, size_t *count, svo_error *err)
+{
+    size_t n = svo_node_mean_count(p->int_count);
+    float *m = malloc((n ? n : 1) * sizeof *m);
+    if (!m)
+        return svo_error_set(err, SVO_ERR_NOMEM, "--lod: out of memory for %zu node means", n);
+    svo_node_means_fill(p->nodes, p->int_count, m);
+    *out = m;
+    *count = n;
     return SVO_OK;
 }
 

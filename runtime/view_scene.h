@@ -84,6 +84,8 @@ typedef struct svo_view_state {
     double background[3];  /* what rays that miss everything see */
     double shadow_step;    /* texture mode's shadow-ray step, scene units; 0: twice step */
     int shadow_depth;      /* the octree's shadow cache's level (shadow_cache.h); 0: per leaf */
+    double lod;            /* --lod F: a node under F pixels' footprint is integrated whole
+                              at its mean (absorb, octree mode, lattice traversal); 0: off */
 } svo_view_state;
 
 #define SVO_VIEW_DEFAULT_VOLUME_SIZE 8.0
@@ -94,6 +96,8 @@ typedef struct svo_view_state {
 #define SVO_VIEW_DEFAULT_AMBIENT 0.15
 /* The thesis's hit test: a surface is hit when sdf < EPSILON * t. */
 #define SVO_VIEW_EPSILON 1e-4
+/* --lod's largest F: a node a million pixels across is integrated whole. */
+#define SVO_VIEW_MAX_LOD 1e6
 
 /* Fails (SVO_ERR_FORMAT) when the file's transform is singular or the placement does not
  * fit in doubles, (SVO_ERR_ARG) on a bad option. opt may be NULL. */
@@ -132,7 +136,9 @@ void svo_view_state_defaults(svo_view_state *st, const svo_view_placement *pl,
                              const svo_packed *p, int width, int height);
 
 /* Fills the uniform block. Fails (SVO_ERR_ARG) when eye == target, a value is not finite or
- * a lighting value is out of its range (see svo_view_state). Looking straight up or down,
+ * a lighting value or lod is out of its range (see svo_view_state). lod's K (shadow.z) is
+ * F 2 tan(fov / 2) / height / the voxel's longest edge: a pixel's footprint at distance t
+ * is t 2 tan(fov / 2) / height, and a node's edge in voxels times that edge is its size. Looking straight up or down,
  * the camera's right vector is +x. */
 svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_state *st,
                                const svo_packed *p, svo_scene *out, svo_error *err);
@@ -146,6 +152,9 @@ double svo_view_tau_stop(int composite);
  * half: round every value to the nearest IEEE half, as the R16F texture holds it. */
 svo_status svo_view_make_texels(const svo_packed *p, int half, float **out, svo_error *err);
 
+/* --lod's node means (svo_node_means_fill): *out gets *count = svo_node_mean_count(int_count)
+ * floats, to free(). */
+svo_status svo_view_node_means(const svo_packed *p, float **out, size_t *count, svo_error *err);
 /* The array's occupancy block (the node buffer's layout: shaders/svo_shared.h), which the
  * lattice traversal reads to skip empty children without reading them: *out gets *bytes =
  * svo_node_mask_bytes(int_count) bytes from svo_node_mask_fill, to free(). */

@@ -83,13 +83,8 @@ SVO_INLINE svo_march svo_shadow_march(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, floa
 {
     svo_rebase b = svo_rebase_segment(SVO_CTX o, d, 0.0f, dist);
     float stop = SVO_SCENE.shadow.y;
-    if (b.hit == 0) {
-        svo_march r;
-        r.tau = 0.0f;
-        r.nodes = 0;
-        r.samples = 0;
-        return r;
-    }
+    if (b.hit == 0)
+        return svo_march_none();
 #if defined(SVO_ONLY_MODE)
 #if SVO_ONLY_MODE == SVO_MODE_TEXTURE
     return svo_march_texture_step(SVO_CTX b.p, d, b.u0, b.u1, stop, SVO_SCENE.shadow.x);

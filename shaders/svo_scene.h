@@ -151,6 +151,24 @@ SVO_INLINE svo_vec3 svo_shade_platform(SVO_CTX_PARAM svo_vec3 p, svo_vec3 d, flo
                   SVO_SCENE.albedo.z * lit + specular);
 }
 
+/* One segment of absorb's pixel, from o along d over [0, tmax]: exact, or with --lod
+ * (SVO_SCENE.shadow.z, octree mode with the lattice traversal) at level of detail, a node
+ * integrated whole where it is smaller than lod_a + lod_b t voxels (svo_integrate_segment_lod). */
+SVO_INLINE svo_march svo_absorb_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmax,
+                                        float tau_stop, float lod_a, float lod_b)
+{
+#if defined(SVO_LOD)
+    return svo_integrate_segment_lod(SVO_CTX o, d, 0.0f, tmax, tau_stop, lod_a, lod_b);
+#else
+#ifndef SVO_GLSL
+    if (SVO_SCENE.shadow.z > 0.0f && SVO_SCENE.mode.x == SVO_MODE_OCTREE &&
+        SVO_SCENE.mode.y == SVO_TRAVERSAL_LATTICE)
+        return svo_integrate_segment_lod(SVO_CTX o, d, 0.0f, tmax, tau_stop, lod_a, lod_b);
+#endif
+    return svo_integrate_segment(SVO_CTX o, d, 0.0f, tmax, tau_stop);
+#endif
+}
+
 /* --lighting absorb, the thesis's look: the smoke's constant colour over what lies behind
  * at the opacity of the primary ray's optical depth. */
 SVO_INLINE svo_pixel svo_render_pixel_absorb(SVO_CTX_PARAM int i, int j)
@@ -204,13 +222,14 @@ SVO_INLINE svo_pixel svo_render_pixel_absorb(SVO_CTX_PARAM int i, int j)
     svo_vec3 hit_p = o;
     float transmittance = 1.0f;
     int passes = 1 + SVO_SCENE.image.z;
+    float lod_k = SVO_SCENE.shadow.z;
     for (int pass = 0; pass < passes && pass < 2; pass++) {
-        svo_march m;
-        m.tau = 0.0f;
-        m.nodes = 0;
-        m.samples = 0;
+        svo_march m = svo_march_none();
+        /* --lod: the camera ray's footprint grows with t; the platform's shadow ray keeps
+         * that of its pixel at the platform, h.t from the eye. */
         if (want != 0)
-            m = svo_integrate_segment(SVO_CTX ro, rd, 0.0f, rmax, tau_stop);
+            m = svo_absorb_segment(SVO_CTX ro, rd, rmax, tau_stop, pass == 0 ? 0.0f : lod_k * h.t,
+                                   pass == 0 ? lod_k : 0.0f);
         px.nodes += m.nodes;
         px.samples += m.samples;
         if (pass != 0) {
@@ -252,10 +271,7 @@ SVO_INLINE svo_lit_march svo_platform_scatter(SVO_CTX_PARAM svo_vec3 p, svo_vec3
 {
     svo_vec3 n = svo_box_normal(p, svo_xyz(SVO_SCENE.platform_c), svo_xyz(SVO_SCENE.platform_h));
     svo_light_path lp = svo_light_from(SVO_CTX p);
-    svo_march m;
-    m.tau = 0.0f;
-    m.nodes = 0;
-    m.samples = 0;
+    svo_march m = svo_march_none();
     if (SVO_SCENE.image.z != SVO_SHADOWS_OFF && svo_dot(n, lp.l) > 0.0f)
         m = svo_shadow_march(SVO_CTX svo_lattice_point(SVO_CTX p), svo_to_lattice(SVO_CTX lp.l),
                              lp.dist);

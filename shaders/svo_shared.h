@@ -60,6 +60,8 @@
 #define SVO_MAX_CHUNKS 7
 #define SVO_NODE_CHUNK_BINDING(k) ((k) == 0 ? 0 : 4 + (k))
 #define SVO_TLIGHT_CHUNK_BINDING(k) ((k) == 0 ? 2 : 10 + (k))
+/* --lod's node means (SSBO binding 3, programs built with SVO_LOD; svo_cpu_ctx.means). */
+#define SVO_MEANS_BINDING 3
 
 /* Deepest tree the traversal's fixed stack holds (= SVO_MAX_DEPTH of svo_common.h). */
 #define SVO_STACK_DEPTH 16
@@ -241,7 +243,9 @@ SVO_STRUCT_BEGIN(svo_scene)
     svo_vec4 light_color; /* rgb: the light's colour (scatter); w: the phase's g */
     svo_vec4 ambient;    /* rgb: the unshadowed sky term (scatter); w: the smoke's albedo */
     svo_vec4 shadow;     /* x: texture mode's shadow-ray step; y: tau at which the smoke's
-                            shadow rays stop; z, w: 0 */
+                            shadow rays stop; z: --lod's K (0: off): a ray integrates a
+                            node whole, at its mean, when the node's edge in voxels is
+                            below K times its distance from the eye (svo_traverse.h); w: 0 */
     svo_vec4 to_scene_x; /* xyz: row 0 of the lattice-to-scene linear map (the inverse of */
     svo_vec4 to_scene_y; /*      lat_x/y/z's); the shadow cache's point light measures its */
     svo_vec4 to_scene_z; /*      distances with it; w: 0 */
@@ -293,6 +297,8 @@ typedef struct svo_cpu_ctx {
                                fastest); NULL: T_light reads 1 */
     size_t tlight_count;
     int32_t tlight_dims[3];
+    const float *means;     /* --lod: the node means (svo_node_means_fill), mean_count floats */
+    size_t mean_count;
 } svo_cpu_ctx;
 
 /* Bytes of the occupancy block of an array of int_count ints, and of the whole buffer. */
@@ -313,6 +319,29 @@ SVO_INLINE void svo_node_mask_fill(const int32_t *nodes, size_t int_count, uint8
         for (unsigned k = 0; k < 8 && g < groups; k++)
             bits |= (unsigned)(nodes[8 * g + k] != 0) << k;
         masks[g] = (uint8_t)bits;
+    }
+}
+
+/* The node means that --lod integrates (shader storage block 3 on the GPU): float g is the
+ * mean density, in the array's leaf units (-v of a leaf v), over the whole cube of the node
+ * whose children are group g (slots 8 g .. 8 g + 7), empty space counting 0; int_count / 8
+ * floats, in the order of the groups. A child group always lies after its parent's slot
+ * (svo_packed_validate), so one pass from the last group back fills them all; a slot that
+ * breaks that rule counts as empty. */
+SVO_INLINE size_t svo_node_mean_count(size_t int_count) { return int_count / 8; }
+SVO_INLINE void svo_node_means_fill(const int32_t *nodes, size_t int_count, float *means)
+{
+    size_t groups = int_count / 8;
+    for (size_t g = groups; g-- > 0;) {
+        double sum = 0.0;
+        for (unsigned k = 0; k < 8; k++) {
+            int32_t v = nodes[8 * g + k];
+            if (v < 0)
+                sum -= (double)v;
+            else if (v > 0 && (size_t)v / 8 > g && (size_t)v / 8 < groups)
+                sum += (double)means[(size_t)v / 8];
+        }
+        means[g] = (float)(sum / 8.0);
     }
 }
 

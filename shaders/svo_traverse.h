@@ -63,6 +63,16 @@ SVO_STRUCT_BEGIN(svo_span)
     int hit;      /* 1 when t0 < t1 */
 SVO_STRUCT_END(svo_span)
 
+/* No optical depth, nothing read: a ray that misses. */
+SVO_INLINE svo_march svo_march_none(void)
+{
+    svo_march r;
+    r.tau = 0.0f;
+    r.nodes = 0;
+    r.samples = 0;
+    return r;
+}
+
 /* 1 when the ray is taken as parallel to an axis (|d| < SVO_TINY_DIR). */
 SVO_INLINE int svo_dir_parallel(float d) { return svo_absf(d) < SVO_TINY_DIR ? 1 : 0; }
 
@@ -216,7 +226,10 @@ SVO_INLINE int svo_stack_depth(int depth)
  * extinction ext before adding the leaf's optical depth (SVO_TRAV_LEAF(r, ext, ta, tb,
  * slot), slot the leaf's index in the node array; texture mode: the step's number),
  * and when, besides tau > tau_stop, it stops after a leaf (SVO_TRAV_PAUSE(r)). Here none
- * does anything, which leaves the optical depth's code as it was. */
+ * does anything, which leaves the optical depth's code as it was. The lattice traversal
+ * also takes SVO_TRAV_LOD(hs, t): when defined and true for a parent whose cube (edge hs
+ * voxels) the ray enters at t, the parent is integrated as one leaf of its mean density
+ * (svo_integrate_segment_lod below). */
 #define SVO_TRAV_RESULT svo_march
 #define SVO_TRAV_PARAMS
 #define SVO_TRAV_INIT(r)
@@ -361,15 +374,47 @@ SVO_INLINE svo_march svo_integrate_segment(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
                                            float tmax, float tau_stop)
 {
     svo_rebase b = svo_rebase_segment(SVO_CTX o, d, tmin, tmax);
-    if (b.hit == 0) {
-        svo_march r;
-        r.tau = 0.0f;
-        r.nodes = 0;
-        r.samples = 0;
-        return r;
-    }
+    if (b.hit == 0)
+        return svo_march_none();
     return svo_integrate(SVO_CTX b.p, d, b.u0, b.u1, tau_stop);
 }
+
+/* ---- Level of detail (--lod): the lattice traversal once more, stopping its descent at a
+ * parent whose edge in voxels, hs, is below lod_a + lod_b t at the t where the ray enters it,
+ * and integrating that parent whole at its mean density (svo_node_means_fill: SVO_MEAN).
+ * A camera ray passes lod_a = 0, lod_b = K (svo_scene.shadow.z): a node smaller than K times
+ * its distance from the eye, that is smaller than --lod F pixels' footprint there. GLSL
+ * programs have it only when built with SVO_LOD (their means buffer); the C build always. */
+#if !defined(SVO_GLSL) || defined(SVO_LOD)
+#define SVO_TRAV_RESULT svo_march
+#define SVO_TRAV_PARAMS , float lod_a, float lod_b
+#define SVO_TRAV_INIT(r)
+#define SVO_TRAV_LEAF(r, ext, ta, tb, slot)
+#define SVO_TRAV_PAUSE(r) (0 != 0)
+#define SVO_TRAV_LOD(hs, t) (svo_itof(hs) < lod_a + lod_b * (t))
+#define SVO_TRAV_LATTICE svo_traverse_lattice_lod
+#include "svo_traverse_lattice.h"
+#undef SVO_TRAV_RESULT
+#undef SVO_TRAV_PARAMS
+#undef SVO_TRAV_INIT
+#undef SVO_TRAV_LEAF
+#undef SVO_TRAV_PAUSE
+#undef SVO_TRAV_LOD
+#undef SVO_TRAV_LATTICE
+
+/* svo_integrate_segment with level of detail: lod_a + lod_b t is the edge (voxels) below
+ * which a parent met at t along o + t d is integrated whole. The lattice traversal only. */
+SVO_INLINE svo_march svo_integrate_segment_lod(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float tmin,
+                                               float tmax, float tau_stop, float lod_a,
+                                               float lod_b)
+{
+    svo_rebase b = svo_rebase_segment(SVO_CTX o, d, tmin, tmax);
+    if (b.hit == 0)
+        return svo_march_none();
+    /* The traversal's t starts at b.t0 along the caller's ray. */
+    return svo_traverse_lattice_lod(SVO_CTX b.p, d, b.u0, b.u1, tau_stop, lod_a + lod_b * b.t0, lod_b);
+}
+#endif
 
 #ifndef SVO_GLSL
 /* A scene for rays in a packed tree's own lattice: the data is [0, dims), the root

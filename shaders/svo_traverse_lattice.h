@@ -137,6 +137,20 @@ SVO_INLINE int svo_node_mask_c(const svo_cpu_ctx *ctx, int g)
 #define SVO_MASK(g) svo_node_mask_c(ctx, (g))
 #endif
 
+/* --lod's node mean of group g (svo_node_means_fill), 0 past the means. */
+#ifdef SVO_GLSL
+#ifdef SVO_LOD
+float svo_node_mean(int g) { return g >= 0 && g < int(svo_means.length()) ? svo_means[g] : 0.0; }
+#define SVO_MEAN(g) svo_node_mean(g)
+#endif
+#else
+SVO_INLINE float svo_node_mean_c(const svo_cpu_ctx *ctx, int g)
+{
+    return ctx->means != 0 && g >= 0 && (size_t)g < ctx->mean_count ? ctx->means[g] : 0.0f;
+}
+#define SVO_MEAN(g) svo_node_mean_c(ctx, (g))
+#endif
+
 #endif
 
 #ifdef SVO_TRAV_LATTICE
@@ -217,13 +231,24 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_LATTICE(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d
 
         int v = SVO_NODE(base + (c ^ a));
         r.nodes++;
-        if (v < 0) {
+#ifdef SVO_TRAV_LOD
+        /* Level of detail: a parent small enough for the ray's footprint is one leaf of its
+         * mean density (in leaf units: -v of a leaf). */
+        float whole = (v > 0 && v <= node_count - 8 && SVO_TRAV_LOD(hs, svo_maxf(ce0, tmin)))
+                          ? SVO_MEAN(v >> 3) : -1.0f;
+#define SVO_LATTICE_IS_LEAF (v < 0 || whole >= 0.0f)
+#define SVO_LATTICE_VALUE (v < 0 ? -svo_itof(v) : whole)
+#else
+#define SVO_LATTICE_IS_LEAF (v < 0)
+#define SVO_LATTICE_VALUE (-svo_itof(v))
+#endif
+        if (SVO_LATTICE_IS_LEAF) {
             float len = svo_minf(ce1, tmax) - svo_maxf(ce0, tmin);
             if (len > 0.0f) {
-                SVO_TRAV_LEAF(r, svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION),
+                SVO_TRAV_LEAF(r, svo_minf(leaf_scale * SVO_LATTICE_VALUE, SVO_MAX_EXTINCTION),
                               svo_maxf(ce0, tmin), svo_minf(ce1, tmax), base + (c ^ a));
                 /* not itof(-v): v may be INT32_MIN; capped: see SVO_MAX_EXTINCTION */
-                r.tau += svo_minf(leaf_scale * -svo_itof(v), SVO_MAX_EXTINCTION) * len;
+                r.tau += svo_minf(leaf_scale * SVO_LATTICE_VALUE, SVO_MAX_EXTINCTION) * len;
                 r.samples++;
                 if (r.tau > tau_stop || SVO_TRAV_PAUSE(r))
                     break;
@@ -253,5 +278,7 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_LATTICE(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d
     }
     return r;
 }
+#undef SVO_LATTICE_IS_LEAF
+#undef SVO_LATTICE_VALUE
 
 #endif

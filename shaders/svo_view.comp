@@ -15,7 +15,8 @@
 // are bound in chunks, shaders/svo_chunks.h) and the T_light texture at unit 1 (texture mode); with
 // SVO_ONLY_SHADOW_CACHE 1 or 2 (split leaves) they read it in place of shadow rays. Row j
 // of the images is image row j (j = 0 the top row). Everything that is not plumbing lives in svo_scene.h, which
-// runtime/cpu_render.c compiles as C for --cpu. #include is resolved by svo-view
+// runtime/cpu_render.c compiles as C for --cpu. With SVO_LOD (absorb, octree, lattice: --lod)
+// the node means are at SSBO 3 (svo_shared.h, svo_node_means_fill). #include is resolved by svo-view
 // (runtime/shader_source.c), not by the GLSL compiler.
 
 #define SVO_GLSL 1
@@ -32,6 +33,12 @@ layout(std140, binding = 0) uniform svo_scene_block {
 #else
 layout(std430, binding = 0) readonly buffer svo_nodes_block {
     int svo_nodes[];
+};
+#endif
+
+#ifdef SVO_LOD
+layout(std430, binding = SVO_MEANS_BINDING) readonly buffer svo_means_block {
+    float svo_means[];
 };
 #endif
 

@@ -8,6 +8,9 @@
  *   test_traverse_header            generated trees (a dense grid packed here, pre-order)
  *   test_traverse_header FILE.svo   the same rays through a file's tree
  *
+ * --lod's node means are checked against each parent's cube summed from the decoded grid,
+ * and its traversal against the exact tau of the grid of block means at each parent level.
+ *
  * Each tau is compared with the exact one, computed in double from the decoded grid
  * (svo_packed_decode) by cutting the ray at every voxel face it crosses, within the bounds
  * of docs/accuracy.md: octree 1e-5 tau* + 8 * 2^-24 sigma rho E (K + 1), texture (nearest)
@@ -223,6 +226,27 @@ static void check(const char *what, int ray, float tau, double ref, double bound
                 ref, bound);
 }
 
+/* Ray k (make_ray) of p's box: its exact tau through grid, the faces it crosses and the
+ * bound on an octree's error (docs/accuracy.md), rho the largest density. */
+static double ray_case(const svo_packed *p, const float *grid, int k, double sigma, double rho,
+                       svo_vec3 *o, svo_vec3 *d, double *bound, int *faces)
+{
+    make_ray(p->dims, k % 3 == 0, o, d);
+    double od[3] = {o->x, o->y, o->z}, dd[3] = {d->x, d->y, d->z};
+    double ref = exact_tau(grid, p->dims, od, dd, sigma, faces);
+    *bound = 1e-5 * ref + 8.0 * 0x1p-24 * sigma * rho * (double)(1u << p->depth) * (*faces + 1);
+    return ref;
+}
+
+/* The C context of p's tree in its own lattice (svo_cpu_lattice_scene). */
+static svo_cpu_ctx lattice_ctx(const svo_packed *p, double sigma)
+{
+    svo_cpu_ctx ctx = {0};
+    ctx.nodes = p->nodes;
+    svo_cpu_lattice_scene(&ctx.scene, p->dims, (int)p->depth, p->int_count, sigma, p->value_scale);
+    return ctx;
+}
+
 /* Rays through p's tree (octree: every traversal, with and without the occupancy block)
  * and its decoded grid (texture, nearest, a quarter-voxel step). */
 static void run_rays(const char *name, const svo_packed *p, int nrays)
@@ -236,20 +260,14 @@ static void run_rays(const char *name, const svo_packed *p, int nrays)
         rho = grid[i] > rho ? grid[i] : rho;
     uint8_t *masks = malloc(svo_node_mask_bytes(p->int_count) + 1);
     svo_node_mask_fill(p->nodes, p->int_count, masks);
-    double sigma = 0.5, step = 0.25, edge = (double)(1u << p->depth);
+    double sigma = 0.5, step = 0.25;
     worst oct[SVO_TRAVERSAL_COUNT] = {{0}}, tex = {0};
     int same = 1;
     for (int k = 0; k < nrays; k++) {
         svo_vec3 o, d;
-        make_ray(p->dims, k % 3 == 0, &o, &d);
-        double od[3] = {o.x, o.y, o.z}, dd[3] = {d.x, d.y, d.z};
         int faces;
-        double ref = exact_tau(grid, p->dims, od, dd, sigma, &faces);
-        double bound = 1e-5 * ref + 8.0 * 0x1p-24 * sigma * rho * edge * (faces + 1);
-        svo_cpu_ctx ctx = {0};
-        ctx.nodes = p->nodes;
-        svo_cpu_lattice_scene(&ctx.scene, p->dims, (int)p->depth, p->int_count, sigma,
-                              p->value_scale);
+        double bound, ref = ray_case(p, grid, k, sigma, rho, &o, &d, &bound, &faces);
+        svo_cpu_ctx ctx = lattice_ctx(p, sigma);
         for (int t = 0; t < SVO_TRAVERSAL_COUNT; t++) {
             ctx.scene.mode.y = t;
             ctx.masks = NULL;
@@ -276,6 +294,119 @@ static void run_rays(const char *name, const svo_packed *p, int nrays)
     CHECKF(same, "%s: the occupancy block changes a result", name);
     free(masks);
     free(grid);
+}
+
+/* ---- Level of detail (--lod): the node means and the traversal that integrates them. */
+
+/* The mean of q (in leaf units) over the cube at (x0, y0, z0) of edge size, 0 outside dims. */
+static double cube_mean(const float *grid, const int32_t dims[3], double scale, int x0, int y0,
+                        int z0, int size)
+{
+    double sum = 0.0;
+    for (int z = z0; z < z0 + size && z < dims[2]; z++)
+        for (int y = y0; y < y0 + size && y < dims[1]; y++)
+            for (int x = x0; x < x0 + size && x < dims[0]; x++)
+                sum += grid[((size_t)z * dims[1] + y) * dims[0] + x];
+    return sum / scale / ((double)size * size * size);
+}
+
+/* svo_node_means_fill against each parent's cube summed from the decoded grid, found by a
+ * pre-order walk of its own (the fill runs over the groups backwards). */
+static void check_means(const char *name, const svo_packed *p, const float *grid)
+{
+    size_t groups = svo_node_mean_count(p->int_count);
+    CHECK(groups == p->int_count / 8);
+    float *means = malloc((groups + 1) * sizeof *means);
+    means[groups] = -7.0f;
+    svo_node_means_fill(p->nodes, p->int_count, means);
+    struct { size_t base; int x, y, z, size; } st[SVO_STACK_DEPTH + 1];
+    int slot[SVO_STACK_DEPTH + 1] = {0}; /* the next child of st[k] to visit */
+    int sp = 0, bad = 0, parents = 0;
+    st[0].base = 0;
+    st[0].x = st[0].y = st[0].z = 0;
+    st[0].size = 1 << p->depth;
+    double worst = 0.0, want0 = cube_mean(grid, p->dims, p->value_scale, 0, 0, 0, st[0].size);
+    bad += fabs(means[0] - want0) > 1e-6 * want0; /* group 0: the root's */
+    for (;;) {
+        if (slot[sp] == 8) {
+            slot[sp] = 0;
+            if (sp-- == 0)
+                break;
+            continue;
+        }
+        int k = slot[sp]++, h = st[sp].size / 2;
+        int32_t v = p->nodes[st[sp].base + (size_t)k];
+        if (v <= 0)
+            continue;
+        int x = st[sp].x + ((k & 4) ? h : 0), y = st[sp].y + ((k & 2) ? h : 0), z = st[sp].z + ((k & 1) ? h : 0);
+        double want = cube_mean(grid, p->dims, p->value_scale, x, y, z, h);
+        double got = means[(size_t)v / 8];
+        worst = fmax(worst, fabs(got - want) / want);
+        bad += !(fabs(got - want) <= 1e-6 * want);
+        parents++;
+        sp++;
+        st[sp].base = (size_t)v;
+        st[sp].x = x;
+        st[sp].y = y;
+        st[sp].z = z;
+        st[sp].size = h;
+    }
+    printf("%s: node means of %d parents: worst %.2g relative\n", name, parents, worst);
+    CHECKF(bad == 0 && means[groups] == -7.0f, "%s: %d node means wrong", name, bad);
+    free(means);
+}
+
+/* The grid with every voxel replaced by the mean of its aligned e^3 block (0 outside dims). */
+static float *block_means(const float *grid, const int32_t dims[3], int e)
+{
+    size_t n = (size_t)dims[0] * dims[1] * dims[2];
+    float *out = malloc(n * sizeof *out);
+    for (int z = 0; z < dims[2]; z++)
+        for (int y = 0; y < dims[1]; y++)
+            for (int x = 0; x < dims[0]; x++)
+                out[((size_t)z * dims[1] + y) * dims[0] + x] =
+                    (float)cube_mean(grid, dims, 1.0, x / e * e, y / e * e, z / e * e, e);
+    return out;
+}
+
+/* svo_integrate_segment_lod: with no level of detail it is the lattice traversal, to the bit;
+ * with a fixed threshold lod_a (lod_b 0) between e and 2e voxels every parent of edge e is
+ * one leaf of its mean, so its tau is the exact tau of the grid of e^3 block means. */
+static void run_lod_rays(const char *name, const svo_packed *p, const float *grid, int nrays)
+{
+    size_t n = (size_t)p->dims[0] * p->dims[1] * p->dims[2];
+    float rho = 0.0f;
+    for (size_t i = 0; i < n; i++)
+        rho = grid[i] > rho ? grid[i] : rho;
+    float *means = malloc((svo_node_mean_count(p->int_count) + 1) * sizeof *means);
+    svo_node_means_fill(p->nodes, p->int_count, means);
+    double sigma = 0.5;
+    int same = 1;
+    for (int e = 2; e < (1 << p->depth); e *= 2) {
+        float *coarse = block_means(grid, p->dims, e);
+        worst w = {0};
+        for (int k = 0; k < nrays; k++) {
+            svo_vec3 o, d;
+            int faces;
+            double bound, ref = ray_case(p, coarse, k, sigma, rho, &o, &d, &bound, &faces);
+            svo_cpu_ctx ctx = lattice_ctx(p, sigma);
+            ctx.means = means;
+            ctx.mean_count = svo_node_mean_count(p->int_count);
+            svo_march m = svo_integrate_segment_lod(&ctx, o, d, 0.0f, SVO_BIG, SVO_BIG, 1.5f * (float)e, 0.0f);
+            check(name, k, m.tau, ref, bound, &w);
+            if (e == 2) {
+                ctx.scene.mode.y = SVO_TRAVERSAL_LATTICE;
+                svo_march a = svo_integrate_segment(&ctx, o, d, 0.0f, SVO_BIG, SVO_BIG);
+                svo_march b = svo_integrate_segment_lod(&ctx, o, d, 0.0f, SVO_BIG, SVO_BIG, 0.0f, 0.0f);
+                same &= a.tau == b.tau && a.nodes == b.nodes && a.samples == b.samples;
+            }
+        }
+        printf("%s: lod at parents of edge %d, %d rays: worst %.3f of the bound\n", name, e, nrays, w.use);
+        CHECKF(w.bad == 0, "%s: lod at edge %d: %d rays outside the bound", name, e, w.bad);
+        free(coarse);
+    }
+    CHECKF(same, "%s: the lod traversal without level of detail differs from the lattice traversal", name);
+    free(means);
 }
 
 /* The occupancy block's layout (svo_shared.h): a byte per group, zero padding to an int. */
@@ -321,6 +452,13 @@ int main(int argc, char **argv)
         if (pack_grid(q, cases[c].dims, cases[c].depth, &p)) {
             check_masks(&p);
             run_rays(name, &p, 600);
+            size_t n = (size_t)cases[c].dims[0] * cases[c].dims[1] * cases[c].dims[2];
+            float *grid = malloc(n * sizeof *grid);
+            svo_error err = {0};
+            CHECKF(svo_packed_decode(&p, grid, n, &err) == SVO_OK, "%s: decode: %s", name, err.message);
+            check_means(name, &p, grid);
+            run_lod_rays(name, &p, grid, 300);
+            free(grid);
         }
         free(p.nodes);
         free(q);

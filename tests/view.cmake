@@ -45,3 +45,9 @@ if(TARGET svo_view)
   set_tests_properties(test_window PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS view
     ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR};SVO_WINDOW_PRELOAD=${SVO_WINDOW_PRELOAD}")
 endif()
+# Issue 16's level of detail (svo-view --lod) against supersampled references.
+if(TARGET svo_view AND TARGET svo-accuracy)
+  add_test(NAME test_lod COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_lod.sh)
+  set_tests_properties(test_lod PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS view
+    ENVIRONMENT "SVO_SOURCE_DIR=${PROJECT_SOURCE_DIR};SVO_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endif()

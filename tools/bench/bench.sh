@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/bench/bench.sh BUILD_DIR [core|noise|vdb|view|traversal|peers|batch|accuracy|all] [--quick|--full] - called by `tools/dev bench`.
+# tools/bench/bench.sh BUILD_DIR [core|noise|vdb|view|traversal|peers|batch|accuracy|lod|all] [--quick|--full] - called by `tools/dev bench`.
 # Benchmarks, not tests: figures go to stdout as tables; nothing here passes or fails on
 # speed. `core`: svo-gen and svo-pack at 32^3..512^3 with the thesis's noise parameters,
 # beside the thesis's Table 3.1.
@@ -13,8 +13,8 @@ for a in "$@"; do
     case "$a" in
     --quick) quick=1 ;;
     --full) full=1 ;;
-    core|noise|vdb|view|traversal|peers|batch|accuracy|all) what=$a ;;
-    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|traversal|peers|batch|accuracy|all, --quick, --full)" >&2; exit 2 ;;
+    core|noise|vdb|view|traversal|peers|batch|accuracy|lod|all) what=$a ;;
+    *) echo "bench: unknown argument '$a' (core|noise|vdb|view|traversal|peers|batch|accuracy|lod|all, --quick, --full)" >&2; exit 2 ;;
     esac
 done
 bin="$build/bin"
@@ -202,6 +202,8 @@ noise) noise ;;
 batch) sh "$(dirname "$0")/bench_batch.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
 # Speed against accuracy (tools/bench/bench_accuracy.sh; not part of all: minutes): --full adds 512^3.
 accuracy) sh "$(dirname "$0")/bench_accuracy.sh" "$build" $([ $full -eq 1 ] && echo --full) ;;
+# Level of detail against exact and supersampled references (tools/bench/bench_lod.sh; minutes).
+lod) sh "$(dirname "$0")/bench_lod.sh" "$build" $([ $quick -eq 1 ] && echo --quick) ;;
 view)
     if [ $quick -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --quick
     elif [ $full -eq 1 ]; then "$(dirname "$0")/bench_view.sh" "$build" --full

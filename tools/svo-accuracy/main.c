@@ -4,11 +4,15 @@
  * placement (svo_view_place), default camera and default sigma are svo-view's, so both look
  * at the same scene.
  *
- *   svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] -o REF.pfm
+ *   svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] [--eye X,Y,Z]
+ *                    [--target X,Y,Z] [--supersample N] -o REF.pfm
  *       tau of every pixel's ray, exact in double: nearest, the sum over voxels of density
  *       times the chord; --linear, the trilinear field of the texel centres (clamped at the
  *       edges as GL_CLAMP_TO_EDGE), integrated per dual cell by Simpson's rule, exact for
- *       the cubic the field is along a ray (well inside 1e-9 per cell).
+ *       the cubic the field is along a ray (well inside 1e-9 per cell). --eye and --target
+ *       as svo-view's (default: its default camera); --supersample N: the mean tau of N x N
+ *       rays through the centres of an N x N grid over the pixel (what the pixel covers:
+ *       --lod's reference).
  *   svo-accuracy range FILE.svo
  *       prints the largest density (svo-pack --tolerance takes fractions of it)
  *   svo-accuracy compare REF.pfm GOT.pfm BEHIND.png
@@ -31,9 +35,11 @@
  *       the lit image's reference (issue 15) and the error of a render against it: lit.c.
  */
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "lit.h"
 #include "svo_oracle_image.h"
@@ -130,13 +136,99 @@ static int write_pfm(const char *path, const float *v, int w, int h)
     return fclose(f) == 0;
 }
 
+/* Pixel (x, y) of the image plane (x, y real: the centre of pixel (i, j) is i + 0.5,
+ * j + 0.5), as svo_oracle_camera_dir's formula has it, normalized. */
+static void camera_dir_at(const svo_oracle_camera *c, double x, double y, double d[3])
+{
+    double w = c->width, h = c->height;
+    double sx = (2.0 * x - w) / w * c->tan_half * w / h, sy = (h - 2.0 * y) / h * c->tan_half;
+    double len = 0;
+    for (int a = 0; a < 3; a++) {
+        d[a] = c->fwd[a] + c->right[a] * sx + c->up[a] * sy;
+        len += d[a] * d[a];
+    }
+    len = sqrt(len);
+    for (int a = 0; a < 3; a++)
+        d[a] /= len;
+}
+
+static int parse3(const char *s, double v[3])
+{
+    char tail;
+    return sscanf(s, "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &tail) == 3 && isfinite(v[0]) &&
+           isfinite(v[1]) && isfinite(v[2]);
+}
+
+/* What the reference's threads share; each takes every step-th row from first. */
+typedef struct ref_job {
+    const grid *g;
+    const svo_oracle_camera *cam;
+    const double *eye, *box_lo, *box_hi, *plat_lo, *plat_hi;
+    int linear, ss, first, step;
+    float *tau;
+} ref_job;
+
+static void *ref_rows(void *arg)
+{
+    const ref_job *r = arg;
+    int w = r->cam->width, h = r->cam->height, ss = r->ss;
+    for (int j = r->first; j < h; j += r->step)
+        for (int i = 0; i < w; i++) {
+            double sum = 0;
+            for (int k = 0; k < ss * ss; k++) {
+                double d[3], t0, t1, p0, p1;
+                if (ss == 1)
+                    svo_oracle_camera_dir(r->cam, i, j, d);
+                else
+                    camera_dir_at(r->cam, i + (k % ss + 0.5) / ss, j + (k / ss + 0.5) / ss, d);
+                if (!svo_oracle_slab(r->eye, d, r->box_lo, r->box_hi, &t0, &t1) || t1 <= 0)
+                    continue;
+                if (svo_oracle_slab(r->eye, d, r->plat_lo, r->plat_hi, &p0, &p1) && p1 > 0 && p0 < t0)
+                    continue; /* the platform is in front */
+                sum += walk(r->g, r->eye, d, fmax(t0, 0.0), t1, r->linear);
+            }
+            r->tau[(size_t)j * w + i] = (float)(sum / (ss * ss));
+        }
+    return NULL;
+}
+
+/* The rows on every core (the sum of each pixel is the same whichever thread makes it). */
+static void ref_rows_parallel(const ref_job *job)
+{
+    enum { MAX_THREADS = 64 };
+    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    int n = cpus < 1 ? 1 : cpus > MAX_THREADS ? MAX_THREADS : (int)cpus;
+    pthread_t tid[MAX_THREADS];
+    ref_job jobs[MAX_THREADS];
+    int started = 0;
+    for (int t = 0; t < n; t++) {
+        jobs[t] = *job;
+        jobs[t].first = t;
+        jobs[t].step = n;
+    }
+    for (int t = 1; t < n && pthread_create(&tid[t], NULL, ref_rows, &jobs[t]) == 0; t++)
+        started = t;
+    for (int t = started + 1; t < n; t++) /* threads that did not start: their rows here */
+        ref_rows(&jobs[t]);
+    ref_rows(&jobs[0]);
+    for (int t = 1; t <= started; t++)
+        pthread_join(tid[t], NULL);
+}
+
 static int cmd_ref(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL;
-    int w = 320, h = 240, linear = 0;
-    double v = 0;
+    int w = 320, h = 240, linear = 0, ss = 1, has_eye = 0, has_target = 0;
+    double v = 0, eye[3], target[3];
     for (int i = 2; i < argc; i++) {
         if (!strcmp(argv[i], "--size") && i + 1 < argc && sscanf(argv[i + 1], "%dx%d", &w, &h) == 2)
+            i++;
+        else if (!strcmp(argv[i], "--eye") && i + 1 < argc && parse3(argv[i + 1], eye))
+            has_eye = 1, i++;
+        else if (!strcmp(argv[i], "--target") && i + 1 < argc && parse3(argv[i + 1], target))
+            has_target = 1, i++;
+        else if (!strcmp(argv[i], "--supersample") && i + 1 < argc && sscanf(argv[i + 1], "%d", &ss) == 1 &&
+                 ss >= 1 && ss <= 64)
             i++;
         else if (!strcmp(argv[i], "--volume-size") && i + 1 < argc)
             v = atof(argv[++i]);
@@ -152,7 +244,8 @@ static int cmd_ref(int argc, char **argv)
         }
     }
     if (!in || !out || w < 1 || h < 1) {
-        fprintf(stderr, "usage: svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] -o REF.pfm\n");
+        fprintf(stderr, "usage: svo-accuracy ref FILE.svo --size WxH [--volume-size V] [--linear] "
+                "[--eye X,Y,Z] [--target X,Y,Z] [--supersample N (1..64)] -o REF.pfm\n");
         return 2;
     }
     svo_packed p = {0};
@@ -171,6 +264,10 @@ static int cmd_ref(int argc, char **argv)
     }
     svo_view_state st;
     svo_view_state_defaults(&st, &pl, &p, w, h);
+    if (has_eye)
+        memcpy(st.eye, eye, sizeof eye);
+    if (has_target)
+        memcpy(st.target, target, sizeof target);
     grid g = {{p.dims[0], p.dims[1], p.dims[2]}, {0}, {0}, vox, st.sigma_scale};
     for (int a = 0; a < 3; a++) {
         g.lo[a] = pl.box_min[a];
@@ -185,16 +282,8 @@ static int cmd_ref(int argc, char **argv)
         phi[a] = pl.platform_c[a] + pl.platform_h[a];
     }
     float *tau = calloc((size_t)w * h, sizeof(float));
-    for (int j = 0; j < h; j++)
-        for (int i = 0; i < w; i++) {
-            double d[3], t0, t1, p0, p1;
-            svo_oracle_camera_dir(&cam, i, j, d);
-            if (!svo_oracle_slab(st.eye, d, pl.box_min, pl.box_max, &t0, &t1) || t1 <= 0)
-                continue;
-            if (svo_oracle_slab(st.eye, d, plo, phi, &p0, &p1) && p1 > 0 && p0 < t0)
-                continue; /* the platform is in front */
-            tau[(size_t)j * w + i] = (float)walk(&g, st.eye, d, fmax(t0, 0.0), t1, linear);
-        }
+    ref_job job = {&g, &cam, st.eye, pl.box_min, pl.box_max, plo, phi, linear, ss, 0, 1, tau};
+    ref_rows_parallel(&job);
     int ok = write_pfm(out, tau, w, h);
     if (!ok)
         fprintf(stderr, "svo-accuracy: cannot write %s\n", out);

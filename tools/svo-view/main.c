@@ -59,6 +59,9 @@ static void usage(FILE *f)
 "  --volume-only            only the smoke over the background: no platform, no sphere\n"
 "                           tracing (absorb: no shadow rays either, a plain volume\n"
 "                           renderer's work; scatter keeps the smoke's own shadows)\n"
+"  --lod F                  level of detail: a node smaller than F pixels' footprint is\n"
+"                           integrated whole at its mean density (absorb lighting, octree\n"
+"                           mode, lattice traversal; default 0: exact; docs/accuracy.md)\n"
 "  --no-ray-stop            rays integrate the whole volume instead of stopping at\n"
 "                           opacity 0.999 (exact optical depth everywhere; benchmarks)\n"
 "  --cpu                    render on the CPU (the same shader code compiled as C)\n"
@@ -148,7 +151,7 @@ enum {
     OPT_TARGET, OPT_LIGHT, OPT_FOV, OPT_FRAMES, OPT_THREADS, OPT_NO_SHADOWS, OPT_VOLUME_ONLY, OPT_NO_RAY_STOP, OPT_TILE,
     OPT_SCREENSHOT, OPT_OPTICAL_DEPTH, OPT_STATS, OPT_JSON, OPT_HELP, OPT_VERSION,
     OPT_LIGHTING, OPT_ALBEDO, OPT_LIGHT_DIR, OPT_LIGHT_COLOR, OPT_PHASE_G, OPT_AMBIENT,
-    OPT_BACKGROUND, OPT_RADIANCE, OPT_SHADOWS, OPT_SHADOW_STEP, OPT_SHADOW_DEPTH
+    OPT_BACKGROUND, OPT_RADIANCE, OPT_SHADOWS, OPT_SHADOW_STEP, OPT_SHADOW_DEPTH, OPT_LOD
 };
 
 static const struct option longopts[] = {
@@ -193,6 +196,7 @@ static const struct option longopts[] = {
     {"shadows", required_argument, 0, OPT_SHADOWS},
     {"shadow-step", required_argument, 0, OPT_SHADOW_STEP},
     {"shadow-depth", required_argument, 0, OPT_SHADOW_DEPTH},
+    {"lod", required_argument, 0, OPT_LOD},
     {0, 0, 0, 0}};
 
 /* What the parse_* functions return besides an exit code: the option was taken, or it is
@@ -269,6 +273,10 @@ static int parse_render_option(int c, const char *arg, svo_view_options *o)
         return ARG_TAKEN;
     case OPT_STEP:
         if (!svo_tool_parse_double(tool, "--step", arg, 1e-6, 1e6, &o->step))
+            return SVO_EXIT_USAGE;
+        return ARG_TAKEN;
+    case OPT_LOD:
+        if (!svo_tool_parse_double(tool, "--lod", arg, 0.0, SVO_VIEW_MAX_LOD, &o->lod))
             return SVO_EXIT_USAGE;
         return ARG_TAKEN;
     case OPT_FILTER:
@@ -415,6 +423,13 @@ static int check_options(const svo_view_options *o, int volume_size_set)
     if (o->no_shadows && o->shadows > 0 && o->shadows != 1 + SVO_SHADOWS_OFF)
         return svo_tool_usage_error(tool, "--shadows %s: not allowed with --no-shadows",
                                     svo_view_shadows_name(o->shadows - 1));
+    if (o->lod > 0.0 && o->lighting != 1 + SVO_LIGHTING_ABSORB)
+        return svo_tool_usage_error(tool, "--lod: only with --lighting absorb (the lit smoke reads "
+                                    "each leaf's own light)");
+    if (o->lod > 0.0 && o->mode == SVO_MODE_TEXTURE)
+        return svo_tool_usage_error(tool, "--lod: only with --mode octree");
+    if (o->lod > 0.0 && o->traversal != 0 && o->traversal != 1 + SVO_TRAVERSAL_LATTICE)
+        return svo_tool_usage_error(tool, "--lod: only with --traversal lattice");
     if (o->shadow_depth > 0 && ((o->shadows > 0 && o->shadows != 1 + SVO_SHADOWS_CACHE) ||
                                 o->no_shadows))
         return svo_tool_usage_error(tool, "--shadow-depth: only with --shadows cache");

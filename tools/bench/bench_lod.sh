@@ -1,0 +1,83 @@
+#!/bin/sh
+# tools/bench/bench_lod.sh BUILD_DIR [--quick] [--cpu] - level of detail (`tools/dev bench lod`).
+#
+# svo-view --lod F (issue 16) against the exact image, on the thesis's noise at 256^3 and
+# 512^3 (--quick: 128^3 and 256^3), 512x384, absorb lighting, no shadows, with the camera at
+# 1x, 4x and 16x the default distance (moved back along its own line). For each distance:
+# the exact image (--lod 0) and F = 0.5, 1, 2, 4, then the exact image again (the machine's
+# drift between the two), on the GPU and with --cpu, 5 frames after 1 warm-up each; and the
+# frame with the camera turned away from the volume (nothing but background: the floor every
+# frame pays). Errors of the optical depth against svo-accuracy's exact references in
+# double: the mean of 4 x 4 rays per pixel (what the pixel covers) and one ray per pixel.
+# One CSV row per render, BUILD_DIR/bench-lod/lod.csv:
+#   asset,distance,device,lod,frame_ms,nodes_mean,err4_mean,err4_max,psnr4,err1_mean
+set -eu
+if [ $# -lt 1 ]; then sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+build=$1
+shift
+assets="256 512" devices="--gpu --cpu"
+for a in "$@"; do
+    case "$a" in
+    --quick) assets="128 256" ;;
+    --cpu) devices=--cpu ;;
+    --full) ;;
+    *) echo "bench_lod.sh: unknown option $a (allowed: --quick, --cpu)" >&2; exit 2 ;;
+    esac
+done
+bin="$build/bin"
+for t in svo-gen svo-pack svo-view svo-accuracy; do
+    [ -x "$bin/$t" ] || { echo "bench_lod.sh: $bin/$t is missing: build first" >&2; exit 1; }
+done
+work="${SVO_BENCH_DIR:-$build/bench-lod}"
+mkdir -p "$work"
+size=512x384
+base="--headless --lighting absorb --no-shadows --size $size"
+csv="$work/lod.csv"
+echo "asset,distance,device,lod,frame_ms,nodes_mean,err4_mean,err4_max,psnr4,err1_mean" >"$csv"
+jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" | head -n 1; }
+
+echo "== lod: svo-view --lod F against exact, $size, absorb, no shadows; machine $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg)"
+printf '%-9s %4s %5s %5s | %9s %10s | %10s %10s %7s | %10s\n' asset dist dev lod frame_ms nodes/px \
+    err4_mean err4_max psnr4 err1_mean
+for n in $assets; do
+    f="$work/noise$n.svo"
+    if [ ! -f "$f" ]; then
+        "$bin/svo-gen" --res "$n" -o "$work/noise$n.svol" -q
+        "$bin/svo-pack" "$work/noise$n.svol" -o "$f" -q >/dev/null
+        rm -f "$work/noise$n.svol"
+    fi
+    "$bin/svo-view" $base --cpu --size 8x6 --json "$f" >"$work/d.json" 2>/dev/null
+    set -- $(sed -n 's/.*"eye": \[\([^]]*\)\], "target": \[\([^]]*\)\].*/\1 \2/p' "$work/d.json" | tr -d ,)
+    for k in 1 4 16; do
+        eye=$(awk -v k=$k -v ex="$1" -v ey="$2" -v ez="$3" -v tx="$4" -v ty="$5" -v tz="$6" \
+            'BEGIN { printf "%.17g,%.17g,%.17g", tx + k * (ex - tx), ty + k * (ey - ty), tz + k * (ez - tz) }')
+        away=$(awk -v k=$k -v ex="$1" -v ey="$2" -v ez="$3" -v tx="$4" -v ty="$5" -v tz="$6" \
+            'BEGIN { printf "%.17g,%.17g,%.17g", tx + (k + 1) * (ex - tx), ty + (k + 1) * (ey - ty), tz + (k + 1) * (ez - tz) }')
+        cam="--eye $eye --target $4,$5,$6"
+        "$bin/svo-accuracy" ref "$f" --size $size $cam --supersample 4 -o "$work/r4.pfm"
+        "$bin/svo-accuracy" ref "$f" --size $size $cam -o "$work/r1.pfm"
+        "$bin/svo-view" $base --cpu $cam --sigma-scale 1e-30 --screenshot "$work/behind.png" "$f" 2>/dev/null
+        for dev in $devices; do
+            d=${dev#--}
+            # The floor: the same camera looking away from the volume.
+            "$bin/svo-view" $base $dev --eye "$eye" --target "$away" --frames 5 --stats "$work/p.json" "$f" >/dev/null 2>&1 &&
+                printf '%-9s %4s %5s %5s | %9.2f\n' "noise$n" "${k}x" "$d" floor "$(jget median <"$work/p.json")"
+            for l in 0 0.5 1 2 4 0; do
+                if ! "$bin/svo-view" $base $dev $cam --lod $l --frames 5 --stats "$work/p.json" \
+                    --optical-depth "$work/p.pfm" "$f" >"$work/p.log" 2>&1; then
+                    echo "  skipped noise$n ${k}x $d lod $l: $(tail -n 1 "$work/p.log")" >&2
+                    continue
+                fi
+                ms=$(jget median <"$work/p.json")
+                nodes=$(sed -n 's/.*"nodes_visited": {"mean": \([^,]*\),.*/\1/p' "$work/p.json")
+                e4=$("$bin/svo-accuracy" compare "$work/r4.pfm" "$work/p.pfm" "$work/behind.png")
+                e1=$("$bin/svo-accuracy" compare "$work/r1.pfm" "$work/p.pfm" "$work/behind.png" | cut -d, -f1)
+                em=$(echo "$e4" | cut -d, -f1) ex=$(echo "$e4" | cut -d, -f2) ps=$(echo "$e4" | cut -d, -f5)
+                echo "noise$n,$k,$d,$l,$ms,$nodes,$em,$ex,$ps,$e1" >>"$csv"
+                printf '%-9s %4s %5s %5s | %9.2f %10.3f | %10.3g %10.3g %7.2f | %10.3g\n' "noise$n" "${k}x" "$d" "$l" \
+                    "$ms" "$nodes" "$em" "$ex" "$ps" "$e1"
+            done
+        done
+    done
+done
+echo "csv: $csv"
