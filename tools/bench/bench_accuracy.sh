@@ -189,17 +189,21 @@ EOF
 if command -v gnuplot >/dev/null 2>&1; then
     for a in $assets; do
         grep "^$a," "$csv" >"$work/$a.csv" || continue
+        # The exact octree: the asset's first row (tolerance 0, the tree's own depth).
+        head -n 1 "$work/$a.csv" >"$work/$a.exact.csv"
         { plot_axes "$work/accuracy_$a.png" 5 "mean |tau error| vs the exact reference" \
-              "$a: error against frame time" "inside top right"
+              "$a: error against frame time" "outside right top"
           cat <<EOF
 oct(t, m) = strcol(2) eq "octree" && (m == 0 ? \$6 == 0 : \$6 > 0) ? t : 1/0
 tex(f, r, t) = strcol(2) eq "texture" && strcol(3) eq f && strcol(4) eq r ? t : 1/0
-plot "$work/$a.csv" using (oct(\$8, 0)):(\$10 > 1e-9 ? \$10 : 1e-9) with points pt 7 ps 1.5 title "octree, tolerance 0 (full, coarser --max-depth)", \
-     "$work/$a.csv" using (oct(\$8, 1)):10 with points pt 5 ps 1.2 title "octree, --tolerance 1%, 5%, 20%", \
-     "$work/$a.csv" using (tex("nearest", "r32f", \$8)):10 with points pt 9 title "texture nearest R32F (--step)", \
-     "$work/$a.csv" using (tex("nearest", "r16f", \$8)):10 with points pt 8 title "texture nearest R16F", \
-     "$work/$a.csv" using (tex("linear", "r32f", \$8)):10 with points pt 11 title "texture linear R32F (vs trilinear)", \
-     "$work/$a.csv" using (tex("linear", "r16f", \$8)):10 with points pt 10 title "texture linear R16F (vs trilinear)"
+floor(e) = e > 1e-9 ? e : 1e-9
+plot "$work/$a.exact.csv" using 8:(floor(\$10)) with points pt 6 ps 3.5 lw 2 lc rgb "black" title "exact octree (tolerance 0, full depth)", \
+     "$work/$a.csv" using (oct(\$8, 0)):(floor(\$10)) with points pt 7 ps 1.5 lc rgb "#1f5fbf" title "octree, tolerance 0 (full, coarser --max-depth)", \
+     "$work/$a.csv" using (oct(\$8, 1)):10 with points pt 5 ps 1.2 lc rgb "#1f5fbf" title "octree, --tolerance 1%, 5%, 20%", \
+     "$work/$a.csv" using (tex("nearest", "r32f", \$8)):10 with linespoints pt 9 lc rgb "#d95f02" title "texture nearest R32F (--step)", \
+     "$work/$a.csv" using (tex("nearest", "r16f", \$8)):10 with points pt 8 lc rgb "#d95f02" title "texture nearest R16F", \
+     "$work/$a.csv" using (tex("linear", "r32f", \$8)):10 with linespoints pt 11 lc rgb "#1b9e77" title "texture linear R32F (vs trilinear)", \
+     "$work/$a.csv" using (tex("linear", "r16f", \$8)):10 with points pt 10 lc rgb "#1b9e77" title "texture linear R16F (vs trilinear)"
 EOF
         } | gnuplot
         echo "plot: $work/accuracy_$a.png"
@@ -208,10 +212,10 @@ EOF
               "$a, lit (scatter, volume only): error against frame time" "outside right top"
           cat <<EOF
 pick(m, sh, t) = strcol(2) eq m && strcol(3) eq sh ? t : 1/0
-plot "$work/$a.lit.csv" using (pick("octree", "ray", \$6)):(\$8 > 1e-9 ? \$8 : 1e-9) with points pt 7 ps 1.5 title "octree, shadow rays", \
-     "$work/$a.lit.csv" using (pick("octree", "cache", \$6)):8 with linespoints pt 5 title "octree, cache (default, -1, -2 levels)", \
-     "$work/$a.lit.csv" using (pick("texture", "ray", \$6)):8 with points pt 9 title "texture, shadow rays (--step)", \
-     "$work/$a.lit.csv" using (pick("texture", "cache", \$6)):8 with points pt 11 title "texture, cache (--step)"
+plot "$work/$a.lit.csv" using (pick("octree", "ray", \$6)):(\$8 > 1e-9 ? \$8 : 1e-9) with points pt 6 ps 3 lw 2 lc rgb "black" title "octree, shadow rays (the accuracy anchor)", \
+     "$work/$a.lit.csv" using (pick("octree", "cache", \$6)):8 with linespoints pt 5 lc rgb "#1f5fbf" title "octree, cache (default, -1, -2 levels)", \
+     "$work/$a.lit.csv" using (pick("texture", "ray", \$6)):8 with points pt 9 lc rgb "#d95f02" title "texture, shadow rays (--step)", \
+     "$work/$a.lit.csv" using (pick("texture", "cache", \$6)):8 with linespoints pt 11 lc rgb "#1b9e77" title "texture, cache (--step)"
 EOF
         } | gnuplot
         echo "plot: $work/lit_$a.png"

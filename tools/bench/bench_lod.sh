@@ -9,10 +9,11 @@
 # frame with the camera turned away from the volume (nothing but background: the floor every
 # frame pays). Errors of the optical depth against svo-accuracy's exact references in
 # double: the mean of 4 x 4 rays per pixel (what the pixel covers) and one ray per pixel.
-# One CSV row per render, BUILD_DIR/bench-lod/lod.csv:
+# One CSV row per render, BUILD_DIR/bench-lod/lod.csv, and a plot per asset and device
+# (lod_ASSET_DEVICE.png, gnuplot):
 #   asset,distance,device,lod,frame_ms,nodes_mean,err4_mean,err4_max,psnr4,err1_mean
 set -eu
-if [ $# -lt 1 ]; then sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+if [ $# -lt 1 ]; then sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
 build=$1
 shift
 assets="256 512" devices="--gpu --cpu"
@@ -80,4 +81,34 @@ for n in $assets; do
         done
     done
 done
+# One plot per asset and device: error against the 4x4 reference over frame time, a line
+# per camera distance from exact (ringed) through F = 0.5 .. 4.
+if command -v gnuplot >/dev/null 2>&1; then
+    for n in $assets; do
+        for dev in $devices; do
+            d=${dev#--}
+            grep "^noise$n,[0-9]*,$d," "$csv" >"$work/p.csv" || continue
+            gnuplot <<EOF
+set terminal pngcairo size 900,620 noenhanced font ",10"
+set output "$work/lod_noise${n}_$d.png"
+set datafile separator ","
+set logscale xy
+set xlabel "frame ms (median of 5, $size, $d; shared 2-core machine)"
+set ylabel "mean |tau error| vs 4x4 rays per pixel"
+set title "noise $n^3, --lod F: error against frame time (F = 0.5, 1, 2, 4 along each line)"
+set key outside right top box opaque
+set grid
+exact(k, t) = \$2 == k && \$4 == 0 ? t : 1/0
+lod(k, t) = \$2 == k && \$4 > 0 ? t : 1/0
+ks = "1 4 16"
+colours = "#d95f02 #1f5fbf #1b9e77"
+plot for [i = 1:3] "$work/p.csv" using (exact(word(ks, i) + 0, \$5)):7 with points pt 6 ps 3 lw 2 lc rgb "black" \
+         title (i == 1 ? "exact (--lod 0), ringed" : ""), \
+     for [i = 1:3] "$work/p.csv" using (lod(word(ks, i) + 0, \$5)):7 with linespoints pt 7 lc rgb word(colours, i) \
+         title "camera ".word(ks, i)."x the default distance"
+EOF
+            echo "plot: $work/lod_noise${n}_$d.png"
+        done
+    done
+fi
 echo "csv: $csv"
