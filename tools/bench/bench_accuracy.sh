@@ -196,9 +196,9 @@ if command -v gnuplot >/dev/null 2>&1; then
           cat <<EOF
 oct(t, m) = strcol(2) eq "octree" && (m == 0 ? \$6 == 0 : \$6 > 0) ? t : 1/0
 tex(f, r, t) = strcol(2) eq "texture" && strcol(3) eq f && strcol(4) eq r ? t : 1/0
-floor(e) = e > 1e-9 ? e : 1e-9
-plot "$work/$a.exact.csv" using 8:(floor(\$10)) with points pt 6 ps 3.5 lw 2 lc rgb "black" title "exact octree (tolerance 0, full depth)", \
-     "$work/$a.csv" using (oct(\$8, 0)):(floor(\$10)) with points pt 7 ps 1.5 lc rgb "#1f5fbf" title "octree, tolerance 0 (full, coarser --max-depth)", \
+clip(e) = e > 1e-9 ? e : 1e-9
+plot "$work/$a.exact.csv" using 8:(clip(\$10)) with points pt 6 ps 3.5 lw 2 lc rgb "black" title "exact octree (tolerance 0, full depth)", \
+     "$work/$a.csv" using (oct(\$8, 0)):(clip(\$10)) with points pt 7 ps 1.5 lc rgb "#1f5fbf" title "octree, tolerance 0 (full, coarser --max-depth)", \
      "$work/$a.csv" using (oct(\$8, 1)):10 with points pt 5 ps 1.2 lc rgb "#1f5fbf" title "octree, --tolerance 1%, 5%, 20%", \
      "$work/$a.csv" using (tex("nearest", "r32f", \$8)):10 with linespoints pt 9 lc rgb "#d95f02" title "texture nearest R32F (--step)", \
      "$work/$a.csv" using (tex("nearest", "r16f", \$8)):10 with points pt 8 lc rgb "#d95f02" title "texture nearest R16F", \
