@@ -36,7 +36,8 @@ static GLenum gl_take_error(void)
 
 /* Program index of a lighting, shadow method, mode and traversal: absorb's traversals, then
  * its texture mode; then scatter's with shadow rays (or none); then scatter's reading the
- * shadow cache, without split leaves and with them (splits: svo_scene.lighting.z). */
+ * shadow cache, without split leaves and with them (splits: svo_scene.lighting.z); last,
+ * with lod (--lod's K > 0 and its means uploaded), absorb's lattice traversal with SVO_LOD. */
 static int variant_of(int lighting, int shadows, int splits, int mode, int traversal, int lod)
 {
     if (lod && lighting == SVO_LIGHTING_ABSORB && mode == SVO_MODE_OCTREE &&

@@ -821,11 +821,14 @@ static void window_title(app *a, window *w)
         if (a->st.lighting == SVO_LIGHTING_SCATTER && a->st.shadows == SVO_SHADOWS_CACHE &&
             a->cache.rebuilt)
             snprintf(cache, sizeof cache, " (rebuilt in %.0f ms)", a->cache.ms);
+        char lod[48] = ""; /* --lod, where the keys left a mode that has it */
+        if (a->cpu.scene.shadow.z > 0.0f)
+            snprintf(lod, sizeof lod, " lod %.3g", a->st.lod);
         snprintf(title, sizeof title,
-                 "svo-view - %s%s%s - %s - shadows %s%s - %.1f fps (%.1f ms) - step %.3g - %s",
+                 "svo-view - %s%s%s%s - %s - shadows %s%s - %.1f fps (%.1f ms) - step %.3g - %s",
                  svo_view_mode_name(a->st.mode),
                  a->st.mode == SVO_MODE_OCTREE ? "/" : (a->filter_linear ? "/linear" : "/nearest"),
-                 a->st.mode == SVO_MODE_OCTREE ? svo_view_traversal_name(a->st.traversal) : "",
+                 a->st.mode == SVO_MODE_OCTREE ? svo_view_traversal_name(a->st.traversal) : "", lod,
                  a->st.lighting == SVO_LIGHTING_SCATTER ? "scatter"
                                                         : svo_view_composite_name(a->st.composite),
                  svo_view_shadows_name(a->st.shadows), cache, 1000.0 / w->last_ms, w->last_ms,
