@@ -149,17 +149,58 @@ size_t svo_shadow_cache_point_budget(int width, int height)
     return n > (double)SVO_SHADOW_CACHE_POINTS_MIN ? (size_t)n : SVO_SHADOW_CACHE_POINTS_MIN;
 }
 
+/* counts[D]: the points of the lists at level D (walk_tree's point_count), for every D of
+ * 1..the tree's depth, in one walk: a parent at level L is a point of level L, a leaf at
+ * level L a point, or 2^(3 (D - L)) split points (at most SVO_SHADOW_CACHE_SPLIT^3), of
+ * each level D >= L, the side table of each D growing as walk_tree's does, in the same
+ * pre-order. */
+static void count_levels(const svo_packed *p, size_t counts[SVO_MAX_DEPTH + 1])
+{
+    size_t table[SVO_MAX_DEPTH + 1];
+    memset(table, 0, sizeof table);
+    memset(counts, 0, (SVO_MAX_DEPTH + 1) * sizeof *counts);
+    int32_t base[SVO_MAX_DEPTH + 1];
+    int next[SVO_MAX_DEPTH + 1], depth = (int)p->depth, sp = 0;
+    base[0] = 0;
+    next[0] = 0;
+    while (sp >= 0) {
+        if (next[sp] == 8) {
+            sp--;
+            continue;
+        }
+        int level = sp + 1;
+        int32_t v = p->nodes[base[sp] + next[sp]++];
+        if (v > 0) {
+            counts[level]++;
+            if (level < depth && sp + 1 <= SVO_MAX_DEPTH) {
+                base[++sp] = v;
+                next[sp] = 0;
+            }
+        }
+        for (int d = level; v < 0 && d <= depth; d++) {
+            size_t n = d - level < 8 ? (size_t)1 << (d - level) : SVO_SHADOW_CACHE_SPLIT;
+            n = n < SVO_SHADOW_CACHE_SPLIT ? n : SVO_SHADOW_CACHE_SPLIT;
+            size_t need = 2 + n * n * n;
+            if (n <= 1 || table[d] + need > SVO_SHADOW_CACHE_TABLE_MAX) {
+                counts[d]++;
+            } else {
+                counts[d] += n * n * n;
+                table[d] += need;
+            }
+        }
+    }
+}
+
 svo_status svo_shadow_cache_default_depth(const svo_packed *p, size_t budget, int *depth, svo_error *err)
 {
     if (p->depth < 1)
         return svo_error_set(err, SVO_ERR_ARG, "the shadow cache of a tree of depth %u", (unsigned)p->depth);
     int d = (int)p->depth;
-    /* A counting walk per level tried, from the deepest: most trees stop after one or two. */
-    for (; d > 1 && p->int_count >= 8; d--) {
-        walk_out w = {0};
-        walk_tree(p, d, &w);
-        if (w.point_count <= budget)
-            break;
+    size_t counts[SVO_MAX_DEPTH + 1];
+    if (p->int_count >= 8) {
+        count_levels(p, counts);
+        while (d > 1 && counts[d] > budget)
+            d--;
     }
     *depth = d;
     return SVO_OK;

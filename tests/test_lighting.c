@@ -28,6 +28,7 @@
 #include "svo_packed.h"
 #include "svo_shared.h"
 #include "svo_volume.h"
+#include "shadow_cache.h"
 #include "svo_oracle_image.h"
 #include "testutil.h"
 
@@ -1067,6 +1068,46 @@ static void cache_default_depth(void)
     image_free(&b);
 }
 
+/* The default level's search counts every level's points in one walk: for each level D of
+ * a few trees (leaves per voxel, coarse leaves that split, both), the level it picks for a
+ * budget of exactly D's points (and one fewer) is the deepest whose lists (made per level by
+ * svo_shadow_cache_lists_make, a walk of their own) have at most that many. */
+static void cache_level_counts(void)
+{
+    const int d64[3] = {64, 64, 64}, d32[3] = {32, 32, 32};
+    const char *svos[3] = {write_grid("lc_sparse", GRID_SPARSE, d64, 0), write_grid("lc_box", GRID_BOX, d64, 0),
+                           write_grid("lc_block", GRID_BLOCK, d32, 0)};
+    for (int t = 0; t < 3; t++) {
+        svo_packed p = {0};
+        svo_error err = {0};
+        int read = svo_packed_read(svos[t], NULL, &p, NULL, &err) == SVO_OK;
+        CHECKF(read, "%s", err.message);
+        if (!read)
+            continue;
+        size_t counts[SVO_STACK_DEPTH + 1] = {0};
+        for (int dd = 1; dd <= (int)p.depth; dd++) {
+            svo_shadow_cache_lists l;
+            CHECKF(svo_shadow_cache_lists_make(&p, dd, &l, &err) == SVO_OK, "%s", err.message);
+            counts[dd] = l.point_count;
+            svo_shadow_cache_lists_free(&l);
+        }
+        int bad = 0;
+        for (int dd = 1; dd <= (int)p.depth; dd++)
+            for (size_t less = 0; less < 2; less++) {
+                size_t budget = counts[dd] - (counts[dd] > 0 ? less : 0);
+                int want = (int)p.depth, got = -1;
+                while (want > 1 && counts[want] > budget)
+                    want--;
+                CHECK(svo_shadow_cache_default_depth(&p, budget, &got, &err) == SVO_OK);
+                bad += got != want;
+            }
+        printf("cache level counts: %s, depth %u: levels %zu .. %zu points, %d wrong picks\n", svos[t],
+               (unsigned)p.depth, counts[1], counts[p.depth], bad);
+        CHECKF(bad == 0, "%s: the default level's counts differ from the lists'", svos[t]);
+        svo_packed_free(&p);
+    }
+}
+
 /* The cache's option errors: exit 2, one line naming the option. */
 static void cache_options(void)
 {
@@ -1101,6 +1142,7 @@ static int cmd_cache(void)
         return 1;
     cache_options();
     cache_default_depth();
+    cache_level_counts();
     int ref = reference_available();
     for (int g = 0; g < 1 + gl; g++) {
         const char *dev = g ? "--gpu" : "--cpu";
