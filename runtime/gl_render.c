@@ -37,15 +37,15 @@ static GLenum gl_take_error(void)
 /* Program index of a lighting, shadow method, mode and traversal: absorb's traversals, then
  * its texture mode; then scatter's with shadow rays (or none); then scatter's reading the
  * shadow cache, without split leaves and with them (splits: svo_scene.lighting.z); last,
- * with lod (--lod's K > 0 and its means uploaded), absorb's lattice traversal with SVO_LOD. */
+ * with lod (--lod's K > 0 and its means uploaded), the lattice traversal of each of those
+ * four with SVO_LOD. */
 static int variant_of(int lighting, int shadows, int splits, int mode, int traversal, int lod)
 {
-    if (lod && lighting == SVO_LIGHTING_ABSORB && mode == SVO_MODE_OCTREE &&
-        traversal == SVO_TRAVERSAL_LATTICE)
-        return SVO_GL_LOD_VARIANT;
     int base = lighting == SVO_LIGHTING_SCATTER ? SVO_TRAVERSAL_COUNT + 1 : 0;
     if (lighting == SVO_LIGHTING_SCATTER && shadows == SVO_SHADOWS_CACHE)
         base = (splits != 0 && mode == SVO_MODE_OCTREE ? 3 : 2) * (SVO_TRAVERSAL_COUNT + 1);
+    if (lod && mode == SVO_MODE_OCTREE && traversal == SVO_TRAVERSAL_LATTICE)
+        return SVO_GL_LOD_VARIANT + base / (SVO_TRAVERSAL_COUNT + 1);
     if (mode == SVO_MODE_TEXTURE)
         return base + SVO_TRAVERSAL_COUNT;
     return base + (traversal >= 0 && traversal < SVO_TRAVERSAL_COUNT ? traversal
@@ -60,10 +60,10 @@ static svo_status build_program(svo_gl_renderer *r, int variant, svo_error *err)
     svo_status s = svo_shader_expand("svo_view.comp", &src, err);
     if (s != SVO_OK)
         return s;
-    int lod = variant == SVO_GL_LOD_VARIANT;
+    int lod = variant >= SVO_GL_LOD_VARIANT;
     int k = lod ? SVO_TRAVERSAL_LATTICE : variant % (SVO_TRAVERSAL_COUNT + 1);
-    int block = lod ? 0 : variant / (SVO_TRAVERSAL_COUNT + 1);
-    int scatter = !lod && variant > SVO_TRAVERSAL_COUNT;
+    int block = lod ? variant - SVO_GL_LOD_VARIANT : variant / (SVO_TRAVERSAL_COUNT + 1);
+    int scatter = block > 0;
     char defs[400];
     int n = snprintf(defs, sizeof defs,
              "#define SVO_ONLY_LIGHTING %d\n#define SVO_ONLY_MODE %d\n#define SVO_ONLY_TRAVERSAL %d\n%s",
@@ -405,7 +405,7 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
     int octree = scene->mode.x == SVO_MODE_OCTREE && r->ssbo;
     svo_gl_bind_buffer(r, key, 0, octree ? r->ssbo : 0);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, SVO_MEANS_BINDING,
-                     v == SVO_GL_LOD_VARIANT ? r->means_ssbo : r->dummy_ssbo);
+                     v >= SVO_GL_LOD_VARIANT ? r->means_ssbo : r->dummy_ssbo);
     glActiveTexture(GL_TEXTURE0);
     int texture = scene->mode.x == SVO_MODE_TEXTURE && r->volume_tex;
     glBindTexture(GL_TEXTURE_3D, texture ? r->volume_tex : r->dummy_tex);

@@ -30,9 +30,9 @@ extern "C" {
 
 /* Programs: one per lighting (scatter three times: with shadow rays or none, reading the
  * shadow cache, and reading one with split leaves), mode and traversal (octree with each
- * traversal, then texture); last, absorb's lattice traversal with --lod (SVO_LOD). */
+ * traversal, then texture); last, the lattice traversal of each lighting with --lod (SVO_LOD). */
 #define SVO_GL_LOD_VARIANT (4 * (SVO_TRAVERSAL_COUNT + 1))
-#define SVO_GL_VARIANTS (SVO_GL_LOD_VARIANT + 1)
+#define SVO_GL_VARIANTS (SVO_GL_LOD_VARIANT + 4)
 
 typedef struct svo_gl_renderer {
     unsigned programs[SVO_GL_VARIANTS]; /* absorb's variants, then scatter's (rays, then the

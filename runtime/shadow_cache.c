@@ -70,7 +70,9 @@ static void emit_leaf(const svo_packed *p, const int32_t c[3], int32_t size, int
     w->table += need;
 }
 
-static void walk_tree(const svo_packed *p, int depth, walk_out *w)
+/* parents 1: every parent slot gets a value as well (--lod reads a node's): a point of its
+ * own down to the cache's level, a copy of its ancestor's there below it. */
+static void walk_tree(const svo_packed *p, int depth, int parents, walk_out *w)
 {
     walk_frame st[SVO_MAX_DEPTH + 1];
     int sp = 0;
@@ -89,17 +91,18 @@ static void walk_tree(const svo_packed *p, int depth, walk_out *w)
         int32_t slot = f->base + oct, v = p->nodes[slot];
         if (v == 0)
             continue;
-        if (v < 0 && level > depth) {
+        if (level > depth && (v < 0 || parents)) {
             if (w->copies) {
                 w->copies[2 * w->copy_count] = slot;
                 w->copies[2 * w->copy_count + 1] = f->anc;
             }
             w->copy_count++;
-            continue;
+            if (v < 0)
+                continue;
         }
         if (v < 0)
             emit_leaf(p, c, size, (int32_t)1 << ((int)p->depth - depth), slot, w);
-        else if (level == depth)
+        else if (level == depth || (parents && level < depth))
             emit_point(p, c, size, slot, w);
         if (v > 0 && level < (int)p->depth && sp + 1 <= SVO_MAX_DEPTH) {
             walk_frame *g = &st[++sp];
@@ -111,8 +114,8 @@ static void walk_tree(const svo_packed *p, int depth, walk_out *w)
     }
 }
 
-svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, svo_shadow_cache_lists *out,
-                                       svo_error *err)
+svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, int parents,
+                                       svo_shadow_cache_lists *out, svo_error *err)
 {
     memset(out, 0, sizeof *out);
     if (depth == 0)
@@ -123,7 +126,7 @@ svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, svo_shado
                              depth, (unsigned)p->depth);
     walk_out w = {0};
     if (p->int_count >= 8)
-        walk_tree(p, depth, &w);
+        walk_tree(p, depth, parents, &w);
     out->depth = depth;
     out->points = malloc((w.point_count ? w.point_count : 1) * 4 * sizeof(int32_t));
     out->copies = malloc((w.copy_count ? w.copy_count : 1) * 2 * sizeof(int32_t));
@@ -135,7 +138,7 @@ svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, svo_shado
     }
     walk_out fill = {out->points, out->copies, out->splits, 0, 0, 0, 0};
     if (p->int_count >= 8)
-        walk_tree(p, depth, &fill);
+        walk_tree(p, depth, parents, &fill);
     out->point_count = fill.point_count;
     out->copy_count = fill.copy_count;
     out->split_count = fill.split_count;

@@ -4,7 +4,7 @@
  * shader's functions compiled as C, over threads.
  *
  *   svo_shadow_cache_lists l;
- *   svo_shadow_cache_lists_make(&packed, 0, &l, &err);       // 0: per leaf (the tree's depth)
+ *   svo_shadow_cache_lists_make(&packed, 0, 0, &l, &err);    // 0: per leaf (the tree's depth)
  *   float *cache;                                            // l.count floats
  *   svo_shadow_cache_octree_alloc(&l, packed.int_count, &cache, &err);
  *   svo_shadow_cache_cpu_rebuild(&ctx, &l, cache, 0, &err);   // ctx.scene: the frame's scene
@@ -44,10 +44,13 @@ typedef struct svo_shadow_cache_lists {
 #define SVO_SHADOW_CACHE_TABLE_MAX ((size_t)1 << 24)
 
 /* The lists of a valid tree for the cache at level depth (0: the tree's depth, one value per
- * leaf); SVO_ERR_ARG (message "--shadow-depth ...") when depth is past the tree's,
+ * leaf); parents 1: every parent's slot gets a T_light too (for --lod, which integrates a
+ * node whole and reads its slot): a point at its cube's centre down to level depth, its
+ * ancestor's value at that level below it (without, parents' slots hold 1 or their level's
+ * value). SVO_ERR_ARG (message "--shadow-depth ...") when depth is past the tree's,
  * SVO_ERR_NOMEM. On failure *out is empty. */
-svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, svo_shadow_cache_lists *out,
-                                       svo_error *err);
+svo_status svo_shadow_cache_lists_make(const svo_packed *p, int depth, int parents,
+                                       svo_shadow_cache_lists *out, svo_error *err);
 void svo_shadow_cache_lists_free(svo_shadow_cache_lists *l);
 
 /* The default level (no --shadow-depth): the deepest whose lists have at most the point

@@ -183,12 +183,10 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
         return svo_error_set(err, SVO_ERR_ARG, "--shadow-depth: %d is not allowed (allowed: 1..%u, "
                              "the tree's depth)", o->shadow_depth, (unsigned)a->packed.depth);
     a->st.shadow_depth = o->shadow_depth;
-    /* --lod integrates nodes whole where exact absorb lighting reads leaves: nothing else has
-     * it (svo-view's options refuse the others; this is the library's own check). */
-    if (o->lod > 0.0 && (a->st.lighting != SVO_LIGHTING_ABSORB || a->st.mode != SVO_MODE_OCTREE ||
-                         a->st.traversal != SVO_TRAVERSAL_LATTICE))
-        return svo_error_set(err, SVO_ERR_ARG, "--lod: only with absorb lighting, octree mode and "
-                             "the lattice traversal");
+    /* --lod integrates nodes whole in the lattice traversal: nothing else has it (svo-view's
+     * options refuse the others; this is the library's own check). */
+    if (o->lod > 0.0 && (a->st.mode != SVO_MODE_OCTREE || a->st.traversal != SVO_TRAVERSAL_LATTICE))
+        return svo_error_set(err, SVO_ERR_ARG, "--lod: only with octree mode and the lattice traversal");
     a->st.lod = o->lod;
     a->filter_linear = o->filter_linear;
     a->cpu.tex_linear = o->filter_linear;
@@ -279,7 +277,7 @@ static svo_status app_cache_make(app *a, int mode, svo_error *err)
             s = svo_shadow_cache_default_depth(
                 &a->packed, svo_shadow_cache_point_budget(a->frame.width, a->frame.height), &depth, err);
         if (s == SVO_OK)
-            s = svo_shadow_cache_lists_make(&a->packed, depth, &c->lists, err);
+            s = svo_shadow_cache_lists_make(&a->packed, depth, a->st.lod > 0.0, &c->lists, err);
         if (s == SVO_OK && a->use_gpu)
             s = svo_gl_shadow_cache_octree(&c->gl, &a->gr, &c->lists, a->packed.int_count, err);
         else if (s == SVO_OK)

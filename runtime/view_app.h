@@ -55,7 +55,7 @@ typedef struct svo_view_options {
     int shadow_depth;     /* --shadow-depth: the octree's shadow cache's level, 1..the tree's
                              depth (more: SVO_ERR_ARG, "--shadow-depth: ..."); 0: the depth */
     double lod;           /* --lod F: nodes under F pixels' footprint integrated whole at
-                             their mean (absorb, octree, lattice; else SVO_ERR_ARG); 0: exact */
+                             their mean (octree mode, lattice traversal; else SVO_ERR_ARG); 0: exact */
     int volume_only;      /* --volume-only: the smoke over the background, no platform */
     int no_ray_stop;      /* --no-ray-stop: integrate whole rays (no stop at opacity 0.999) */
     int tile;             /* GPU tile edge in pixels; 0: 128 */

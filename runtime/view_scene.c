@@ -550,8 +550,7 @@ svo_status svo_view_scene_fill(const svo_view_placement *pl, const svo_view_stat
         return svo_error_set(err, SVO_ERR_ARG, "--lod: %g is not allowed (allowed: 0..%g)", st->lod,
                              SVO_VIEW_MAX_LOD);
     double cell = fmax(pl->cell[0], fmax(pl->cell[1], pl->cell[2]));
-    if (st->lod > 0.0 && st->lighting == SVO_LIGHTING_ABSORB && st->mode == SVO_MODE_OCTREE &&
-        st->traversal == SVO_TRAVERSAL_LATTICE)
+    if (st->lod > 0.0 && st->mode == SVO_MODE_OCTREE && st->traversal == SVO_TRAVERSAL_LATTICE)
         out->shadow.z = finite_float(st->lod * 2.0 * th / (double)st->height / cell);
     return SVO_OK;
 }

@@ -85,7 +85,7 @@ typedef struct svo_view_state {
     double shadow_step;    /* texture mode's shadow-ray step, scene units; 0: twice step */
     int shadow_depth;      /* the octree's shadow cache's level (shadow_cache.h); 0: per leaf */
     double lod;            /* --lod F: a node under F pixels' footprint is integrated whole
-                              at its mean (absorb, octree mode, lattice traversal); 0: off */
+                              at its mean (octree mode, lattice traversal); 0: off */
 } svo_view_state;
 
 #define SVO_VIEW_DEFAULT_VOLUME_SIZE 8.0

@@ -115,8 +115,8 @@ SVO_STRUCT_END(svo_lit_march)
  * the box, svo_rebase_segment) and direction d, the unit scene direction sd, t0, the
  * scene distance from the eye (the scene's origin) to o, tau0, the optical depth of the
  * part already integrated by earlier passes, the pass's budget of work (nodes read plus
- * samples taken, shadow rays' included) after which it pauses, and in texture mode the
- * step of the march's grid it starts at. */
+ * samples taken, shadow rays' included) after which it pauses, in texture mode the step
+ * of the march's grid it starts at, and --lod's K (svo_scene.shadow.z; 0: exact). */
 SVO_STRUCT_BEGIN(svo_lit_ray)
     svo_vec3 o;
     svo_vec3 d;
@@ -125,6 +125,7 @@ SVO_STRUCT_BEGIN(svo_lit_ray)
     float tau0;
     int budget;
     int first_step;
+    float lod;
 SVO_STRUCT_END(svo_lit_ray)
 
 #if !defined(SVO_ONLY_LIGHTING) || SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
@@ -397,7 +398,13 @@ SVO_INLINE svo_lit_march svo_lit_begin(svo_lit_march r)
     return r;
 }
 
-/* The lit instances of the traversals: their leaf step is svo_lit_leaf. */
+/* The lit instances of the traversals: their leaf step is svo_lit_leaf. With --lod (the C
+ * build, and GLSL programs built with SVO_LOD) the lattice traversal integrates a node
+ * smaller than K times its distance from the eye whole, its slot's T_light being the node's
+ * (svo_shadow_cache_lists_make's parents). */
+#if !defined(SVO_GLSL) || defined(SVO_LOD)
+#define SVO_TRAV_LOD(hs, t) (svo_itof(hs) < lit.lod * (lit.t0 + (t)))
+#endif
 #define SVO_TRAV_RESULT svo_lit_march
 #define SVO_TRAV_PARAMS , svo_lit_ray lit
 #define SVO_TRAV_INIT(r) r = svo_lit_begin(r)
@@ -422,6 +429,7 @@ SVO_INLINE svo_lit_march svo_lit_begin(svo_lit_march r)
 #undef SVO_TRAV_HDDA
 #undef SVO_TRAV_LATTICE
 #undef SVO_TRAV_TEXTURE
+#undef SVO_TRAV_LOD
 
 /* Texture mode's lit march over the re-based ray b from the ray's first_step, its t_end
  * the step to go on from. */
@@ -453,6 +461,7 @@ SVO_INLINE svo_lit_march svo_integrate_lit(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d,
     lr.tau0 = tau0;
     lr.budget = budget;
     lr.first_step = t > 0.0f ? svo_ftoi(t) : 0;
+    lr.lod = SVO_SCENE.shadow.z;
     if (b.hit == 0) {
         svo_lit_march r;
         r.tau = 0.0f;

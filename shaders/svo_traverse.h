@@ -229,7 +229,8 @@ SVO_INLINE int svo_stack_depth(int depth)
  * does anything, which leaves the optical depth's code as it was. The lattice traversal
  * also takes SVO_TRAV_LOD(hs, t): when defined and true for a parent whose cube (edge hs
  * voxels) the ray enters at t, the parent is integrated as one leaf of its mean density
- * (svo_integrate_segment_lod below). */
+ * (svo_integrate_segment_lod below; svo_light.h's lit instance), its own slot passed to
+ * SVO_TRAV_LEAF. */
 #define SVO_TRAV_RESULT svo_march
 #define SVO_TRAV_PARAMS
 #define SVO_TRAV_INIT(r)

@@ -232,9 +232,10 @@ SVO_INLINE SVO_TRAV_RESULT SVO_TRAV_LATTICE(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d
         int v = SVO_NODE(base + (c ^ a));
         r.nodes++;
 #ifdef SVO_TRAV_LOD
-        /* Level of detail: a parent small enough for the ray's footprint is one leaf of its
-         * mean density (in leaf units: -v of a leaf). */
-        float whole = (v > 0 && v <= node_count - 8 && SVO_TRAV_LOD(hs, svo_maxf(ce0, tmin)))
+        /* Level of detail: a parent small enough for the ray's footprint where the ray
+         * enters it is one leaf of its mean density (in leaf units: -v of a leaf). Decided
+         * at its entry, not at tmin, so a pass that goes on inside it decides as the first. */
+        float whole = (v > 0 && v <= node_count - 8 && SVO_TRAV_LOD(hs, ce0))
                           ? SVO_MEAN(v >> 3) : -1.0f;
 #define SVO_LATTICE_IS_LEAF (v < 0 || whole >= 0.0f)
 #define SVO_LATTICE_VALUE (v < 0 ? -svo_itof(v) : whole)

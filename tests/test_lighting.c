@@ -1071,7 +1071,8 @@ static void cache_default_depth(void)
 /* The default level's search counts every level's points in one walk: for each level D of
  * a few trees (leaves per voxel, coarse leaves that split, both), the level it picks for a
  * budget of exactly D's points (and one fewer) is the deepest whose lists (made per level by
- * svo_shadow_cache_lists_make, a walk of their own) have at most that many. */
+ * svo_shadow_cache_lists_make, a walk of their own) have at most that many. And the lists
+ * for --lod hold a point more per parent above D and a copy more per parent below it. */
 static void cache_level_counts(void)
 {
     const int d64[3] = {64, 64, 64}, d32[3] = {32, 32, 32};
@@ -1087,7 +1088,7 @@ static void cache_level_counts(void)
         size_t counts[SVO_STACK_DEPTH + 1] = {0};
         for (int dd = 1; dd <= (int)p.depth; dd++) {
             svo_shadow_cache_lists l;
-            CHECKF(svo_shadow_cache_lists_make(&p, dd, &l, &err) == SVO_OK, "%s", err.message);
+            CHECKF(svo_shadow_cache_lists_make(&p, dd, 0, &l, &err) == SVO_OK, "%s", err.message);
             counts[dd] = l.point_count;
             svo_shadow_cache_lists_free(&l);
         }
@@ -1104,6 +1105,36 @@ static void cache_level_counts(void)
         printf("cache level counts: %s, depth %u: levels %zu .. %zu points, %d wrong picks\n", svos[t],
                (unsigned)p.depth, counts[1], counts[p.depth], bad);
         CHECKF(bad == 0, "%s: the default level's counts differ from the lists'", svos[t]);
+        /* --lod's lists: a point more for each parent above the level, a copy more for each
+         * below it (parents per level counted here by a walk of the test's own). */
+        size_t per_level[SVO_STACK_DEPTH + 2] = {0};
+        struct { size_t base; int next; } st[SVO_STACK_DEPTH + 1] = {{0, 0}};
+        for (int sp = 0; sp >= 0;) {
+            if (st[sp].next == 8) {
+                sp--;
+                continue;
+            }
+            int32_t v = p.nodes[st[sp].base + (size_t)st[sp].next++];
+            if (v > 0) {
+                per_level[sp + 1]++;
+                st[++sp].base = (size_t)v;
+                st[sp].next = 0;
+            }
+        }
+        for (int dd = 1; dd <= (int)p.depth; dd++) {
+            svo_shadow_cache_lists a, b;
+            CHECK(svo_shadow_cache_lists_make(&p, dd, 0, &a, &err) == SVO_OK);
+            CHECK(svo_shadow_cache_lists_make(&p, dd, 1, &b, &err) == SVO_OK);
+            size_t above = 0, below = 0;
+            for (int k = 1; k <= (int)p.depth; k++)
+                *(k < dd ? &above : &below) += k == dd ? 0 : per_level[k];
+            CHECKF(b.point_count == a.point_count + above && b.copy_count == a.copy_count + below &&
+                   b.count == a.count, "%s level %d: with parents %zu points, %zu copies; without %zu, %zu; "
+                   "parents above %zu, below %zu", svos[t], dd, b.point_count, b.copy_count, a.point_count,
+                   a.copy_count, above, below);
+            svo_shadow_cache_lists_free(&a);
+            svo_shadow_cache_lists_free(&b);
+        }
         svo_packed_free(&p);
     }
 }

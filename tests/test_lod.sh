@@ -4,9 +4,10 @@
 # optical depth with --lod 1 against svo-accuracy's exact references in double: the mean of
 # 4 x 4 rays per pixel (what a pixel covers) and one ray per pixel. The level-of-detail image
 # must be closer to the first than the exact image is, and differ from the second (it is not
-# the exact image); the exact image must match the one-ray reference. GL (llvmpipe) and
-# --cpu must agree (one shader source). Refusals: a bad F, and the lighting, mode and
-# traversal --lod does not have. The traversal itself is checked against block means in
+# the exact image); the exact image must match the one-ray reference. The same for the lit
+# smoke (its cache and shadow rays) against svo-accuracy lit --supersample 4. GL (llvmpipe)
+# and --cpu must agree (one shader source). Refusals: a bad F, and the mode and traversal
+# --lod does not have. The traversal itself is checked against block means in
 # test_traverse_header.
 set -u
 bin="$SVO_BINARY_DIR/bin"
@@ -66,6 +67,31 @@ else
     bad "GL --lod 1: $(cat "$tmp/g.err")"
 fi
 
+# The lit smoke (scatter, volume only, whole rays, as svo-accuracy lit has it) with its
+# cache and with shadow rays: --lod 1 closer than exact to the mean radiance of 4 x 4 rays
+# per pixel, GL = --cpu.
+lit="--headless --volume-only --no-ray-stop --size $size $cam"
+"$acc" lit "$tmp/n.svo" --size $size $cam --supersample 4 -o "$tmp/l4.pfm" ||
+    { echo "FAIL the lit reference"; exit 1; }
+for sh in cache ray; do
+    for l in 0 1; do
+        "$view" $lit --cpu --shadows $sh --lod $l --radiance "$tmp/lc$l.pfm" "$tmp/n.svo" 2>"$tmp/e.txt" ||
+            bad "lit --cpu --shadows $sh --lod $l: $(cat "$tmp/e.txt")"
+    done
+    m0=$("$acc" lit-compare "$tmp/l4.pfm" "$tmp/lc0.pfm" | cut -d, -f1)
+    m1=$("$acc" lit-compare "$tmp/l4.pfm" "$tmp/lc1.pfm" | cut -d, -f1)
+    echo "lit, shadows $sh: mean |colour error| against 4x4 rays: exact $m0, --lod 1 $m1"
+    awk -v a="$m1" -v b="$m0" 'BEGIN { exit !(a < 0.8 * b) }' && ok "lit $sh: --lod 1 closer to the 4x4 reference" ||
+        bad "lit $sh: --lod 1 ($m1) not closer than 0.8 x exact ($m0)"
+    if "$view" $lit --gpu --shadows $sh --lod 1 --radiance "$tmp/lg1.pfm" "$tmp/n.svo" 2>"$tmp/g.err"; then
+        x=$("$acc" lit-compare "$tmp/lc1.pfm" "$tmp/lg1.pfm" | cut -d, -f2)
+        awk -v a="$x" 'BEGIN { exit !(a < 1e-4) }' && ok "lit $sh: GL and --cpu agree with --lod 1 (max $x)" ||
+            bad "lit $sh: GL and --cpu differ by $x with --lod 1"
+    elif [ "${SVO_TEST_ALLOW_NO_GL:-0}" != 1 ]; then
+        bad "GL lit --lod 1: $(cat "$tmp/g.err")"
+    fi
+done
+
 # Refusals: exit 2, one line naming --lod, nothing written.
 refuse() {
     rm -f "$tmp/x.png"
@@ -81,8 +107,7 @@ refuse --lighting absorb --lod -1
 refuse --lighting absorb --lod nan
 refuse --lighting absorb --lod 1e7
 refuse --lighting absorb --lod x
-refuse --lod 1
-refuse --lighting absorb --lod 1 --mode texture
+refuse --lod 1 --mode texture
 refuse --lighting absorb --lod 1 --traversal revelles
 [ $fails = 0 ] && echo "test_lod: all passed" || echo "test_lod: $fails failed"
 [ $fails = 0 ]

@@ -41,6 +41,20 @@ void svo_oracle_camera_ray(const svo_oracle_camera *c, int i, int j, double d[3]
         d[a] = c->fwd[a] + c->right[a] * sx + c->up[a] * sy;
 }
 
+void svo_oracle_camera_dir_at(const svo_oracle_camera *c, double x, double y, double d[3])
+{
+    double w = c->width, h = c->height;
+    double sx = (2.0 * x - w) / w * c->tan_half * w / h, sy = (h - 2.0 * y) / h * c->tan_half;
+    double l = 0.0;
+    for (int a = 0; a < 3; a++) {
+        d[a] = c->fwd[a] + c->right[a] * sx + c->up[a] * sy;
+        l += d[a] * d[a];
+    }
+    l = sqrt(l);
+    for (int a = 0; a < 3; a++)
+        d[a] /= l;
+}
+
 void svo_oracle_camera_dir(const svo_oracle_camera *c, int i, int j, double d[3])
 {
     svo_oracle_camera_ray(c, i, j, d);

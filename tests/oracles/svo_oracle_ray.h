@@ -35,6 +35,10 @@ void svo_oracle_camera_ray(const svo_oracle_camera *c, int i, int j, double d[3]
 /* The same direction, normalized. */
 void svo_oracle_camera_dir(const svo_oracle_camera *c, int i, int j, double d[3]);
 
+/* The normalized direction through the image plane's point (x, y), in pixels from the top
+ * left corner (pixel (i, j)'s centre is (i + 0.5, j + 0.5)): supersampling. */
+void svo_oracle_camera_dir_at(const svo_oracle_camera *c, double x, double y, double d[3]);
+
 /* [*t0, *t1] of the ray o + t d inside the box [lo, hi) per axis; a zero component of d
  * tests the position (half-open; a NaN one is outside). Returns *t0 < *t1; both are always
  * written (+inf and -inf when a zero component's position is outside). */

@@ -12,8 +12,10 @@
 # One CSV row per render, BUILD_DIR/bench-lod/lod.csv, and a plot per asset and device
 # (lod_ASSET_DEVICE.png, gnuplot):
 #   asset,distance,device,lod,frame_ms,nodes_mean,err4_mean,err4_max,psnr4,err1_mean
+# Then the lit smoke at 256^3 (lod_lit.csv): asset,distance,device,lod,frame_ms,cache_ms,
+#   mean_abs,max_abs,psnr8 against svo-accuracy lit --supersample 4.
 set -eu
-if [ $# -lt 1 ]; then sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+if [ $# -lt 1 ]; then sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
 build=$1
 shift
 assets="256 512" devices="--gpu --cpu"
@@ -111,4 +113,38 @@ EOF
         done
     done
 fi
-echo "csv: $csv"
+# The lit smoke (scatter, its default cache, --volume-only --no-ray-stop as svo-accuracy lit
+# has it) on the 256^3 noise (--quick: 128^3) from 4x and 16x: mean |colour error| against
+# the mean radiance of 4 x 4 rays per pixel (svo-accuracy lit --supersample 4; minutes).
+lcsv="$work/lod_lit.csv"
+echo "asset,distance,device,lod,frame_ms,cache_ms,mean_abs,max_abs,psnr8" >"$lcsv"
+n=256
+[ "$assets" = "128 256" ] && n=128
+f="$work/noise$n.svo"
+if [ -f "$f" ]; then
+    echo "== lod, lit: scatter with its cache, volume only, whole rays, noise $n^3"
+    printf '%-9s %4s %5s %5s | %9s %9s | %10s %10s %7s\n' asset dist dev lod frame_ms cache_ms mean_abs max_abs psnr8
+    "$bin/svo-view" $base --cpu --size 8x6 --json "$f" >"$work/d.json" 2>/dev/null
+    set -- $(sed -n 's/.*"eye": \[\([^]]*\)\], "target": \[\([^]]*\)\].*/\1 \2/p' "$work/d.json" | tr -d ,)
+    for k in 4 16; do
+        eye=$(awk -v k=$k -v ex="$1" -v ey="$2" -v ez="$3" -v tx="$4" -v ty="$5" -v tz="$6" \
+            'BEGIN { printf "%.17g,%.17g,%.17g", tx + k * (ex - tx), ty + k * (ey - ty), tz + k * (ez - tz) }')
+        cam="--eye $eye --target $4,$5,$6"
+        "$bin/svo-accuracy" lit "$f" --size $size $cam --supersample 4 -o "$work/l4.pfm"
+        for dev in $devices; do
+            d=${dev#--}
+            for l in 0 1 2 0; do
+                "$bin/svo-view" --headless --volume-only --no-ray-stop --size $size $dev $cam --lod $l --frames 5 \
+                    --stats "$work/p.json" --radiance "$work/p.pfm" "$f" >"$work/p.log" 2>&1 || continue
+                ms=$(jget median <"$work/p.json")
+                cms=$(jget cache_ms <"$work/p.json")
+                e=$("$bin/svo-accuracy" lit-compare "$work/l4.pfm" "$work/p.pfm")
+                em=$(echo "$e" | cut -d, -f1) ex=$(echo "$e" | cut -d, -f2) ps=$(echo "$e" | cut -d, -f5)
+                echo "noise$n,$k,$d,$l,$ms,$cms,$em,$ex,$ps" >>"$lcsv"
+                printf '%-9s %4s %5s %5s | %9.2f %9.1f | %10.3g %10.3g %7.2f\n' "noise$n" "${k}x" "$d" "$l" "$ms" "$cms" \
+                    "$em" "$ex" "$ps"
+            done
+        done
+    done
+fi
+echo "csv: $csv $lcsv"

@@ -25,6 +25,8 @@
  *         --ambient R,G,B (0.15 each)  --background R,G,B (0.18,0.22,0.30)
  *         --sigma-scale S (svo_view_default_sigma)  --eye X,Y,Z --target X,Y,Z --fov DEG
  *         --volume-size V | --world-units  --up AXIS  --subsamples N (16; 16..65536)
+ *         --supersample N (1; 1..64): the mean radiance of N x N rays per pixel, through
+ *         the centres of an N x N grid over it (what the pixel covers: --lod's reference)
  *         --threads N (0: one per online CPU; the image does not depend on it)
  *   svo-accuracy lit-compare REF.pfm GOT.pfm [--max-abs E]
  *       prints "mean_abs,max_abs,mean_abs8,max_abs8,psnr8,worst_i,worst_j": the mean and
@@ -66,7 +68,7 @@ typedef struct lit_options {
     double light[3], light_dir[3], light_color[3], ambient[3], background[3];
     double eye[3], target[3];
     double albedo, phase_g, sigma, fov, volume_size;
-    int subsamples, threads;
+    int subsamples, threads, supersample;
 } lit_options;
 
 /* What a pixel needs, resolved: the grid, the lattice map, the camera and the light. */
@@ -84,6 +86,7 @@ typedef struct lit_scene {
     double light_color[3], ambient[3], background[3];
     double albedo, g, sigma;
     int subsamples;
+    int supersample;        /* rays per pixel per axis (the mean of their radiance) */
 } lit_scene;
 
 /* ---- the lattice walk ---- */
@@ -229,11 +232,12 @@ static void scatter_piece(const lit_scene *s, const double d[3], const double ld
     }
 }
 
-/* Pixel (i, j), j = 0 the top row, through svo-view's pinhole camera (docs/viewer.md). */
-static void lit_pixel(const lit_scene *s, int i, int j, double c[3])
+/* The ray through the image plane's point (x, y) (pixel (i, j)'s centre is i + 0.5,
+ * j + 0.5), j = 0 the top row, through svo-view's pinhole camera (docs/viewer.md). */
+static void lit_ray(const lit_scene *s, double x, double y, double c[3])
 {
     double d[3], ld[3];
-    svo_oracle_camera_dir(&s->cam, i, j, d);
+    svo_oracle_camera_dir_at(&s->cam, x, y, d);
     to_lattice_dir(s->m, d, ld);
     c[0] = c[1] = c[2] = 0.0;
     double tcam = 1.0, tau = 0.0, ta, tb, rho;
@@ -254,6 +258,21 @@ static void lit_pixel(const lit_scene *s, int i, int j, double c[3])
     }
     for (int ch = 0; ch < 3; ch++)
         c[ch] += tcam * s->background[ch];
+}
+
+/* Pixel (i, j): one ray through its centre, or the mean of the supersample grid's. */
+static void lit_pixel(const lit_scene *s, int i, int j, double c[3])
+{
+    int n = s->supersample > 1 ? s->supersample : 1;
+    c[0] = c[1] = c[2] = 0.0;
+    for (int k = 0; k < n * n; k++) {
+        double one[3];
+        lit_ray(s, i + (k % n + 0.5) / n, j + (k / n + 0.5) / n, one);
+        for (int ch = 0; ch < 3; ch++)
+            c[ch] += one[ch];
+    }
+    for (int ch = 0; ch < 3; ch++)
+        c[ch] /= (double)(n * n);
 }
 
 /* ---- rendering on threads ---- */
@@ -365,6 +384,7 @@ static svo_status lit_load(const lit_options *o, svo_packed *p, float **vox, lit
     s->g = o->phase_g;
     s->sigma = o->sigma > 0.0 ? o->sigma : vs.sigma_scale;
     s->subsamples = o->subsamples;
+    s->supersample = o->supersample;
     s->lit = o->albedo > 0.0 && (o->light_color[0] > 0.0 || o->light_color[1] > 0.0 ||
                                  o->light_color[2] > 0.0);
     memcpy(s->light_color, o->light_color, sizeof s->light_color);
@@ -403,7 +423,7 @@ static int write_pfm3(const char *path, const float *rgb, int w, int h)
     "usage: svo-accuracy lit FILE.svo --size WxH -o REF.pfm [--lighting absorb|scatter] "      \
     "[--light X,Y,Z | --light-dir X,Y,Z] [--light-color R,G,B] [--albedo A] [--phase-g G] "   \
     "[--ambient R,G,B] [--background R,G,B] [--sigma-scale S] [--eye X,Y,Z] [--target X,Y,Z] " \
-    "[--fov DEG] [--volume-size V | --world-units] [--up AXIS] [--subsamples N] [--threads N]\n"
+    "[--fov DEG] [--volume-size V | --world-units] [--up AXIS] [--subsamples N] [--supersample N] [--threads N]\n"
 
 static void lit_help(void)
 {
@@ -415,7 +435,8 @@ static void lit_help(void)
 "its own exact walk to the light. The ray never stops early (compare with svo-view\n"
 "--no-ray-stop). Defaults are svo-view's: camera, point light, sigma, background\n"
 "0.18,0.22,0.30; --albedo 0.9, --phase-g 0, --ambient 0.15,0.15,0.15, --light-color\n"
-"1,1,1, --subsamples 16 (16..65536), --threads 0 (one per online CPU).\n"
+"1,1,1, --subsamples 16 (16..65536), --supersample 1 (N x N rays per pixel, 1..64),\n"
+"--threads 0 (one per online CPU).\n"
 "Exit status: 0 ok, 1 a file error, 2 a usage error.\n");
 }
 
@@ -513,6 +534,12 @@ static int parse_other_option(const char *opt, const char *arg, lit_options *o)
         o->up = svo_view_up_parse(arg);
         return o->up >= 0 ? 1 : lit_bad(opt, arg, "+x, -x, +y, -y, +z, -z");
     }
+    if (!strcmp(opt, "--supersample")) {
+        if (!parse_number(arg, 1, 64, &v) || v != floor(v))
+            return lit_bad(opt, arg, "an integer 1..64");
+        o->supersample = (int)v;
+        return 1;
+    }
     if (!strcmp(opt, "--subsamples") || !strcmp(opt, "--threads")) {
         int sub = opt[2] == 's';
         if (!parse_number(arg, sub ? 16 : 0, sub ? 65536 : LIT_MAX_THREADS, &v) || v != floor(v))
@@ -529,6 +556,7 @@ static int lit_parse(int argc, char **argv, lit_options *o)
     memset(o, 0, sizeof *o);
     o->albedo = 0.9;
     o->subsamples = 16;
+    o->supersample = 1;
     for (int a = 0; a < 3; a++) {
         o->light_color[a] = 1.0;
         o->ambient[a] = 0.15;

@@ -136,22 +136,6 @@ static int write_pfm(const char *path, const float *v, int w, int h)
     return fclose(f) == 0;
 }
 
-/* Pixel (x, y) of the image plane (x, y real: the centre of pixel (i, j) is i + 0.5,
- * j + 0.5), as svo_oracle_camera_dir's formula has it, normalized. */
-static void camera_dir_at(const svo_oracle_camera *c, double x, double y, double d[3])
-{
-    double w = c->width, h = c->height;
-    double sx = (2.0 * x - w) / w * c->tan_half * w / h, sy = (h - 2.0 * y) / h * c->tan_half;
-    double len = 0;
-    for (int a = 0; a < 3; a++) {
-        d[a] = c->fwd[a] + c->right[a] * sx + c->up[a] * sy;
-        len += d[a] * d[a];
-    }
-    len = sqrt(len);
-    for (int a = 0; a < 3; a++)
-        d[a] /= len;
-}
-
 static int parse3(const char *s, double v[3])
 {
     char tail;
@@ -180,7 +164,7 @@ static void *ref_rows(void *arg)
                 if (ss == 1)
                     svo_oracle_camera_dir(r->cam, i, j, d);
                 else
-                    camera_dir_at(r->cam, i + (k % ss + 0.5) / ss, j + (k / ss + 0.5) / ss, d);
+                    svo_oracle_camera_dir_at(r->cam, i + (k % ss + 0.5) / ss, j + (k / ss + 0.5) / ss, d);
                 if (!svo_oracle_slab(r->eye, d, r->box_lo, r->box_hi, &t0, &t1) || t1 <= 0)
                     continue;
                 if (svo_oracle_slab(r->eye, d, r->plat_lo, r->plat_hi, &p0, &p1) && p1 > 0 && p0 < t0)

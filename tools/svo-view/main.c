@@ -60,8 +60,8 @@ static void usage(FILE *f)
 "                           tracing (absorb: no shadow rays either, a plain volume\n"
 "                           renderer's work; scatter keeps the smoke's own shadows)\n"
 "  --lod F                  level of detail: a node smaller than F pixels' footprint is\n"
-"                           integrated whole at its mean density (absorb lighting, octree\n"
-"                           mode, lattice traversal; default 0: exact; docs/accuracy.md)\n"
+"                           integrated whole at its mean density (octree mode, lattice\n"
+"                           traversal; default 0: exact; docs/accuracy.md)\n"
 "  --no-ray-stop            rays integrate the whole volume instead of stopping at\n"
 "                           opacity 0.999 (exact optical depth everywhere; benchmarks)\n"
 "  --cpu                    render on the CPU (the same shader code compiled as C)\n"
@@ -423,9 +423,6 @@ static int check_options(const svo_view_options *o, int volume_size_set)
     if (o->no_shadows && o->shadows > 0 && o->shadows != 1 + SVO_SHADOWS_OFF)
         return svo_tool_usage_error(tool, "--shadows %s: not allowed with --no-shadows",
                                     svo_view_shadows_name(o->shadows - 1));
-    if (o->lod > 0.0 && o->lighting != 1 + SVO_LIGHTING_ABSORB)
-        return svo_tool_usage_error(tool, "--lod: only with --lighting absorb (the lit smoke reads "
-                                    "each leaf's own light)");
     if (o->lod > 0.0 && o->mode == SVO_MODE_TEXTURE)
         return svo_tool_usage_error(tool, "--lod: only with --mode octree");
     if (o->lod > 0.0 && o->traversal != 0 && o->traversal != 1 + SVO_TRAVERSAL_LATTICE)
