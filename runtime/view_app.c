@@ -196,6 +196,24 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     return s;
 }
 
+/* --lod's node means, the first time they are needed (on the GPU as well). */
+static svo_status app_prepare_means(app *a, svo_error *err)
+{
+    if (a->means)
+        return SVO_OK;
+    svo_status s = svo_view_node_means(&a->packed, &a->means, &a->cpu.mean_count, err);
+    if (s == SVO_OK && a->use_gpu)
+        s = svo_gl_upload_means(&a->gr, a->means, a->cpu.mean_count, err);
+    if (s != SVO_OK) {
+        free(a->means);
+        a->means = NULL;
+        a->cpu.mean_count = 0;
+        return s;
+    }
+    a->cpu.means = a->means;
+    return SVO_OK;
+}
+
 /* Makes what a mode reads, the first time it is used: the texture is built only then. */
 static svo_status app_prepare_mode(app *a, int mode, svo_error *err)
 {
@@ -208,13 +226,10 @@ static svo_status app_prepare_mode(app *a, int mode, svo_error *err)
                 return s;
             a->cpu.masks = a->masks;
         }
-        if (a->st.lod > 0.0 && !a->means) {
-            svo_status s = svo_view_node_means(&a->packed, &a->means, &a->cpu.mean_count, err);
-            if (s == SVO_OK && a->use_gpu)
-                s = svo_gl_upload_means(&a->gr, a->means, a->cpu.mean_count, err);
+        if (a->st.lod > 0.0) {
+            svo_status s = app_prepare_means(a, err);
             if (s != SVO_OK)
                 return s;
-            a->cpu.means = a->means;
         }
         if (a->use_gpu && !a->gr.has_octree)
             return svo_gl_upload_octree(&a->gr, &a->packed, err);
@@ -295,6 +310,18 @@ static svo_status app_cache_make(app *a, int mode, svo_error *err)
     return s;
 }
 
+/* The octree cache is made again (and rebuilt) when next read. */
+static void app_cache_forget_octree(app *a)
+{
+    app_cache *c = &a->cache;
+    if (a->cpu.tlight == c->cpu[SVO_MODE_OCTREE])
+        a->cpu.tlight = NULL;
+    free(c->cpu[SVO_MODE_OCTREE]);
+    c->cpu[SVO_MODE_OCTREE] = NULL;
+    svo_shadow_cache_lists_free(&c->lists);
+    c->made[SVO_MODE_OCTREE] = c->valid[SVO_MODE_OCTREE] = 0;
+}
+
 /* After a resize: the octree cache at its default level follows the image's point budget,
  * so a cache whose level that changes is made again (and rebuilt) when next read. */
 static svo_status app_cache_relevel(app *a, svo_error *err)
@@ -307,13 +334,24 @@ static svo_status app_cache_relevel(app *a, svo_error *err)
         &a->packed, svo_shadow_cache_point_budget(a->frame.width, a->frame.height), &depth, err);
     if (s != SVO_OK || depth == c->lists.depth)
         return s;
-    if (a->cpu.tlight == c->cpu[SVO_MODE_OCTREE])
-        a->cpu.tlight = NULL;
-    free(c->cpu[SVO_MODE_OCTREE]);
-    c->cpu[SVO_MODE_OCTREE] = NULL;
-    svo_shadow_cache_lists_free(&c->lists);
-    c->made[SVO_MODE_OCTREE] = c->valid[SVO_MODE_OCTREE] = 0;
+    app_cache_forget_octree(a);
     return SVO_OK;
+}
+
+/* The D key: --lod on (its F, or 1) and off. The octree cache's lists with and without
+ * every parent's value differ, so the cache is made again when next read. */
+static int app_toggle_lod(app *a)
+{
+    svo_error err = {0};
+    double f = a->st.lod > 0.0 ? 0.0 : (a->o->lod > 0.0 ? a->o->lod : 1.0);
+    if (f > 0.0 && app_prepare_means(a, &err) != SVO_OK) {
+        note(a, "%s", err.message);
+        return 0;
+    }
+    a->st.lod = f;
+    if (a->cache.made[SVO_MODE_OCTREE])
+        app_cache_forget_octree(a);
+    return 1;
 }
 
 /* Rebuilds the shadow cache of the scene's mode when the frame reads it (scatter lighting,
@@ -686,6 +724,7 @@ static int handle_key(app *a, GLFWwindow *w, int key, svo_view_state *initial, i
         }
         return 1;
     case GLFW_KEY_C: st->composite = 1 - st->composite; return 1;
+    case GLFW_KEY_D: return app_toggle_lod(a);
     case GLFW_KEY_H: /* ray, cache, off; the cache is rebuilt when the frame needs it */
         st->shadows = st->shadows == SVO_SHADOWS_RAY     ? SVO_SHADOWS_CACHE
                       : st->shadows == SVO_SHADOWS_CACHE ? SVO_SHADOWS_OFF

@@ -3,8 +3,8 @@
 # finished frame) on an X server in memory (xvfb-run, Mesa's llvmpipe through GLX): the
 # window's first frame is the headless image of the same options to the byte, on the GPU
 # and with --cpu; moving the light (the shadow cache rebuilt), the shadow, lighting and mode
-# keys each change the picture; P writes it; a resize re-levels the shadow cache; the
-# script's end quits with status 0.
+# keys each change the picture; P writes it; a resize re-levels the shadow cache; D turns
+# --lod on and off; the script's end quits with status 0.
 bin="${SVO_BINARY_DIR:?}/bin"
 me=test_window
 for t in svo-gen svo-pack svo-view; do
@@ -87,6 +87,19 @@ check
     fail "window: after SIZE=640x480 the frame is not the headless 640x480 image: exit $rc: $(tail -n 3 "$tmp/size/log")"
 check
 cmp -s "$tmp/size6.png" "$tmp/size7.png" && fail "window: the cache's levels 6 and 7 give the same 640x480 image"
+
+# D turns --lod off and on (here --lod 8: nodes of 2 voxels, 6 pixels, integrated whole):
+# the frames are the headless images with and without it, and they differ; the shadow cache
+# is made again each time (with every parent's value, then without).
+window "$tmp/lod" P,D,P,D,P --lod 8
+rc=$?
+"$bin/svo-view" --headless --gpu --size 320x240 --lod 8 --screenshot "$tmp/lod8.png" "$vol" >/dev/null 2>&1
+check
+[ $rc -eq 0 ] && cmp -s "$tmp/lod8.png" "$tmp/lod/svo-view-000.png" && cmp -s "$tmp/gpu.png" "$tmp/lod/svo-view-001.png" &&
+    cmp -s "$tmp/lod8.png" "$tmp/lod/svo-view-002.png" ||
+    fail "window: D: the frames are not the headless --lod 8, exact, --lod 8 images: exit $rc: $(tail -n 3 "$tmp/lod/log")"
+check
+cmp -s "$tmp/lod8.png" "$tmp/gpu.png" && fail "window: --lod 8 gives the exact image"
 
 # A name that is not a key is said once and skipped.
 window "$tmp/bad" NOSUCHKEY,P
