@@ -13,6 +13,11 @@ set -u
 bin="$SVO_BINARY_DIR/bin"
 fails=0
 ok() { echo "ok   $*"; }
+# less A B F: A < F x B, both numbers (an empty or other value fails the check).
+less() {
+    awk -v a="$1" -v b="$2" -v f="$3" 'BEGIN { n = "^[-+]?[0-9.]+([eE][-+]?[0-9]+)?$"
+        exit !(a ~ n && b ~ n && a + 0 < f * b) }'
+}
 bad() { echo "FAIL $*"; fails=$((fails + 1)); }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -49,11 +54,11 @@ err() { "$acc" compare "$1" "$2" "$tmp/behind.png" | cut -d, -f1; }
 e0=$(err "$tmp/r4.pfm" "$tmp/c0.pfm") e1=$(err "$tmp/r4.pfm" "$tmp/c1.pfm")
 x0=$(err "$tmp/r1.pfm" "$tmp/c0.pfm") x1=$(err "$tmp/r1.pfm" "$tmp/c1.pfm")
 echo "mean |tau error| against 4x4 rays: exact $e0, --lod 1 $e1; against one ray: exact $x0, --lod 1 $x1"
-awk -v a="$e1" -v b="$e0" 'BEGIN { exit !(a < 0.8 * b) }' && ok "--lod 1 is closer to the 4x4 reference" ||
+less "$e1" "$e0" 0.8 && ok "--lod 1 is closer to the 4x4 reference" ||
     bad "--lod 1 ($e1) not closer than 0.8 x exact ($e0) to the 4x4 reference"
-awk -v a="$x0" 'BEGIN { exit !(a < 1e-5) }' && ok "exact matches the one-ray reference" ||
+less "$x0" 1e-5 1 && ok "exact matches the one-ray reference" ||
     bad "exact image off the one-ray reference by $x0"
-awk -v a="$x1" -v b="$x0" 'BEGIN { exit !(a > 10 * b + 1e-6) }' && ok "--lod 1 is not the exact image" ||
+less "$x0" "$x1" 0.1 && less 1e-6 "$x1" 1 && ok "--lod 1 is not the exact image" ||
     bad "--lod 1 equals the exact image ($x1 vs $x0)"
 
 # GL: the SVO_LOD program against the C build of the same source.
@@ -81,11 +86,11 @@ for sh in cache ray; do
     m0=$("$acc" lit-compare "$tmp/l4.pfm" "$tmp/lc0.pfm" | cut -d, -f1)
     m1=$("$acc" lit-compare "$tmp/l4.pfm" "$tmp/lc1.pfm" | cut -d, -f1)
     echo "lit, shadows $sh: mean |colour error| against 4x4 rays: exact $m0, --lod 1 $m1"
-    awk -v a="$m1" -v b="$m0" 'BEGIN { exit !(a < 0.8 * b) }' && ok "lit $sh: --lod 1 closer to the 4x4 reference" ||
+    less "$m1" "$m0" 0.8 && ok "lit $sh: --lod 1 closer to the 4x4 reference" ||
         bad "lit $sh: --lod 1 ($m1) not closer than 0.8 x exact ($m0)"
     if "$view" $lit --gpu --shadows $sh --lod 1 --radiance "$tmp/lg1.pfm" "$tmp/n.svo" 2>"$tmp/g.err"; then
         x=$("$acc" lit-compare "$tmp/lc1.pfm" "$tmp/lg1.pfm" | cut -d, -f2)
-        awk -v a="$x" 'BEGIN { exit !(a < 1e-4) }' && ok "lit $sh: GL and --cpu agree with --lod 1 (max $x)" ||
+        less "$x" 1e-4 1 && ok "lit $sh: GL and --cpu agree with --lod 1 (max $x)" ||
             bad "lit $sh: GL and --cpu differ by $x with --lod 1"
     elif [ "${SVO_TEST_ALLOW_NO_GL:-0}" != 1 ]; then
         bad "GL lit --lod 1: $(cat "$tmp/g.err")"

@@ -288,6 +288,9 @@ static int cmd_compare(int argc, char **argv)
     unsigned char *behind = svo_oracle_read_png(argv[4], &w3, &h3);
     if (!ref || !got || !behind || w != w2 || h != h2 || w != w3 || h != h3) {
         fprintf(stderr, "svo-accuracy: missing or mismatched inputs\n");
+        free(ref);
+        free(got);
+        free(behind);
         return 1;
     }
     static const double smoke[3] = {0.92, 0.92, 0.94};
@@ -318,6 +321,9 @@ static int cmd_compare(int argc, char **argv)
     double psnr = mse > 0 ? 10.0 * log10(255.0 * 255.0 / mse) : 99.0;
     printf("%.6g,%.6g,%.6g,%.6g,%.3f\n", sum_abs / npx, max_abs, nrel ? sum_rel / nrel : 0.0,
            (double)differ / npx, psnr);
+    free(ref);
+    free(got);
+    free(behind);
     return 0;
 }
 
@@ -340,6 +346,8 @@ static int cmd_agree(int argc, char **argv)
     float *ref = svo_oracle_read_pfm(argv[2], 1, &w, &h), *got = svo_oracle_read_pfm(argv[3], 1, &w2, &h2);
     if (!ref || !got || w != w2 || h != h2) {
         fprintf(stderr, "svo-accuracy: missing or mismatched inputs %s, %s\n", argv[2], argv[3]);
+        free(ref);
+        free(got);
         return 1;
     }
     long npx = (long)w * h, n = 0, worst = 0;
