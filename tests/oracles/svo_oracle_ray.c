@@ -32,35 +32,38 @@ void svo_oracle_camera_init(svo_oracle_camera *c, const double eye[3], const dou
     c->height = height;
 }
 
-void svo_oracle_camera_ray(const svo_oracle_camera *c, int i, int j, double d[3])
+/* The ray through the image plane's point (x, y), not normalized. */
+static void camera_ray_at(const svo_oracle_camera *c, double x, double y, double d[3])
 {
-    int w = c->width, h = c->height;
-    double sx = (double)(2 * i + 1 - w) / w * c->tan_half * w / h;
-    double sy = (double)(h - 2 * j - 1) / h * c->tan_half;
+    double w = c->width, h = c->height;
+    double sx = (2.0 * x - w) / w * c->tan_half * w / h;
+    double sy = (h - 2.0 * y) / h * c->tan_half;
     for (int a = 0; a < 3; a++)
         d[a] = c->fwd[a] + c->right[a] * sx + c->up[a] * sy;
 }
 
-void svo_oracle_camera_dir_at(const svo_oracle_camera *c, double x, double y, double d[3])
+static void normalize3(double d[3])
 {
-    double w = c->width, h = c->height;
-    double sx = (2.0 * x - w) / w * c->tan_half * w / h, sy = (h - 2.0 * y) / h * c->tan_half;
-    double l = 0.0;
-    for (int a = 0; a < 3; a++) {
-        d[a] = c->fwd[a] + c->right[a] * sx + c->up[a] * sy;
-        l += d[a] * d[a];
-    }
-    l = sqrt(l);
+    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     for (int a = 0; a < 3; a++)
         d[a] /= l;
+}
+
+void svo_oracle_camera_ray(const svo_oracle_camera *c, int i, int j, double d[3])
+{
+    camera_ray_at(c, i + 0.5, j + 0.5, d);
+}
+
+void svo_oracle_camera_dir_at(const svo_oracle_camera *c, double x, double y, double d[3])
+{
+    camera_ray_at(c, x, y, d);
+    normalize3(d);
 }
 
 void svo_oracle_camera_dir(const svo_oracle_camera *c, int i, int j, double d[3])
 {
     svo_oracle_camera_ray(c, i, j, d);
-    double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    for (int a = 0; a < 3; a++)
-        d[a] /= l;
+    normalize3(d);
 }
 
 int svo_oracle_slab(const double o[3], const double d[3], const double lo[3], const double hi[3],

@@ -38,6 +38,17 @@ base="--headless --lighting absorb --no-shadows --size $size"
 csv="$work/lod.csv"
 echo "asset,distance,device,lod,frame_ms,nodes_mean,err4_mean,err4_max,psnr4,err1_mean" >"$csv"
 jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" | head -n 1; }
+# default_camera FILE.svo: camera (eye x y z, target x y z) and target (X,Y,Z), svo-view's
+# default camera for it; along K: the point K times the eye's distance from the target
+# along their line.
+default_camera() {
+    "$bin/svo-view" $base --cpu --size 8x6 --json "$1" >"$work/d.json" 2>/dev/null
+    camera=$(sed -n 's/.*"eye": \[\([^]]*\)\], "target": \[\([^]]*\)\].*/\1 \2/p' "$work/d.json" | tr -d ,)
+    target=$(echo "$camera" | awk '{ printf "%s,%s,%s", $4, $5, $6 }')
+}
+along() {
+    echo "$camera" | awk -v k="$1" '{ printf "%.17g,%.17g,%.17g", $4 + k * ($1 - $4), $5 + k * ($2 - $5), $6 + k * ($3 - $6) }'
+}
 
 echo "== lod: svo-view --lod F against exact, $size, absorb, no shadows; machine $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg)"
 printf '%-9s %4s %5s %5s | %9s %10s | %10s %10s %7s | %10s\n' asset dist dev lod frame_ms nodes/px \
@@ -49,14 +60,11 @@ for n in $assets; do
         "$bin/svo-pack" "$work/noise$n.svol" -o "$f" -q >/dev/null
         rm -f "$work/noise$n.svol"
     fi
-    "$bin/svo-view" $base --cpu --size 8x6 --json "$f" >"$work/d.json" 2>/dev/null
-    set -- $(sed -n 's/.*"eye": \[\([^]]*\)\], "target": \[\([^]]*\)\].*/\1 \2/p' "$work/d.json" | tr -d ,)
+    default_camera "$f"
     for k in 1 4 16; do
-        eye=$(awk -v k=$k -v ex="$1" -v ey="$2" -v ez="$3" -v tx="$4" -v ty="$5" -v tz="$6" \
-            'BEGIN { printf "%.17g,%.17g,%.17g", tx + k * (ex - tx), ty + k * (ey - ty), tz + k * (ez - tz) }')
-        away=$(awk -v k=$k -v ex="$1" -v ey="$2" -v ez="$3" -v tx="$4" -v ty="$5" -v tz="$6" \
-            'BEGIN { printf "%.17g,%.17g,%.17g", tx + (k + 1) * (ex - tx), ty + (k + 1) * (ey - ty), tz + (k + 1) * (ez - tz) }')
-        cam="--eye $eye --target $4,$5,$6"
+        eye=$(along $k)
+        away=$(along $((k + 1)))
+        cam="--eye $eye --target $target"
         "$bin/svo-accuracy" ref "$f" --size $size $cam --supersample 4 -o "$work/r4.pfm"
         "$bin/svo-accuracy" ref "$f" --size $size $cam -o "$work/r1.pfm"
         "$bin/svo-view" $base --cpu $cam --sigma-scale 1e-30 --screenshot "$work/behind.png" "$f" 2>/dev/null
@@ -124,12 +132,9 @@ f="$work/noise$n.svo"
 if [ -f "$f" ]; then
     echo "== lod, lit: scatter with its cache, volume only, whole rays, noise $n^3"
     printf '%-9s %4s %5s %5s | %9s %9s | %10s %10s %7s\n' asset dist dev lod frame_ms cache_ms mean_abs max_abs psnr8
-    "$bin/svo-view" $base --cpu --size 8x6 --json "$f" >"$work/d.json" 2>/dev/null
-    set -- $(sed -n 's/.*"eye": \[\([^]]*\)\], "target": \[\([^]]*\)\].*/\1 \2/p' "$work/d.json" | tr -d ,)
+    default_camera "$f"
     for k in 4 16; do
-        eye=$(awk -v k=$k -v ex="$1" -v ey="$2" -v ez="$3" -v tx="$4" -v ty="$5" -v tz="$6" \
-            'BEGIN { printf "%.17g,%.17g,%.17g", tx + k * (ex - tx), ty + k * (ey - ty), tz + k * (ez - tz) }')
-        cam="--eye $eye --target $4,$5,$6"
+        cam="--eye $(along $k) --target $target"
         "$bin/svo-accuracy" lit "$f" --size $size $cam --supersample 4 -o "$work/l4.pfm"
         for dev in $devices; do
             d=${dev#--}

@@ -45,6 +45,7 @@
 #include "svo_oracle_image.h"
 #include "svo_oracle_ray.h"
 #include "svo_packed.h"
+#include "tool_util.h"
 #include "view_scene.h"
 
 #define TAU_STOP 6.907755278982137
@@ -136,13 +137,6 @@ static int write_pfm(const char *path, const float *v, int w, int h)
     return fclose(f) == 0;
 }
 
-static int parse3(const char *s, double v[3])
-{
-    char tail;
-    return sscanf(s, "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &tail) == 3 && isfinite(v[0]) &&
-           isfinite(v[1]) && isfinite(v[2]);
-}
-
 /* What the reference's threads share; each takes every step-th row from first. */
 typedef struct ref_job {
     const grid *g;
@@ -161,10 +155,7 @@ static void *ref_rows(void *arg)
             double sum = 0;
             for (int k = 0; k < ss * ss; k++) {
                 double d[3], t0, t1, p0, p1;
-                if (ss == 1)
-                    svo_oracle_camera_dir(r->cam, i, j, d);
-                else
-                    svo_oracle_camera_dir_at(r->cam, i + (k % ss + 0.5) / ss, j + (k / ss + 0.5) / ss, d);
+                svo_oracle_camera_dir_at(r->cam, i + (k % ss + 0.5) / ss, j + (k / ss + 0.5) / ss, d);
                 if (!svo_oracle_slab(r->eye, d, r->box_lo, r->box_hi, &t0, &t1) || t1 <= 0)
                     continue;
                 if (svo_oracle_slab(r->eye, d, r->plat_lo, r->plat_hi, &p0, &p1) && p1 > 0 && p0 < t0)
@@ -207,10 +198,14 @@ static int cmd_ref(int argc, char **argv)
     for (int i = 2; i < argc; i++) {
         if (!strcmp(argv[i], "--size") && i + 1 < argc && sscanf(argv[i + 1], "%dx%d", &w, &h) == 2)
             i++;
-        else if (!strcmp(argv[i], "--eye") && i + 1 < argc && parse3(argv[i + 1], eye))
-            has_eye = 1, i++;
-        else if (!strcmp(argv[i], "--target") && i + 1 < argc && parse3(argv[i + 1], target))
-            has_target = 1, i++;
+        else if ((!strcmp(argv[i], "--eye") || !strcmp(argv[i], "--target")) && i + 1 < argc) {
+            int is_eye = argv[i][2] == 'e';
+            if (!svo_tool_parse_double3("svo-accuracy", argv[i], argv[i + 1], -1e9, 1e9, 0,
+                                        is_eye ? eye : target))
+                return 2;
+            *(is_eye ? &has_eye : &has_target) = 1;
+            i++;
+        }
         else if (!strcmp(argv[i], "--supersample") && i + 1 < argc && sscanf(argv[i + 1], "%d", &ss) == 1 &&
                  ss >= 1 && ss <= 64)
             i++;
