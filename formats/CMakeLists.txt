@@ -13,6 +13,8 @@ add_library(svo_formats STATIC
 target_include_directories(svo_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/internal)
 target_link_libraries(svo_formats PUBLIC ZLIB::ZLIB Threads::Threads m)
+# Position-independent: the OpenVDB module (formats/vdb) links a copy of it.
+set_target_properties(svo_formats PROPERTIES POSITION_INDEPENDENT_CODE ON)
 set(SVO_FORMATS_INTERNAL_DIR ${CMAKE_CURRENT_SOURCE_DIR}/internal CACHE INTERNAL "")
 
 # The OpenVDB bridge (the project's only C++) lives in formats/vdb.

@@ -88,7 +88,18 @@ expect 2 "--max-memory: '12X' is not a size" svo-pack --max-memory 12X "$tmp/s.v
 expect 2 "--max-memory: 1M is out of range" svo-gen --import "$tmp/s.vdb" --max-memory 1M -o "$tmp/x.svol"
 expect 2 "--max-memory: '-5G' is not a size" svo-info --max-memory -5G "$tmp/s.vdb"
 expect 2 "--no-sandbox and --max-memory need --import" svo-gen --res 8 --no-sandbox -o "$tmp/x.svol"
-[ ! -e "$tmp/x.svo" ] && [ ! -e "$tmp/x.svol" ] || fail "a refused run wrote an output"
+# The OpenVDB module missing: each tool names the file and the module, exit 1.
+nomod=/nonexistent/libsvo_vdb_openvdb.so
+for t in "svo-pack $tmp/s.vdb -o $tmp/x.svo" "svo-pack --no-sandbox $tmp/s.vdb -o $tmp/x.svo" \
+         "svo-gen --import $tmp/s.vdb -o $tmp/x.svol" "svo-info $tmp/s.vdb" "svo-gen --res 8 -o $tmp/x.vdb"; do
+    # shellcheck disable=SC2086
+    SVO_VDB_MODULE=$nomod expect 1 "x*\.vdb: cannot load the OpenVDB module: $nomod" $t
+done
+[ ! -e "$tmp/x.svo" ] && [ ! -e "$tmp/x.svol" ] && [ ! -e "$tmp/x.vdb" ] || fail "a refused run wrote an output"
+# A tool that touches no .vdb needs no module.
+SVO_VDB_MODULE=$nomod "$bin/svo-gen" --res 8 -q -o "$tmp/nomod.svol" &&
+    SVO_VDB_MODULE=$nomod "$bin/svo-pack" -q "$tmp/nomod.svol" -o "$tmp/nomod.svo" ||
+    fail "svo-gen and svo-pack of .svol files needed the OpenVDB module"
 
 # --- densities for other tools: --normalize, --export-scale, checked by vdb_print ----------
 # vdb_value FILE Min|Max: the value range vdb_print -l reports for the first grid.

@@ -11,6 +11,8 @@ if(TARGET svo_vdb)
   if(SVO_SANITIZE)
     target_compile_definitions(test_vdb_sandbox PRIVATE SVO_SANITIZE_BUILD)
   endif()
+  # The OpenVDB module loaded only where a .vdb is decoded (a C program, as the tools are).
+  svo_test(NAME test_vdb_module SOURCES test_vdb_module.c LIBS svo_vdb LABELS vdb)
   # The real files of ../shared/testdata/vdb (exit 77, skipped, when the folder is absent).
   add_test(NAME test_vdb_real COMMAND test_vdb --real WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(test_vdb_real PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS vdb

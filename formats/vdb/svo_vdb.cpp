@@ -17,6 +17,7 @@
 #include "svo_transform.h"
 #include "svo_vdb_fd.h"
 #include "svo_vdb_internal.h"
+#include "svo_vdb_module.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
@@ -665,11 +666,9 @@ void import_grid(ImportContext &cx, GridT &grid, svo_volume *vol)
     if (cx.opt.progress) cx.opt.progress(1.0, cx.opt.user);
 }
 
-} // namespace
+/* ---- the module's table (internal/svo_vdb_module.h) ---- */
 
-extern "C" {
-
-svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
+svo_status import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
                              svo_volume *out, svo_vdb_import_report *report, svo_error *err)
 {
     if (!path || !out)
@@ -748,27 +747,8 @@ svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_opti
     return SVO_OK;
 }
 
-void svo_vdb_report_describe(const svo_vdb_import_report *r, char *buf, size_t size)
-{
-    if (!buf || size == 0) return;
-    buf[0] = 0;
-    if (!r) return;
-    char tiles[64] = "";
-    if (r->active_tiles)
-        snprintf(tiles, sizeof tiles, " (%llu active tiles expanded)",
-                 (unsigned long long)r->active_tiles);
-    snprintf(buf, size,
-             "grid '%s' (%s%s, %s%s): %llu active voxels%s; %llu stored, %llu zero, %llu "
-             "negative clamped to 0, %llu non-finite zeroed",
-             r->grid, r->value_type, r->saved_as_half ? " saved as half" : "",
-             r->level_set_converted ? "level set converted to fog" : "class ",
-             r->level_set_converted ? "" : r->grid_class, (unsigned long long)r->active_voxels,
-             tiles, (unsigned long long)r->stored_voxels, (unsigned long long)r->zero_voxels,
-             (unsigned long long)r->clamped_negative, (unsigned long long)r->fixed_nonfinite);
-}
-
-svo_status svo_vdb_export(const char *path, const svo_volume *vol,
-                          const svo_vdb_export_options *opt, svo_error *err)
+svo_status export_volume(const char *path, const svo_volume *vol,
+                         const svo_vdb_export_options *opt, svo_error *err)
 {
     if (!path || !vol)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_export: path and vol are required");
@@ -839,8 +819,8 @@ svo_status svo_vdb_export(const char *path, const svo_volume *vol,
     return st;
 }
 
-svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, size_t *count,
-                           svo_error *err)
+svo_status list_fd(const char *path, int fd, svo_vdb_grid_info **grids, size_t *count,
+                   svo_error *err)
 {
     if (!path || !grids || !count)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_list: path, grids and count are required");
@@ -902,34 +882,7 @@ svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, 
     return SVO_OK;
 }
 
-void svo_vdb_list_free(svo_vdb_grid_info *grids)
-{
-    free(grids);
-}
-
-int svo_vdb_is_vdb(const char *path)
-{
-    if (!path) return 0;
-    FILE *f = fopen(path, "rb");
-    if (!f) return 0;
-    unsigned char magic[8];
-    size_t n = fread(magic, 1, sizeof magic, f);
-    fclose(f);
-    /* OpenVDB's header starts with the int64 0x56444220 (" BDV") in little-endian order. */
-    static const unsigned char want[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
-    return n == 8 && memcmp(magic, want, 8) == 0;
-}
-
-int svo_vdb_has_extension(const char *path)
-{
-    if (!path) return 0;
-    size_t n = strlen(path);
-    if (n < 4) return 0;
-    const char *e = path + n - 4;
-    return e[0] == '.' && (e[1] | 0x20) == 'v' && (e[2] | 0x20) == 'd' && (e[3] | 0x20) == 'b';
-}
-
-const char *svo_vdb_library_version(void)
+const char *library_version(void)
 {
     static char buf[64];
     static std::once_flag once;
@@ -940,4 +893,13 @@ const char *svo_vdb_library_version(void)
     return buf;
 }
 
-} /* extern "C" */
+const svo_vdb_module g_table = {SVO_VDB_MODULE_ABI, sizeof(svo_vdb_module), import_fd, list_fd,
+                                export_volume, svo_vdb_fd::prepare, library_version};
+
+} // namespace
+
+/* The module's entry, the one symbol the loader looks up. */
+extern "C" __attribute__((visibility("default"))) const svo_vdb_module *svo_vdb_module_entry(void)
+{
+    return &g_table;
+}

@@ -27,9 +27,13 @@
  * not ignored (the child's exit status tells a crash) and may stall, until its wall-clock
  * limit, when another thread of the caller holds an OpenVDB lock at that moment.
  *
- * The library is C++ inside (OpenVDB 10) with this C API; no exception ever leaves it.
- * A C program that links the static library svo_vdb is linked with the C++ driver
- * (CMake does this by itself).
+ * The library is C. OpenVDB (C++, version 10) lives in a module of its own,
+ * libsvo_vdb_openvdb.so in <libdir>/svo, loaded with dlopen the first time a .vdb is read
+ * or written: a sandboxed read loads it in its child only, so the caller never maps
+ * OpenVDB. It is found beside the program (bin/ -> <libdir>/svo), at the install's path, or
+ * through the program's run path (which svo-vdb.pc and svo::svo_vdb set);
+ * SVO_VDB_MODULE=PATH names another. Where it cannot be loaded, each call that needs it
+ * fails with "in.vdb: cannot load the OpenVDB module: ...". No exception ever leaves it.
  *
  * Placement: a grid's voxel with index coordinate c has its centre at world = A*c + t,
  * exactly OpenVDB's convention, so the imported volume gets index_min = the minimum of the
@@ -160,7 +164,8 @@ int svo_vdb_is_vdb(const char *path);
 /* 1 when path ends in ".vdb" (any case): for choosing the output format by name. */
 int svo_vdb_has_extension(const char *path);
 
-/* "10.0.1 (file format 224)": the linked OpenVDB, for --version and reports. */
+/* "10.0.1 (file format 224)": the module's OpenVDB, for --version and reports (loading the
+ * module); "unavailable: why" when it cannot be loaded. */
 const char *svo_vdb_library_version(void);
 
 #ifdef __cplusplus

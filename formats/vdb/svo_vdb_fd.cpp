@@ -1,8 +1,6 @@
-/* svo_vdb_fd.cpp - OpenVDB files through a descriptor (svo_vdb_fd.h), and the child's
- * set-up (svo_vdb_internal.h). */
+/* svo_vdb_fd.cpp - OpenVDB files through a descriptor (svo_vdb_fd.h), and the module's
+ * set-up (svo_vdb_module.h's prepare). */
 #include "svo_vdb_fd.h"
-
-#include "svo_vdb_internal.h"
 
 #include <openvdb/io/io.h>
 #include <tbb/task_arena.h>
@@ -314,7 +312,7 @@ void first_arena()
 
 } // namespace
 
-extern "C" int svo_vdb_parent_prepare(int tbb)
+int svo_vdb_fd::prepare(int tbb)
 {
     static std::once_flag init_once, arena_once;
     static bool init_ready = false, arena_ready = false;
@@ -329,17 +327,7 @@ extern "C" int svo_vdb_parent_prepare(int tbb)
                 arena_ready = true;
             });
     } catch (...) {
-        /* The child tries again; the read that follows reports whatever is wrong. */
+        /* The read that follows reports whatever is wrong. */
     }
     return init_ready && (arena_ready || !tbb) ? 1 : 0;
-}
-
-extern "C" void svo_vdb_child_prepare(int tbb)
-{
-    try {
-        openvdb::initialize();
-        if (tbb)
-            first_arena();
-    } catch (...) {
-    }
 }

@@ -2,11 +2,12 @@
  * runs in a child process, so that OpenVDB's own bugs on hostile input (heap overflows in
  * io::bloscFromStream, gigabyte allocations from forged lengths) hurt only the child.
  *
- * The parent opens the file, then forks (no exec: the child is this program, with OpenVDB
- * already loaded). The child keeps four descriptors: the input (3, read with pread only),
- * the result pipe (4), stderr and stdout (both a pipe the parent reads); it sets its limits
- * (address space, CPU time, no file size, few descriptors, no core file), loads a seccomp
- * filter and decodes. It sends the volume back in the .svol record layout through the pipe
+ * The parent opens the file, then forks (no exec: the child is this program). The child
+ * keeps four descriptors: the input (3, read with pread only), the result pipe (4), stderr
+ * and stdout (both a pipe the parent reads); it loads the OpenVDB module (svo_vdb_module.h:
+ * the parent never maps OpenVDB, so its fork stays small), sets its limits (address space,
+ * CPU time, no file size, few descriptors, no core file), loads a seccomp filter and
+ * decodes. It sends the volume back in the .svol record layout through the pipe
  * and a fixed report through a shared page. The parent waits with a wall-clock limit, reads
  * both, and checks the volume with the .svol reader: a child that lies gets a format error,
  * never more. What the filter allows, and why, is in docs/sandbox.md.
@@ -17,6 +18,7 @@
 #define _GNU_SOURCE
 #include "svo_vdb.h"
 #include "svo_vdb_internal.h"
+#include "svo_vdb_module.h"
 #include "svo_io.h"     /* svo_advise_huge */
 #include "svo_packed.h" /* SVO_VOLUME_HEADER_SIZE */
 
@@ -77,18 +79,37 @@ typedef struct job {
     const svo_vdb_import_options *iopt;
     int in_fd, out_w, err_w;
     pid_t parent;
-    uint64_t as_limit;          /* RLIMIT_AS: what the child inherits plus max_memory */
     uint64_t max_memory;
     rlim_t cpu_seconds;
     int threads;                /* encoding threads: the online CPUs, which the parent counts */
     size_t heap_reserve;        /* bytes of heap the child advises huge (0: none) */
     int tbb;                    /* the child may use TBB: its set-up is done before the filter */
-    int prepared;               /* the parent's OpenVDB (and TBB) set-up is done (children inherit it) */
+    char module[PATH_MAX + 64]; /* the OpenVDB module's file, which the child loads */
     int fault;
     reply *r;
 } job;
 
 /* ---- the child ---------------------------------------------------------------------- */
+
+/* Bytes of address space this process holds now. */
+static uint64_t address_space_now(void)
+{
+    unsigned long long pages = 0;
+    int fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+        char text[64];
+        ssize_t n = read(fd, text, sizeof text - 1);
+        close(fd);
+        if (n > 0) {
+            text[n] = 0;
+            pages = strtoull(text, NULL, 10);
+        }
+    }
+    /* Without /proc, a generous guess: a limit below what the child inherits would refuse
+     * its first allocation. */
+    return pages ? pages * (uint64_t)sysconf(_SC_PAGESIZE) : 4 * GIB;
+}
+
 
 static reply *g_child_reply; /* the SIGSYS handler's only way to its page (child only) */
 
@@ -415,11 +436,23 @@ static void child_heap(size_t reserve)
         madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
 }
 
+/* The child's last word: the read's status and message, then the end of its result. */
+__attribute__((noreturn)) static void child_answer(reply *r, svo_status st, const svo_error *e)
+{
+    r->status = (int32_t)st;
+    memcpy(r->message, e->message, sizeof r->message);
+    __atomic_store_n(&r->magic, REPLY_MAGIC, __ATOMIC_RELEASE);
+    close(CHILD_OUT); /* the parent may start on the result while this process winds down */
+    /* _exit: the caller's stdio buffers, copied by fork, must not be flushed twice. */
+    _exit(0);
+}
+
 __attribute__((noreturn)) static void child_main(const job *j)
 {
     reply *r = j->r;
     g_child_reply = r;
     r->bad_syscall = -1;
+    r->seccomp = -1; /* the filter not reached yet */
     /* The caller's signal handlers (temp-file clean-up, ...) are not the child's. */
     for (int s = 1; s < NSIG; s++)
         if (s != SIGKILL && s != SIGSTOP)
@@ -440,11 +473,24 @@ __attribute__((noreturn)) static void child_main(const job *j)
     close(0);
     close_from(CHILD_OUT + 1);
 
-    /* Limits. No core file (it would be a file), no file growth, few descriptors. */
+    /* OpenVDB itself, loaded here and not in the parent, which never maps it; then what it
+     * and TBB read from files the first time (svo_vdb_module.h's prepare). */
+    const svo_vdb_module *m = NULL;
+    svo_error e;
+    memset(&e, 0, sizeof e);
+    svo_status st = svo_vdb_module_load(j->module, &m, &e);
+    if (st != SVO_OK)
+        child_answer(r, st, &e);
+    m->prepare(j->tbb);
+
+    /* Limits. No core file (it would be a file), no file growth, few descriptors; the
+     * address space: what the child holds now, OpenVDB loaded, plus max_memory. */
     if (set_limit(RLIMIT_CORE, 0, 0) || set_limit(RLIMIT_FSIZE, 0, 0) ||
         set_limit(RLIMIT_NOFILE, CHILD_NOFILE, CHILD_NOFILE))
         child_setup_failed(r, "limits");
-    if (j->as_limit && set_limit(RLIMIT_AS, (rlim_t)j->as_limit, (rlim_t)j->as_limit))
+    uint64_t base = address_space_now();
+    rlim_t as = j->max_memory > UINT64_MAX - base ? RLIM_INFINITY : (rlim_t)(base + j->max_memory);
+    if (set_limit(RLIMIT_AS, as, as))
         child_setup_failed(r, "memory limit");
     if (set_limit(RLIMIT_CPU, j->cpu_seconds, j->cpu_seconds + 5))
         child_setup_failed(r, "CPU limit");
@@ -454,9 +500,6 @@ __attribute__((noreturn)) static void child_main(const job *j)
      * copied on first write; returned, it comes back as fresh zero pages, which are cheaper. */
     malloc_trim(0);
     child_heap(j->heap_reserve);
-
-    if (!j->prepared)
-        svo_vdb_child_prepare(j->tbb);
 
     r->seccomp = 0;
     r->seccomp_errno = 0;
@@ -479,9 +522,7 @@ __attribute__((noreturn)) static void child_main(const job *j)
 
     if (j->fault == SVO_VDB_FAULT_REPLY)
         child_lie(j, r);
-    svo_error e;
-    memset(&e, 0, sizeof e);
-    svo_status st = child_fault(j->fault);
+    st = child_fault(j->fault);
     if (st != SVO_OK) {
         svo_error_set(&e, st, "%s: out of memory", j->path);
     } else if (j->kind == JOB_IMPORT) {
@@ -490,24 +531,19 @@ __attribute__((noreturn)) static void child_main(const job *j)
         o.user = r;
         svo_volume vol;
         memset(&vol, 0, sizeof vol);
-        st = svo_vdb_import_fd(j->path, CHILD_IN, &o, &vol, &r->report, &e);
+        st = m->import_fd(j->path, CHILD_IN, &o, &vol, &r->report, &e);
         if (st == SVO_OK)
             st = svo_volume_write_stream(CHILD_OUT, j->path, &vol, j->threads, &e);
     } else {
         svo_vdb_grid_info *grids = NULL;
         size_t n = 0;
-        st = svo_vdb_list_fd(j->path, CHILD_IN, &grids, &n, &e);
+        st = m->list_fd(j->path, CHILD_IN, &grids, &n, &e);
         if (st == SVO_OK) {
             child_write_all(CHILD_OUT, grids, n * sizeof *grids);
             r->count = n;
         }
     }
-    r->status = (int32_t)st;
-    memcpy(r->message, e.message, sizeof r->message);
-    __atomic_store_n(&r->magic, REPLY_MAGIC, __ATOMIC_RELEASE);
-    close(CHILD_OUT); /* the parent may start on the result while this process winds down */
-    /* _exit: the caller's stdio buffers, copied by fork, must not be flushed twice. */
-    _exit(0);
+    child_answer(r, st, &e);
 }
 
 /* ---- the parent --------------------------------------------------------------------- */
@@ -517,25 +553,6 @@ static double now_seconds(void)
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-/* Bytes of address space this process holds now: what a forked child starts with. */
-static uint64_t address_space_now(void)
-{
-    unsigned long long pages = 0;
-    int fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
-    if (fd >= 0) {
-        char text[64];
-        ssize_t n = read(fd, text, sizeof text - 1);
-        close(fd);
-        if (n > 0) {
-            text[n] = 0;
-            pages = strtoull(text, NULL, 10);
-        }
-    }
-    /* Without /proc, a generous guess: a limit below what the child inherits would refuse
-     * its first allocation. */
-    return pages ? pages * (uint64_t)sysconf(_SC_PAGESIZE) : 4 * GIB;
 }
 
 static uint64_t default_max_memory(uint64_t file_size)
@@ -943,6 +960,9 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     c->pid = -1;
     c->out_r = c->err_r = c->pidfd = -1;
     c->head = head;
+    svo_error e;
+    if (svo_vdb_module_find(j->module, sizeof j->module, &e) != SVO_OK)
+        return svo_error_set(err, e.status, "%s: %s", path, e.message);
     reply *r = mmap(NULL, sizeof *r, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
     if (r == MAP_FAILED)
         return svo_error_set(err, SVO_ERR_NOMEM, "%s: could not start the OpenVDB sandbox: %s", path,
@@ -983,8 +1003,6 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     uint64_t reserve = 64 * MIB + (file_size > GIB ? GIB : file_size) * 16;
     reserve = reserve > j->max_memory / 4 ? j->max_memory / 4 : reserve;
     j->heap_reserve = j->kind == JOB_IMPORT ? (size_t)reserve : 0;
-    uint64_t base = address_space_now();
-    j->as_limit = j->max_memory > UINT64_MAX - base ? 0 : base + j->max_memory;
     j->out_w = out_pipe[1];
     j->err_w = err_pipe[1];
     j->parent = getpid();
@@ -996,7 +1014,6 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     pthread_once(&g_filter.once, compile_filter);
 #endif
     reap_pending();
-    j->prepared = svo_vdb_parent_prepare(j->tbb);
     c->deadline = now_seconds() + c->seconds;
     c->pid = fork();
     if (c->pid == 0)
@@ -1060,7 +1077,7 @@ static svo_status child_finish(child *c, const job *j, svo_error *err)
 /* What the child said about seccomp, as the note callback hears it. */
 static void seccomp_note(const sandbox *sb, const reply *r)
 {
-    if (!sb->note || r->seccomp)
+    if (!sb->note || r->seccomp != 0) /* on, or a child that ended before it */
         return;
     char m[200];
     if (r->seccomp_errno)
@@ -1089,6 +1106,15 @@ static svo_status child_error(const char *path, const job *j, const reply *r, sv
     if (strncmp(m, path, n) == 0 && m[n] == ':')
         return svo_error_set(err, (svo_status)s, "%s", m);
     return svo_error_set(err, (svo_status)s, "%s: %s", path, m);
+}
+
+/* The OpenVDB module in this process, for a read without the sandbox. */
+static svo_status in_process_module(const char *path, svo_error *err, const svo_vdb_module **m)
+{
+    svo_error e;
+    if (svo_vdb_module_get(m, &e) != SVO_OK)
+        return svo_error_set(err, e.status, "%s: %s", path, e.message);
+    return SVO_OK;
 }
 
 /* Opens the input for a read: the one open of the file, before any fork. */
@@ -1154,8 +1180,11 @@ svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options
     svo_status st = open_input(path, &fd, &size, err);
     if (st != SVO_OK)
         return st;
+    const svo_vdb_module *m;
     if (opt->no_sandbox) {
-        st = svo_vdb_import_fd(path, fd, opt, out, rep, err);
+        st = in_process_module(path, err, &m);
+        if (st == SVO_OK)
+            st = m->import_fd(path, fd, opt, out, rep, err);
         close(fd);
         return st;
     }
@@ -1249,8 +1278,11 @@ svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *op
     svo_status st = open_input(path, &fd, &size, err);
     if (st != SVO_OK)
         return st;
+    const svo_vdb_module *m;
     if (opt->no_sandbox) {
-        st = svo_vdb_list_fd(path, fd, grids, count, err);
+        st = in_process_module(path, err, &m);
+        if (st == SVO_OK)
+            st = m->list_fd(path, fd, grids, count, err);
         close(fd);
         return st;
     }

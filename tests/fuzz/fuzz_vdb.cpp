@@ -19,6 +19,7 @@
 
 #include "fuzz_util.h"
 #include "svo_vdb_internal.h"
+#include "svo_vdb_module.h"
 
 /* OpenVDB 10 allocates buffers whose sizes it reads from the file before it reads them
  * (io::bloscFromStream: new char[compressed size]). In an ordinary build that new[] throws
@@ -117,6 +118,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     const char *path = fuzz_file(data, size);
     if (!path)
+        abort();
+    /* The OpenVDB module and its set-up, once in this process: every child inherits them
+     * instead of loading OpenVDB itself (tens of ms a fork, the rate down by as much). */
+    static const int prepared = [] {
+        const svo_vdb_module *m;
+        svo_error e;
+        return svo_vdb_module_get(&m, &e) == SVO_OK && m->prepare(1);
+    }();
+    if (!prepared)
         abort();
     /* A VDB file (its magic) goes through OpenVDB in the child: the listing and one import
      * (level sets converted or not, by the size, so that both are reached). Anything else

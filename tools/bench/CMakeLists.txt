@@ -15,6 +15,10 @@ if(TARGET svo_vdb)
   # Import and export timings, and the sandbox's cost.
   add_executable(bench_vdb bench_vdb.cpp)
   target_link_libraries(bench_vdb PRIVATE svo_vdb_openvdb)
+  # What bench_vdb spawns for its process-per-import timings: linked as the tools are.
+  add_executable(bench_vdb_import bench_vdb_import.c)
+  target_link_libraries(bench_vdb_import PRIVATE svo_vdb)
+  add_dependencies(bench_vdb bench_vdb_import)
   # Where ../shared/testdata/vdb is looked for when SVO_SOURCE_DIR is not set.
   target_compile_definitions(bench_vdb PRIVATE SVO_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -17,8 +17,9 @@
  * pairs' differences (each sandboxed import against the in-process one beside it). Twice: in
  * this process, whose in-process imports reuse a warm heap while every sandboxed one starts a
  * fresh child (the cost as a loop over files in one process sees it), and in a new process
- * per import (bench_vdb --import-once, spawned: the cost as svo-pack IN.vdb and svo-gen
- * --import see it, each a fresh process whose own import starts cold too).
+ * per import (bench_vdb_import beside this program, spawned: a C program linking only
+ * libsvo_vdb, the cost as svo-pack IN.vdb and svo-gen --import see it, each a fresh process
+ * whose own import starts cold too).
  */
 #include "svo_vdb.h"
 
@@ -134,13 +135,20 @@ double reap_leftovers()
     return sum;
 }
 
-/* One import in a new process (this program with --import-once), timed with its children. */
+/* One import in a new process (bench_vdb_import, beside this program), timed with its
+ * children. */
 bool spawned_import(const std::string &path, int sandboxed, double *wall, double *cpu)
 {
-    const char *argv[] = {"bench_vdb", "--import-once", path.c_str(), sandboxed ? "sandbox" : "in", nullptr};
+    char self[4096];
+    ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+    if (n <= 0)
+        return false;
+    self[n] = 0;
+    std::string helper = std::string(self, strrchr(self, '/') - self) + "/bench_vdb_import";
+    const char *argv[] = {"bench_vdb_import", path.c_str(), sandboxed ? "sandbox" : "in", nullptr};
     pid_t pid;
     double t0 = now();
-    if (posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr, const_cast<char **>(argv), environ) != 0)
+    if (posix_spawn(&pid, helper.c_str(), nullptr, nullptr, const_cast<char **>(argv), environ) != 0)
         return false;
     int status = 0;
     struct rusage u;
@@ -397,16 +405,6 @@ long file_size(const std::string &path)
 
 int main(int argc, char **argv)
 {
-    /* The spawned half of the sandbox comparison: one import, exit status only. */
-    if (argc == 4 && !strcmp(argv[1], "--import-once")) {
-        svo_vdb_import_options opt = {};
-        opt.no_sandbox = strcmp(argv[3], "sandbox") != 0;
-        svo_volume v = {};
-        svo_error err = {};
-        svo_status st = svo_vdb_import(argv[2], &opt, &v, nullptr, &err);
-        svo_volume_free(&v);
-        return st == SVO_OK ? 0 : 1;
-    }
     Args args;
     int rc = parse_args(argc, argv, &args);
     if (rc >= 0)

@@ -35,16 +35,17 @@ install(FILES ${SVO_PUBLIC_HEADERS} ${SVO_SHADER_HEADERS}
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/svo)
 install(FILES ${SVO_SHADER_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/svo/shaders)
 
-# The bridge's link line for consumers: the files of OpenVDB and its dependencies that it
-# was built with (formats/vdb), libseccomp when the sandbox's filter was built, the C++
-# runtime and threads.
+# The bridge for consumers: libsvo_vdb (C) and its OpenVDB module in <libdir>/svo, which a
+# program finds through its run path; the link line adds libseccomp when the sandbox's
+# filter was built, and threads.
 set(SVO_VDB_LIBS "")
 if(TARGET svo_vdb)
   install(TARGETS svo_vdb ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(TARGETS svo_vdb_module LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/svo)
   install(FILES ${PROJECT_SOURCE_DIR}/formats/vdb/svo_vdb.h
           DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/svo)
   list(JOIN SVO_VDB_LINK_FILES " " SVO_VDB_LIBS)
-  string(APPEND SVO_VDB_LIBS " -lstdc++ -pthread")
+  string(APPEND SVO_VDB_LIBS " -pthread")
   configure_file(svo-vdb.pc.in ${CMAKE_CURRENT_BINARY_DIR}/svo-vdb.pc @ONLY)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/svo-vdb.pc
           DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -81,6 +81,9 @@ private:
  * frees it and leaves fd open. NULL when fd cannot be stat'ed. */
 FILE *fopen_fd(int fd);
 
+/* The module's prepare (svo_vdb_module.h): OpenVDB's set-up, and TBB's with tbb. */
+int prepare(int tbb);
+
 } // namespace svo_vdb_fd
 
 #endif

@@ -1,9 +1,8 @@
-/* svo_vdb_internal.h - inside the OpenVDB bridge, not a public API: the readers that take a
- * descriptor the caller opened (svo_vdb.cpp), which svo_vdb_sandbox.c runs in its child, or
- * in process with no_sandbox. path only names the file in messages; nothing reopens it.
+/* svo_vdb_internal.h - inside the OpenVDB bridge, not a public API: the sandbox's reply page
+ * and its hooks for the tests and fuzz_vdb (svo_vdb_sandbox.c). The readers it runs, in its
+ * child or in process with no_sandbox, are the OpenVDB module's (svo_vdb_module.h).
  *
- *   int fd = open("in.vdb", O_RDONLY | O_CLOEXEC);
- *   svo_vdb_import_fd("in.vdb", fd, &opt, &vol, &rep, &err);   // opt's sandbox fields unused
+ *   svo_vdb_import_faulted("in.vdb", &opt, SVO_VDB_FAULT_CRASH, &vol, &rep, &err);
  */
 #ifndef SVO_VDB_INTERNAL_H
 #define SVO_VDB_INTERNAL_H
@@ -61,22 +60,6 @@ svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *op
  * on, and the next read reaps it. This waits for every such child (the tests read the
  * children's resource usage, which counts only reaped ones). */
 void svo_vdb_reap_children(void);
-
-svo_status svo_vdb_import_fd(const char *path, int fd, const svo_vdb_import_options *opt,
-                             svo_volume *out, svo_vdb_import_report *report, svo_error *err);
-svo_status svo_vdb_list_fd(const char *path, int fd, svo_vdb_grid_info **grids, size_t *count,
-                           svo_error *err);
-
-/* What OpenVDB and TBB read from files the first time they run (log4cplus's set-up; TBB
- * loads libtbbmalloc and reads /proc and /sys for its first arena), done once in the parent
- * so that every child inherits it ready: openvdb::initialize, and with tbb an arena of one
- * thread, which starts no worker. (A child forked after TBB's workers started believes they
- * still exist and runs its parallel loops on its one thread: correct, slower.) A listing
- * goes without TBB first (3-5 ms saved): svo_vdb_list retries with it where the child
- * needed it. Returns 1 once what was asked is done (every later call too), 0 when it failed. */
-int svo_vdb_parent_prepare(int tbb);
-/* The same in the child, before its filter goes on, when the parent's failed. */
-void svo_vdb_child_prepare(int tbb);
 
 #ifdef __cplusplus
 }
