@@ -1,12 +1,14 @@
-/* test_vdb_module.c - the bridge's OpenVDB module is loaded only where a .vdb is decoded: a
- * program that reads through the sandbox never maps OpenVDB (its child loads it), one that
- * reads in process does, and a module that cannot be loaded is a clear error. A C program
+/* test_vdb_module.c - the bridge's OpenVDB module is loaded only where it pays: a program's
+ * first sandboxed read leaves OpenVDB unmapped in it (its child loads it), later reads load
+ * it once for their children to inherit, a read in process loads it, and a module that
+ * cannot be loaded is a clear error. A C program
  * that links only svo_vdb, as the tools do.
  *
- * In order: a missing module (SVO_VDB_MODULE) named in the error of a sandboxed and of an
- * in-process import and in the version string; a grid exported by a forked child; imported
- * and listed sandboxed (same voxels as written, OpenVDB not mapped here), then imported in
- * process (same voxels, OpenVDB mapped). */
+ * In order: a grid exported by a forked child; imported sandboxed (the voxels written,
+ * OpenVDB not mapped here); a missing module (SVO_VDB_MODULE) named in the error of a
+ * sandboxed and of an in-process import and in the version string; listed and imported
+ * sandboxed again (the module now loaded here, for the children to inherit); imported in
+ * process (the same voxels). */
 #define _GNU_SOURCE
 #include "svo_vdb.h"
 #include "testutil.h"
@@ -101,6 +103,15 @@ int main(void)
     CHECK(export_in_child(path));
     CHECK(mapped("libopenvdb") == 0);
 
+    /* The first sandboxed read: the child loads OpenVDB, this process does not. */
+    svo_vdb_import_report rep;
+    CHECKF(svo_vdb_import(path, NULL, &vol, &rep, &err) == SVO_OK, "%s", err.message);
+    CHECK(rep.sandboxed == 1);
+    CHECKF(wrong_voxels(&vol) == 0, "%ld voxels differ", wrong_voxels(&vol));
+    svo_volume_free(&vol);
+    CHECK(mapped("libopenvdb") == 0);
+    CHECK(mapped("libsvo_vdb_openvdb") == 0);
+
     /* A module that is not there: the file and the module are named, nothing is read. */
     setenv("SVO_VDB_MODULE", "/nonexistent/libsvo_vdb_openvdb.so", 1);
     CHECK(svo_vdb_import(path, NULL, &vol, NULL, &err) == SVO_ERR_IO);
@@ -112,29 +123,27 @@ int main(void)
     CHECKF(strstr(err.message, "cannot load the OpenVDB module") != NULL, "%s", err.message);
     const char *version = svo_vdb_library_version();
     CHECKF(strncmp(version, "unavailable: ", 13) == 0, "%s", version);
+    CHECK(mapped("libopenvdb") == 0);
     unsetenv("SVO_VDB_MODULE");
 
-    /* Sandboxed: the child loads OpenVDB, this process does not. */
-    svo_vdb_import_report rep;
-    CHECKF(svo_vdb_import(path, NULL, &vol, &rep, &err) == SVO_OK, "%s", err.message);
-    CHECK(rep.sandboxed == 1);
-    CHECKF(wrong_voxels(&vol) == 0, "%ld voxels differ", wrong_voxels(&vol));
-    svo_volume_free(&vol);
+    /* Later sandboxed reads: the module is loaded here once, and the children inherit it. */
     svo_vdb_grid_info *grids = NULL;
     size_t n = 0;
     CHECKF(svo_vdb_list(path, &grids, &n, &err) == SVO_OK, "%s", err.message);
     CHECK(n == 1 && grids && strcmp(grids[0].name, "density") == 0 && grids[0].active_voxels == 720);
     svo_vdb_list_free(grids);
-    CHECK(mapped("libopenvdb") == 0);
-    CHECK(mapped("libsvo_vdb_openvdb") == 0);
+    CHECK(mapped("libopenvdb") == 1);
+    CHECK(mapped("libsvo_vdb_openvdb") == 1);
+    CHECKF(svo_vdb_import(path, NULL, &vol, &rep, &err) == SVO_OK, "%s", err.message);
+    CHECK(rep.sandboxed == 1);
+    CHECKF(wrong_voxels(&vol) == 0, "%ld voxels differ", wrong_voxels(&vol));
+    svo_volume_free(&vol);
 
-    /* In process: the module and OpenVDB are loaded here. */
+    /* In process: the same voxels. */
     CHECKF(svo_vdb_import(path, &in_process, &vol, &rep, &err) == SVO_OK, "%s", err.message);
     CHECK(rep.sandboxed == 0);
     CHECKF(wrong_voxels(&vol) == 0, "%ld voxels differ", wrong_voxels(&vol));
     svo_volume_free(&vol);
-    CHECK(mapped("libopenvdb") == 1);
-    CHECK(mapped("libsvo_vdb_openvdb") == 1);
     version = svo_vdb_library_version();
     CHECKF(version[0] >= '0' && version[0] <= '9', "%s", version);
 

@@ -29,8 +29,9 @@
  *
  * The library is C. OpenVDB (C++, version 10) lives in a module of its own,
  * libsvo_vdb_openvdb.so in <libdir>/svo, loaded with dlopen the first time a .vdb is read
- * or written: a sandboxed read loads it in its child only, so the caller never maps
- * OpenVDB. It is found beside the program (bin/ -> <libdir>/svo), at the install's path, or
+ * or written: a process's first sandboxed read loads it in its child only (a tool that
+ * reads one file never maps OpenVDB); from the second on it is loaded once in the caller,
+ * whose children then inherit it. It is found beside the program (bin/ -> <libdir>/svo), at the install's path, or
  * through the program's run path (which svo-vdb.pc and svo::svo_vdb set);
  * SVO_VDB_MODULE=PATH names another. Where it cannot be loaded, each call that needs it
  * fails with "in.vdb: cannot load the OpenVDB module: ...". No exception ever leaves it.

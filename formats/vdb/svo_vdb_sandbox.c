@@ -952,6 +952,22 @@ static svo_status child_verdict(child *c, const job *j, svo_error *err)
 }
 
 /* Starts the job in a child (head: bytes to keep free before its result). */
+/* A process's first sandboxed read leaves OpenVDB to its child: a tool that reads one file
+ * never maps it. From the second on, the module is loaded and set up here, once, and every
+ * later child inherits it ready: a fork of a larger process costs less than a child's own
+ * load (docs/sandbox.md, "Fifth round": 12 against 60 ms a read). Loading runs no code
+ * that reads the untrusted file. */
+static void parent_prepare(const job *j)
+{
+    static int reads;
+    if (__atomic_fetch_add(&reads, 1, __ATOMIC_RELAXED) == 0)
+        return;
+    const svo_vdb_module *m;
+    svo_error e;
+    if (svo_vdb_module_load(j->module, &m, &e) == SVO_OK)
+        m->prepare(j->tbb); /* the child reports any failure: it loads and prepares again */
+}
+
 static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file_size, size_t head,
                               svo_error *err)
 {
@@ -963,6 +979,7 @@ static svo_status child_start(child *c, job *j, const sandbox *sb, uint64_t file
     svo_error e;
     if (svo_vdb_module_find(j->module, sizeof j->module, &e) != SVO_OK)
         return svo_error_set(err, e.status, "%s: %s", path, e.message);
+    parent_prepare(j);
     reply *r = mmap(NULL, sizeof *r, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
     if (r == MAP_FAILED)
         return svo_error_set(err, SVO_ERR_NOMEM, "%s: could not start the OpenVDB sandbox: %s", path,

@@ -1,8 +1,8 @@
 /* svo_vdb_module.h - inside the OpenVDB bridge: its C++ half is a module of its own
  * (libsvo_vdb_openvdb.so), loaded with dlopen the first time a .vdb file is read or written,
  * so that a program pays OpenVDB's start-up (tens of ms of symbol binding) only then, and a
- * sandboxed read pays it in its child, which loads the module after fork; the parent never
- * maps OpenVDB at all.
+ * process's first sandboxed read pays it in its child, which loads the module after fork
+ * (svo_vdb_sandbox.c's parent_prepare: later reads load it in the parent, once).
  *
  *   const svo_vdb_module *m;
  *   if (svo_vdb_module_get(&m, &err) == SVO_OK)       // loads it once per process
