@@ -48,6 +48,8 @@ same() { # same NAME: the pipeline's NAME.svol, .svo and .png are the reference'
 jget() { sed -n "s/.*\"$1\": *\([^,}]*\).*/\1/p" "$2" | head -n 1; }
 csv() { awk -F, -v n="$1" -v c="$2" 'NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
         $1 == n { print $col[c] }' "$out/summary.csv"; }
+# same_number A B: both are whole numbers and equal (two empty fields are not).
+same_number() { case "$1$2" in *[!0-9]* | "") return 1 ;; esac; [ "$1" -eq "$2" ]; }
 stamp() { touch "$work/mark"; sleep 0.05; } # files written after it are -newer
 changed() { find "$out" -type f -newer "$work/mark" ! -name summary.csv ! -name summary.json ! -name assets.mk | sort; }
 
@@ -74,12 +76,13 @@ check "c: view --up +z turns the thumbnail" sh -c '! cmp -s "$1" "$2"' _ "$out/c
 for n in a b c d; do
     g="$work/ref/$n.gen.json" p="$work/ref/$n.pack.json"
     vox=$(jget voxels "$p") sk=$(jget empty_voxels "$p")
-    check "$n: summary voxels $(csv $n voxels) = svo-gen's $(jget voxels "$g")" [ "$(csv $n voxels)" = "$(jget voxels "$g")" ]
-    check "$n: summary active $(csv $n active) = svo-gen's $(jget active_voxels "$g")" [ "$(csv $n active)" = "$(jget active_voxels "$g")" ]
-    check "$n: summary array_bytes $(csv $n array_bytes) = svo-pack's $(jget array_bytes "$p")" [ "$(csv $n array_bytes)" = "$(jget array_bytes "$p")" ]
-    check "$n: summary svo_bytes = the file's size" [ "$(csv $n svo_bytes)" = "$(stat -c %s "$work/ref/$n.svo")" ]
+    check "$n: summary voxels $(csv $n voxels) = svo-gen's $(jget voxels "$g")" same_number "$(csv $n voxels)" "$(jget voxels "$g")"
+    check "$n: summary active $(csv $n active) = svo-gen's $(jget active_voxels "$g")" same_number "$(csv $n active)" "$(jget active_voxels "$g")"
+    check "$n: summary array_bytes $(csv $n array_bytes) = svo-pack's $(jget array_bytes "$p")" same_number "$(csv $n array_bytes)" "$(jget array_bytes "$p")"
+    check "$n: summary svo_bytes = the file's size" same_number "$(csv $n svo_bytes)" "$(stat -c %s "$work/ref/$n.svo")"
     check "$n: empty_share $(csv $n empty_share) = $sk/$vox" \
-        awk -v e="$(csv $n empty_share)" -v s="$sk" -v v="$vox" 'BEGIN { d = e - s / v; exit !(d < 1e-6 && d > -1e-6) }'
+        awk -v e="$(csv $n empty_share)" -v s="$sk" -v v="$vox" 'BEGIN { d = e - s / v
+            exit !(e ~ /^[0-9.e+-]+$/ && s ~ /^[0-9]+$/ && v > 0 && d < 1e-6 && d > -1e-6) }'
     check "$n: status ok, times given" awk -F, -v n=$n '$1 == n { exit !($2 == "ok" && $14 > 0 && $15 > 0 && $16 > 0) }' "$out/summary.csv"
     check "$n: summary.json has its record" grep -q "\"name\": \"$n\", \"source\": \"gen\".*\"array_bytes\": $(jget array_bytes "$p"),.*\"status\": \"ok\"" "$out/summary.json"
 done
