@@ -449,19 +449,30 @@ static const char *inflate_whole(z_stream *z, const unsigned char *in, size_t in
     return why;
 }
 
-/* What a split read holds from chunk to chunk; its buffers are the size of one chunk's. */
+/* One chunk on its way from the file to the walk: its streams, and once inflated its codes
+ * and planes. split_read inflates a chunk while it builds the one before, on two threads;
+ * a slot is reused every other chunk. */
+typedef struct split_slot {
+    z_stream z;
+    int z_live;
+    unsigned char *in;      /* the chunk's streams */
+    unsigned char *codes;   /* SPLIT_CHUNK / 4 */
+    unsigned char *planes;  /* 4 x SPLIT_CHUNK */
+    size_t c, n, leaves;    /* the chunk, its slots, its header's leaf count */
+    uint64_t first, at;     /* its first slot; its file offset */
+    uint32_t len[SPLIT_STREAMS];
+    svo_status st;          /* the inflating's; err says why */
+    svo_error err;
+} split_slot;
+
+/* What a split read holds from chunk to chunk. */
 typedef struct split_reader {
     svo_reader *r;
     svo_packed *p;
     split_walk walk;
-    z_stream z;
-    int z_live;
     size_t capacity;       /* ints allocated at p->nodes */
-    uint64_t chunk_at;     /* the file offset of the chunk being read */
-    unsigned char *in;     /* one chunk's streams */
-    unsigned char *codes;  /* SPLIT_CHUNK / 4 */
-    unsigned char *planes; /* 4 x SPLIT_CHUNK */
-    uint64_t leaves;       /* leaves built so far */
+    split_slot slot[2];
+    uint64_t leaves;       /* leaves walked so far */
     int outside;           /* a non-empty slot lies outside the data bounds */
 } split_reader;
 
@@ -470,72 +481,57 @@ static size_t split_in_cap(void)
     return compressBound(SPLIT_CHUNK / 4) + 4 * compressBound(SPLIT_CHUNK);
 }
 
-/* Reads chunk c's header and streams, and inflates them into codes and planes; *leaves
- * gets its leaf count. */
-static svo_status split_inflate_chunk(split_reader *sr, size_t c, size_t n, size_t *leaves,
-                                      svo_error *err)
+static int split_slot_init(split_slot *s)
+{
+    memset(s, 0, sizeof *s);
+    s->in = malloc(split_in_cap());
+    s->codes = malloc(SPLIT_CHUNK / 4);
+    s->planes = calloc(4 * (size_t)SPLIT_CHUNK + 8, 1); /* split_group reads up to 7 past the last leaf */
+    s->z_live = s->in && s->codes && s->planes && inflateInit(&s->z) == Z_OK;
+    return s->z_live;
+}
+
+static void split_slot_free(split_slot *s)
+{
+    if (s->z_live)
+        inflateEnd(&s->z);
+    free(s->in);
+    free(s->codes);
+    free(s->planes);
+}
+
+/* Reads chunk c's header and streams (n slots from slot first) into s. */
+static svo_status split_read_chunk(split_reader *sr, split_slot *s, size_t c, uint64_t first, size_t n,
+                                   svo_error *err)
 {
     const char *path = sr->r->path;
-    uint64_t at = sr->chunk_at = sr->r->pos;
+    uint64_t at = sr->r->pos;
     unsigned char h[SPLIT_HEADER];
     svo_status st = svo_reader_read(sr->r, h, sizeof h, err);
     if (st != SVO_OK)
         return st;
-    uint32_t nl = svo_get_u32(h), len[SPLIT_STREAMS];
+    uint32_t nl = svo_get_u32(h);
     if (nl > n)
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: %u leaves in %zu slots", path,
                              (unsigned long long)at, c, nl, n);
     size_t total = 0;
-    for (int s = 0; s < SPLIT_STREAMS; s++) {
-        len[s] = svo_get_u32(h + 4 + 4 * s);
-        uLong bound = compressBound((uLong)(s ? nl : n / 4));
-        if (len[s] < SPLIT_MIN_STREAM || len[s] > bound)
+    for (int k = 0; k < SPLIT_STREAMS; k++) {
+        s->len[k] = svo_get_u32(h + 4 + 4 * k);
+        uLong bound = compressBound((uLong)(k ? nl : n / 4));
+        if (s->len[k] < SPLIT_MIN_STREAM || s->len[k] > bound)
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: stream %d of %u bytes is not in %d..%lu",
-                                 path, (unsigned long long)at + 4 + 4 * (unsigned)s, c, s, len[s], SPLIT_MIN_STREAM,
+                                 path, (unsigned long long)at + 4 + 4 * (unsigned)k, c, k, s->len[k], SPLIT_MIN_STREAM,
                                  (unsigned long)bound);
-        total += len[s];
+        total += s->len[k];
     }
-    if ((st = svo_reader_read(sr->r, sr->in, total, err)) != SVO_OK)
+    if ((st = svo_reader_read(sr->r, s->in, total, err)) != SVO_OK)
         return st;
-    char why[96];
-    for (int s = 0, pos = 0; s < SPLIT_STREAMS; pos += (int)len[s], s++) {
-        unsigned char *dst = s ? sr->planes + (size_t)(s - 1) * SPLIT_CHUNK : sr->codes;
-        if (inflate_whole(&sr->z, sr->in + pos, len[s], dst, s ? nl : n / 4, why, sizeof why))
-            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: %s stream %s", path,
-                                 (unsigned long long)(at + SPLIT_HEADER + (uint64_t)pos), c,
-                                 s ? "value" : "structure", why);
-    }
-    *leaves = nl;
+    s->c = c;
+    s->first = first;
+    s->n = n;
+    s->leaves = nl;
+    s->at = at;
     return SVO_OK;
-}
-
-/* The original slot-by-slot decoding of the group at slot g of chunk c: run only for a group
- * the fast path found something wrong in, so the message names the first bad slot. */
-static svo_status split_group_error(split_reader *sr, size_t c, uint64_t first, size_t g, size_t k,
-                                    size_t leaves, svo_error *err)
-{
-    const char *path = sr->r->path;
-    const unsigned char *pl = sr->planes;
-    for (size_t j = 0; j < 8; j++) {
-        unsigned code = sr->codes[(g + j) >> 2] >> (2 * ((g + j) & 3)) & 3u;
-        uint32_t q = 0;
-        if (code == CODE_LEAF && k == leaves)
-            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has more leaves than its header's %zu",
-                                 path, (unsigned long long)sr->chunk_at, c, leaves);
-        if (code == CODE_LEAF) {
-            q = (uint32_t)pl[k] | (uint32_t)pl[SPLIT_CHUNK + k] << 8 | (uint32_t)pl[2 * SPLIT_CHUNK + k] << 16 |
-                (uint32_t)pl[3 * SPLIT_CHUNK + k] << 24;
-            k++;
-        }
-        if (code == CODE_LEAF && (q == 0 || q > (uint32_t)INT32_MAX))
-            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: leaf value %u is out of range (1..%d)",
-                                 path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j),
-                                 q, INT32_MAX);
-        if (code > CODE_PARENT)
-            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: slot code 3 means nothing",
-                                 path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j));
-    }
-    return SVO_OK; /* not reached: the fast path only comes here for a bad group */
 }
 
 /* Decodes the group whose 16 code bits are w into dst[0..8), parents left 0, from leaf *k
@@ -566,40 +562,85 @@ static int split_group(unsigned w, const unsigned char *pl, size_t *k, size_t le
     return (int)parents;
 }
 
-/* Turns chunk c's codes and planes into ints (parents left 0) and walks its groups, which
- * fills in the pointers and notes any slot outside the data bounds; first is the chunk's
- * first slot. */
-static svo_status split_build_chunk(split_reader *sr, size_t c, uint64_t first, size_t n, size_t leaves,
+/* Inflates s's streams into its codes and planes; s->st tells how it went. */
+static void split_inflate_chunk(split_slot *s, const char *path)
+{
+    char why[96];
+    s->st = SVO_OK;
+    for (int k = 0, pos = 0; k < SPLIT_STREAMS; pos += (int)s->len[k], k++) {
+        unsigned char *out = k ? s->planes + (size_t)(k - 1) * SPLIT_CHUNK : s->codes;
+        if (inflate_whole(&s->z, s->in + pos, s->len[k], out, k ? s->leaves : s->n / 4, why, sizeof why)) {
+            s->st = svo_error_set(&s->err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: %s stream %s", path,
+                                  (unsigned long long)(s->at + SPLIT_HEADER + (uint64_t)pos), s->c,
+                                  k ? "value" : "structure", why);
+            return;
+        }
+    }
+}
+
+/* The original slot-by-slot decoding of the group at slot g of the chunk in s, k leaves
+ * into it: run only for a group the fast path found something wrong in, so the message
+ * names the first bad slot. */
+static svo_status split_group_error(const split_reader *sr, const split_slot *s, size_t g, size_t k,
                                     svo_error *err)
 {
     const char *path = sr->r->path;
-    int32_t *dst = sr->p->nodes + first;
+    const unsigned char *pl = s->planes;
+    const uint64_t first = s->first;
+    for (size_t j = 0; j < 8; j++) {
+        unsigned code = s->codes[(g + j) >> 2] >> (2 * ((g + j) & 3)) & 3u;
+        uint32_t q = 0;
+        if (code == CODE_LEAF && k == s->leaves)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has more leaves than its header's %zu",
+                                 path, (unsigned long long)s->at, s->c, s->leaves);
+        if (code == CODE_LEAF) {
+            q = (uint32_t)pl[k] | (uint32_t)pl[SPLIT_CHUNK + k] << 8 | (uint32_t)pl[2 * SPLIT_CHUNK + k] << 16 |
+                (uint32_t)pl[3 * SPLIT_CHUNK + k] << 24;
+            k++;
+        }
+        if (code == CODE_LEAF && (q == 0 || q > (uint32_t)INT32_MAX))
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: leaf value %u is out of range (1..%d)",
+                                 path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j),
+                                 q, INT32_MAX);
+        if (code > CODE_PARENT)
+            return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: slot code 3 means nothing",
+                                 path, 4 * (unsigned long long)(first + g + j), (unsigned long long)(first + g + j));
+    }
+    return SVO_OK; /* not reached: the fast path only comes here for a bad group */
+}
+
+/* Turns the chunk in s into ints (parents left 0) and walks its groups, which fills in the
+ * pointers and notes any slot outside the data bounds. */
+static svo_status split_build_chunk(split_reader *sr, const split_slot *s, svo_error *err)
+{
+    const char *path = sr->r->path;
+    int32_t *dst = sr->p->nodes + s->first;
     const int32_t *dims = sr->p->dims;
     const size_t groups = sr->p->int_count / 8;
     size_t k = 0;
-    for (size_t g = 0; g < n; g += 8) {
-        unsigned w = (unsigned)sr->codes[g >> 2] | (unsigned)sr->codes[(g >> 2) + 1] << 8;
+    for (size_t g = 0; g < s->n; g += 8) {
+        unsigned w = (unsigned)s->codes[g >> 2] | (unsigned)s->codes[(g >> 2) + 1] << 8;
         unsigned filled = 0;
-        int m = split_group(w, sr->planes, &k, leaves, dst + g, &filled);
+        int m = split_group(w, s->planes, &k, s->leaves, dst + g, &filled);
         if (m < 0)
-            return split_group_error(sr, c, first, g, k, leaves, err);
+            return split_group_error(sr, s, g, k, err);
         unsigned parents = (unsigned)m;
         if (sr->walk.waiting && (filled & walk_outside(&sr->walk, dims)))
             sr->outside = 1;
         walk_result r = walk_feed(&sr->walk, parents, NULL);
         if (r != WALK_OK) {
             char why[160];
-            walk_message(&sr->walk, r, first + g, parents, why, sizeof why);
+            walk_message(&sr->walk, r, s->first + g, parents, why, sizeof why);
             return svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: %s", path,
-                                 4 * (unsigned long long)(first + g), why);
+                                 4 * (unsigned long long)(s->first + g), why);
         }
         if (sr->walk.waiting && sr->walk.groups < groups)
             sr->p->nodes[sr->walk.pending_slot] = (int32_t)(8 * sr->walk.groups);
     }
-    if (k != leaves)
+    if (k != s->leaves)
         return svo_error_set(err, SVO_ERR_FORMAT, "%s: byte %llu: chunk %zu: its structure has %zu leaves, its header says %zu",
-                             path, (unsigned long long)sr->chunk_at, c, k, leaves);
-    sr->leaves += leaves;
+                             path, (unsigned long long)s->at, s->c, k, s->leaves);
+    sr->leaves += s->leaves;
     return SVO_OK;
 }
 
@@ -623,9 +664,30 @@ static svo_status split_grow(split_reader *sr, size_t end, svo_error *err)
     return SVO_OK;
 }
 
+/* One step of split_read: the build of one chunk (part 0, this thread) beside the
+ * inflating of the next (part 1); either may be absent. */
+typedef struct split_step {
+    split_reader *sr;
+    const split_slot *built;
+    split_slot *inflated;
+    svo_status st;
+    svo_error *err;
+} split_step;
+
+static void split_step_run(void *ctx, int i)
+{
+    split_step *t = ctx;
+    if (i == 0 && t->built)
+        t->st = split_build_chunk(t->sr, t->built, t->err);
+    if (t->inflated && (i == 1 || !t->built))
+        split_inflate_chunk(t->inflated, t->sr->r->path);
+}
+
 /* Decodes a split payload, chunk by chunk, into p->nodes; *crc gets the array's CRC-32, and
  * *proved is 1 when the walk leaves nothing for svo_packed_validate_slot to find (pointers,
- * levels, reach and values follow from it; the data bounds and leaf count are checked). */
+ * levels, reach and values follow from it; the data bounds and leaf count are checked).
+ * Chunk c is inflated while chunk c - 1 is built; every error is still the one a reader
+ * going chunk by chunk meets first. */
 static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_options *opt, uint32_t *crc,
                              int *proved, svo_error *err)
 {
@@ -635,23 +697,48 @@ static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_option
     sr.p = p;
     walk_init(&sr.walk, p->depth);
     svo_status st = SVO_OK;
-    sr.in = malloc(split_in_cap());
-    sr.codes = malloc(SPLIT_CHUNK / 4);
-    sr.planes = calloc(4 * (size_t)SPLIT_CHUNK + 8, 1); /* split_group reads up to 7 past the last leaf */
-    if (!sr.in || !sr.codes || !sr.planes || inflateInit(&sr.z) != Z_OK)
+    int ready = split_slot_init(&sr.slot[0]);
+    ready = split_slot_init(&sr.slot[1]) && ready;
+    if (!ready)
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", r->path);
-    else
-        sr.z_live = 1;
     const size_t N = p->int_count;
-    for (size_t c = 0, first = 0; st == SVO_OK && first < N; c++, first += SPLIT_CHUNK) {
-        size_t n = N - first < SPLIT_CHUNK ? N - first : SPLIT_CHUNK, leaves = 0;
-        st = split_inflate_chunk(&sr, c, n, &leaves, err);
-        if (st == SVO_OK)
-            st = split_grow(&sr, first + n, err);
-        if (st == SVO_OK)
-            st = split_build_chunk(&sr, c, first, n, leaves, err);
-        if (opt->progress)
-            opt->progress((double)first / (double)N, opt->user);
+    const int threads = svo_parallel_threads() > 1 ? 2 : 1;
+    split_slot *prev = NULL; /* inflated, to build */
+    svo_error read_err;
+    svo_status read_st = SVO_OK;
+    for (size_t c = 0, first = 0; st == SVO_OK; c++, first += SPLIT_CHUNK) {
+        split_slot *cur = NULL; /* read, to inflate */
+        if (first < N) {
+            size_t n = N - first < SPLIT_CHUNK ? N - first : SPLIT_CHUNK;
+            cur = &sr.slot[c & 1];
+            read_st = split_read_chunk(&sr, cur, c, first, n, &read_err);
+            if (read_st == SVO_OK)
+                read_st = split_grow(&sr, first + n, &read_err);
+            if (read_st != SVO_OK)
+                cur = NULL;
+        }
+        if (!prev && !cur) {
+            if (read_st != SVO_OK)
+                st = svo_error_set(err, read_st, "%s", read_err.message);
+            break;
+        }
+        split_step step = {&sr, prev, cur, SVO_OK, err};
+        svo_parallel_for(prev && cur ? threads : 1, split_step_run, &step);
+        if (prev && threads == 1 && cur)
+            split_step_run(&step, 1);
+        if (prev && opt->progress)
+            opt->progress((double)prev->first / (double)N, opt->user);
+        if ((st = step.st) != SVO_OK)
+            break;
+        if (read_st != SVO_OK) {
+            st = svo_error_set(err, read_st, "%s", read_err.message);
+            break;
+        }
+        if (cur && cur->st != SVO_OK) {
+            st = svo_error_set(err, cur->st, "%s", cur->err.message);
+            break;
+        }
+        prev = cur;
     }
     if (st == SVO_OK && sr.walk.waiting)
         st = svo_error_set(err, SVO_ERR_FORMAT, "%s: decoded array byte %llu: slot %llu: its group lies past the array's end",
@@ -662,11 +749,8 @@ static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_option
     if (st == SVO_OK)
         *crc = crc_ints_parallel(p->nodes, N);
     *proved = st == SVO_OK && !sr.outside && sr.leaves == p->leaf_count;
-    if (sr.z_live)
-        inflateEnd(&sr.z);
-    free(sr.in);
-    free(sr.codes);
-    free(sr.planes);
+    split_slot_free(&sr.slot[0]);
+    split_slot_free(&sr.slot[1]);
     return st;
 }
 
