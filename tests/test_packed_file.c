@@ -1199,26 +1199,56 @@ static void edit_append(bytes *pl, size_t slots, int arg)
     unsigned char z[SPLIT_HEADER + 64] = {0};
     bytes_add(pl, z, (size_t)arg);
 }
-/* A structure stream with slot `arg`'s code replaced by 3, recompressed (sizes fixed). */
-static void edit_code3(bytes *pl, size_t slots, int arg)
+/* The chunk at byte `at` of the payload (n slots) with slot `slot`'s code replaced by 3, its
+ * structure stream recompressed (sizes fixed). */
+static void code3_at(bytes *pl, size_t at, size_t n, size_t slot)
 {
-    size_t n = slots < SPLIT_CHUNK ? slots : SPLIT_CHUNK;
     uLongf got = (uLongf)(n / 4);
     unsigned char *codes = malloc(n / 4);
-    CHECK(uncompress(codes, &got, pl->b + SPLIT_HEADER, fx_get_u32(pl->b + 4)) == Z_OK);
-    codes[arg / 4] |= (unsigned char)(3u << (2 * (arg % 4)));
+    CHECK(uncompress(codes, &got, pl->b + at + SPLIT_HEADER, fx_get_u32(pl->b + at + 4)) == Z_OK);
+    codes[slot / 4] |= (unsigned char)(3u << (2 * (slot % 4)));
     size_t zn = 0;
     unsigned char *z = fx_deflate(codes, n / 4, 6, &zn);
     bytes o = {0};
-    bytes_add(&o, pl->b, SPLIT_HEADER);
-    fx_put_u32(o.b + 4, (uint32_t)zn);
+    bytes_add(&o, pl->b, at + SPLIT_HEADER);
+    fx_put_u32(o.b + at + 4, (uint32_t)zn);
     bytes_add(&o, z, zn);
-    size_t old = fx_get_u32(pl->b + 4);
-    bytes_add(&o, pl->b + SPLIT_HEADER + old, pl->n - SPLIT_HEADER - old);
+    size_t old = fx_get_u32(pl->b + at + 4);
+    bytes_add(&o, pl->b + at + SPLIT_HEADER + old, pl->n - at - SPLIT_HEADER - old);
     free(pl->b);
     *pl = o;
     free(z);
     free(codes);
+}
+
+/* A structure stream with slot `arg`'s code replaced by 3, recompressed (sizes fixed). */
+static void edit_code3(bytes *pl, size_t slots, int arg)
+{
+    code3_at(pl, 0, slots < SPLIT_CHUNK ? slots : SPLIT_CHUNK, (size_t)arg);
+}
+
+/* The byte where chunk c of a split payload starts. */
+static size_t chunk_at(const bytes *pl, int c)
+{
+    size_t at = 0;
+    for (int k = 0; k < c; k++) {
+        size_t next = at + SPLIT_HEADER;
+        for (int s = 0; s < 5; s++)
+            next += fx_get_u32(pl->b + at + 4 + 4 * s);
+        at = next;
+    }
+    return at;
+}
+
+/* Chunk 1 of 3 with a code 3 at its slot 40 and, with arg, the payload cut 30 bytes into
+ * chunk 2: chunk 1's error comes first, as a reader going chunk by chunk meets it, though
+ * the reader has chunk 2's bytes in hand while it builds chunk 1. */
+static void edit_code3_then_cut(bytes *pl, size_t slots, int arg)
+{
+    (void)slots;
+    code3_at(pl, chunk_at(pl, 1), SPLIT_CHUNK, 40);
+    if (arg)
+        pl->n = chunk_at(pl, 2) + 30;
 }
 
 static void test_split_forgeries(void)
@@ -1265,6 +1295,10 @@ static void test_split_forgeries(void)
     free(pl);
     snprintf(what, sizeof what, "the last of 3 chunks missing");
     expect_split_edit(&big, edit_truncate, (int)c1, SVO_ERR_FORMAT, "file ends", what);
+    char want[96];
+    snprintf(want, sizeof want, "decoded array byte %d: slot %d: slot code 3", 4 * (SPLIT_CHUNK + 40), SPLIT_CHUNK + 40);
+    expect_split_edit(&big, edit_code3_then_cut, 0, SVO_ERR_FORMAT, want, "code 3 in chunk 1");
+    expect_split_edit(&big, edit_code3_then_cut, 1, SVO_ERR_FORMAT, want, "code 3 in chunk 1, chunk 2 cut");
     free(big.nodes);
     svo_packed_free(&p);
     svo_volume_free(&vol);
