@@ -436,6 +436,52 @@ static void child_heap(size_t reserve)
         madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
 }
 
+/* Limits. No core file (it would be a file), no file growth, few descriptors; the address
+ * space: what the child holds now, OpenVDB loaded, plus max_memory. Then its heap. */
+static void child_limits(const job *j, reply *r)
+{
+    if (set_limit(RLIMIT_CORE, 0, 0) || set_limit(RLIMIT_FSIZE, 0, 0) ||
+        set_limit(RLIMIT_NOFILE, CHILD_NOFILE, CHILD_NOFILE))
+        child_setup_failed(r, "limits");
+    uint64_t base = address_space_now();
+    rlim_t as = j->max_memory > UINT64_MAX - base ? RLIM_INFINITY : (rlim_t)(base + j->max_memory);
+    if (set_limit(RLIMIT_AS, as, as))
+        child_setup_failed(r, "memory limit");
+    if (set_limit(RLIMIT_CPU, j->cpu_seconds, j->cpu_seconds + 5))
+        child_setup_failed(r, "CPU limit");
+    /* Each malloc arena reserves 64 MiB of address space: a few keep the limit for data. */
+    mallopt(M_ARENA_MAX, 2);
+    /* The caller's free heap, shared with it since fork: reused here, each page would be
+     * copied on first write; returned, it comes back as fresh zero pages, which are cheaper. */
+    malloc_trim(0);
+    child_heap(j->heap_reserve);
+}
+
+/* The seccomp filter, and what the reply says of it. */
+static void child_filter(const job *j, reply *r)
+{
+    r->seccomp = 0;
+    r->seccomp_errno = 0;
+#ifdef SVO_HAVE_SECCOMP
+    if (j->fault == SVO_VDB_FAULT_NO_SECCOMP) {
+        r->seccomp_errno = EPERM; /* as the kernel says it */
+    } else {
+        int rc = load_filter(getpid());
+        r->seccomp = rc == 0;
+        r->seccomp_errno = rc < 0 ? -rc : 0;
+        /* With the filter on, a forbidden call traps here; this names it to the parent. */
+        struct sigaction sa;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_sigaction = child_sigsys;
+        sa.sa_flags = SA_SIGINFO;
+        if (rc == 0)
+            sigaction(SIGSYS, &sa, NULL);
+    }
+#else
+    (void)j;
+#endif
+}
+
 /* The child's last word: the read's status and message, then the end of its result. */
 __attribute__((noreturn)) static void child_answer(reply *r, svo_status st, const svo_error *e)
 {
@@ -473,8 +519,8 @@ __attribute__((noreturn)) static void child_main(const job *j)
     close(0);
     close_from(CHILD_OUT + 1);
 
-    /* OpenVDB itself, loaded here and not in the parent, which never maps it; then what it
-     * and TBB read from files the first time (svo_vdb_module.h's prepare). */
+    /* OpenVDB itself, loaded here (or inherited, from a process's second read on:
+     * parent_prepare); then what it and TBB read from files the first time (prepare). */
     const svo_vdb_module *m = NULL;
     svo_error e;
     memset(&e, 0, sizeof e);
@@ -483,42 +529,8 @@ __attribute__((noreturn)) static void child_main(const job *j)
         child_answer(r, st, &e);
     m->prepare(j->tbb);
 
-    /* Limits. No core file (it would be a file), no file growth, few descriptors; the
-     * address space: what the child holds now, OpenVDB loaded, plus max_memory. */
-    if (set_limit(RLIMIT_CORE, 0, 0) || set_limit(RLIMIT_FSIZE, 0, 0) ||
-        set_limit(RLIMIT_NOFILE, CHILD_NOFILE, CHILD_NOFILE))
-        child_setup_failed(r, "limits");
-    uint64_t base = address_space_now();
-    rlim_t as = j->max_memory > UINT64_MAX - base ? RLIM_INFINITY : (rlim_t)(base + j->max_memory);
-    if (set_limit(RLIMIT_AS, as, as))
-        child_setup_failed(r, "memory limit");
-    if (set_limit(RLIMIT_CPU, j->cpu_seconds, j->cpu_seconds + 5))
-        child_setup_failed(r, "CPU limit");
-    /* Each malloc arena reserves 64 MiB of address space: a few keep the limit for data. */
-    mallopt(M_ARENA_MAX, 2);
-    /* The caller's free heap, shared with it since fork: reused here, each page would be
-     * copied on first write; returned, it comes back as fresh zero pages, which are cheaper. */
-    malloc_trim(0);
-    child_heap(j->heap_reserve);
-
-    r->seccomp = 0;
-    r->seccomp_errno = 0;
-#ifdef SVO_HAVE_SECCOMP
-    if (j->fault == SVO_VDB_FAULT_NO_SECCOMP) {
-        r->seccomp_errno = EPERM; /* as the kernel says it */
-    } else {
-        int rc = load_filter(getpid());
-        r->seccomp = rc == 0;
-        r->seccomp_errno = rc < 0 ? -rc : 0;
-        /* With the filter on, a forbidden call traps here; this names it to the parent. */
-        struct sigaction sa;
-        memset(&sa, 0, sizeof sa);
-        sa.sa_sigaction = child_sigsys;
-        sa.sa_flags = SA_SIGINFO;
-        if (rc == 0)
-            sigaction(SIGSYS, &sa, NULL);
-    }
-#endif
+    child_limits(j, r);
+    child_filter(j, r);
 
     if (j->fault == SVO_VDB_FAULT_REPLY)
         child_lie(j, r);
