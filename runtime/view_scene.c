@@ -218,6 +218,9 @@ void svo_view_density_stats(const svo_packed *p, double *mean, double *max)
      * 8^(depth - level) voxels. */
     size_t base[SVO_MAX_DEPTH + 1];
     int next[SVO_MAX_DEPTH + 1];
+    double cells_at[SVO_MAX_DEPTH + 1]; /* 8^(depth - level): exact, looked up per leaf */
+    for (int l = 0; l <= SVO_MAX_DEPTH; l++)
+        cells_at[l] = p ? ldexp(1.0, 3 * ((int)p->depth - l)) : 0.0;
     double sum = 0.0, count = 0.0, vmax = 0.0;
     int sp = 0;
     base[0] = 0;
@@ -230,7 +233,7 @@ void svo_view_density_stats(const svo_packed *p, double *mean, double *max)
         int32_t v = p->nodes[base[sp] + (size_t)next[sp]++];
         if (v < 0) {
             double density = -(double)v * p->value_scale;
-            double cells = ldexp(1.0, 3 * ((int)p->depth - (sp + 1)));
+            double cells = cells_at[sp + 1];
             sum += density * cells;
             count += cells;
             if (density > vmax)
