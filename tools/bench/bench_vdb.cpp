@@ -375,8 +375,11 @@ void print_text(const Result &r)
         return;
     for (int k = 0; k < 2; k++) {
         printf("\nsvo_vdb_import in process vs sandboxed, alternated, %d each, %s (seconds: "
-               "median, best; cpu: median, with children); goal: ratio <= 1.10\n",
-               a.sandbox_reps, k ? "a new process per import" : "all in this process");
+               "median, best; cpu: median, with children)%s\n",
+               a.sandbox_reps, k ? "a new process per import, as the tools" : "all in this process",
+               k ? "; goal: ratio <= 1.10"
+                 : "; the in-process side reuses a warm heap and OpenVDB loaded here: what a program "
+                   "reading many files pays per file");
         printf("%-26s %9s %17s %17s %12s %12s %6s %8s %8s\n", "file", "bytes", "in process",
                "sandboxed", "cpu in proc", "cpu sandbox", "ratio", "+ms", "pair+ms");
         for (const SandboxRow &s : r.sandbox) {
