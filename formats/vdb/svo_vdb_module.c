@@ -139,7 +139,8 @@ static svo_status load_locked(const char *file, svo_error *err)
         file = found;
     }
     dlerror();
-    void *h = dlopen(file, RTLD_LAZY | RTLD_LOCAL);
+    /* RTLD_NOW: a module that does not fit the OpenVDB installed fails here, with its reason. */
+    void *h = dlopen(file, RTLD_NOW | RTLD_LOCAL);
     if (!h) {
         const char *why = dlerror();
         /* dlerror names the file. */
