@@ -68,7 +68,9 @@ run() {
     nodes=$(jget nodes_visited <"$work/s.json")
     leaves=$(jget samples_taken <"$work/s.json")
     err=$("$bin/svo-accuracy" compare "$work/ref.pfm" "$work/t.pfm" "$work/behind.png" | cut -d, -f1,3)
-    echo "$1 $ms $nodes $leaves $err" >>"$work/runs.txt"
+    # "-" for a count the mode does not report (texture mode reads no nodes), so that the
+    # error stays the fifth field.
+    echo "$1 $ms ${nodes:--} ${leaves:--} ${err:?}" >>"$work/runs.txt"
 }
 
 rm -f "$work/runs.txt"
@@ -93,7 +95,8 @@ for c in $configs; do
     grep "^$c " "$work/runs.txt" | tail -n 1 | awk -v ms="$ms" -v tex="$tex" '{
         split($5, e, ",")
         nl = ($3 > 0 && $4 > 0) ? sprintf("%7.2f", $3 / $4) : "      -"
-        printf "%-14s %9.1f %8.1f %8.2f %7s %11.3g %9.3g %9.2f\n", $1, ms, $3, $4, nl, e[1], e[2], ms / tex }'
+        nodes = $3 == "-" ? "       -" : sprintf("%8.1f", $3)
+        printf "%-14s %9.1f %s %8.2f %7s %11.3g %9.3g %9.2f\n", $1, ms, nodes, $4, nl, e[1], e[2], ms / tex }'
 done
 echo "ratio = nodes read / leaves integrated per pixel (goal <= 2); vs_step0.1 = frame time / texture's at step 0.1 (goal <= 1.0)"
 # Equal accuracy, for each traversal: the texture step whose error first reaches the octree's.
