@@ -702,7 +702,6 @@ static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_option
     if (!ready)
         st = svo_error_set(err, SVO_ERR_NOMEM, "%s: out of memory", r->path);
     const size_t N = p->int_count;
-    const int threads = svo_parallel_threads() > 1 ? 2 : 1;
     split_slot *prev = NULL; /* inflated, to build */
     svo_error read_err;
     svo_status read_st = SVO_OK;
@@ -717,15 +716,10 @@ static svo_status split_read(svo_reader *r, svo_packed *p, const svo_read_option
             if (read_st != SVO_OK)
                 cur = NULL;
         }
-        if (!prev && !cur) {
-            if (read_st != SVO_OK)
-                st = svo_error_set(err, read_st, "%s", read_err.message);
-            break;
-        }
+        if (!prev && !cur && read_st == SVO_OK)
+            break; /* every chunk built */
         split_step step = {&sr, prev, cur, SVO_OK, err};
-        svo_parallel_for(prev && cur ? threads : 1, split_step_run, &step);
-        if (prev && threads == 1 && cur)
-            split_step_run(&step, 1);
+        svo_parallel_for(prev && cur ? 2 : 1, split_step_run, &step);
         if (prev && opt->progress)
             opt->progress((double)prev->first / (double)N, opt->user);
         if ((st = step.st) != SVO_OK)

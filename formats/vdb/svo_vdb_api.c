@@ -36,10 +36,8 @@ svo_status svo_vdb_export(const char *path, const svo_volume *vol, const svo_vdb
     if (!path || !vol)
         return svo_error_set(err, SVO_ERR_ARG, "svo_vdb_export: path and vol are required");
     const svo_vdb_module *m;
-    svo_error e;
-    if (svo_vdb_module_get(&m, &e) != SVO_OK)
-        return svo_error_set(err, e.status, "%s: %s", path, e.message);
-    return m->export_volume(path, vol, opt, err);
+    svo_status st = svo_vdb_module_for(path, &m, err);
+    return st == SVO_OK ? m->export_volume(path, vol, opt, err) : st;
 }
 
 void svo_vdb_list_free(svo_vdb_grid_info *grids)

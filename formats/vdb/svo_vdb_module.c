@@ -29,39 +29,25 @@
 static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
 static const svo_vdb_module *g_module;
 
-typedef struct object_of {
-    const void *address;
-    char name[PATH_MAX];
-    int found;
-} object_of;
-
-static int find_object(struct dl_phdr_info *info, size_t size, void *user)
+/* The link map of the object this code was linked into (the program, or a shared library
+ * that holds libsvo_vdb): where it lies, and the run path it searches. */
+static struct link_map *own_object(void)
 {
-    (void)size;
-    object_of *o = user;
-    for (int i = 0; i < info->dlpi_phnum; i++) {
-        const ElfW(Phdr) *ph = &info->dlpi_phdr[i];
-        uintptr_t lo = (uintptr_t)info->dlpi_addr + ph->p_vaddr;
-        if (ph->p_type == PT_LOAD && (uintptr_t)o->address >= lo && (uintptr_t)o->address < lo + ph->p_memsz) {
-            snprintf(o->name, sizeof o->name, "%s", info->dlpi_name ? info->dlpi_name : "");
-            o->found = 1;
-            return 1;
-        }
-    }
-    return 0;
+    Dl_info info;
+    struct link_map *lm = NULL;
+    if (!dladdr1((const void *)&svo_vdb_module_find, &info, (void **)&lm, RTLD_DL_LINKMAP))
+        return NULL;
+    return lm;
 }
 
-/* The folder of the program (or shared library) this code was linked into, into dir. */
+/* The folder of the object this code was linked into, into dir. */
 static int own_folder(char *dir, size_t size)
 {
-    object_of o;
-    memset(&o, 0, sizeof o);
-    o.address = (const void *)&svo_vdb_module_find;
-    dl_iterate_phdr(find_object, &o);
+    struct link_map *lm = own_object();
     char path[PATH_MAX];
-    if (o.found && o.name[0] == '/') {
-        snprintf(path, sizeof path, "%s", o.name);
-    } else { /* the main program has no name in the list */
+    if (lm && lm->l_name && lm->l_name[0] == '/') {
+        snprintf(path, sizeof path, "%s", lm->l_name);
+    } else { /* the main program has no name in the map */
         ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
         if (n <= 0)
             return 0;
@@ -84,9 +70,8 @@ static int readable(const char *path)
  * dlopen, whose search a sanitizer's interceptor makes its own (the run path is lost). */
 static int on_search_path(char *path, size_t size)
 {
-    Dl_info info;
-    struct link_map *lm = NULL;
-    if (!dladdr1((const void *)&svo_vdb_module_find, &info, (void **)&lm, RTLD_DL_LINKMAP) || !lm)
+    struct link_map *lm = own_object();
+    if (!lm)
         return 0;
     Dl_serinfo head;
     if (dlinfo(lm, RTLD_DI_SERINFOSIZE, &head) != 0)
@@ -171,4 +156,12 @@ svo_status svo_vdb_module_load(const char *file, const svo_vdb_module **out, svo
 svo_status svo_vdb_module_get(const svo_vdb_module **out, svo_error *err)
 {
     return svo_vdb_module_load(NULL, out, err);
+}
+
+svo_status svo_vdb_module_for(const char *path, const svo_vdb_module **out, svo_error *err)
+{
+    svo_error e;
+    if (svo_vdb_module_get(out, &e) != SVO_OK)
+        return svo_error_set(err, e.status, "%s: %s", path, e.message);
+    return SVO_OK;
 }

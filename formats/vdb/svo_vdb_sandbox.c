@@ -1137,15 +1137,6 @@ static svo_status child_error(const char *path, const job *j, const reply *r, sv
     return svo_error_set(err, (svo_status)s, "%s: %s", path, m);
 }
 
-/* The OpenVDB module in this process, for a read without the sandbox. */
-static svo_status in_process_module(const char *path, svo_error *err, const svo_vdb_module **m)
-{
-    svo_error e;
-    if (svo_vdb_module_get(m, &e) != SVO_OK)
-        return svo_error_set(err, e.status, "%s: %s", path, e.message);
-    return SVO_OK;
-}
-
 /* Opens the input for a read: the one open of the file, before any fork. */
 static svo_status open_input(const char *path, int *fd, uint64_t *size, svo_error *err)
 {
@@ -1211,7 +1202,7 @@ svo_status svo_vdb_import_faulted(const char *path, const svo_vdb_import_options
         return st;
     const svo_vdb_module *m;
     if (opt->no_sandbox) {
-        st = in_process_module(path, err, &m);
+        st = svo_vdb_module_for(path, &m, err);
         if (st == SVO_OK)
             st = m->import_fd(path, fd, opt, out, rep, err);
         close(fd);
@@ -1309,7 +1300,7 @@ svo_status svo_vdb_list_faulted(const char *path, const svo_vdb_list_options *op
         return st;
     const svo_vdb_module *m;
     if (opt->no_sandbox) {
-        st = in_process_module(path, err, &m);
+        st = svo_vdb_module_for(path, &m, err);
         if (st == SVO_OK)
             st = m->list_fd(path, fd, grids, count, err);
         close(fd);

@@ -60,6 +60,9 @@ svo_status svo_vdb_module_load(const char *file, const svo_vdb_module **out, svo
 /* svo_vdb_module_load(NULL, ...). */
 svo_status svo_vdb_module_get(const svo_vdb_module **out, svo_error *err);
 
+/* svo_vdb_module_get for a call on the file path: its error starts with path. */
+svo_status svo_vdb_module_for(const char *path, const svo_vdb_module **out, svo_error *err);
+
 #ifdef __cplusplus
 }
 #endif
