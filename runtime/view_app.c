@@ -91,6 +91,7 @@ typedef struct app {
     uint8_t *masks; /* the --cpu path's occupancy bytes (svo_view_node_masks) */
     float *means;   /* --lod's node means (svo_view_node_means) */
     svo_cpu_ctx cpu;
+    double load_seconds[4]; /* svo_view_stats.load_seconds */
     svo_view_frame frame;
     int up; /* the placement's svo_view_up (the U key cycles it) */
     app_cache cache;
@@ -146,9 +147,12 @@ static void app_load_lighting(app *a)
 static svo_status app_load(app *a, int width, int height, svo_error *err)
 {
     const svo_view_options *o = a->o;
+    double t0 = now_seconds();
     svo_status s = svo_packed_read(o->path, NULL, &a->packed, NULL, err);
     if (s != SVO_OK)
         return s;
+    double t1 = now_seconds();
+    a->load_seconds[0] = t1 - t0;
     a->up = o->up;
     svo_view_place_options po = {o->volume_size, o->world_units, o->up};
     s = svo_view_place(&a->packed, &po, &a->pl, err);
@@ -190,6 +194,7 @@ static svo_status app_load(app *a, int width, int height, svo_error *err)
     a->st.lod = o->lod;
     a->filter_linear = o->filter_linear;
     a->cpu.tex_linear = o->filter_linear;
+    a->load_seconds[1] = now_seconds() - t1;
     s = svo_view_frame_alloc(&a->frame, width, height, err);
     if (s == SVO_OK && o->radiance)
         s = svo_view_frame_want_radiance(&a->frame, err);
@@ -482,6 +487,7 @@ static void fill_stats(const app *a, int w, int h, int warm, int frames, const d
     st->warmup_frames = warm;
     st->frames = frames;
     st->frame_ms = ms;
+    memcpy(st->load_seconds, a->load_seconds, sizeof st->load_seconds);
     st->screenshot = o->screenshot;
     st->optical_depth = o->optical_depth;
     st->stats = o->stats;
@@ -535,9 +541,11 @@ static svo_status run_headless(app *a, svo_error *err)
             a->use_gpu = 0;
         }
     }
+    double t0 = now_seconds();
     s = app_prepare_mode(a, a->st.mode, err);
     if (s != SVO_OK)
         return s;
+    a->load_seconds[2] = now_seconds() - t0;
     a->gr.want_radiance = o->radiance != NULL;
 
     int warm = o->stats || o->json ? 1 : 0;
@@ -558,6 +566,8 @@ static svo_status run_headless(app *a, svo_error *err)
         double t0 = now_seconds();
         s = app_render(a, err);
         double t1 = now_seconds();
+        if (k == 0)
+            a->load_seconds[3] = t1 - t0;
         if (k >= warm)
             ms[k - warm] = 1000.0 * (t1 - t0);
     }

@@ -345,7 +345,9 @@ svo_status svo_view_write_stats(const char *path, const svo_view_stats *s,
         s->warmup_frames, s->frames, svo_view_median(s->frame_ms, s->frames), mn, mx);
     for (int i = 0; i < s->frames; i++)
         put(&t, "%s%.6f", i ? ", " : "", s->frame_ms[i]);
-    put(&t, "]},\n");
+    put(&t, "]},\n  \"read_seconds\": %.6f,\n  \"setup_seconds\": %.6f,\n  \"prepare_seconds\": %.6f,\n"
+        "  \"first_frame_seconds\": %.6f,\n", s->load_seconds[0], s->load_seconds[1],
+        s->load_seconds[2], s->load_seconds[3]);
     if (!texture) /* texture mode reads no nodes */
         put(&t, "  \"nodes_visited\": {\"mean\": %.6f, \"max\": %.0f},\n",
             n ? nodes_sum / (double)n : 0.0, nodes_max);

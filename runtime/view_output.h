@@ -89,6 +89,9 @@ typedef struct svo_view_stats {
     int warmup_frames;
     int frames;              /* timed frames */
     const double *frame_ms;  /* frames values */
+    double load_seconds[4];  /* the file read; the placement and its defaults (the density
+                              * mean among them); the mode's data made and uploaded; the
+                              * first frame (warm-up or timed) */
     const char *screenshot, *optical_depth, *stats; /* the files written; NULL: not asked */
     const char *radiance;
     uint64_t peak_rss_bytes;

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "shadow_cache.h"
+#include "svo_parallel.h"
 
 static int finite3(const double v[3])
 {
@@ -210,44 +211,6 @@ int svo_view_active_box(const svo_packed *p, const double m[12], double lo[3], d
     memcpy(lo, blo, sizeof blo);
     memcpy(hi, bhi, sizeof bhi);
     return 1;
-}
-
-void svo_view_density_stats(const svo_packed *p, double *mean, double *max)
-{
-    /* Each stack frame is one group of 8 at level sp + 1; a leaf there covers
-     * 8^(depth - level) voxels. */
-    size_t base[SVO_MAX_DEPTH + 1];
-    int next[SVO_MAX_DEPTH + 1];
-    double cells_at[SVO_MAX_DEPTH + 1]; /* 8^(depth - level): exact, looked up per leaf */
-    for (int l = 0; l <= SVO_MAX_DEPTH; l++)
-        cells_at[l] = p ? ldexp(1.0, 3 * ((int)p->depth - l)) : 0.0;
-    double sum = 0.0, count = 0.0, vmax = 0.0;
-    int sp = 0;
-    base[0] = 0;
-    next[0] = 0;
-    while (p && p->nodes && sp >= 0) {
-        if (next[sp] == 8) {
-            sp--;
-            continue;
-        }
-        int32_t v = p->nodes[base[sp] + (size_t)next[sp]++];
-        if (v < 0) {
-            double density = -(double)v * p->value_scale;
-            double cells = cells_at[sp + 1];
-            sum += density * cells;
-            count += cells;
-            if (density > vmax)
-                vmax = density;
-        } else if (v > 0 && sp + 1 < SVO_MAX_DEPTH && (size_t)v + 8 <= p->int_count) {
-            sp++;
-            base[sp] = (size_t)v;
-            next[sp] = 0;
-        }
-    }
-    if (mean)
-        *mean = count > 0.0 ? sum / count : 0.0;
-    if (max)
-        *max = vmax;
 }
 
 double svo_view_default_sigma(const svo_packed *p, const svo_view_placement *pl)
@@ -688,13 +651,34 @@ void svo_view_zoom(svo_view_state *st, double factor)
         st->eye[a] = st->target[a] + (st->eye[a] - st->target[a]) * factor;
 }
 
+/* The occupancy block in parts of whole words of bytes (so no part writes another's
+ * padding), one a thread. */
+typedef struct mask_job {
+    const int32_t *nodes;
+    size_t groups, piece;
+    uint8_t *masks;
+} mask_job;
+
+static void mask_part(void *ctx, int i)
+{
+    mask_job *j = ctx;
+    size_t g0 = (size_t)i * j->piece;
+    if (g0 < j->groups) {
+        size_t n = j->groups - g0 < j->piece ? j->groups - g0 : j->piece;
+        svo_node_mask_fill(j->nodes + 8 * g0, 8 * n, j->masks + g0);
+    }
+}
+
 svo_status svo_view_node_masks(const svo_packed *p, uint8_t **out, size_t *bytes, svo_error *err)
 {
     size_t n = svo_node_mask_bytes(p->int_count);
     uint8_t *m = calloc(n ? n : 4, 1);
     if (!m)
         return svo_error_set(err, SVO_ERR_NOMEM, "out of memory for %zu occupancy bytes", n);
-    svo_node_mask_fill(p->nodes, p->int_count, m);
+    size_t groups = p->int_count / 8;
+    int threads = groups < ((size_t)1 << 17) ? 1 : svo_parallel_threads();
+    mask_job j = {p->nodes, groups, (groups / (size_t)threads + 4) / 4 * 4, m};
+    svo_parallel_for(threads, mask_part, &j);
     *out = m;
     *bytes = n;
     return SVO_OK;

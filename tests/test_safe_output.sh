@@ -54,8 +54,8 @@ same_output() {
             [ "$("$info" "$2" | tail -n +2)" = "$("$info" "$3" | tail -n +2)" ] ;;
     json)
         grep -q '"nodes_visited"' "$3" &&
-            [ "$(grep -v '"frame_ms"\|"cache_ms"\|"peak_rss_bytes"\|"outputs"' "$2")" = \
-                "$(grep -v '"frame_ms"\|"cache_ms"\|"peak_rss_bytes"\|"outputs"' "$3")" ] ;;
+            [ "$(grep -v '"frame_ms"\|_seconds"\|"cache_ms"\|"peak_rss_bytes"\|"outputs"' "$2")" = \
+                "$(grep -v '"frame_ms"\|_seconds"\|"cache_ms"\|"peak_rss_bytes"\|"outputs"' "$3")" ] ;;
     *) cmp -s "$2" "$3" ;;
     esac
 }

@@ -59,7 +59,7 @@ static double rnd(void)
 enum { FX_SPARSE, FX_ONE, FX_FULL, FX_NPOT, FX_MERGED, FX_COUNT };
 /* Smoke only in the upper half of its box, as a grid with an emitter's empty space below
  * has it; axis-aligned, and rotated by FX_ROTATION (test_view frame only). */
-enum { FX_UPPER = FX_COUNT, FX_UPPER_ROT, FX_ALL };
+enum { FX_UPPER = FX_COUNT, FX_UPPER_ROT, FX_BIG, FX_ALL };
 
 /* Dense values for each fixture kind. */
 static float fixture_value(int kind, int x, int y, int z, const int d[3])
@@ -77,6 +77,10 @@ static float fixture_value(int kind, int x, int y, int z, const int d[3])
                     cz * cz / (d[2] * d[2] * 0.1);
         return r2 < 1.0 && rnd() < 0.7 ? (float)(0.3 + rnd()) : 0.0f;
     }
+    case FX_BIG: /* a constant corner (coarse leaves) beside half-filled voxels (test_view units) */
+        if (x < 64 && y < 64 && z < 32)
+            return 0.75f;
+        return rnd() < 0.5 ? (float)(0.1 + 2.0 * rnd()) : 0.0f;
     case FX_UPPER:
     case FX_UPPER_ROT: { /* an ellipsoid in y 18..30 of 32, over voxels 0..17 left empty */
         double cx = (x - 12.0) / 8.0, cy = (y - 24.0) / 6.0, cz = (z - 10.0) / 7.0;
@@ -100,9 +104,9 @@ static const double FX_ROTATION[12] = {
 static int make_fixture(fixture *f, int kind)
 {
     static const char *names[FX_ALL] = {"sparse", "one_voxel", "full", "npot", "merged",
-                                        "upper", "upper_rotated"};
+                                        "upper", "upper_rotated", "big"};
     int dims[FX_ALL][3] = {{40, 40, 40}, {16, 16, 16}, {16, 16, 16}, {37, 21, 50}, {32, 32, 32},
-                           {24, 32, 20}, {24, 32, 20}};
+                           {24, 32, 20}, {24, 32, 20}, {128, 128, 128}};
     memset(f, 0, sizeof *f);
     f->name = names[kind];
     const int *d = dims[kind];
@@ -809,6 +813,10 @@ static void units_up_axes(const fixture *f)
 /* The density statistics of f against its grid. */
 static void units_density(const fixture *f)
 {
+    /* FX_BIG takes the parallel sum (a tree of more than 2^20 ints, at least 4 deep). */
+    if (strcmp(f->name, "big") == 0)
+        CHECKF(f->tree.int_count >= ((size_t)1 << 20) && f->tree.depth >= 4,
+               "big: %zu ints, depth %u", f->tree.int_count, (unsigned)f->tree.depth);
     double mean, mx;
     svo_view_density_stats(&f->tree, &mean, &mx);
     CHECKF(fabs(mx - f->max_density) < 1e-6 * mx, "max %g vs %g", mx, f->max_density);
@@ -822,6 +830,31 @@ static void units_density(const fixture *f)
     CHECKF(fabs(mean - sum / n) < 1e-6 * mean, "mean %g vs %g", mean, sum / n);
 }
 
+/* The occupancy block (made in parts, one a thread, for a big array) against its
+ * definition: bit k of byte g set where slot 8 g + k is not 0, the padding 0. */
+static void units_masks(const fixture *f)
+{
+    uint8_t *m = NULL;
+    size_t bytes = 0;
+    svo_error err = {0};
+    CHECKF(svo_view_node_masks(&f->tree, &m, &bytes, &err) == SVO_OK, "%s: masks: %s", f->name,
+           err.message);
+    if (!m)
+        return;
+    size_t groups = f->tree.int_count / 8, bad = 0;
+    CHECKF(bytes == (groups + 3) / 4 * 4, "%s: %zu occupancy bytes for %zu groups", f->name, bytes,
+           groups);
+    for (size_t g = 0; g < bytes; g++) {
+        unsigned want = 0;
+        for (unsigned k = 0; g < groups && k < 8; k++)
+            if (f->tree.nodes[8 * g + k] != 0)
+                want |= 1u << k;
+        bad += m[g] != want;
+    }
+    CHECKF(bad == 0, "%s: %zu of %zu occupancy bytes wrong", f->name, bad, bytes);
+    free(m);
+}
+
 static int cmd_units(void)
 {
     units_expander();
@@ -831,6 +864,12 @@ static int cmd_units(void)
         units_placement(&f);
         units_up_axes(&f);
         units_density(&f);
+        units_masks(&f);
+        free_fixture(&f);
+    }
+    if (make_fixture(&f, FX_BIG)) {
+        units_density(&f);
+        units_masks(&f);
         free_fixture(&f);
     }
     return svo_test_finish("test_view units");

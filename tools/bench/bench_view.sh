@@ -17,13 +17,15 @@
 # "ratio" is octree frame time / texture frame time (how many times slower the octree is);
 # the thesis's ratio is its texture fps / octree fps. A mode that a file does not fit (the
 # SSBO or 3D texture limit of the GL) prints the viewer's one-line reason instead of a time.
-# These tables render --lighting absorb, the thesis's model; the last table times the lit
+# These tables render --lighting absorb, the thesis's model; the lit table times the lit
 # smoke (issue 15's targets) at 512x384 on res 256 (128 with --quick): scatter with the
-# shadow cache and with shadow rays, and the cache's rebuild, against the absorb frame.
+# shadow cache and with shadow rays, and the cache's rebuild, against the absorb frame. The
+# last table is the time before the first frame (read, setup, upload) at res 256 (128 with
+# --quick; 256, 512 and 1024 with --full).
 set -eu
 
 if [ $# -lt 1 ]; then
-    sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'
     exit 2
 fi
 build=$1
@@ -154,4 +156,27 @@ for mode in octree texture; do
     }
     function ms(v) { return v == "-" ? "-" : sprintf("%.1f", v)
     }'
+done
+
+# The time before the frames (svo-view's read_seconds, setup_seconds, prepare_seconds and
+# first_frame_seconds) on the largest volumes, octree mode, absorb, 512x384, one frame.
+load_res=256
+[ $quick = 1 ] && load_res=128
+[ $full = 1 ] && load_res="256 512 1024"
+echo
+echo "load, octree mode, 512x384 (s; read: the file decoded and validated, the goal <= 1.5 at"
+echo "1024^3; prepare: the occupancy bytes and the node buffer's upload; first: the first frame)"
+echo "  res      read    setup  prepare    first    total"
+for n in $load_res; do
+    json="$work/load.json"
+    rm -f "$json"
+    if "$bin/svo-view" --headless $device --size 512x384 --mode octree --lighting absorb \
+        --frames 1 --stats "$json" "$(volume "$n")" >"$work/last.log" 2>&1; then
+        awk -v n="$n" -F': ' '
+            /"read_seconds"/ { r = $2 + 0 } /"setup_seconds"/ { s = $2 + 0 }
+            /"prepare_seconds"/ { p = $2 + 0 } /"first_frame_seconds"/ { f = $2 + 0 }
+            END { printf "  %-6s %7.3f  %7.3f  %7.3f  %7.3f  %7.3f\n", n, r, s, p, f, r + s + p + f }' "$json"
+    else
+        echo "  $n: $(tail -n 1 "$work/last.log")"
+    fi
 done
