@@ -26,6 +26,17 @@ extern "C" {
 svo_status svo_cpu_render(const svo_cpu_ctx *ctx, int threads, svo_view_frame *f,
                           svo_error *err);
 
+/* Threads kept for the frames of a view, created once. svo_cpu_render starts its threads
+ * afresh for each frame; on a 2-core VM the new thread then often shared the caller's core
+ * for the whole frame (docs/viewer.md). threads: as svo_cpu_render's (the caller's thread
+ * is one of them); fewer where a thread cannot be had. */
+typedef struct svo_cpu_pool svo_cpu_pool;
+svo_status svo_cpu_pool_create(int threads, svo_cpu_pool **out, svo_error *err);
+void svo_cpu_pool_destroy(svo_cpu_pool *pool);
+/* svo_cpu_render on the pool's threads and the caller's; one frame at a time. */
+svo_status svo_cpu_pool_render(svo_cpu_pool *pool, const svo_cpu_ctx *ctx, svo_view_frame *f,
+                               svo_error *err);
+
 /* Number of online processors (at least 1). */
 int svo_cpu_count(void);
 

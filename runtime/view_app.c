@@ -91,6 +91,7 @@ typedef struct app {
     uint8_t *masks; /* the --cpu path's occupancy bytes (svo_view_node_masks) */
     float *means;   /* --lod's node means (svo_view_node_means) */
     svo_cpu_ctx cpu;
+    svo_cpu_pool *pool; /* the --cpu frames' threads */
     double load_seconds[4]; /* svo_view_stats.load_seconds */
     svo_view_frame frame;
     int up; /* the placement's svo_view_up (the U key cycles it) */
@@ -395,6 +396,17 @@ static svo_status app_cache_update(app *a, svo_error *err)
 }
 
 /* One whole frame, waited for. */
+/* The --cpu frame on the app's threads, started at its first frame. */
+static svo_status app_cpu_render(app *a, svo_error *err)
+{
+    if (!a->pool) {
+        svo_status s = svo_cpu_pool_create(a->o->threads, &a->pool, err);
+        if (s != SVO_OK)
+            return s;
+    }
+    return svo_cpu_pool_render(a->pool, &a->cpu, &a->frame, err);
+}
+
 static svo_status app_render(app *a, svo_error *err)
 {
     svo_status s = app_fill(a, err);
@@ -403,7 +415,7 @@ static svo_status app_render(app *a, svo_error *err)
     if (s != SVO_OK)
         return s;
     if (!a->use_gpu)
-        return svo_cpu_render(&a->cpu, a->o->threads, &a->frame, err);
+        return app_cpu_render(a, err);
     s = svo_gl_begin_frame(&a->gr, &a->cpu.scene, err);
     if (s != SVO_OK)
         return s;
@@ -431,6 +443,7 @@ static svo_status app_start_gpu(app *a, svo_error *err)
 
 static void app_free(app *a)
 {
+    svo_cpu_pool_destroy(a->pool);
     if (a->have_gr) {
         svo_gl_shadow_cache_destroy(&a->cache.gl, &a->gr);
         svo_gl_renderer_destroy(&a->gr);
@@ -917,7 +930,7 @@ static svo_status window_frame(app *a, window *w, int changed, svo_error *err)
         }
         done = w->tile >= w->tiles;
     } else {
-        s = svo_cpu_render(&a->cpu, a->o->threads, &a->frame, err);
+        s = app_cpu_render(a, err);
         if (s != SVO_OK)
             return s;
         svo_gl_upload_frame(&a->gr, &a->frame);

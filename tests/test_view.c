@@ -3,6 +3,9 @@
  *
  *   test_view traverse   C build of shaders/svo_traverse.h, ray by ray, vs a 3D DDA
  *   test_view cpu        --cpu-equivalent images (svo_cpu_render) vs the DDA image
+ *   test_view cull       svo_cpu_render, which copies one miss outside the pixels that may
+ *                        see a box, against svo_render_pixel at every pixel (same bytes),
+ *                        and svo_cpu_pool_render's frames against it
  *   test_view units      include expander, half floats, placement, defaults
  *   test_view octree     svo-view --headless --mode octree --optical-depth vs the DDA
  *   test_view texture    texture mode converges to the DDA as --step shrinks
@@ -25,6 +28,7 @@
 #include <string.h>
 
 #include "cpu_render.h"
+#include "svo_scene.h"
 #include "shader_source.h"
 #include "svo_build.h"
 #include "svo_packed.h"
@@ -663,6 +667,129 @@ static int cmd_cpu(void)
         free_fixture(&f);
     }
     return svo_test_finish("test_view cpu");
+}
+
+/* ---- cull: svo_cpu_render's rectangle of pixels that may see a box ---------------------- */
+
+/* Renders f from eye toward target and checks every pixel of svo_cpu_render against
+ * svo_render_pixel there (the colour's bytes, the radiance, tau and the counts); returns
+ * the pixels that see the volume or the platform (those not equal to the corner's miss). */
+static int cull_case(const fixture *f, const double eye[3], const double target[3], double fov,
+                     int lighting, int volume_only, const char *tag)
+{
+    svo_view_placement pl;
+    svo_error err = {0};
+    CHECK(svo_view_place(&f->tree, &(svo_view_place_options){8, 0, 0}, &pl, &err) == SVO_OK);
+    svo_view_state st;
+    int w = 61, h = 45;
+    svo_view_state_defaults(&st, &pl, &f->tree, w, h);
+    memcpy(st.eye, eye, sizeof st.eye);
+    memcpy(st.target, target, sizeof st.target);
+    st.fov_deg = fov;
+    st.lighting = lighting;
+    st.shadows = SVO_SHADOWS_RAY;
+    st.volume_only = volume_only;
+    svo_cpu_ctx ctx;
+    memset(&ctx, 0, sizeof ctx);
+    CHECKF(svo_view_scene_fill(&pl, &st, &f->tree, &ctx.scene, &err) == SVO_OK, "%s: %s", tag,
+           err.message);
+    ctx.nodes = f->tree.nodes;
+    svo_view_frame fr;
+    CHECK(svo_view_frame_alloc(&fr, w, h, &err) == SVO_OK);
+    CHECK(svo_view_frame_want_radiance(&fr, &err) == SVO_OK);
+    CHECK(svo_cpu_render(&ctx, 2, &fr, &err) == SVO_OK);
+    int bad = 0, seen = 0;
+    for (int j = 0; j < h; j++)
+        for (int i = 0; i < w; i++) {
+            svo_pixel px = svo_render_pixel(&ctx, i, j);
+            size_t k = ((size_t)j * w + i) * 4;
+            float want[8] = {px.color.x, px.color.y, px.color.z, 1.0f, px.tau, (float)px.nodes,
+                             (float)px.samples, 1.0f};
+            int same = memcmp(fr.radiance + k, want, 4 * sizeof(float)) == 0 &&
+                       memcmp(fr.aux + k, want + 4, 4 * sizeof(float)) == 0;
+            for (int c = 0; c < 3; c++) {
+                float v = want[c] < 0.0f ? 0.0f : (want[c] > 1.0f ? 1.0f : want[c]);
+                same = same && fr.rgba[k + c] == (uint8_t)(v * 255.0f + 0.5f);
+            }
+            if (!same && bad++ == 0)
+                fprintf(stderr, "cull %s %s: pixel (%d,%d) tau %.9g vs %.9g\n", f->name, tag, i, j,
+                        fr.aux[k], px.tau);
+            seen += memcmp(fr.radiance + k, fr.radiance, 4 * sizeof(float)) != 0 ||
+                    fr.aux[k] != fr.aux[0] || fr.aux[k + 1] != fr.aux[1];
+        }
+    CHECKF(bad == 0, "cull %s %s: %d of %d pixels differ from svo_render_pixel", f->name, tag, bad,
+           w * h);
+    /* The same frame twice on a pool of 3 threads (a worker may start after the first frame
+     * is handed out): the same bytes. */
+    svo_cpu_pool *pool = NULL;
+    CHECK(svo_cpu_pool_create(3, &pool, &err) == SVO_OK);
+    for (int k = 0; pool && k < 2; k++) {
+        svo_view_frame fp;
+        CHECK(svo_view_frame_alloc(&fp, w, h, &err) == SVO_OK);
+        CHECK(svo_view_frame_want_radiance(&fp, &err) == SVO_OK);
+        CHECK(svo_cpu_pool_render(pool, &ctx, &fp, &err) == SVO_OK);
+        size_t n = (size_t)w * h * 4;
+        CHECKF(memcmp(fp.rgba, fr.rgba, n) == 0 && memcmp(fp.aux, fr.aux, n * sizeof(float)) == 0 &&
+                   memcmp(fp.radiance, fr.radiance, n * sizeof(float)) == 0,
+               "cull %s %s: the pool's frame %d differs", f->name, tag, k);
+        svo_view_frame_free(&fp);
+    }
+    svo_cpu_pool_destroy(pool);
+    svo_view_frame_free(&fr);
+    return seen;
+}
+
+static int cmd_cull(void)
+{
+    /* FX_FULL: every ray that meets the box gets smoke, so a pixel left out of the
+     * rectangle wrongly differs. */
+    const int kinds[4] = {FX_FULL, FX_SPARSE, FX_NPOT, FX_UPPER_ROT};
+    for (int q = 0; q < 4; q++) {
+        fixture f;
+        if (!make_fixture(&f, kinds[q]))
+            continue;
+        svo_view_placement pl;
+        svo_error err = {0};
+        CHECK(svo_view_place(&f.tree, &(svo_view_place_options){8, 0, 0}, &pl, &err) == SVO_OK);
+        double c[3], e = 0;
+        for (int a = 0; a < 3; a++) {
+            c[a] = (pl.box_min[a] + pl.box_max[a]) / 2;
+            e = fmax(e, pl.box_max[a] - pl.box_min[a]);
+        }
+        /* name, eye (offset from the box's centre, in box edges), target offset, fov; the
+         * visible flag: the view holds some of a box */
+        struct { const char *name; double eye[3], target[3], fov; int visible; } views[] = {
+            {"three_quarter", {1.3, 0.9, 1.7}, {0, 0, 0}, 45, 1},
+            {"far", {40, 25, 60}, {0, 0, 0}, 45, 1},
+            {"very_far", {4e3, 2e3, 5e3}, {0, 0, 0}, 2, 1},
+            {"edge_left", {1.3, 0.9, 1.7}, {0.9, 0, -0.6}, 40, 1},
+            {"edge_top", {0.2, 2.2, 1.9}, {0, -1.1, 0.4}, 30, 1},
+            {"turned_away", {1.3, 0.9, 1.7}, {2.6, 1.8, 3.4}, 45, 0},
+            {"inside", {0.1, 0.05, -0.1}, {0.5, 0.2, 0.3}, 70, 1},
+            {"grazing", {0.0, 0.0, 1.2}, {0.0, 0.0, 0.0}, 100, 1},
+            {"behind_plane", {0.0, 0.45, 0.8}, {0.0, 0.6, 2.0}, 60, 0},
+        };
+        int nv = (int)(sizeof views / sizeof views[0]);
+        for (int k = 0; k < nv; k++) {
+            double eye[3], tg[3];
+            for (int a = 0; a < 3; a++) {
+                eye[a] = c[a] + views[k].eye[a] * e;
+                tg[a] = c[a] + views[k].target[a] * e;
+            }
+            for (int lit = 0; lit < 2; lit++)
+                for (int vo = 0; vo < 2; vo++) {
+                    char tag[96];
+                    snprintf(tag, sizeof tag, "%s %s%s", views[k].name, lit ? "scatter" : "absorb",
+                             vo ? " volume-only" : "");
+                    int seen = cull_case(&f, eye, tg, views[k].fov,
+                                         lit ? SVO_LIGHTING_SCATTER : SVO_LIGHTING_ABSORB, vo, tag);
+                    if (views[k].visible && vo)
+                        CHECKF(seen > 0, "cull %s %s: nothing in view", f.name, tag);
+                }
+        }
+        free_fixture(&f);
+    }
+    return svo_test_finish("test_view cull");
 }
 
 /* ---- units ---------------------------------------------------------------------------- */
@@ -1999,6 +2126,7 @@ int main(int argc, char **argv)
     const char *what = argc > 1 ? argv[1] : "";
     if (strcmp(what, "traverse") == 0) return cmd_traverse();
     if (strcmp(what, "cpu") == 0) return cmd_cpu();
+    if (strcmp(what, "cull") == 0) return cmd_cull();
     if (strcmp(what, "units") == 0) return cmd_units();
     if (strcmp(what, "octree") == 0) return cmd_octree();
     if (strcmp(what, "texture") == 0) return cmd_texture();
@@ -2009,6 +2137,6 @@ int main(int argc, char **argv)
     if (strcmp(what, "options") == 0) return cmd_options();
     if (strcmp(what, "limits") == 0) return cmd_limits();
     if (strcmp(what, "chunks") == 0) return cmd_chunks();
-    fprintf(stderr, "usage: test_view traverse|cpu|units|octree|texture|agree|image|frame|hostile|options|limits|chunks\n");
+    fprintf(stderr, "usage: test_view traverse|cpu|cull|units|octree|texture|agree|image|frame|hostile|options|limits|chunks\n");
     return 2;
 }

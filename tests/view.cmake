@@ -4,7 +4,7 @@
 if(TARGET svo_view)
   svo_test(NAME test_view SOURCES test_view.c LIBS svo_view svo_octree ARGS traverse
            TIMEOUT 300 LABELS view)
-  foreach(what cpu units octree texture agree image frame hostile options limits chunks)
+  foreach(what cpu cull units octree texture agree image frame hostile options limits chunks)
     add_test(NAME test_view_${what} COMMAND test_view ${what}
              WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(test_view_${what} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS view
