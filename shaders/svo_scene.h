@@ -101,6 +101,15 @@ SVO_INLINE svo_hit svo_sphere_trace(SVO_CTX_PARAM svo_vec3 o, svo_vec3 d, float 
     svo_hit h;
     h.t = t;
     h.object = SVO_OBJECT_NONE;
+    /* A hit lies within EPSILON far_t of the box (hits are tested up to far_t only): a ray
+     * that misses the box grown by twice that, and by a float's rounding of where the box
+     * is, is not traced (the sky's pixels: a trace to far_t took them ~20 steps). */
+    float grow = 2.0f * eps * far_t +
+                 1.0e-5f * (svo_absf(pc.x) + svo_absf(pc.y) + svo_absf(pc.z) + ph.x + ph.y + ph.z);
+    svo_vec3 g = svo_v3(ph.x + grow, ph.y + grow, ph.z + grow);
+    svo_span reach = svo_box_span(o, d, svo_sub(pc, g), svo_add(pc, g));
+    if (reach.hit == 0 || reach.t1 < t)
+        return h;
     for (int i = 0; i < SVO_TRACE_STEPS; i++) {
         float dist = svo_sdf_box(svo_madd(o, d, h.t), pc, ph);
         if (dist < eps * h.t) {
