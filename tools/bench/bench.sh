@@ -133,13 +133,16 @@ peers() {
     "$bin/svo-pack" "$p/noise$res.svol" -q -o "$p/noise$res.svo" >/dev/null
     rm -f "$p/noise$res.svol"
     assets="noise$res:$p/noise$res.vdb"
-    smoke="$(dirname "$0")/../../../shared/testdata/vdb/smoke_000002.vdb"
-    if [ -f "$smoke" ]; then
-        "$bin/svo-pack" "$smoke" -q -o "$p/smoke2.svo" >/dev/null
-        assets="$assets smoke2:$smoke"
-    else
-        echo "(../shared/testdata/vdb/smoke_000002.vdb absent: noise only)"
-    fi
+    # Blender's smoke and OpenUSD's Houdini-like plume, where ../shared has them.
+    for a in smoke2:smoke_000002 plume:densityAndHeat; do
+        vdb="$(dirname "$0")/../../../shared/testdata/vdb/${a#*:}.vdb"
+        if [ -f "$vdb" ]; then
+            "$bin/svo-pack" "$vdb" -q -o "$p/${a%%:*}.svo" >/dev/null
+            assets="$assets ${a%%:*}:$vdb"
+        else
+            echo "(../shared/testdata/vdb/${a#*:}.vdb absent: not timed)"
+        fi
+    done
     printf '%-9s %9s %9s %6s %9s %9s %6s  %-24s %-24s %s\n' asset nano_ms cpu_ms ratio \
         pnano_ms oct_ms ratio "agree nano/cpu" "agree pnano/oct" load
     for a in $assets; do
