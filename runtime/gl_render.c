@@ -413,6 +413,9 @@ svo_status svo_gl_begin_frame(svo_gl_renderer *r, const svo_scene *scene, svo_er
     glBindImageTexture(1, r->aux_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
     glBindImageTexture(2, r->radiance_tex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
     glUniform1i(1, r->want_radiance ? 1 : 0);
+    int rect[4];
+    svo_view_pixel_rect(scene, rect);
+    glUniform4i(3, rect[0], rect[1], rect[2], rect[3]);
     r->scatter = scene->lighting.x == SVO_LIGHTING_SCATTER;
     r->passes = 0;
     if (r->scatter) {

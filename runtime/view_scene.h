@@ -109,6 +109,14 @@ svo_status svo_view_place(const svo_packed *p, const svo_view_place_options *opt
 const char *svo_view_up_name(int up);
 int svo_view_up_parse(const char *name);
 
+/* The pixels of the scene's image whose rays may meet the volume's box or the platform's
+ * (unless volume-only): rect = i0, j0, i1, j1, inclusive (i0 > i1 or j0 > j1: none). The
+ * boxes' corners are projected, each grown by 1e-3 of its distance (the sphere tracer's
+ * hit threshold and the slab tests' rounding), then two pixels more; the whole image
+ * where a box reaches behind the eye or the lattice map is singular. Every pixel outside
+ * is svo_miss_pixel (svo_scene.h). */
+void svo_view_pixel_rect(const svo_scene *sc, int rect[4]);
+
 /* Mean and maximum density over the non-empty voxels of a valid tree (0 when empty). */
 void svo_view_density_stats(const svo_packed *p, double *mean, double *max);
 

@@ -384,6 +384,20 @@ SVO_INLINE svo_pixel svo_render_pixel_scatter(SVO_CTX_PARAM int i, int j)
 }
 #endif
 
+/* A pixel whose ray meets neither the volume's box nor the platform's, in either lighting:
+ * the background (absorb mixes in no smoke, scatter adds none), nothing read. svo-view
+ * renders only the pixels that may see a box (runtime/view_scene.h, svo_view_pixel_rect)
+ * and gives the others this. */
+SVO_INLINE svo_pixel svo_miss_pixel(svo_vec3 background)
+{
+    svo_pixel px;
+    px.color = background;
+    px.tau = 0.0f;
+    px.nodes = 0;
+    px.samples = 0;
+    return px;
+}
+
 /* One pixel by the scene's lighting; SVO_ONLY_LIGHTING, when defined (svo-view's programs,
  * as SVO_ONLY_MODE), fixes it at compile time. */
 SVO_INLINE svo_pixel svo_render_pixel(SVO_CTX_PARAM int i, int j)

@@ -5,7 +5,8 @@
 // density texture (unit 0, texture mode), the colour image (image unit 0, rgba8), the
 // per-pixel data image (image unit 1, rgba32f: tau, nodes, samples, 1) and the radiance
 // image (image unit 2, rgba32f: the linear colour, 1; written when u_radiance is 1), sets
-// u_tile to the tile's top-left pixel and dispatches ceil(tile / 8) groups. With scatter
+// u_tile to the tile's top-left pixel, u_cull to the rectangle of the pixels that may see a
+// box (the others are svo_miss_pixel) and dispatches ceil(tile / 8) groups. With scatter
 // lighting a pixel takes passes (svo_scatter_pass in svo_scene.h): the host dispatches
 // the tile with u_pass = 0, 1, ... until svo_pending (SSBO 1, zeroed before each pass)
 // stays 0; a pixel keeps its state between passes in image units 3 and 4 (rgba32f: t,
@@ -48,6 +49,7 @@ layout(rgba32f, binding = 1) writeonly uniform image2D u_aux;
 layout(rgba32f, binding = 2) writeonly uniform image2D u_radiance_image;
 layout(location = 0) uniform ivec2 u_tile;
 layout(location = 1) uniform int u_radiance;
+layout(location = 3) uniform ivec4 u_cull; /* the pixels that may see a box: svo_view_pixel_rect */
 #if SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
 layout(rgba32f, binding = 3) uniform image2D u_state0;
 layout(rgba32f, binding = 4) uniform image2D u_state1;
@@ -70,6 +72,7 @@ void main()
     ivec2 p = ivec2(gl_GlobalInvocationID.xy) + u_tile;
     if (p.x >= u_scene.image.x || p.y >= u_scene.image.y)
         return;
+    bool seen = p.x >= u_cull.x && p.y >= u_cull.y && p.x <= u_cull.z && p.y <= u_cull.w;
 #if SVO_ONLY_LIGHTING == SVO_LIGHTING_SCATTER
     svo_scatter_state st = svo_scatter_begin();
     if (u_pass > 0) {
@@ -84,7 +87,12 @@ void main()
         if (st.done != 0)
             return;
     }
-    st = svo_scatter_pass(p.x, p.y, st);
+    if (seen) {
+        st = svo_scatter_pass(p.x, p.y, st);
+    } else {
+        st.color = svo_miss_pixel(u_scene.background.xyz).color;
+        st.done = 1;
+    }
     imageStore(u_state0, p, vec4(st.t, st.tau, float(st.nodes), float(st.samples)));
     imageStore(u_state1, p, vec4(st.color, float(st.done)));
     if (st.done == 0) {
@@ -97,7 +105,7 @@ void main()
     px.nodes = st.nodes;
     px.samples = st.samples;
 #else
-    svo_pixel px = svo_render_pixel(p.x, p.y);
+    svo_pixel px = seen ? svo_render_pixel(p.x, p.y) : svo_miss_pixel(u_scene.background.xyz);
 #endif
     imageStore(u_color, p, vec4(clamp(px.color, 0.0, 1.0), 1.0));
     imageStore(u_aux, p, vec4(px.tau, float(px.nodes), float(px.samples), 1.0));
