@@ -6,8 +6,14 @@
  *   ctx.texels = texels; ctx.tex_dims[0..2] = dims;  // texture mode (svo_view_make_texels)
  *   svo_cpu_render(&ctx, 0, &frame, &err);           // 0 threads: one per core
  *
+ *   svo_cpu_pool *pool;                              // or, for many frames:
+ *   svo_cpu_pool_create(0, &pool, &err);
+ *   svo_cpu_pool_render(pool, &ctx, &frame, &err);   // ... each frame
+ *   svo_cpu_pool_destroy(pool);
+ *
  * Each pixel is exactly what the compute shader computes (the same source), rounded by the
- * host's float arithmetic instead of the GPU's. The colour is converted to 8 bits as GL
+ * host's float arithmetic instead of the GPU's; the pixels outside svo_view_pixel_rect are
+ * svo_miss_pixel, as svo_render_pixel would make them. The colour is converted to 8 bits as GL
  * does for an rgba8 image (round to nearest), and kept as it is in the frame's radiance
  * buffer when it has one.
  */

@@ -395,7 +395,6 @@ static svo_status app_cache_update(app *a, svo_error *err)
     return SVO_OK;
 }
 
-/* One whole frame, waited for. */
 /* The --cpu frame on the app's threads, started at its first frame. */
 static svo_status app_cpu_render(app *a, svo_error *err)
 {
@@ -407,6 +406,7 @@ static svo_status app_cpu_render(app *a, svo_error *err)
     return svo_cpu_pool_render(a->pool, &a->cpu, &a->frame, err);
 }
 
+/* One whole frame, waited for. */
 static svo_status app_render(app *a, svo_error *err)
 {
     svo_status s = app_fill(a, err);
