@@ -22,6 +22,15 @@ add_library(svo_view_cpu STATIC view_scene.c view_density.c view_cull.c cpu_rend
 target_include_directories(svo_view_cpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/shaders)
 target_link_libraries(svo_view_cpu PUBLIC svo_formats PNG::PNG Threads::Threads m)
+# The traversal compiled as C may then turn its float selects into blends (no arm of a ?:
+# can trap): the same values, the --cpu frame 6-10% faster (docs/viewer.md). Nothing here
+# reads the floating-point exception flags; test_view cull holds the bytes to a copy
+# compiled without it.
+include(CheckCCompilerFlag)
+check_c_compiler_flag(-fno-trapping-math SVO_CC_NO_TRAPPING_MATH)
+if(SVO_CC_NO_TRAPPING_MATH)
+  target_compile_options(svo_view_cpu PRIVATE -fno-trapping-math)
+endif()
 
 add_library(svo_view STATIC shader_source.c ${SVO_SHADERS_C} gl_context.c gl_render.c
   gl_shadow_cache.c view_app.c)
