@@ -18,7 +18,7 @@ add_custom_command(OUTPUT ${SVO_SHADERS_C}
   VERBATIM)
 
 # The CPU half (no GL): what a test of the traversal or the scene needs.
-add_library(svo_view_cpu STATIC view_scene.c view_density.c view_cull.c cpu_render.c view_output.c shadow_cache.c)
+add_library(svo_view_cpu STATIC view_scene.c view_density.c cpu_render.c view_output.c shadow_cache.c)
 target_include_directories(svo_view_cpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/shaders)
 target_link_libraries(svo_view_cpu PUBLIC svo_formats PNG::PNG Threads::Threads m)

@@ -1,6 +1,5 @@
 #include "cpu_render.h"
 
-#include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
@@ -9,32 +8,15 @@
 #include "svo_scene.h"
 #include "view_scene.h"
 
-/* The pixels whose rays may meet the volume's box or the platform's, [i0, i1] x [j0, j1]
- * (svo_view_pixel_rect): every pixel outside it is the same miss, copied. */
-typedef struct cpu_rect {
-    int i0, i1, j0, j1;
-    svo_pixel miss;
-} cpu_rect;
-
-/* What every thread of a frame shares: rows are handed out one at a time (next_row). */
+/* What every thread of a frame shares: the pixels that may see a box (svo_view_pixel_rect:
+ * i0, j0, i1, j1), the miss copied to every other pixel, and the next row to render. */
 typedef struct cpu_job {
     const svo_cpu_ctx *ctx;
     svo_view_frame *frame;
-    cpu_rect rect;
+    int rect[4];
+    svo_pixel miss;
     _Alignas(64) atomic_int next_row; /* a cache line of its own: rect is read at every pixel */
 } cpu_job;
-
-/* The rectangle and the miss (svo_view_pixel_rect, svo_miss_pixel). */
-static void cpu_rect_make(const svo_cpu_ctx *ctx, cpu_rect *r)
-{
-    int rect[4];
-    svo_view_pixel_rect(&ctx->scene, rect);
-    r->i0 = rect[0];
-    r->j0 = rect[1];
-    r->i1 = rect[2];
-    r->j1 = rect[3];
-    r->miss = svo_miss_pixel(svo_xyz(ctx->scene.background));
-}
 
 static uint8_t to_unorm8(float c)
 {
@@ -46,14 +28,14 @@ static void *render_rows(void *arg)
 {
     cpu_job *job = arg;
     const svo_cpu_ctx *ctx = job->ctx;
-    const cpu_rect *r = &job->rect;
+    const int *r = job->rect;
     svo_view_frame *f = job->frame;
     /* A row at a time to whichever thread is free: a row's cost depends on where the smoke
      * is, and a core the machine slows for a while takes fewer rows. */
     for (int j; (j = atomic_fetch_add_explicit(&job->next_row, 1, memory_order_relaxed)) < f->height;) {
-        int row_in = j >= r->j0 && j <= r->j1;
+        int row_in = j >= r[1] && j <= r[3];
         for (int i = 0; i < f->width; i++) {
-            svo_pixel px = row_in && i >= r->i0 && i <= r->i1 ? svo_render_pixel(ctx, i, j) : r->miss;
+            svo_pixel px = row_in && i >= r[0] && i <= r[2] ? svo_render_pixel(ctx, i, j) : job->miss;
             size_t k = ((size_t)j * (size_t)f->width + (size_t)i) * 4;
             f->rgba[k + 0] = to_unorm8(px.color.x);
             f->rgba[k + 1] = to_unorm8(px.color.y);
@@ -97,7 +79,8 @@ static void job_init(cpu_job *job, const svo_cpu_ctx *ctx, svo_view_frame *f)
 {
     job->ctx = ctx;
     job->frame = f;
-    cpu_rect_make(ctx, &job->rect);
+    svo_view_pixel_rect(&ctx->scene, job->rect);
+    job->miss = svo_miss_pixel(svo_xyz(ctx->scene.background));
     atomic_init(&job->next_row, 0);
 }
 
